@@ -11,8 +11,10 @@ GENERATION_TOOL = "neurocosim build"
 LOG_CATEGORIES = {
     "logEvents": "Initialization, steady-state solve and guard activity",
     "logStatusWarning": "Warnings: clamped inputs, hydraulic limits",
+    "logStatusDiscard": "Discarded steps",
     "logStatusError": "Errors: refused values, failed steps, illegal calls",
-    "logAll": "Everything",
+    "logStatusFatal": "Fatal errors",
+    "logAll": "Everything else",
 }
 
 

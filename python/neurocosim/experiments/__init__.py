@@ -1,0 +1,1 @@
+"""Named experiments on the FMUs and their comparison with the published results."""
