@@ -5,7 +5,9 @@ project's warning flags and packed with its sources/ so other platforms can rebu
 """
 from __future__ import annotations
 
+import hashlib
 import os
+import re
 import shutil
 import subprocess
 import zipfile
@@ -24,6 +26,7 @@ FMUS_DIR = REPO_ROOT / "fmus"
 COMMON_DIR = FMUS_DIR / "common"
 DIST_DIR = FMUS_DIR / "dist"
 BUILD_DIR = REPO_ROOT / "build"
+OBJECT_CACHE = BUILD_DIR / "object-cache"
 FMI_HEADERS = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
@@ -80,15 +83,56 @@ def compile_binary(sources_dir: Path, c_files: Iterable[str], generated: set[str
 
     def compile_one(name: str) -> Path:
         flags = GENERATED_CFLAGS if name in generated else OWN_CFLAGS
-        obj = obj_dir / (Path(name).stem + ".o")
-        cmd = ["gcc", *flags, *flags_extra, "-I", str(sources_dir), "-c", str(sources_dir / name), "-o", str(obj)]
-        run(cmd)
+        cmd = ["gcc", *flags, *flags_extra, "-I", str(sources_dir), "-c", str(sources_dir / name)]
+        obj = cached_object(cmd, sources_dir, obj_dir / (Path(name).stem + ".o"))
+        if obj is None:
+            run(cmd + ["-o", str(obj_dir / (Path(name).stem + ".o"))])
+            obj = store_object(cmd, sources_dir, obj_dir / (Path(name).stem + ".o"))
         return obj
 
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
         objects = list(pool.map(compile_one, list(c_files)))
     out.parent.mkdir(parents=True, exist_ok=True)
     run(["gcc", "-shared", *flags_extra, "-o", str(out), *map(str, objects), "-lm"])
+
+
+INCLUDE = re.compile(rb'^\s*#\s*include\s+"([^"]+)"', re.MULTILINE)
+
+
+def _local_closure(path: Path, seen: set[Path]) -> None:
+    """The file and every quoted #include it pulls in from its own folder, recursively."""
+    if path in seen or not path.exists():
+        return
+    seen.add(path)
+    for name in INCLUDE.findall(path.read_bytes()):
+        _local_closure(path.parent / name.decode(), seen)
+
+
+def _object_key(cmd: List[str], sources_dir: Path) -> str:
+    """Hash of the command, the compiled file and the local headers it includes."""
+    h = hashlib.sha256(" ".join(c.replace(str(sources_dir), "<src>") for c in cmd).encode())
+    files: set[Path] = set()
+    _local_closure(Path(cmd[-1]), files)
+    for path in sorted(files):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:32]
+
+
+def cached_object(cmd: List[str], sources_dir: Path, obj: Path) -> Path | None:
+    """The object compiled before by the same command from the same sources (the large generated
+    physics is identical in the FMI 2 and FMI 3 variants), or None."""
+    cached = OBJECT_CACHE / (_object_key(cmd, sources_dir) + ".o")
+    if cached.exists():
+        shutil.copy2(cached, obj)
+        return obj
+    return None
+
+
+def store_object(cmd: List[str], sources_dir: Path, obj: Path) -> Path:
+    OBJECT_CACHE.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(obj, OBJECT_CACHE / (_object_key(cmd, sources_dir) + ".o"))
+    return obj
 
 
 def run(cmd: List[str]) -> None:

@@ -7,6 +7,7 @@ The plants run deterministically (no drift or noise): the gains are those of the
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -18,7 +19,9 @@ from scipy.optimize import least_squares
 from ..build.fmu_builder import DIST_DIR
 from ..fmu_session import FmuSession, run_schedule
 from ..plants.column import COLUMNS, ColumnData
+from ..plants.steady import reflux_and_boilup_for
 from . import published
+from .sensitivity import rga_lambda11, sensitivity_table
 
 HOUR = 3600.0
 # how long each step response is recorded for the FOPDT fit (h): several slowest time constants
@@ -99,17 +102,15 @@ def step_test(col: ColumnData, path: Path, name: str, sign: int, base: Dict[str,
         fit_xB=fit_fopdt(t_h, rec["xB"] - rec["xB"][0], du))
 
 
-def rga_lambda11(K_xD_L: float, K_xD_V: float, K_xB_L: float, K_xB_V: float) -> float:
-    """λ(xD, L) of the 2×2 L–V system: 1 / (1 − K12·K21 / (K11·K22))."""
-    return 1.0 / (1.0 - (K_xD_V * K_xB_L) / (K_xD_L * K_xB_V))
-
-
 @dataclass
 class Characterisation:
     column: str
     eta: float
     base: Dict[str, float]
     steps: List[StepTest]
+    L: float
+    V: float
+    label: str = ""
 
     def test(self, name: str, sign: int) -> StepTest:
         return next(s for s in self.steps if s.input == name and s.sign == sign)
@@ -126,10 +127,29 @@ class Characterisation:
                             self.average_gain("L", "xB"), self.average_gain("V", "xB"))
 
 
-def characterise(col: ColumnData, path: Path) -> Characterisation:
+def characterise(col: ColumnData, path: Path, label: str = "") -> Characterisation:
     base = steady_state(path, col.inputs)
     steps = [step_test(col, path, name, sign, base) for name in published.INPUTS for sign in (1, -1)]
-    return Characterisation(col.name, col.eta, base, steps)
+    return Characterisation(col.name, col.eta, base, steps, col.L, col.V, label)
+
+
+# Open-loop base cases per column: (label, target product compositions or None for Table 3.1 L, V).
+# The lab source states its base L, V (worked example, §4.4). For the high-purity column the
+# source's dynamic base sits at about xD = 0.999 (Figs. 4.6–4.9, SPEC §13 item 29), which this
+# model reaches at slightly different L, V than the CAD values of Table 3.1; the gains of a
+# high-purity column depend strongly on that base purity, so both bases are reported.
+BASE_CASES: Dict[str, List[Tuple[str, Optional[Tuple[float, float]]]]] = {
+    "LabColumn": [("Table 3.1 L, V (the base of the worked example)", None)],
+    "HighPurityColumn": [("L, V that give the Table 3.1 compositions xD = 0.999, xB = 0.001", (0.999, 0.001)),
+                         ("Table 3.1 L, V", None)],
+}
+
+
+def base_case(col: ColumnData, target: Optional[Tuple[float, float]]) -> ColumnData:
+    if target is None:
+        return col
+    lv = reflux_and_boilup_for(col, *target)
+    return dataclasses.replace(col, L=lv["L"], V=lv["V"])
 
 
 # ---------------------------------------------------------------------------------- reporting
@@ -198,9 +218,10 @@ def report(ch: Characterisation) -> str:
     lam, ref = ch.rga(), published.RGA_LAMBDA11[ch.column]
     pct = int(round(100 * col.step_fraction))
     parts = [f"## {ch.column}: ±{pct} % steps, η = {ch.eta:.2f}, deterministic plant",
+             f"Base case: {ch.label}.", "",
              f"Base steady state: xD = {ch.base['xD']:.6f}, xB = {ch.base['xB']:.6f}, "
              f"D = {ch.base['D']:.5g}, B = {ch.base['B']:.5g} lbmol/h "
-             f"(F = {col.F:g}, z = {col.z:g}, L = {col.L:g}, V = {col.V:g}).",
+             f"(F = {col.F:g}, z = {col.z:g}, L = {ch.L:.6g}, V = {ch.V:.6g} lbmol/h).",
              "", f"### Steady-state gains (Table {'4.1' if ch.column == 'LabColumn' else '4.2'})", "", gains, "",
              "Average gains outside ±30 %: " + ("; ".join(outside) if outside else "none") + ".", "",
              f"### FOPDT fits, average of the + and − step (Table {'4.3' if ch.column == 'LabColumn' else '4.4'})",
@@ -267,17 +288,22 @@ def run_fidelity(out: Path, columns: Optional[Sequence[str]] = None, fmi_version
             "steady states the FMU solves for the base and the stepped input; FOPDT: least-squares fit of "
             "K·Δu·(1 − e^(−(t−θ)/τ)) to the step response from the base steady state.\n"]
     for name in columns or list(COLUMNS):
-        col = COLUMNS[name]
         path = fmu_path(name, fmi_version)
-        echo(f"characterising {name} ({path}) …")
-        ch = characterise(col, path)
-        results[name] = ch
-        section = report(ch)
+        for k, (label, target) in enumerate(BASE_CASES[name]):
+            col = base_case(COLUMNS[name], target)
+            echo(f"characterising {name} ({path}), base case: {label} …")
+            ch = characterise(col, path, label)
+            results[f"{name} | {label}"] = ch
+            section = report(ch)
+            echo(section)
+            text.append(section)
+            if plot and k == 0:
+                for f in plot_timelines(col, path, out):
+                    echo(f"  wrote {f}")
+        section = "\n### Sensitivity of the RGA (CasADi model, same equations, Table 3.1 L, V)\n\n" + \
+            sensitivity_table(name)
         echo(section)
         text.append(section)
-        if plot:
-            for f in plot_timelines(col, path, out):
-                echo(f"  wrote {f}")
     (out / "report.md").write_text("\n".join(text))
     (out / "results.json").write_text(json.dumps({k: asdict(v) for k, v in results.items()}, indent=1))
     echo(f"wrote {out / 'report.md'}")

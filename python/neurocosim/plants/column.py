@@ -75,7 +75,10 @@ HIGH_PURITY = ColumnData(
     name="HighPurityColumn",
     description="45-stage high-purity methanol-water column at 2 atma (Ramchandran 1994, Ch. IV)",
     medium=MethanolWater2atm(), N=45, NF=19, F=800.0, z=0.12, L=180.0, V=258.0, eta=0.85,
-    AT=3.0, hw=0.167, lw=1.0, MB=10.0, MD=4.0, dt_internal=1.0, step_fraction=0.01,
+    # Holdups recalibrated from SPEC §1.8 (AT 3.0 ft², MB 10, MD 4 lbmol) by one common factor 0.6,
+    # so that the FOPDT time constants at the xD = 0.999 / xB = 0.001 base match Table 4.4 in the
+    # geometric mean (docs/fidelity/report.md); weir height and length as in §1.8.
+    AT=1.8, hw=0.167, lw=1.0, MB=6.0, MD=2.4, dt_internal=1.0, step_fraction=0.01,
     x_guess=(0.0015, 0.9997))
 
 COLUMNS: Dict[str, ColumnData] = {c.name: c for c in (LAB, HIGH_PURITY)}

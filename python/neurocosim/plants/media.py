@@ -46,6 +46,17 @@ C13_RHOL = (58.322, -23.133, 13.125, -3.017)
 C16_HL = (3793.26, -3025.26, 12111.98, -19761.89, 15960.15, -5058.99)
 C17_HV = (21296.22, -2059.04, -786.02, 252.15)
 C18_HL120 = (1588.99, 839.7)
+C9_C10_BREAK, C10_C11_BREAK = 0.1, 0.98
+# The published pieces jump at the breaks (0.40042 → 0.40192, 0.99091 → 0.99053); a tray sitting on
+# a jump has no steady state for the Newton solve, so they are blended linearly over ±0.002
+# (the SPEC §3.2 option for implicit solvers).
+BLEND_HALF_WIDTH = 0.002
+
+
+def blend(x: Num, break_point: float, left: Num, right: Num) -> Num:
+    """`left` below break − 0.002, `right` above break + 0.002, linear in between."""
+    w = clip01((x - (break_point - BLEND_HALF_WIDTH)) / (2 * BLEND_HALF_WIDTH))
+    return (1 - w) * left + w * right
 
 
 @dataclass(frozen=True)
@@ -116,9 +127,10 @@ class MethanolWater2atm(Medium):
         super().__init__("MethanolWater2atm", 2.0, False)
 
     def y_star(self, x: Num, faithful_vle: Num = 0.0) -> Num:
-        piecewise = ca.if_else(x < 0.1, polyval(C9_YSTAR, x),
-                               ca.if_else(x < 0.98, polyval(C10_YSTAR, x), polyval(C11_YSTAR, x)))
-        return clip01(piecewise)
+        c9, c10, c11 = polyval(C9_YSTAR, x), polyval(C10_YSTAR, x), polyval(C11_YSTAR, x)
+        low = blend(x, C9_C10_BREAK, c9, c10)
+        return clip01(ca.if_else(x < 0.5 * (C9_C10_BREAK + C10_C11_BREAK), low,
+                                 blend(x, C10_C11_BREAK, c10, c11)))
 
     def T(self, x: Num) -> Num:
         return polyval(C12_T, x)

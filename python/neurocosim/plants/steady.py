@@ -47,3 +47,24 @@ def solve_steady_state(col: ColumnData, inputs: Optional[Mapping[str, float]] = 
 
 def products(col: ColumnData, xs: np.ndarray) -> Dict[str, float]:
     return {"xD": float(xs[col.N]), "xB": float(xs[0])}
+
+
+def reflux_and_boilup_for(col: ColumnData, xD: float, xB: float,
+                          inputs: Optional[Mapping[str, float]] = None) -> Dict[str, float]:
+    """Design mode of the dynamic model: the L, V (lbmol/h) whose steady state has the product
+    compositions xD, xB at the other inputs (default nominal). Solved in log-impurity form."""
+    from scipy.optimize import least_squares
+
+    other = {**col.inputs, **(inputs or {})}
+    state = {"guess": solve_steady_state(col, other)}
+
+    def residual(lv: np.ndarray) -> np.ndarray:
+        xs = solve_steady_state(col, {**other, "L": lv[0], "V": lv[1]}, guess=state["guess"])
+        state["guess"] = xs
+        return np.array([np.log((1 - xs[col.N]) / (1 - xD)), np.log(xs[0] / xB)])
+
+    sol = least_squares(residual, x0=[other["L"], other["V"]], x_scale=[other["L"], other["V"]],
+                        diff_step=1e-7, xtol=1e-14, ftol=1e-14)
+    if np.abs(sol.fun).max() > 1e-6:
+        raise RuntimeError(f"{col.name}: no L, V gives xD = {xD}, xB = {xB} (residual {sol.fun})")
+    return {"L": float(sol.x[0]), "V": float(sol.x[1])}
