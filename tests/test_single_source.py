@@ -78,6 +78,7 @@ def test_steady_state_agrees(name, case, fmus):
     ss = fmu_state(fmu, case)
     horizon = 30 * HOUR if name == "LabColumn" else 150 * HOUR
     mo = simulate_modelica(name, np.linspace(0.0, horizon, 11), dict(case))
+    print(f"{name} {case}: |ΔxD| = {abs(mo['xD'][-1] - ss['xD']):.2g}, |ΔxB| = {abs(mo['xB'][-1] - ss['xB']):.2g}")
     assert abs(mo["xD"][-1] - ss["xD"]) < 1e-6
     assert abs(mo["xB"][-1] - ss["xB"]) < 1e-6
     # and the Modelica run has really settled there

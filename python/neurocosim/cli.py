@@ -13,11 +13,12 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 @app.command()
 def build(only: Optional[List[str]] = typer.Option(None, "--only", help="FMU name(s) to build (default: all)"),
           fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
-          dist: Path = typer.Option(None, help="Output folder (default: fmus/dist)")) -> None:
+          dist: Path = typer.Option(None, help="Output folder (default: fmus/dist)"),
+          work: Path = typer.Option(None, help="Folder for generated sources and objects (default: build/)")) -> None:
     """Generate, compile and pack the FMUs into fmus/dist/fmi2/ and fmus/dist/fmi3/."""
-    from .build import DIST_DIR, build_all
+    from .build import BUILD_DIR, DIST_DIR, build_all
 
-    paths = build_all(only or None, fmi or (2, 3), dist or DIST_DIR, progress=typer.echo)
+    paths = build_all(only or None, fmi or (2, 3), dist or DIST_DIR, work or BUILD_DIR, progress=typer.echo)
     for p in paths:
         typer.echo(f"  {p}")
 
