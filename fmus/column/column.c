@@ -16,6 +16,7 @@
 #define SECONDS_PER_HOUR 3600.0
 #define M_MIN 1e-9
 #define FLAG_HYDRAULIC_LIMIT 1         /* modelFlags bit: limit was active after the last step */
+#define MAX_SUBSTEPS 100000000L        /* 1e8 internal steps per doStep: years of column time */
 
 /* scratch layout in inst->work */
 #define W_CASADI 0
@@ -36,11 +37,7 @@ static void gather_inputs(const ModelInstance *inst, double u[COL_NU]) {
 static void gather_parameters(const ModelInstance *inst, double p[COL_NP]) {
     p[0] = inst->v[VR_AT]; p[1] = inst->v[VR_hw]; p[2] = inst->v[VR_lw];
     p[3] = inst->v[VR_MB]; p[4] = inst->v[VR_MD];
-#if COL_HAS_FAITHFUL_VLE
     p[5] = inst->v[VR_faithfulVLE];
-#else
-    p[5] = 0.0;
-#endif
 }
 
 /* Evaluate one generated function: inputs xs, u, p (and optionally h), one output. */
@@ -89,9 +86,16 @@ Status model_check_value(ModelInstance *inst, unsigned vr, double *value) {
     return Error;
 }
 
-void model_update_outputs(ModelInstance *inst) {
+/* Outputs and locals in v[] from the current states and inputs. */
+static void compute_outputs(ModelInstance *inst) {
     double *out = inst->work + W_OUT;
     call(inst, col_outputs, inst->xs, 0.0, out);
+    if (!all_finite(out, COL_NOUT)) {   /* keep the last finite outputs; the step is refused too */
+        logMessage(inst, Error, "logStatusError",
+                   "t = %g s: non-finite outputs for F=%g z=%g L=%g V=%g eta=%g; outputs not updated",
+                   inst->time, inst->v[VR_F], inst->v[VR_z], inst->v[VR_L], inst->v[VR_V], inst->v[VR_eta]);
+        return;
+    }
     inst->v[VR_xD] = out[COL_OUT_xD];
     inst->v[VR_xB] = out[COL_OUT_xB];
     inst->v[VR_D] = out[COL_OUT_D];
@@ -196,21 +200,36 @@ static void note_hydraulic_limit(ModelInstance *inst) {
     inst->modelFlags = active ? (inst->modelFlags | FLAG_HYDRAULIC_LIMIT) : (inst->modelFlags & ~FLAG_HYDRAULIC_LIMIT);
 }
 
+/* x_start / M_start, or the steady state for the current inputs solved from them as first guess. */
+static Status initial_state(ModelInstance *inst) {
+    model_reset(inst);
+    return inst->v[VR_initSteady] > 0.5 ? solve_steady_state(inst) : OK;
+}
+
+void model_update_outputs(ModelInstance *inst) {
+    /* In initialization mode the outputs belong to the initial state of the current values. */
+    if (inst->state == InitializationMode) initial_state(inst);
+    compute_outputs(inst);
+}
+
 Status model_exit_initialization(ModelInstance *inst) {
-    model_reset(inst);                      /* start (or first guess) from x_start / M_start */
-    if (inst->v[VR_initSteady] > 0.5) {
-        Status s = solve_steady_state(inst);
-        if (s > Warning) return s;
-    }
-    model_update_outputs(inst);
+    Status s = initial_state(inst);
+    if (s > Warning) return s;
+    compute_outputs(inst);
     note_hydraulic_limit(inst);
     return OK;
 }
 
 Status model_do_step(ModelInstance *inst, double h) {
     double dt = inst->v[VR_dtInternal];
-    long n = (long)ceil(h / dt - 1e-9);
-    if (n < 1) n = 1;
+    double substeps = ceil(h / dt - 1e-9);
+    if (!(substeps <= MAX_SUBSTEPS)) {      /* also catches h/dt overflowing to inf */
+        logMessage(inst, Error, "logStatusError",
+                   "communication step h = %g s needs %g internal steps of at most %g s (limit %g); "
+                   "use shorter communication steps", h, substeps, dt, (double)MAX_SUBSTEPS);
+        return Error;
+    }
+    long n = substeps < 1.0 ? 1 : (long)substeps;
     double hs = h / (double)n / SECONDS_PER_HOUR;
     CasadiFn step = inst->v[VR_integrator] > 1.5 ? col_step_rk4 : col_step_euler;
     double *save = inst->work + W_SAVE, *next = inst->work + W_TRIAL;
@@ -227,7 +246,7 @@ Status model_do_step(ModelInstance *inst, double h) {
         }
         memcpy(inst->xs, next, sizeof(double) * NX);
     }
-    model_update_outputs(inst);
+    compute_outputs(inst);
     note_hydraulic_limit(inst);
     return OK;
 }

@@ -28,7 +28,7 @@ typedef struct {
 
 /* States in which the calls are allowed */
 #define S_ANY        ANY_INSTANCE_STATE
-#define S_GET        ANY_INSTANCE_STATE
+#define S_GET        (InitializationMode | StepComplete | StepFailed | Terminated)  /* not Instantiated */
 #define S_SET        (Instantiated | InitializationMode | StepComplete)
 #define S_TERMINATE  (StepComplete | StepFailed)
 #define S_STATUS     (StepComplete | StepFailed | Terminated)

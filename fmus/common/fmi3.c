@@ -28,7 +28,7 @@ typedef struct {
 } Fmi3Instance;
 
 #define S_ANY        ANY_INSTANCE_STATE
-#define S_GET        ANY_INSTANCE_STATE
+#define S_GET        (InitializationMode | StepComplete | StepFailed | Terminated)  /* not Instantiated */
 #define S_SET        (Instantiated | InitializationMode | StepComplete)
 #define S_TERMINATE  (StepComplete | StepFailed)
 

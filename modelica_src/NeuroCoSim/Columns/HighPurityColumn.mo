@@ -24,7 +24,8 @@ Geometry: hw = 2 in and lw = 1 ft as in SPEC &sect;1.8; the holdups of &sect;1.8
 MB = 10, MD = 4 lbmol) scaled by one common factor 0.6 (AT = 1.8 ft2, MB = 6, MD = 2.4 lbmol) so
 that the FOPDT time constants at the xD = 0.999 / xB = 0.001 base match Table 4.4 in the
 geometric mean (docs/fidelity/report.md). The steady state does not depend on the holdups. Nominal inputs F = 800, z = 0.12, L = 180, V = 258 lbmol/h, eta = 0.85
-(open-loop characterisation; the controller scenarios use 0.80). <code>faithfulVLE</code> has
-no effect: C.9&ndash;C.11 have no patch.</p>
+(open-loop characterisation; the controller scenarios use 0.80). Below x = 1e-4 the VLE
+uses the line through the origin that meets C.9 there (C.9 has y*(0) = 1.42e-4, so pure water
+would boil off methanol); <code>faithfulVLE = true</code> keeps C.9 unpatched.</p>
 </html>"));
 end HighPurityColumn;

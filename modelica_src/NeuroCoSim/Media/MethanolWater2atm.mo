@@ -4,18 +4,21 @@ package MethanolWater2atm
   extends PartialMethanolWater(pressure = 2);
 
   redeclare function extends yStar
-    "C.9 below 0.098, C.10 (last coefficient +3.256565) on [0.102, 0.978), C.11 from 0.982, linear blends on the +-0.002 bands around the breaks 0.1 and 0.98; clipped to [0, 1] (faithful has no effect)"
+    "C.9 below 0.098 (below x = 1e-4 the line through the origin that meets C.9 there, unless faithful), C.10 (last coefficient +3.256565) on [0.102, 0.978), C.11 from 0.982, linear blends on the +-0.002 bands around the breaks 0.1 and 0.98; clipped to [0, 1]"
   protected
     constant Real b1 = 0.1 "Break between C.9 and C.10";
     constant Real b2 = 0.98 "Break between C.10 and C.11";
     constant Real hb = 0.002 "Half width of the blend bands";
+    constant Real x0 = 1e-4 "End of the origin patch of C.9 (C.9 has y*(0) = 1.42e-4 > 0)";
     Real c9 "C.9";
     Real c10 "C.10";
     Real c11 "C.11";
     Real w1 "Blend weight of C.10 against C.9";
     Real w2 "Blend weight of C.11 against C.10";
   algorithm
-    c9 := 0.000142 + x*(6.596215 + x*(-36.315685 + x*103.809028));
+    c9 := noEvent(if x < x0 and not faithful
+      then x*(0.000142 + x0*(6.596215 + x0*(-36.315685 + x0*103.809028)))/x0
+      else 0.000142 + x*(6.596215 + x*(-36.315685 + x*103.809028)));
     c10 := 0.118525 + x*(3.658772 + x*(-9.584915 + x*(14.42337 + x*(-10.870606 + x*3.256565))));
     c11 := 0.758018 + x*(0.006244 + x*0.23573);
     w1 := noEvent(min(max((x - (b1 - hb))/(2*hb), 0), 1));
@@ -60,6 +63,8 @@ pieces jump at their breaks (0.40042 &rarr; 0.40192 at x = 0.1, 0.99091 &rarr; 0
 x = 0.98), and a tray sitting on a jump has no steady state; they are therefore blended linearly,
 <code>(1 - w) left + w right</code> with <code>w = (x - (b - 0.002))/0.004</code> clipped to
 [0, 1], on the &plusmn;0.002 bands around the breaks b (the SPEC &sect;3.2 option). The sign of the last C.10 coefficient is + (figure caption, Table C.4), and the
-molecular weight is C.8 (no separate 2-atm fit is given).</p>
+molecular weight is C.8 (no separate 2-atm fit is given). C.9 has y*(0) = 1.42e-4 &gt; 0: below
+x = 1e-4 (a fifth of the lowest bottoms composition of Table 3.1) it is replaced by the line
+through the origin that meets it there, unless <code>faithful</code>.</p>
 </html>"));
 end MethanolWater2atm;

@@ -13,6 +13,7 @@ from ..plants.column import (INPUT_NAMES, PARAMETER_NAMES, ColumnData, casadi_fu
 from .variables import FmuModel, Variable
 
 CASADI_PREFIX = "col_"
+FLOW_LIMIT = 100.0   # inputs F, L, V are clamped to 100 x their nominal value (a guard, not physics)
 
 
 def column_variables(col: ColumnData) -> List[Variable]:
@@ -21,11 +22,14 @@ def column_variables(col: ColumnData) -> List[Variable]:
     start = col.start_profile()
     vs: List[Variable] = [V("time", "independent", "continuous", unit="s", description="Simulation time")]
     vs += [
-        V("F", "input", "continuous", start=col.F, unit="lbmol/h", min=0.0, description="Feed rate (all liquid)"),
+        V("F", "input", "continuous", start=col.F, unit="lbmol/h", min=0.0, max=FLOW_LIMIT * col.F,
+          description=f"Feed rate (all liquid); clamped to [0, {FLOW_LIMIT:g} x nominal]"),
         V("z", "input", "continuous", start=col.z, unit="mol/mol", min=0.0, max=1.0,
-          description="Feed composition, mole fraction methanol"),
-        V("L", "input", "continuous", start=col.L, unit="lbmol/h", min=0.0, description="Reflux rate"),
-        V("V", "input", "continuous", start=col.V, unit="lbmol/h", min=0.0, description="Boilup rate (vapour from the reboiler)"),
+          description="Feed composition, mole fraction methanol; clamped to [0, 1]"),
+        V("L", "input", "continuous", start=col.L, unit="lbmol/h", min=0.0, max=FLOW_LIMIT * col.L,
+          description=f"Reflux rate; clamped to [0, {FLOW_LIMIT:g} x nominal]"),
+        V("V", "input", "continuous", start=col.V, unit="lbmol/h", min=0.0, max=FLOW_LIMIT * col.V,
+          description=f"Boilup rate (vapour from the reboiler); clamped to [0, {FLOW_LIMIT:g} x nominal]"),
         V("eta", "input", "continuous", start=col.eta, unit="1", min=0.01, max=1.0,
           description="Murphree vapour efficiency of every tray (reboiler ideal); clamped to [0.01, 1]"),
         V("xD", "output", "continuous", unit="mol/mol", description="Distillate composition x[N+1]"),
@@ -42,9 +46,8 @@ def column_variables(col: ColumnData) -> List[Variable]:
         V("MB", "parameter", "fixed", start=col.MB, unit="lbmol", min=1e-12, description="Reboiler holdup (constant)"),
         V("MD", "parameter", "fixed", start=col.MD, unit="lbmol", min=1e-12, description="Condenser/drum holdup (constant)"),
     ]
-    if col.medium.subcooled_feed:   # the lab VLE patch below x = 0.02 exists only at 1 atm
-        vs.append(V("faithfulVLE", "parameter", "fixed", type="Boolean", start=0.0,
-                    description="Use correlation C.1 unpatched below x = 0.02 (nonzero y* at x = 0)"))
+    vs.append(V("faithfulVLE", "parameter", "fixed", type="Boolean", start=0.0,
+                description="Use the published VLE fit unpatched near x = 0 (C.1 below 0.02, C.9 below 1e-4: y*(0) > 0)"))
     vs += [
         V("initSteady", "parameter", "fixed", type="Boolean", start=1.0,
           description="Start from the steady state of the inputs at initialization (else from x_start, M_start)"),
@@ -107,7 +110,6 @@ def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
         "COL_N": str(col.N), "COL_NF": str(col.NF), "COL_NU": str(len(INPUT_NAMES)),
         "COL_NP": str(len(PARAMETER_NAMES)), "COL_NOUT": str(sizes["n_out"]),
         "COL_CASADI_W": str(sizes["casadi_w"]),
-        "COL_HAS_FAITHFUL_VLE": "1" if col.medium.subcooled_feed else "0",
     }
     defines.update({f"COL_OUT_{name}": str(off) for name, off in offsets.items()})
     # work: casadi scratch + Jacobian + residual, update, trial state, saved state + outputs

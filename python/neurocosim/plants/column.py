@@ -12,7 +12,7 @@ from typing import Dict, List
 import casadi as ca
 import numpy as np
 
-from .media import Medium, MethanolWater1atm, MethanolWater2atm
+from .media import Medium, MethanolWater1atm, MethanolWater2atm, at_least, clip
 
 WEIR_CONSTANT = 3.33      # Francis formula, Q in ft³/s with lengths in ft
 M_MIN = 1e-9              # lbmol, floor of tray holdups (guards the division in dx/dt)
@@ -117,7 +117,7 @@ def column_equations(col: ColumnData, xs, u, p) -> Dict[str, ca.SX]:
     Lt = [None] * (N + 1)
     for i in range(1, N):
         rho, amw = m.rhoL(x[i]), m.AMW(x[i])
-        how = ca.fmax(0.0, M[i] * amw / (rho * AT) - hw)
+        how = at_least(M[i] * amw / (rho * AT) - hw, 0.0)
         Lt[i] = SECONDS_PER_HOUR * WEIR_CONSTANT * lw * how ** 1.5 * rho / amw
     Lt[N] = L
 
@@ -127,11 +127,11 @@ def column_equations(col: ColumnData, xs, u, p) -> Dict[str, ca.SX]:
     Vt = [V]
     for i in range(1, N):
         num = Lt[i + 1] * hin[i + 1] + Ff[i] * m.hF(z) + Vt[i - 1] * m.HV(y[i - 1]) - Lt[i] * m.hL(x[i])
-        Vt.append(ca.fmax(0.0, num / m.HV(y[i])))
+        Vt.append(at_least(num / m.HV(y[i]), 0.0))
 
     # 4. products by perfect level control, clipped at zero (hydraulic-limit guard)
-    B = ca.fmax(0.0, Lt[1] - V)
-    D = ca.fmax(0.0, Vt[N - 1] - L)
+    B = at_least(Lt[1] - V, 0.0)
+    D = at_least(Vt[N - 1] - L, 0.0)
     limit = ca.if_else(ca.logic_or(Lt[1] - V < 0, Vt[N - 1] - L < 0), 1.0, 0.0)
 
     # 5. derivatives
@@ -141,7 +141,7 @@ def column_equations(col: ColumnData, xs, u, p) -> Dict[str, ca.SX]:
     for i in range(1, N):
         dMi = Lt[i + 1] + Ff[i] + Vt[i - 1] - Lt[i] - Vt[i]
         dMx = Lt[i + 1] * x[i + 1] + Ff[i] * z + Vt[i - 1] * y[i - 1] - Lt[i] * x[i] - Vt[i] * y[i]
-        dx[i] = (dMx - x[i] * dMi) / ca.fmax(M[i], M_MIN)
+        dx[i] = (dMx - x[i] * dMi) / at_least(M[i], M_MIN)
         dM.append(dMi)
     dx[N] = (Vt[N - 1] * y[N - 1] - (L + D) * x[N]) / MD
 
@@ -167,7 +167,7 @@ def output_layout(col: ColumnData) -> List[tuple]:
 
 def _clip_states(col: ColumnData, xs):
     n1 = col.N + 1
-    return ca.vertcat(ca.fmin(ca.fmax(xs[:n1], 0.0), 1.0), ca.fmax(xs[n1:], M_MIN))
+    return ca.vertcat(clip(xs[:n1], 0.0, 1.0), at_least(xs[n1:], M_MIN))
 
 
 def casadi_functions(col: ColumnData) -> Dict[str, ca.Function]:

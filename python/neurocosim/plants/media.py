@@ -22,8 +22,18 @@ def polyval(coefficients: Sequence[float], c: Num) -> Num:
     return result
 
 
+def at_least(v: Num, lo: float) -> Num:
+    """max(v, lo) that lets NaN through (C's fmax would turn NaN into lo and hide a failure)."""
+    return ca.if_else(v < lo, lo, v)
+
+
+def clip(v: Num, lo: float, hi: float) -> Num:
+    """min(max(v, lo), hi), NaN passing through."""
+    return ca.if_else(v < lo, lo, ca.if_else(v > hi, hi, v))
+
+
 def clip01(v: Num) -> Num:
-    return ca.fmin(ca.fmax(v, 0.0), 1.0)
+    return clip(v, 0.0, 1.0)
 
 
 # --- 1 atm, lab column: VLE/enthalpy after Henley & Seader (1981), densities/AMW from HYSIM/NRTL
@@ -46,6 +56,11 @@ C13_RHOL = (58.322, -23.133, 13.125, -3.017)
 C16_HL = (3793.26, -3025.26, 12111.98, -19761.89, 15960.15, -5058.99)
 C17_HV = (21296.22, -2059.04, -786.02, 252.15)
 C18_HL120 = (1588.99, 839.7)
+# C.9 has y*(0) = 1.42e-4: a reboiler of pure water would boil off methanol and x_B = 0 would be
+# a sink with no steady state. Below 1e-4 (a fifth of the lowest x_B of Table 3.1) the line
+# through the origin that meets C.9 at 1e-4 replaces it, as the SPEC §3.1 patch does for C.1.
+C9_PATCH_END = 1e-4
+C9_PATCH_SLOPE = polyval(C9_YSTAR, C9_PATCH_END) / C9_PATCH_END
 C9_C10_BREAK, C10_C11_BREAK = 0.1, 0.98
 # The published pieces jump at the breaks (0.40042 → 0.40192, 0.99091 → 0.99053); a tray sitting on
 # a jump has no steady state for the Newton solve, so they are blended linearly over ±0.002
@@ -127,7 +142,9 @@ class MethanolWater2atm(Medium):
         super().__init__("MethanolWater2atm", 2.0, False)
 
     def y_star(self, x: Num, faithful_vle: Num = 0.0) -> Num:
-        c9, c10, c11 = polyval(C9_YSTAR, x), polyval(C10_YSTAR, x), polyval(C11_YSTAR, x)
+        c9 = ca.if_else(ca.logic_and(x < C9_PATCH_END, faithful_vle < 0.5),
+                        C9_PATCH_SLOPE * x, polyval(C9_YSTAR, x))
+        c10, c11 = polyval(C10_YSTAR, x), polyval(C11_YSTAR, x)
         low = blend(x, C9_C10_BREAK, c9, c10)
         return clip01(ca.if_else(x < 0.5 * (C9_C10_BREAK + C10_C11_BREAK), low,
                                  blend(x, C10_C11_BREAK, c10, c11)))
