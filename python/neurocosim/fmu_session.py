@@ -33,7 +33,7 @@ class FmuSession:
                                  modelIdentifier=ident, instanceName=instance_name)
             self.fmu.instantiate()
         else:
-            self.fmu = FMU3Slave(instantiationToken=self.md.guid, unzipDirectory=self.unzip_dir,
+            self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                                  modelIdentifier=ident, instanceName=instance_name)
             self.fmu.instantiate()
         self.time = 0.0
