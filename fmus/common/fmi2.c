@@ -256,55 +256,25 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 /* ---- get / set ------------------------------------------------------------------------------ */
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[])
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_GET);
     if (!arrays_ok(inst, __func__, vr, nvr, value)) return fmi2Error;
-    instance_prepare_get(inst);
-    for (i = 0; i < nvr; i++) {
-        double d;
-        Status si = instance_get_value(inst, __func__, vr[i], T_REAL, &d);
-        if (si <= Warning) value[i] = d;
-        s = instance_worst(s, si);
-    }
-    return (fmi2Status)s;
+    return (fmi2Status)instance_get_values(inst, __func__, vr, nvr, T_REAL, REP_DOUBLE, value);
 }
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Integer value[])
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_GET);
     if (!arrays_ok(inst, __func__, vr, nvr, value)) return fmi2Error;
-    instance_prepare_get(inst);
-    for (i = 0; i < nvr; i++) {
-        double d;
-        Status si = instance_get_value(inst, __func__, vr[i], T_INTEGER, &d);
-        if (si <= Warning) value[i] = (fmi2Integer)instance_to_int32(d);
-        s = instance_worst(s, si);
-    }
-    return (fmi2Status)s;
+    return (fmi2Status)instance_get_values(inst, __func__, vr, nvr, T_INTEGER, REP_INT32, value);
 }
 
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Boolean value[])
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_GET);
     if (!arrays_ok(inst, __func__, vr, nvr, value)) return fmi2Error;
-    instance_prepare_get(inst);
-    for (i = 0; i < nvr; i++) {
-        double d;
-        Status si = instance_get_value(inst, __func__, vr[i], T_BOOLEAN, &d);
-        if (si <= Warning) value[i] = d != 0.0 ? fmi2True : fmi2False;
-        s = instance_worst(s, si);
-    }
-    return (fmi2Status)s;
+    return (fmi2Status)instance_get_values(inst, __func__, vr, nvr, T_BOOLEAN, REP_INT_BOOLEAN, value);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -317,42 +287,25 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return fmi2Error;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[])
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_SET);
     if (!arrays_ok(inst, __func__, vr, nvr, value)) return fmi2Error;
-    for (i = 0; i < nvr; i++)
-        s = instance_worst(s, instance_set_value(inst, __func__, vr[i], T_REAL, value[i]));
-    return (fmi2Status)s;
+    return (fmi2Status)instance_set_values(inst, __func__, vr, nvr, T_REAL, REP_DOUBLE, value);
 }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[])
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_SET);
     if (!arrays_ok(inst, __func__, vr, nvr, value)) return fmi2Error;
-    for (i = 0; i < nvr; i++)
-        s = instance_worst(s, instance_set_value(inst, __func__, vr[i], T_INTEGER,
-                                                 (double)value[i]));
-    return (fmi2Status)s;
+    return (fmi2Status)instance_set_values(inst, __func__, vr, nvr, T_INTEGER, REP_INT32, value);
 }
 
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Boolean value[])
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_SET);
     if (!arrays_ok(inst, __func__, vr, nvr, value)) return fmi2Error;
-    for (i = 0; i < nvr; i++)   /* any non-zero fmi2Boolean counts as true */
-        s = instance_worst(s, instance_set_value(inst, __func__, vr[i], T_BOOLEAN,
-                                                 value[i] != fmi2False ? 1.0 : 0.0));
-    return (fmi2Status)s;
+    return (fmi2Status)instance_set_values(inst, __func__, vr, nvr, T_BOOLEAN, REP_INT_BOOLEAN, value);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,

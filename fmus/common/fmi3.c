@@ -289,97 +289,61 @@ fmi3Status fmi3Reset(fmi3Instance instance)
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues)
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_GET);
     if (!arrays_ok(inst, __func__, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
-    instance_prepare_get(inst);
-    for (i = 0; i < nValueReferences; i++) {
-        double d;
-        Status si = instance_get_value(inst, __func__, valueReferences[i], T_REAL, &d);
-        if (si <= Warning) values[i] = d;
-        s = instance_worst(s, si);
-    }
-    return (fmi3Status)s;
+    return (fmi3Status)instance_get_values(inst, __func__, valueReferences, nValueReferences,
+                                                       T_REAL, REP_DOUBLE, values);
 }
 
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                         size_t nValueReferences, fmi3Int32 values[], size_t nValues)
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_GET);
     if (!arrays_ok(inst, __func__, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
-    instance_prepare_get(inst);
-    for (i = 0; i < nValueReferences; i++) {
-        double d;
-        Status si = instance_get_value(inst, __func__, valueReferences[i], T_INTEGER, &d);
-        if (si <= Warning) values[i] = instance_to_int32(d);
-        s = instance_worst(s, si);
-    }
-    return (fmi3Status)s;
+    return (fmi3Status)instance_get_values(inst, __func__, valueReferences, nValueReferences,
+                                                       T_INTEGER, REP_INT32, values);
 }
 
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Boolean values[], size_t nValues)
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_GET);
     if (!arrays_ok(inst, __func__, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
-    instance_prepare_get(inst);
-    for (i = 0; i < nValueReferences; i++) {
-        double d;
-        Status si = instance_get_value(inst, __func__, valueReferences[i], T_BOOLEAN, &d);
-        if (si <= Warning) values[i] = d != 0.0 ? fmi3True : fmi3False;
-        s = instance_worst(s, si);
-    }
-    return (fmi3Status)s;
+    return (fmi3Status)instance_get_values(inst, __func__, valueReferences, nValueReferences,
+                                                       T_BOOLEAN, REP_C_BOOL, values);
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Float64 values[], size_t nValues)
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_SET);
     if (!arrays_ok(inst, __func__, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
-    for (i = 0; i < nValueReferences; i++)
-        s = instance_worst(s, instance_set_value(inst, __func__, valueReferences[i], T_REAL,
-                                                 values[i]));
-    return (fmi3Status)s;
+    return (fmi3Status)instance_set_values(inst, __func__, valueReferences, nValueReferences,
+                                                       T_REAL, REP_DOUBLE, values);
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                         size_t nValueReferences, const fmi3Int32 values[], size_t nValues)
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_SET);
     if (!arrays_ok(inst, __func__, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
-    for (i = 0; i < nValueReferences; i++)
-        s = instance_worst(s, instance_set_value(inst, __func__, valueReferences[i], T_INTEGER,
-                                                 (double)values[i]));
-    return (fmi3Status)s;
+    return (fmi3Status)instance_set_values(inst, __func__, valueReferences, nValueReferences,
+                                                       T_INTEGER, REP_INT32, values);
 }
 
 fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Boolean values[], size_t nValues)
 {
-    Status s = OK;
-    size_t i;
     BEGIN(S_SET);
     if (!arrays_ok(inst, __func__, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
-    for (i = 0; i < nValueReferences; i++)
-        s = instance_worst(s, instance_set_value(inst, __func__, valueReferences[i], T_BOOLEAN,
-                                                 values[i] ? 1.0 : 0.0));
-    return (fmi3Status)s;
+    return (fmi3Status)instance_set_values(inst, __func__, valueReferences, nValueReferences,
+                                                       T_BOOLEAN, REP_C_BOOL, values);
 }
 
 /* ---- get / set of types the model does not have --------------------------------------------- */

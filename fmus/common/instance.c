@@ -282,6 +282,45 @@ Status instance_set_value(ModelInstance *inst, const char *function, unsigned vr
     return s;
 }
 
+Status instance_get_values(ModelInstance *inst, const char *function, const unsigned int vr[],
+                           size_t n, VarType type, ValueRep rep, void *values)
+{
+    Status s = OK;
+    size_t i;
+    instance_prepare_get(inst);
+    for (i = 0; i < n; i++) {
+        double d;
+        Status si = instance_get_value(inst, function, vr[i], type, &d);
+        s = instance_worst(s, si);
+        if (si > Warning) continue;
+        switch (rep) {
+        case REP_DOUBLE:      ((double *)values)[i] = d; break;
+        case REP_INT32:       ((int32_t *)values)[i] = instance_to_int32(d); break;
+        case REP_INT_BOOLEAN: ((int *)values)[i] = d != 0.0; break;
+        case REP_C_BOOL:      ((bool *)values)[i] = d != 0.0; break;
+        }
+    }
+    return s;
+}
+
+Status instance_set_values(ModelInstance *inst, const char *function, const unsigned int vr[],
+                           size_t n, VarType type, ValueRep rep, const void *values)
+{
+    Status s = OK;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        double d = 0.0;
+        switch (rep) {
+        case REP_DOUBLE:      d = ((const double *)values)[i]; break;
+        case REP_INT32:       d = (double)((const int32_t *)values)[i]; break;
+        case REP_INT_BOOLEAN: d = ((const int *)values)[i] != 0 ? 1.0 : 0.0; break;
+        case REP_C_BOOL:      d = ((const bool *)values)[i] ? 1.0 : 0.0; break;
+        }
+        s = instance_worst(s, instance_set_value(inst, function, vr[i], type, d));
+    }
+    return s;
+}
+
 int32_t instance_to_int32(double value)
 {
     if (value != value) return 0;

@@ -53,6 +53,22 @@ Status instance_get_value(ModelInstance *inst, const char *function, unsigned vr
 Status instance_set_value(ModelInstance *inst, const char *function, unsigned vr, VarType type,
                           double value);
 
+/* How the values of an FMI get/set array are stored in C. */
+typedef enum {
+    REP_DOUBLE,        /* fmi2Real, fmi3Float64 */
+    REP_INT32,         /* fmi2Integer, fmi3Int32 */
+    REP_INT_BOOLEAN,   /* fmi2Boolean (int; any non-zero is true) */
+    REP_C_BOOL         /* fmi3Boolean (bool) */
+} ValueRep;
+
+/* instance_get_value / instance_set_value over arrays of n value references, converting from
+ * and to the C representation; returns the worst status. Values of refused references are left
+ * untouched (get) or not stored (set). The caller has checked the arrays and the state. */
+Status instance_get_values(ModelInstance *inst, const char *function, const unsigned int vr[],
+                           size_t n, VarType type, ValueRep rep, void *values);
+Status instance_set_values(ModelInstance *inst, const char *function, const unsigned int vr[],
+                           size_t n, VarType type, ValueRep rep, const void *values);
+
 /* double -> integer without undefined behaviour (NaN -> 0, saturates at the int32 range). */
 int32_t instance_to_int32(double value);
 
