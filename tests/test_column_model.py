@@ -150,3 +150,28 @@ def test_clipping_does_not_hide_nan():
         for step in ("step_euler", "step_rk4"):
             out = np.array(fs[step](xs, list(col.inputs.values()), list(col.parameters.values()), 1e-4)).ravel()
             assert np.isnan(out).any()
+
+
+# Table 3.1 normal operating ranges (the NN training ranges): the FMU must start anywhere in them
+OPERATING_RANGE = {
+    "LabColumn": {"F": (0.164, 0.588), "z": (0.2, 0.4), "L": (0.0321, 2.243), "V": (0.0832, 2.166)},
+    "HighPurityColumn": {"F": (600.0, 1000.0), "z": (0.1, 0.14), "L": (132.82, 263.64), "V": (180.06, 375.09)},
+}
+
+
+@pytest.mark.parametrize("name", list(COLUMNS))
+def test_steady_initialization_over_the_operating_range(name, built_fmus):
+    """Every corner of the Table 3.1 operating box, at two efficiencies, initializes at a steady
+    state with finite outputs."""
+    import itertools
+
+    from conftest import DIST, fmu_path
+
+    assert not built_fmus, built_fmus
+    box = OPERATING_RANGE[name]
+    for values in itertools.product(*box.values(), (0.6, 1.0)):
+        inputs = dict(zip(list(box) + ["eta"], values))
+        with FmuSession(fmu_path(name, 2, DIST)) as s:
+            s.initialize(inputs)
+            out = s.get("xD", "xB", "D", "B")
+        assert all(math.isfinite(v) for v in out), inputs
