@@ -16,8 +16,8 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 python3 -m pip install -q --disable-pip-version-check -e ".[test]"
-neurocosim build
+python3 -m neurocosim build
 
 if [ "${1:-}" != "--no-run" ]; then
-    neurocosim fidelity --out results/fidelity
+    python3 -m neurocosim fidelity --out results/fidelity
 fi
