@@ -140,6 +140,23 @@ def test_outputs_in_initialization_mode_are_the_initial_steady_state(name, built
     assert after == pytest.approx(during, abs=1e-12)
 
 
+@pytest.mark.parametrize("version", [2, 3])
+def test_outputs_in_initialization_mode_without_any_set(version, built_fmus):
+    """Nothing set before or in initialization mode: the outputs read there are still computed
+    (the steady state at the start values), not the variables' initial zeros."""
+    from conftest import DIST, fmu_path
+
+    assert not built_fmus, built_fmus
+    with FmuSession(fmu_path("LabColumn", version, DIST)) as s:
+        if version == 2:
+            s.fmu.setupExperiment(startTime=0.0)
+            s.fmu.enterInitializationMode()
+        else:
+            s.fmu.enterInitializationMode(startTime=0.0)
+        during = s.get("xD", "xB", "D", "B")
+    assert during == pytest.approx([0.887927, 0.042349, 0.10665, 0.24335], abs=1e-5)
+
+
 def test_clipping_does_not_hide_nan():
     """A NaN state must come out of a step as NaN (the FMU refuses such a step); fmin/fmax-style
     clipping would turn it into 0 and report a valid-looking state."""

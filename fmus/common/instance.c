@@ -76,7 +76,7 @@ void instance_reset(ModelInstance *inst)
     memset(inst->xs, 0, sizeof(inst->xs));
     memset(inst->work, 0, sizeof(inst->work));
     inst->modelFlags = 0;
-    inst->outputsDirty = false;
+    inst->outputsDirty = true;          /* outputs are computed at the first get from initialization mode on */
     inst->state = Instantiated;
     set_time(inst, 0.0);
     model_reset(inst);

@@ -38,6 +38,7 @@ class FmuSession:
             self.fmu.instantiate()
         self.time = 0.0
         self._closed = False
+        self._initialized = False     # terminate is legal only once initialized
 
     # -- values by name ----------------------------------------------------------------------
     def set(self, values: Mapping[str, float] | None = None, **kw: float) -> None:
@@ -78,6 +79,7 @@ class FmuSession:
             self.set(start_values or {})
             self.fmu.enterInitializationMode(startTime=start_time)
         self.fmu.exitInitializationMode()
+        self._initialized = True
         self.time = start_time
 
     def step(self, h: float) -> None:
@@ -89,7 +91,8 @@ class FmuSession:
             return
         self._closed = True
         try:
-            self.fmu.terminate()
+            if self._initialized:
+                self.fmu.terminate()
         finally:
             self.fmu.freeInstance()
             if self._own_dir:
