@@ -1,0 +1,209 @@
+"""The co-simulation master: instantiate, initialise with the connections resolved along the
+signal graph, step (Gauss–Seidel by default, Jacobi as an option; multi-rate), record."""
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .component import Component, ComponentError, Port
+from .graph import Ordering, gauss_seidel_order
+from .recorder import Recorder
+from .system import ConnectionSpec, SystemSpec
+
+
+class SimulationError(RuntimeError):
+    """The run stopped early; `result` holds everything recorded until then, `report` the why."""
+
+    def __init__(self, message: str, result: np.ndarray, report: dict) -> None:
+        super().__init__(message)
+        self.result, self.report = result, report
+
+
+@dataclass
+class Link:
+    """Inputs of one destination fed by one source component: read src port, map, write."""
+
+    src: Component
+    src_port: Port
+    kind: str
+    dst_index: List[int]           # position of each value in the destination port
+    factor: np.ndarray
+    offset: np.ndarray
+
+
+@dataclass
+class Inbox:
+    dst_port: Port
+    kind: str
+    links: List[Link] = field(default_factory=list)
+
+
+def _check_connection(comps: Mapping[str, Component], con: ConnectionSpec) -> str:
+    for comp_name in (con.src_component, con.dst_component):
+        if comp_name not in comps:
+            raise ValueError(f"connection {con.label}: no component {comp_name!r}")
+    src, dst = comps[con.src_component], comps[con.dst_component]
+    sv, dv = src.variable(con.src_variable), dst.variable(con.dst_variable)
+    if sv.causality not in ("output", "calculatedParameter", "local"):
+        raise ValueError(f"connection {con.label}: {con.src_variable!r} is a {sv.causality}, not an output")
+    if dv.causality != "input":
+        raise ValueError(f"connection {con.label}: {con.dst_variable!r} is a {dv.causality}, not an input")
+    kind = src.kind_of(con.src_variable)
+    if dst.kind_of(con.dst_variable) != kind:
+        raise ValueError(f"connection {con.label}: type {sv.type} -> {dv.type}")
+    if kind != "real" and (con.factor != 1.0 or con.offset != 0.0):
+        raise ValueError(f"connection {con.label}: a linear transformation needs Real variables")
+    return kind
+
+
+def _inboxes(comps: Mapping[str, Component], connections: Sequence[ConnectionSpec]) -> Dict[str, List[Inbox]]:
+    grouped: Dict[Tuple[str, str], List[ConnectionSpec]] = {}
+    targets = set()
+    for con in connections:
+        kind = _check_connection(comps, con)
+        key = (con.dst_component, con.dst_variable)
+        if key in targets:
+            raise ValueError(f"input {con.dst_component}.{con.dst_variable} is connected twice")
+        targets.add(key)
+        grouped.setdefault((con.dst_component, kind), []).append(con)
+    boxes: Dict[str, List[Inbox]] = {}
+    for (dst_name, kind), cons in grouped.items():
+        dst = comps[dst_name]
+        box = Inbox(dst.port([c.dst_variable for c in cons], kind), kind)
+        by_src: Dict[str, List[Tuple[int, ConnectionSpec]]] = {}
+        for k, c in enumerate(cons):
+            by_src.setdefault(c.src_component, []).append((k, c))
+        for src_name, items in by_src.items():
+            src = comps[src_name]
+            box.links.append(Link(src, src.port([c.src_variable for _, c in items], kind), kind,
+                                  [k for k, _ in items], np.array([c.factor for _, c in items]),
+                                  np.array([c.offset for _, c in items])))
+        boxes.setdefault(dst_name, []).append(box)
+    return boxes
+
+
+def _transfer(box: Inbox, read_sources: bool = True) -> None:
+    for link in box.links:
+        if read_sources:
+            link.src.read(link.src_port, link.kind)
+        for j, k in enumerate(link.dst_index):
+            v = link.src_port.values[j]
+            box.dst_port.values[k] = v * link.factor[j] + link.offset[j] if link.kind == "real" else v
+
+
+def _feed(comp: Component, boxes: List[Inbox], read_sources: bool = True) -> None:
+    for box in boxes:
+        _transfer(box, read_sources)
+        comp.write(box.dst_port, box.kind)
+
+
+def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_size: float = 60.0,
+                    output: Optional[Sequence[str]] = None,
+                    start_values: Optional[Mapping[str, Mapping[str, object]]] = None,
+                    algorithm: str = "gauss-seidel", out_dir: Optional[Path] = None,
+                    progress: Optional[Callable[[float], None]] = None) -> np.ndarray:
+    """Run `system` from its start time to `stop_time` (s) with communication step `step_size`
+    (s); record `output` ("component.variable"; default: every output of every component) at
+    every communication point. Returns a numpy structured array (field "time" and one per
+    output). A failing component raises SimulationError carrying the partial result."""
+    if algorithm not in ("gauss-seidel", "jacobi"):
+        raise ValueError(f"algorithm must be 'gauss-seidel' or 'jacobi', not {algorithm!r}")
+    stop = stop_time if stop_time is not None else system.stop_time
+    if stop is None or not stop > system.start_time:
+        raise ValueError("stop_time must be given and later than the start time")
+    if not step_size > 0:
+        raise ValueError("step_size must be positive")
+    n_steps = int(round((stop - system.start_time) / step_size))
+    comps: Dict[str, Component] = {}
+    report: dict = {"system": system.name, "algorithm": algorithm, "step_size": step_size,
+                    "start_time": system.start_time, "stop_time": stop, "status": "running"}
+    recorder: Optional[Recorder] = None
+    t = system.start_time
+    try:
+        for spec in system.components:
+            if spec.name in comps:
+                raise ValueError(f"duplicate component name {spec.name!r}")
+            comps[spec.name] = Component(spec.name, spec.fmu)
+        ordering: Ordering = gauss_seidel_order([c.name for c in system.components], system.connections)
+        report["order"] = ordering.order
+        report["loops"] = ordering.loops
+        report["delayed_connections"] = [c.label for c in ordering.delayed]
+        every = {}
+        for spec in system.components:
+            h = spec.step_size or step_size
+            m = int(round(h / step_size))
+            if m < 1 or abs(m * step_size - h) > 1e-9 * h:
+                raise ValueError(f"component {spec.name!r}: step {h} s is not a multiple of the master step {step_size} s")
+            every[spec.name] = m
+        boxes = _inboxes(comps, system.connections)
+        names = list(output) if output else [f"{c.name}.{v.name}" for c in comps.values()
+                                             for v in c.md.modelVariables if v.causality == "output"]
+        probes = []          # (component, kind, port) groups for recording, in output order
+        for full in names:
+            comp_name, _, var = full.partition(".")
+            if comp_name not in comps:
+                raise ValueError(f"output {full!r}: no component {comp_name!r}")
+            comp = comps[comp_name]
+            probes.append((comp, comp.kind_of(var), comp.port([var], comp.kind_of(var))))
+        recorder = Recorder(names, out_dir)
+
+        def sample(now: float) -> None:
+            values = []
+            for comp, kind, port in probes:
+                comp.read(port, kind)
+                values.append(float(port.values[0]))
+            recorder.record(now, values)
+
+        # -- instantiate, start values, initialization with connections resolved upstream first
+        for comp in comps.values():
+            comp.instantiate()
+        for spec in system.components:
+            values = {**spec.start_values, **((start_values or {}).get(spec.name, {}))}
+            if values:
+                comps[spec.name].set_values(values)
+        for name in ordering.order:
+            comps[name].enter_initialization(system.start_time, stop)
+        for name in ordering.order:
+            _feed(comps[name], boxes.get(name, []))
+        for name in ordering.order:
+            comps[name].exit_initialization()
+        sample(t)
+
+        # -- communication steps
+        started = wallclock.perf_counter()
+        for k in range(n_steps):
+            due = [name for name in ordering.order if k % every[name] == 0]
+            if algorithm == "jacobi":
+                for name in due:          # all inputs from the values at t, then all steps
+                    for box in boxes.get(name, []):
+                        _transfer(box)
+                for name in due:
+                    comp = comps[name]
+                    for box in boxes.get(name, []):
+                        comp.write(box.dst_port, box.kind)
+                    comp.do_step(every[name] * step_size)
+            else:
+                for name in due:
+                    _feed(comps[name], boxes.get(name, []))
+                    comps[name].do_step(every[name] * step_size)
+            t = system.start_time + (k + 1) * step_size
+            sample(t)
+            if progress:
+                progress(t)
+        report["status"] = "ok"
+        report["wall_time_s"] = wallclock.perf_counter() - started
+        return recorder.close(report)
+    except ComponentError as exc:
+        report.update(status="failed", failed_component=exc.component, function=exc.function,
+                      fmi_status=exc.status, time=exc.time, messages=[str(r) for r in exc.log[-20:]])
+        partial = recorder.close(report) if recorder else np.zeros(0)
+        raise SimulationError(str(exc), partial, report) from exc
+    finally:
+        if recorder and recorder._csv_file:
+            recorder.close(report)
+        for comp in comps.values():
+            comp.close()

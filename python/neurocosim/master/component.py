@@ -1,0 +1,228 @@
+"""One FMU instance under the master: fmpy's low-level FMI 2/3 slave with the importer's
+callbacks, per-instance log capture, preallocated value arrays for the connections, and every
+call's status turned into a `ComponentError` that names component, function, status and time."""
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
+
+from fmpy import extract, fmi2, fmi3, read_model_description
+from fmpy.fmi1 import FMICallException
+
+STATUS = ["OK", "Warning", "Discard", "Error", "Fatal"]
+REAL_TYPES = ("Real", "Float64")
+INT_TYPES = ("Integer", "Int32")
+
+_libc = ctypes.CDLL(None)
+_calloc = _libc.calloc
+_calloc.restype = ctypes.c_void_p
+_calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_free = _libc.free
+_free.argtypes = [ctypes.c_void_p]
+
+
+@dataclass
+class LogRecord:
+    status: int
+    category: str
+    message: str
+
+    def __str__(self) -> str:
+        label = STATUS[self.status] if 0 <= self.status < len(STATUS) else str(self.status)
+        return f"[{label}|{self.category}] {self.message}"
+
+
+class ComponentError(RuntimeError):
+    """An FMI call of a component returned Error/Fatal (or Discard where that ends the run)."""
+
+    def __init__(self, component: str, function: str, status: int, time: float, log: Sequence[LogRecord]):
+        self.component, self.function, self.status, self.time = component, function, status, time
+        self.log = list(log)
+        label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+        tail = "\n".join(f"    {r}" for r in self.log[-5:])
+        super().__init__(f"component {component!r}: {function} returned {label} at t = {time:g} s"
+                         + (f"\n  last messages:\n{tail}" if tail else ""))
+
+
+@dataclass
+class Port:
+    """A group of variables of one type read or written together with one FMI call."""
+
+    names: List[str]
+    vrs: object                     # ctypes array of value references
+    values: object                  # ctypes array of values
+
+
+class Component:
+    def __init__(self, name: str, fmu_path: Path | str, unzip_root: Optional[Path] = None) -> None:
+        self.name = name
+        self.path = Path(fmu_path)
+        if not self.path.exists():
+            raise FileNotFoundError(f"component {name!r}: FMU {self.path} not found")
+        self.md = read_model_description(str(self.path))
+        if self.md.coSimulation is None:
+            raise ValueError(f"component {name!r}: {self.path.name} has no co-simulation interface")
+        self.version = int(self.md.fmiVersion[0])
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self._own_dir = unzip_root is None
+        self.unzip_dir = extract(str(self.path), tempfile.mkdtemp(prefix=f"ncs_{name}_", dir=unzip_root))
+        kwargs = dict(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                      modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.slave = fmi2.FMU2Slave(**kwargs) if self.version == 2 else fmi3.FMU3Slave(**kwargs)
+        self.log: List[LogRecord] = []
+        self.time = 0.0
+        self._keep: list = []
+        self._instantiated = False
+        self._terminated = False
+
+    # ---- logging (the FMU reports through these; FMI 2 messages are printf formats)
+    def _log2(self, env, instance_name, status, category, message):
+        text = message.decode("utf-8", "replace").replace("%%", "%") if message else ""
+        self.log.append(LogRecord(int(status), category.decode() if category else "", text))
+
+    def _log3(self, env, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.log.append(LogRecord(int(status), category.decode() if category else "", text))
+
+    def _call(self, function: str, fn, *args) -> int:
+        try:
+            status = fn(*args)
+        except FMICallException as exc:
+            status = int(exc.status)
+        status = 0 if status is None else int(status)
+        if status > 1:
+            raise ComponentError(self.name, function, status, self.time, self.log)
+        return status
+
+    # ---- life cycle
+    def instantiate(self, logging_on: bool = False) -> None:
+        if self.version == 2:
+            cb = fmi2.fmi2CallbackFunctions()
+            cb.logger = fmi2.fmi2CallbackLoggerTYPE(self._log2)
+            cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(_calloc)
+            cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(_free)
+            cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
+            cb.componentEnvironment = None
+            self._keep.append(cb)
+            self._guard("fmi2Instantiate", lambda: self.slave.instantiate(callbacks=cb, loggingOn=logging_on))
+        else:
+            self._guard("fmi3InstantiateCoSimulation",
+                        lambda: self.slave.instantiate(loggingOn=logging_on, logMessage=self._log3))
+        self._instantiated = True
+
+    def _guard(self, function: str, action) -> None:
+        try:
+            action()
+        except Exception as exc:  # fmpy raises plain Exception when instantiate returns NULL
+            raise ComponentError(self.name, function, 3, self.time, self.log) from exc
+
+    def enter_initialization(self, start_time: float, stop_time: Optional[float]) -> None:
+        self.time = start_time
+        s = self.slave
+        if self.version == 2:
+            self._call("fmi2SetupExperiment", s.fmi2SetupExperiment, s.component, fmi2.fmi2False, 0.0,
+                       start_time, fmi2.fmi2True if stop_time is not None else fmi2.fmi2False,
+                       stop_time or 0.0)
+            self._call("fmi2EnterInitializationMode", s.fmi2EnterInitializationMode, s.component)
+        else:
+            self._call("fmi3EnterInitializationMode", s.fmi3EnterInitializationMode, s.component,
+                       fmi3.fmi3False, 0.0, start_time,
+                       fmi3.fmi3True if stop_time is not None else fmi3.fmi3False, stop_time or 0.0)
+
+    def exit_initialization(self) -> None:
+        s = self.slave
+        f = s.fmi2ExitInitializationMode if self.version == 2 else s.fmi3ExitInitializationMode
+        self._call(f"fmi{self.version}ExitInitializationMode", f, self.slave.component)
+
+    def do_step(self, h: float) -> None:
+        s = self.slave
+        if self.version == 2:
+            self._call("fmi2DoStep", s.fmi2DoStep, s.component, self.time, h, fmi2.fmi2True)
+        else:
+            event = fmi3.fmi3Boolean()
+            terminate = fmi3.fmi3Boolean()
+            early = fmi3.fmi3Boolean()
+            last = fmi3.fmi3Float64()
+            self._call("fmi3DoStep", s.fmi3DoStep, s.component, self.time, h, fmi3.fmi3True,
+                       ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last))
+        self.time += h
+
+    def close(self) -> None:
+        """Terminate (if it got that far) and free; never raises."""
+        try:
+            if self._instantiated and not self._terminated:
+                self._terminated = True
+                f = self.slave.fmi2Terminate if self.version == 2 else self.slave.fmi3Terminate
+                try:
+                    f(self.slave.component)
+                except FMICallException:
+                    pass
+            if self._instantiated:
+                self.slave.freeInstance()
+                self._instantiated = False
+        finally:
+            if self._own_dir:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    # ---- values
+    def variable(self, name: str):
+        var = self.variables.get(name)
+        if var is None:
+            raise KeyError(f"component {self.name!r} ({self.path.name}) has no variable {name!r}")
+        return var
+
+    def port(self, names: Sequence[str], kind: str) -> Port:
+        """A preallocated group of variables of one kind: 'real', 'int' or 'bool'."""
+        vrs = [self.variable(n).valueReference for n in names]
+        vr_t = fmi2.fmi2ValueReference if self.version == 2 else fmi3.fmi3ValueReference
+        value_t = {"real": ctypes.c_double, "int": ctypes.c_int32,
+                   "bool": ctypes.c_int if self.version == 2 else ctypes.c_bool}[kind]
+        return Port(list(names), (vr_t * len(vrs))(*vrs), (value_t * len(vrs))())
+
+    def _accessor(self, kind: str, get: bool):
+        s = self.slave
+        if self.version == 2:
+            names = {"real": "Real", "int": "Integer", "bool": "Boolean"}
+            return f"fmi2{'Get' if get else 'Set'}{names[kind]}", getattr(s, f"fmi2{'Get' if get else 'Set'}{names[kind]}")
+        names = {"real": "Float64", "int": "Int32", "bool": "Boolean"}
+        return f"fmi3{'Get' if get else 'Set'}{names[kind]}", getattr(s, f"fmi3{'Get' if get else 'Set'}{names[kind]}")
+
+    def read(self, port: Port, kind: str) -> None:
+        function, f = self._accessor(kind, True)
+        n = len(port.names)
+        if self.version == 2:
+            self._call(function, f, self.slave.component, port.vrs, n, port.values)
+        else:
+            self._call(function, f, self.slave.component, port.vrs, n, port.values, n)
+
+    def write(self, port: Port, kind: str) -> None:
+        function, f = self._accessor(kind, False)
+        n = len(port.names)
+        if self.version == 2:
+            self._call(function, f, self.slave.component, port.vrs, n, port.values)
+        else:
+            self._call(function, f, self.slave.component, port.vrs, n, port.values, n)
+
+    def kind_of(self, name: str) -> str:
+        t = self.variable(name).type
+        if t in REAL_TYPES:
+            return "real"
+        if t in INT_TYPES:
+            return "int"
+        if t == "Boolean":
+            return "bool"
+        raise TypeError(f"component {self.name!r}: variable {name!r} has type {t}, not supported by the master")
+
+    def set_values(self, values: Mapping[str, object]) -> None:
+        groups: Dict[str, List[Tuple[str, object]]] = {}
+        for name, value in values.items():
+            groups.setdefault(self.kind_of(name), []).append((name, value))
+        for kind, items in groups.items():
+            port = self.port([n for n, _ in items], kind)
+            for k, (_, v) in enumerate(items):
+                port.values[k] = float(v) if kind == "real" else int(v) if kind == "int" else bool(v)
+            self.write(port, kind)

@@ -1,0 +1,49 @@
+"""What the master runs: components (one FMU instance each), connections between their variables,
+start values. Built from an SSP by `neurocosim.ssp`, or directly in Python."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Union
+
+Value = Union[float, int, bool]
+
+
+@dataclass
+class ComponentSpec:
+    name: str
+    fmu: Path
+    start_values: Dict[str, Value] = field(default_factory=dict)
+    step_size: Optional[float] = None     # s; None: the master's step. Must be a multiple of it.
+
+
+@dataclass(frozen=True)
+class ConnectionSpec:
+    """dst = factor·src + offset, applied before each set (unit conversion and/or SSP linear
+    transformation already folded into factor and offset)."""
+
+    src_component: str
+    src_variable: str
+    dst_component: str
+    dst_variable: str
+    factor: float = 1.0
+    offset: float = 0.0
+
+    @property
+    def label(self) -> str:
+        return f"{self.src_component}.{self.src_variable} -> {self.dst_component}.{self.dst_variable}"
+
+
+@dataclass
+class SystemSpec:
+    name: str
+    components: List[ComponentSpec]
+    connections: List[ConnectionSpec] = field(default_factory=list)
+    start_time: float = 0.0
+    stop_time: Optional[float] = None
+
+    def component(self, name: str) -> ComponentSpec:
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise KeyError(f"system {self.name!r} has no component {name!r}")
