@@ -34,6 +34,61 @@ def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
 
 
+@app.command()
+def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP folder or .ssd file"),
+        stop: Optional[str] = typer.Option(None, help="Stop time, e.g. 60h, 90min, 3600 (default: the SSP's)"),
+        step: str = typer.Option("60s", help="Communication step of the master"),
+        out: Path = typer.Option(Path("results/run"), help="Folder for results.csv, results.npz, report.json, figures"),
+        output: Optional[List[str]] = typer.Option(None, "--output", help="component.variable to record (default: all outputs)"),
+        parameter: Optional[List[str]] = typer.Option(None, "--set", help="component.variable=value start-value overrides"),
+        algorithm: str = typer.Option("gauss-seidel", help="gauss-seidel or jacobi"),
+        plot: bool = typer.Option(False, "--plot", help="Write a PNG of the recorded signals")) -> None:
+    """Simulate an SSP with the neurocosim master (progress bar, summary, optional figure)."""
+    import time as wallclock
+
+    from tqdm import tqdm
+
+    from .durations import parse_duration
+    from .master import SimulationError, simulate_ssp, system_from_ssp
+    from .plotting import plot_result
+
+    system, _keep = system_from_ssp(ssp)
+    stop_s = parse_duration(stop) if stop else system.stop_time
+    if stop_s is None:
+        raise typer.BadParameter("the SSP has no DefaultExperiment stopTime: give --stop")
+    overrides = {}
+    for item in parameter or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise typer.BadParameter(f"--set {item!r}: use component.variable=value")
+        overrides[key.strip()] = float(value)
+    bar = tqdm(total=stop_s / 3600.0, unit="h", unit_scale=False, desc=system.name,
+               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} h [{elapsed}<{remaining}]")
+
+    def progress(t: float) -> None:
+        bar.update(t / 3600.0 - bar.n)
+
+    started = wallclock.perf_counter()
+    try:
+        result = simulate_ssp(ssp, stop_time=stop_s, step_size=parse_duration(step), parameters=overrides,
+                              output=output or None, algorithm=algorithm, out_dir=out, progress=progress)
+        status = "finished"
+    except SimulationError as exc:
+        result, status = exc.result, f"FAILED: {exc}"
+    finally:
+        bar.close()
+    wall = wallclock.perf_counter() - started
+    simulated = float(result["time"][-1] - result["time"][0]) if len(result) else 0.0
+    typer.echo(f"{system.name}: {status}")
+    typer.echo(f"  {len(result)} points recorded, {simulated / 3600.0:g} h simulated in {wall:.2f} s "
+               f"(real-time factor {simulated / wall if wall > 0 else float('inf'):.3g})")
+    typer.echo(f"  results: {out / 'results.csv'}, {out / 'results.npz'}, {out / 'report.json'}")
+    if plot and len(result):
+        typer.echo(f"  figure: {plot_result(result, out / 'signals.png', title=system.name)}")
+    if status != "finished":
+        raise typer.Exit(1)
+
+
 def main() -> None:
     app()
 
