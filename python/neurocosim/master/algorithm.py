@@ -144,9 +144,7 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
                                              for v in c.md.modelVariables if v.causality == "output"]
         probes = []          # (component, kind, port) groups for recording, in output order
         for full in names:
-            comp_name, _, var = full.partition(".")
-            if comp_name not in comps:
-                raise ValueError(f"output {full!r}: no component {comp_name!r}")
+            comp_name, var = system.split(full)
             comp = comps[comp_name]
             probes.append((comp, comp.kind_of(var), comp.port([var], comp.kind_of(var))))
         recorder = Recorder(names, out_dir)

@@ -43,10 +43,7 @@ def simulate_ssp(path: Path | str, stop_time: Optional[float] = None, step_size:
     system, sd = system_from_ssp(path)
     overrides: dict = {}
     for key, value in (parameters or {}).items():
-        comp, _, var = key.partition(".")
-        if not var:
-            raise ValueError(f"parameter {key!r}: use 'component.variable'")
-        system.component(comp)      # raises for an unknown component
+        comp, var = system.split(key)
         overrides.setdefault(comp, {})[var] = value
     for comp, h in (step_sizes or {}).items():
         system.component(comp).step_size = h

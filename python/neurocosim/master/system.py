@@ -42,6 +42,16 @@ class SystemSpec:
     start_time: float = 0.0
     stop_time: Optional[float] = None
 
+    def split(self, full: str) -> tuple:
+        """'component.variable' -> (component, variable); component names may contain dots
+        (instances of nested SSP systems), so the longest matching component name wins."""
+        names = sorted((c.name for c in self.components), key=len, reverse=True)
+        for name in names:
+            if full.startswith(name + ".") and len(full) > len(name) + 1:
+                return name, full[len(name) + 1:]
+        raise ValueError(f"{full!r} does not start with a component name of system {self.name!r} "
+                         f"followed by '.': components are {[c.name for c in self.components]}")
+
     def component(self, name: str) -> ComponentSpec:
         for c in self.components:
             if c.name == name:
