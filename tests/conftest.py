@@ -1,11 +1,13 @@
 """Shared fixtures of the FMU compliance tests (tests/test_compliance.py).
 
 * `built_fmus` (session): makes sure fmus/dist/fmi{2,3}/<name>.fmu exist and are newer than every
-  source they are made from (fmus/common, fmus/column, python/neurocosim); (re)builds the stale
-  ones once with `neurocosim.build.build_all`. A failed build is recorded per FMU, so the tests of
-  that FMU fail with the compiler output while the others still run.
-* `fmu` (parametrized over every FMU x FMI version): a `BuiltFmu` with the unzipped directory,
-  the model description and name -> value reference maps.
+  source they are made from (fmus/common, fmus/column, fmus/environment, python/neurocosim);
+  (re)builds the stale ones once with `neurocosim.build.build_all`. A failed build is recorded
+  per FMU, so the tests of that FMU fail with the compiler output while the others still run.
+* `fmu` (parametrized over the column plants x FMI version): a `BuiltFmu` with the unzipped
+  directory, the model description and name -> value reference maps; `any_fmu` does the same over
+  every FMU the project builds (columns and the environment blocks Disturbances, Instruments,
+  Schedule), `env_fmu` over the environment blocks only.
 * `Plant`: a thin wrapper over fmpy's low-level FMU2Slave / FMU3Slave that returns the FMI status
   of every call (instead of raising), captures the FMU's log messages per instance and hides the
   FMI 2 / FMI 3 naming differences.
@@ -31,10 +33,17 @@ from fmpy import fmi2, fmi3
 
 REPO = Path(__file__).resolve().parents[1]
 DIST = REPO / "fmus" / "dist"
-FMU_NAMES = ("LabColumn", "HighPurityColumn")
+FMU_NAMES = ("LabColumn", "HighPurityColumn")          # the column plants (the `fmu` fixture)
+ENV_FMU_NAMES = ("Disturbances", "Instruments", "Schedule")
+ALL_FMU_NAMES = FMU_NAMES + ENV_FMU_NAMES              # everything `neurocosim build` makes
 FMI_VERSIONS = (2, 3)
 ALL_FMUS = [(n, v) for n in FMU_NAMES for v in FMI_VERSIONS]
 FMU2_ONLY = [(n, 2) for n in FMU_NAMES]
+EVERY_FMU = [(n, v) for n in ALL_FMU_NAMES for v in FMI_VERSIONS]
+ENV_FMUS = [(n, v) for n in ENV_FMU_NAMES for v in FMI_VERSIONS]
+# a communication step each FMU refuses (too many internal steps / samples); Schedule has none
+FAILING_STEP = {"LabColumn": 1e300, "HighPurityColumn": 1e300, "Disturbances": 1e300,
+                "Instruments": 1e300, "Schedule": None}
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 INPUTS = ("F", "z", "L", "V", "eta")
@@ -58,6 +67,7 @@ def source_files() -> List[Path]:
     pkg = REPO / "python" / "neurocosim"
     for folder, patterns in ((REPO / "fmus" / "common", ("*.c", "*.h")),
                              (REPO / "fmus" / "column", ("*.c", "*.h")),
+                             (REPO / "fmus" / "environment", ("*.c", "*.h")),
                              (pkg / "build", ("*.py",)),
                              (pkg / "plants", ("*.py",))):
         for pat in patterns:
@@ -72,7 +82,7 @@ def fmu_path(name: str, version: int, dist: Path = DIST) -> Path:
 def stale_fmus(dist: Path = DIST) -> List[Tuple[str, int]]:
     newest = max((p.stat().st_mtime for p in source_files()), default=0.0)
     stale = []
-    for name, version in ALL_FMUS:
+    for name, version in EVERY_FMU:
         path = fmu_path(name, version, dist)
         if not path.exists() or path.stat().st_mtime < newest:
             stale.append((name, version))
@@ -128,6 +138,19 @@ class BuiltFmu:
     def nominal_inputs(self) -> Dict[str, float]:
         return {n: float(self.start[n]) for n in INPUTS}
 
+    @property
+    def output_names(self) -> List[str]:
+        """Real outputs, in value-reference order."""
+        return [v.name for v in self.md.modelVariables
+                if v.causality == "output" and v.type in ("Real", "Float64")]
+
+    def names(self, causality: str, types: Sequence[str] = ("Real", "Float64"),
+              variability: Optional[Sequence[str]] = None) -> List[str]:
+        """Variables of a causality and type (and variability), in value-reference order."""
+        return [v.name for v in self.md.modelVariables
+                if v.causality == causality and v.type in types
+                and (variability is None or v.variability in variability)]
+
 
 def load_fmu(path: Path, unzipdir: Path, name: str, version: int) -> BuiltFmu:
     if unzipdir.exists():
@@ -167,6 +190,18 @@ def get_fmu(request, built_fmus, fmu_cache, tmp_path_factory, name: str, version
 @pytest.fixture(params=ALL_FMUS, ids=fmu_id)
 def fmu(request, built_fmus, fmu_cache, tmp_path_factory) -> BuiltFmu:
     """Every FMU x FMI version."""
+    return get_fmu(request, built_fmus, fmu_cache, tmp_path_factory, *request.param)
+
+
+@pytest.fixture(params=EVERY_FMU, ids=fmu_id)
+def any_fmu(request, built_fmus, fmu_cache, tmp_path_factory) -> BuiltFmu:
+    """Every FMU the project builds (columns and environment blocks) x FMI version."""
+    return get_fmu(request, built_fmus, fmu_cache, tmp_path_factory, *request.param)
+
+
+@pytest.fixture(params=ENV_FMUS, ids=fmu_id)
+def env_fmu(request, built_fmus, fmu_cache, tmp_path_factory) -> BuiltFmu:
+    """The environment blocks (Disturbances, Instruments, Schedule) x FMI version."""
     return get_fmu(request, built_fmus, fmu_cache, tmp_path_factory, *request.param)
 
 

@@ -1,4 +1,9 @@
-"""FMI compliance tests of the column plant FMUs (LabColumn, HighPurityColumn; FMI 2.0 and 3.0 CS).
+"""FMI compliance tests of the FMUs (FMI 2.0 and 3.0 CS).
+
+Tests taking `any_fmu` run on every FMU the project builds (the column plants LabColumn and
+HighPurityColumn and the environment blocks Disturbances, Instruments, Schedule); tests taking
+`fmu` (or `fmu2`, `lab_fmu`) use the column plants' interface (F, z, L, V, eta -> xD, xB, D, B).
+The environment blocks' own behaviour is tested in tests/test_environment_fmus.py.
 
 What is checked, per FMU x FMI version where it applies:
  1. fmpy.validate_fmu finds no problems; the binary exports the FMI functions (and only those).
@@ -38,9 +43,9 @@ import fmpy
 from fmpy import fmi2, fmi3
 from fmpy.validation import validate_fmu
 
-from conftest import (ALL_FMUS, DISCARD, ERROR, FMU_NAMES, INPUTS, NOMINAL_STEADY, OK, OUTPUTS,
-                      WARNING, BuiltFmu, Plant, _calloc, _free, all_finite, build_fmus, fmu_id,
-                      load_fmu)
+from conftest import (ALL_FMU_NAMES, ALL_FMUS, DISCARD, ERROR, FAILING_STEP, INPUTS,
+                      NOMINAL_STEADY, OK, OUTPUTS, WARNING, BuiltFmu, Plant, _calloc, _free,
+                      all_finite, build_fmus, fmu_id, load_fmu)
 
 FMPY_DIR = Path(fmpy.__file__).parent
 SCHEMA_DIR = FMPY_DIR / "schema"
@@ -59,9 +64,30 @@ def binary_path(fmu: BuiltFmu) -> Path:
 # 1.-2. static checks
 
 
-def test_validate_fmu(fmu):
+def test_validate_fmu(any_fmu):
+    fmu = any_fmu
     problems = validate_fmu(str(fmu.path))
     assert problems == [], "fmpy.validate_fmu:\n" + "\n".join(problems)
+
+
+def test_model_description_generic(any_fmu):
+    fmu = any_fmu
+    md = fmu.md
+    assert md.fmiVersion.startswith(str(fmu.version))
+    assert md.coSimulation is not None and md.modelExchange is None
+    assert md.coSimulation.modelIdentifier == fmu.name
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    first = md.modelVariables[0]
+    assert first.name == "time" and first.causality == "independent" and first.valueReference == 0
+    for v in md.modelVariables:
+        if v.causality == "input":
+            assert v.start is not None, f"input {v.name} has no start value"
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    assert outputs, "an FMU without outputs"
+    assert sorted(o.variable.name for o in md.outputs) == sorted(outputs)
+    vrs = [v.valueReference for v in md.modelVariables]
+    assert len(set(vrs)) == len(vrs), "duplicate value references"
+    assert vrs == list(range(len(vrs))), "value references are not the variable indices"
 
 
 def test_model_description_matches_fmu(fmu):
@@ -105,7 +131,8 @@ SetShiftDecimal SetShiftFraction EvaluateDiscreteStates UpdateDiscreteStates Ent
 GetOutputDerivatives DoStep ActivateModelPartition""".split()
 
 
-def test_binary_exports_fmi_functions_only(fmu):
+def test_binary_exports_fmi_functions_only(any_fmu):
+    fmu = any_fmu
     if shutil.which("nm") is None:
         pytest.skip("nm (binutils) not installed")
     symbols = _exported_symbols(binary_path(fmu))
@@ -120,13 +147,14 @@ def _xsd(path: Path) -> etree.XMLSchema:
     return etree.XMLSchema(etree.parse(str(path)))
 
 
-def test_model_description_validates_against_xsd(fmu):
+def test_model_description_validates_against_xsd(any_fmu):
+    fmu = any_fmu
     schema = _xsd(SCHEMA_DIR / f"fmi{fmu.version}" / f"fmi{fmu.version}ModelDescription.xsd")
     doc = etree.parse(str(fmu.unzipdir / "modelDescription.xml"))
     assert schema.validate(doc), "\n".join(str(e) for e in schema.error_log)
 
 
-@pytest.mark.parametrize("name", FMU_NAMES)
+@pytest.mark.parametrize("name", ALL_FMU_NAMES)
 def test_fmi3_build_description_validates_against_xsd(name, request, built_fmus, fmu_cache, tmp_path_factory):
     from conftest import get_fmu
     xsd = SCHEMA_DIR / "fmi3" / "fmi3BuildDescription.xsd"
@@ -145,6 +173,16 @@ def test_fmi3_build_description_validates_against_xsd(name, request, built_fmus,
 
 # ==============================================================================================
 # 3. fmpy.simulate_fmu
+
+
+def test_simulate_fmu_default_experiment(any_fmu):
+    """fmpy.simulate_fmu with the default start values over 1 h: runs, finite outputs."""
+    fmu = any_fmu
+    res = fmpy.simulate_fmu(str(fmu.unzipdir), stop_time=3600.0, output_interval=60.0,
+                            output=fmu.output_names)
+    assert len(res) >= 61
+    for name in fmu.output_names:
+        assert all_finite(res[name]), f"{name} not finite"
 
 
 def test_simulate_fmu_steady_start(fmu):
@@ -410,7 +448,8 @@ def test_fmu_state_round_trip(fmu, make_plant):
     assert q.free_state(s3) == OK
 
 
-def test_fmu_state_refusals(fmu, make_plant):
+def test_fmu_state_refusals(any_fmu, make_plant):
+    fmu = any_fmu
     p = make_plant(fmu).setup()
     state = p.get_state()
     data = p.serialize(state)
@@ -442,18 +481,22 @@ FREE_ORDERS = ["terminate_free", "free_after_init", "free_after_instantiate",
 
 
 @pytest.mark.parametrize("order", FREE_ORDERS)
-def test_terminate_free_orders(fmu, order, make_plant):
+def test_terminate_free_orders(any_fmu, order, make_plant):
+    fmu = any_fmu
     p = make_plant(fmu)
     p.instantiate()
     if order == "free_after_instantiate":
         p.free()
         return
     if order in ("free_after_failed_step", "terminate_after_failed_step"):
+        h = FAILING_STEP[fmu.name]
+        if h is None:
+            pytest.skip(f"{fmu.name} has no step that fails")
         assert p.enter_initialization() == OK
         assert p.exit_initialization() == OK
-        assert p.do_step(1e300) == ERROR          # too many internal steps: the step fails
+        assert p.do_step(h) == ERROR              # too many internal steps: the step fails
         assert p.messages(ERROR)
-        s, out = p.get_real_status(list(OUTPUTS))
+        s, out = p.get_real_status(fmu.output_names)
         assert s <= WARNING and all_finite(out)
         if order == "terminate_after_failed_step":
             assert p.terminate() == OK
@@ -714,6 +757,105 @@ def _raw_step(p: Plant, t: float, h: float) -> int:
     return p.do_step(h, t=t)
 
 
+def _first(names):
+    return names[0] if names else None
+
+
+def test_illegal_call_sequences_generic(any_fmu, make_plant):
+    """The state machine with variables picked from the modelDescription (every FMU)."""
+    fmu = any_fmu
+    p = make_plant(fmu)
+    p.instantiate()
+    c = Checklist(p)
+    v = fmu.version
+    outputs = fmu.output_names
+    local = _first(fmu.names("local", variability=("continuous", "discrete")))
+    constant = _first([x.name for x in fmu.md.modelVariables if x.variability == "constant"])
+    int_param = _first(fmu.names("parameter", ("Integer", "Int32")))
+    bool_param = _first(fmu.names("parameter", ("Boolean",)))
+    real_param = _first(fmu.names("parameter"))
+    real_input = _first(fmu.names("input"))
+    real_settable = real_input or real_param
+    # -- Instantiated
+    c.refused("doStep before initialization", p.do_step, 60.0, must_mention="DoStep")
+    c.refused("exitInitializationMode before enter", p.exit_initialization)
+    c.refused("terminate before initialization", p.terminate)
+    c.refused("set an output", p.set_real, {outputs[0]: 0.5}, must_mention=outputs[0])
+    if local:
+        c.refused("set a local", p.set_real, {local: 0.5}, must_mention=local)
+    if constant:
+        c.refused("set a constant", p.set, {constant: 3}, must_mention=constant)
+    c.refused("set the independent variable", p.set_real, {"time": 5.0})
+    if int_param:
+        c.refused("Real setter on an Integer variable",
+                  lambda: _set_wrong_type(p, int_param, 2.0, "Real"))
+    c.refused("Boolean setter on a Real variable",
+              lambda: _set_wrong_type(p, real_settable, True, "Boolean"))
+    c.refused("Real getter with an unknown value reference", lambda: _get_unknown_vr(p))
+    c.refused("get an output in Instantiated", lambda: p.get_real_status([outputs[0]])[0])
+    if v == 3:
+        c.refused("enterStepMode (no event mode)", p.slave.fmi3EnterStepMode, p.component)
+    # -- Initialization Mode
+    c.ok("enterInitializationMode", p.enter_initialization())
+    c.refused("enterInitializationMode twice", p.enter_initialization_mode)
+    c.refused("doStep in initialization mode", p.do_step, 60.0)
+    s, init_out = p.get_real_status(outputs)
+    if s > WARNING or not all_finite(init_out):
+        c.failures.append(f"outputs in initialization mode: status {s}, {init_out}")
+    c.ok("exitInitializationMode", p.exit_initialization())
+    # -- Step Mode
+    c.refused("exitInitializationMode twice", p.exit_initialization)
+    c.refused("enterInitializationMode after initialization", p.enter_initialization_mode)
+    if v == 2:
+        c.refused("setupExperiment after initialization", p.slave.fmi2SetupExperiment, p.component,
+                  fmi2.fmi2False, 0.0, 0.0, fmi2.fmi2False, 0.0)
+    if real_param:
+        c.refused("fixed parameter after initialization", p.set_real, {real_param: 0.05},
+                  must_mention=real_param)
+    if int_param:
+        c.refused("fixed Integer parameter after initialization", p.set_integer, {int_param: 2},
+                  must_mention=int_param)
+    if bool_param:
+        c.refused("fixed Boolean parameter after initialization", p.set_boolean, {bool_param: True},
+                  must_mention=bool_param)
+    c.refused("set an output after initialization", p.set_real, {outputs[-1]: 0.0})
+    if v == 3:
+        c.refused("enterEventMode", p.slave.fmi3EnterEventMode, p.component)
+    for h in (-60.0, 0.0, math.nan, math.inf, -math.inf):
+        c.refused(f"doStep h = {h}", p.do_step, h, must_mention="communicationStepSize")
+    c.refused("doStep from a wrong time", _raw_step, p, 1000.0, 60.0,
+              must_mention="currentCommunicationPoint")
+    c.refused("doStep from t = NaN", _raw_step, p, math.nan, 60.0)
+    c.ok("doStep", p.do_step(60.0))
+    c.refused("doStep from the previous time again", _raw_step, p, 0.0, 60.0)
+    out = p.get_real(outputs)
+    if not all_finite(out):
+        c.failures.append(f"outputs after the refusals not finite: {out}")
+    if real_input:
+        c.refused("NaN input", p.set_real, {real_input: math.nan}, must_mention=real_input)
+    # -- Terminated
+    c.ok("terminate", p.terminate())
+    s, vals = p.get_real_status(outputs)
+    if s > WARNING or vals != out:
+        c.failures.append(f"get after terminate (legal): status {s}, {vals} != {out}")
+    c.refused("doStep after terminate", p.do_step, 60.0)
+    c.refused("terminate twice", p.terminate)
+    c.refused("set a value after terminate", p.set_real, {real_settable: 0.3})
+    c.refused("enterInitializationMode after terminate", p.enter_initialization_mode)
+    c.check()
+
+
+def test_logging_off_keeps_errors_generic(any_fmu, make_plant):
+    """loggingOn = false: no OK/Warning messages from a default run, Error messages still arrive."""
+    fmu = any_fmu
+    p = make_plant(fmu, logging_on=False).setup()
+    p.run(5, 60.0, fmu.output_names)
+    assert not p.logs, p.logs
+    name = (fmu.names("input") or fmu.names("parameter"))[0]
+    assert p.set_real({name: math.nan}) == ERROR
+    assert p.messages(ERROR)
+
+
 def test_illegal_call_sequences(fmu, make_plant):
     p = make_plant(fmu)
     p.instantiate()
@@ -808,8 +950,9 @@ def test_get_before_initialization_refused(fmu, make_plant):
     c.check()
 
 
-def test_instantiation_refusals(fmu, tmp_path):
+def test_instantiation_refusals(any_fmu, tmp_path):
     """Wrong GUID/token (with printf directives in it), wrong interface type: NULL + message."""
+    fmu = any_fmu
     records = []
     kwargs = dict(unzipDirectory=str(fmu.unzipdir), modelIdentifier=fmu.md.coSimulation.modelIdentifier,
                   instanceName="bad")

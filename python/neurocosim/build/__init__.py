@@ -6,6 +6,7 @@ from typing import Callable, Dict, Iterable, List, Optional
 
 from ..plants.column import COLUMNS
 from .column_fmu import column_fmu_model
+from .environment_fmus import ENVIRONMENT_SOURCES
 from .fmu_builder import BUILD_DIR, DIST_DIR, FMUS_DIR, FmuSources, build_fmu
 
 FMI_VERSIONS = (2, 3)
@@ -22,6 +23,8 @@ def column_sources(name: str, work_dir: Path = BUILD_DIR) -> FmuSources:
 FMU_SOURCES: Dict[str, Callable[[Path], FmuSources]] = {
     name: (lambda work_dir, _n=name: column_sources(_n, work_dir)) for name in COLUMNS
 }
+# the environment blocks in their default builds (variants: environment_fmus.*_sources(n_channels=...))
+FMU_SOURCES.update(ENVIRONMENT_SOURCES)
 
 
 def build_all(names: Optional[Iterable[str]] = None, versions: Iterable[int] = FMI_VERSIONS,
