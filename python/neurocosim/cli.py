@@ -34,6 +34,16 @@ def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
 
 
+@app.command("make-ssps")
+def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
+              pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs")) -> None:
+    """Write the SPEC §7.1 open-loop SSPs (both columns, steps in L, V, F, z) into ssp/."""
+    from .experiments.open_loop_ssp import SSP_DIR, write_open_loop_ssps
+
+    for path in write_open_loop_ssps(out or SSP_DIR, pack):
+        typer.echo(f"  {path}")
+
+
 @app.command()
 def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP folder or .ssd file"),
         stop: Optional[str] = typer.Option(None, help="Stop time, e.g. 60h, 90min, 3600 (default: the SSP's)"),

@@ -109,7 +109,13 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
     """Run `system` from its start time to `stop_time` (s) with communication step `step_size`
     (s); record `output` ("component.variable"; default: every output of every component) at
     every communication point. Returns a numpy structured array (field "time" and one per
-    output). A failing component raises SimulationError carrying the partial result."""
+    output). A failing component raises SimulationError carrying the partial result.
+
+    Gauss–Seidel (default): components step in signal order, each with the inputs its upstream
+    components produced at the *end* of the same step (a schedule's change at t acts on the step
+    that ends at t). Jacobi: every component steps with the values of the step's start, as
+    libcosim and Ecos do (identical trajectories). Components whose `step_size` is m master steps
+    step every m-th point and hold their outputs in between."""
     if algorithm not in ("gauss-seidel", "jacobi"):
         raise ValueError(f"algorithm must be 'gauss-seidel' or 'jacobi', not {algorithm!r}")
     stop = stop_time if stop_time is not None else system.stop_time
