@@ -105,7 +105,8 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
                     output: Optional[Sequence[str]] = None,
                     start_values: Optional[Mapping[str, Mapping[str, object]]] = None,
                     algorithm: str = "gauss-seidel", out_dir: Optional[Path] = None,
-                    progress: Optional[Callable[[float], None]] = None) -> np.ndarray:
+                    progress: Optional[Callable[[float], None]] = None,
+                    report: Optional[dict] = None) -> np.ndarray:
     """Run `system` from its start time to `stop_time` (s) with communication step `step_size`
     (s); record `output` ("component.variable"; default: every output of every component) at
     every communication point. Returns a numpy structured array (field "time" and one per
@@ -115,7 +116,10 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
     components produced at the *end* of the same step (a schedule's change at t acts on the step
     that ends at t). Jacobi: every component steps with the values of the step's start, as
     libcosim and Ecos do (identical trajectories). Components whose `step_size` is m master steps
-    step every m-th point and hold their outputs in between."""
+    step every m-th point and hold their outputs in between.
+
+    `report`, if given, is filled with the run report (order, loops, status, wall time, and the
+    seconds each component spent inside doStep)."""
     if algorithm not in ("gauss-seidel", "jacobi"):
         raise ValueError(f"algorithm must be 'gauss-seidel' or 'jacobi', not {algorithm!r}")
     stop = stop_time if stop_time is not None else system.stop_time
@@ -125,8 +129,9 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
         raise ValueError("step_size must be positive")
     n_steps = int(round((stop - system.start_time) / step_size))
     comps: Dict[str, Component] = {}
-    report: dict = {"system": system.name, "algorithm": algorithm, "step_size": step_size,
-                    "start_time": system.start_time, "stop_time": stop, "status": "running"}
+    report = {} if report is None else report
+    report.update({"system": system.name, "algorithm": algorithm, "step_size": step_size,
+                   "start_time": system.start_time, "stop_time": stop, "status": "running"})
     recorder: Optional[Recorder] = None
     t = system.start_time
     try:
@@ -200,6 +205,7 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
                 progress(t)
         report["status"] = "ok"
         report["wall_time_s"] = wallclock.perf_counter() - started
+        report["do_step_s"] = {name: comp.step_seconds for name, comp in comps.items()}
         return recorder.close(report)
     except ComponentError as exc:
         report.update(status="failed", failed_component=exc.component, function=exc.function,

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+from time import perf_counter
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -78,6 +79,10 @@ class Component:
         self._keep: list = []
         self._instantiated = False
         self._terminated = False
+        self.step_seconds = 0.0        # wall time spent inside doStep (the master's overhead is the rest)
+        self._fmi3_step_flags = tuple(ctypes.byref(x) for x in (
+            fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Float64())) \
+            if self.version == 3 else ()
 
     # ---- logging (the FMU reports through these; FMI 2 messages are printf formats)
     def _log2(self, env, instance_name, status, category, message):
@@ -140,15 +145,13 @@ class Component:
 
     def do_step(self, h: float) -> None:
         s = self.slave
+        started = perf_counter()
         if self.version == 2:
             self._call("fmi2DoStep", s.fmi2DoStep, s.component, self.time, h, fmi2.fmi2True)
         else:
-            event = fmi3.fmi3Boolean()
-            terminate = fmi3.fmi3Boolean()
-            early = fmi3.fmi3Boolean()
-            last = fmi3.fmi3Float64()
             self._call("fmi3DoStep", s.fmi3DoStep, s.component, self.time, h, fmi3.fmi3True,
-                       ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last))
+                       *self._fmi3_step_flags)
+        self.step_seconds += perf_counter() - started
         self.time += h
 
     def close(self) -> None:

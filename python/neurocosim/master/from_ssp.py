@@ -36,7 +36,7 @@ def simulate_ssp(path: Path | str, stop_time: Optional[float] = None, step_size:
                  parameters: Optional[Mapping[str, object]] = None, output: Optional[Sequence[str]] = None,
                  algorithm: str = "gauss-seidel", out_dir: Optional[Path] = None,
                  step_sizes: Optional[Mapping[str, float]] = None,
-                 progress: Optional[Callable[[float], None]] = None) -> np.ndarray:
+                 progress: Optional[Callable[[float], None]] = None, report: Optional[dict] = None) -> np.ndarray:
     """Simulate an SSP. `parameters` override start values as {"component.variable": value};
     `step_sizes` gives components their own step ({"controller": 60.0}); `stop_time` defaults
     to the SSP's DefaultExperiment. Returns a numpy structured array (see `simulate_system`)."""
@@ -48,6 +48,7 @@ def simulate_ssp(path: Path | str, stop_time: Optional[float] = None, step_size:
     for comp, h in (step_sizes or {}).items():
         system.component(comp).step_size = h
     try:
-        return simulate_system(system, stop_time, step_size, output, overrides, algorithm, out_dir, progress)
+        return simulate_system(system, stop_time, step_size, output, overrides, algorithm, out_dir, progress,
+                               report)
     finally:
         del sd
