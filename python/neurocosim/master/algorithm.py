@@ -25,21 +25,50 @@ class SimulationError(RuntimeError):
 
 @dataclass
 class Link:
-    """Inputs of one destination fed by one source component: read src port, map, write."""
+    """Inputs of one destination fed by one source component, copied from the source's output
+    buffer: dst.values[k] = factor·src.values[i] + offset."""
 
-    src: Component
-    src_port: Port
-    kind: str
-    dst_index: List[int]           # position of each value in the destination port
-    factor: np.ndarray
-    offset: np.ndarray
+    src_values: object             # the source's buffered values (ctypes array of its watch port)
+    src_index: List[int]
+    dst_index: List[int]
+    factor: List[float]
+    offset: List[float]
+    real: bool
 
 
 @dataclass
 class Inbox:
     dst_port: Port
-    kind: str
     links: List[Link] = field(default_factory=list)
+
+
+class Watch:
+    """What the master reads of one component after each of its steps: every variable that feeds
+    a connection or is recorded, one get call per type. Consumers copy from these buffers, so a
+    component's outputs are read once per step however many inputs they feed."""
+
+    def __init__(self, comp: Component) -> None:
+        self.comp = comp
+        self.names: Dict[str, List[str]] = {}
+        self.ports: List[Port] = []
+        self.index: Dict[str, Tuple[Port, int]] = {}
+
+    def add(self, var: str) -> None:
+        kind = self.comp.kind_of(var)
+        names = self.names.setdefault(kind, [])
+        if var not in names:
+            names.append(var)
+
+    def build(self) -> None:
+        for kind, names in self.names.items():
+            port = self.comp.port(names, kind)
+            self.ports.append(port)
+            for k, var in enumerate(names):
+                self.index[var] = (port, k)
+
+    def refresh(self) -> None:
+        for port in self.ports:
+            self.comp.read(port)
 
 
 def _check_connection(comps: Mapping[str, Component], con: ConnectionSpec) -> str:
@@ -60,45 +89,43 @@ def _check_connection(comps: Mapping[str, Component], con: ConnectionSpec) -> st
     return kind
 
 
-def _inboxes(comps: Mapping[str, Component], connections: Sequence[ConnectionSpec]) -> Dict[str, List[Inbox]]:
+def _inboxes(comps: Mapping[str, Component], watches: Mapping[str, Watch],
+             connections: Sequence[ConnectionSpec]) -> Dict[str, List[Inbox]]:
+    """Per destination component and type: the input port and where its values come from.
+    The sources' watches must be built."""
     grouped: Dict[Tuple[str, str], List[ConnectionSpec]] = {}
-    targets = set()
     for con in connections:
-        kind = _check_connection(comps, con)
-        key = (con.dst_component, con.dst_variable)
-        if key in targets:
-            raise ValueError(f"input {con.dst_component}.{con.dst_variable} is connected twice")
-        targets.add(key)
-        grouped.setdefault((con.dst_component, kind), []).append(con)
+        grouped.setdefault((con.dst_component, comps[con.dst_component].kind_of(con.dst_variable)), []).append(con)
     boxes: Dict[str, List[Inbox]] = {}
     for (dst_name, kind), cons in grouped.items():
-        dst = comps[dst_name]
-        box = Inbox(dst.port([c.dst_variable for c in cons], kind), kind)
+        box = Inbox(comps[dst_name].port([c.dst_variable for c in cons], kind))
         by_src: Dict[str, List[Tuple[int, ConnectionSpec]]] = {}
         for k, c in enumerate(cons):
             by_src.setdefault(c.src_component, []).append((k, c))
         for src_name, items in by_src.items():
-            src = comps[src_name]
-            box.links.append(Link(src, src.port([c.src_variable for _, c in items], kind), kind,
-                                  [k for k, _ in items], np.array([c.factor for _, c in items]),
-                                  np.array([c.offset for _, c in items])))
+            index = [watches[src_name].index[c.src_variable] for _, c in items]
+            box.links.append(Link(index[0][0].values, [i for _, i in index], [k for k, _ in items],
+                                  [c.factor for _, c in items], [c.offset for _, c in items], kind == "real"))
         boxes.setdefault(dst_name, []).append(box)
     return boxes
 
 
-def _transfer(box: Inbox, read_sources: bool = True) -> None:
+def _fill(box: Inbox) -> None:
+    values = box.dst_port.values
     for link in box.links:
-        if read_sources:
-            link.src.read(link.src_port, link.kind)
-        for j, k in enumerate(link.dst_index):
-            v = link.src_port.values[j]
-            box.dst_port.values[k] = v * link.factor[j] + link.offset[j] if link.kind == "real" else v
+        src = link.src_values
+        if link.real:
+            for i, k, f, o in zip(link.src_index, link.dst_index, link.factor, link.offset):
+                values[k] = src[i] * f + o
+        else:
+            for i, k in zip(link.src_index, link.dst_index):
+                values[k] = src[i]
 
 
-def _feed(comp: Component, boxes: List[Inbox], read_sources: bool = True) -> None:
+def _feed(comp: Component, boxes: List[Inbox]) -> None:
     for box in boxes:
-        _transfer(box, read_sources)
-        comp.write(box.dst_port, box.kind)
+        _fill(box)
+        comp.write(box.dst_port)
 
 
 def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_size: float = 60.0,
@@ -150,22 +177,29 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
             if m < 1 or abs(m * step_size - h) > 1e-9 * h:
                 raise ValueError(f"component {spec.name!r}: step {h} s is not a multiple of the master step {step_size} s")
             every[spec.name] = m
-        boxes = _inboxes(comps, system.connections)
+        targets = set()
+        for con in system.connections:
+            _check_connection(comps, con)
+            key = (con.dst_component, con.dst_variable)
+            if key in targets:
+                raise ValueError(f"input {con.dst_component}.{con.dst_variable} is connected twice")
+            targets.add(key)
         names = list(output) if output else [f"{c.name}.{v.name}" for c in comps.values()
                                              for v in c.md.modelVariables if v.causality == "output"]
-        probes = []          # (component, kind, port) groups for recording, in output order
-        for full in names:
-            comp_name, var = system.split(full)
-            comp = comps[comp_name]
-            probes.append((comp, comp.kind_of(var), comp.port([var], comp.kind_of(var))))
+        watches = {name: Watch(comp) for name, comp in comps.items()}
+        for con in system.connections:
+            watches[con.src_component].add(con.src_variable)
+        recorded = [system.split(full) for full in names]
+        for comp_name, var in recorded:
+            watches[comp_name].add(var)
+        for w in watches.values():
+            w.build()
+        boxes = _inboxes(comps, watches, system.connections)
+        probes = [watches[c].index[v] for c, v in recorded]
         recorder = Recorder(names, out_dir)
 
         def sample(now: float) -> None:
-            values = []
-            for comp, kind, port in probes:
-                comp.read(port, kind)
-                values.append(float(port.values[0]))
-            recorder.record(now, values)
+            recorder.record(now, [float(port.values[k]) for port, k in probes])
 
         # -- instantiate, start values, initialization with connections resolved upstream first
         for comp in comps.values():
@@ -176,10 +210,15 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
                 comps[spec.name].set_values(values)
         for name in ordering.order:
             comps[name].enter_initialization(system.start_time, stop)
-        for name in ordering.order:
+        for w in watches.values():              # start values, for connections that point backwards
+            w.refresh()
+        for name in ordering.order:             # upstream first: each sees its inputs' initial values
             _feed(comps[name], boxes.get(name, []))
+            watches[name].refresh()
         for name in ordering.order:
             comps[name].exit_initialization()
+        for w in watches.values():
+            w.refresh()
         sample(t)
 
         # -- communication steps
@@ -187,18 +226,17 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
         for k in range(n_steps):
             due = [name for name in ordering.order if k % every[name] == 0]
             if algorithm == "jacobi":
-                for name in due:          # all inputs from the values at t, then all steps
-                    for box in boxes.get(name, []):
-                        _transfer(box)
+                for name in due:          # every input from the buffers of time t, then the steps
+                    _feed(comps[name], boxes.get(name, []))
                 for name in due:
-                    comp = comps[name]
-                    for box in boxes.get(name, []):
-                        comp.write(box.dst_port, box.kind)
-                    comp.do_step(every[name] * step_size)
+                    comps[name].do_step(every[name] * step_size)
+                for name in due:
+                    watches[name].refresh()
             else:
-                for name in due:
+                for name in due:          # upstream first, each right after its step
                     _feed(comps[name], boxes.get(name, []))
                     comps[name].do_step(every[name] * step_size)
+                    watches[name].refresh()
             t = system.start_time + (k + 1) * step_size
             sample(t)
             if progress:

@@ -54,8 +54,12 @@ class Port:
     """A group of variables of one type read or written together with one FMI call."""
 
     names: List[str]
+    kind: str                       # 'real', 'int' or 'bool'
     vrs: object                     # ctypes array of value references
     values: object                  # ctypes array of values
+    get: object = None              # the library's get and set functions for this type
+    set: object = None
+    args: tuple = ()                # (instance, vrs, n, values[, n]) for both
 
 
 class Component:
@@ -80,6 +84,7 @@ class Component:
         self._instantiated = False
         self._terminated = False
         self.step_seconds = 0.0        # wall time spent inside doStep (the master's overhead is the rest)
+        self._unbound: List[Port] = []   # ports made before instantiation, bound to the instance then
         self._fmi3_step_flags = tuple(ctypes.byref(x) for x in (
             fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Float64())) \
             if self.version == 3 else ()
@@ -118,6 +123,10 @@ class Component:
             self._guard("fmi3InstantiateCoSimulation",
                         lambda: self.slave.instantiate(loggingOn=logging_on, logMessage=self._log3))
         self._instantiated = True
+        self._raw_step = getattr(self.slave.dll, f"fmi{self.version}DoStep")
+        for port in self._unbound:
+            self._bind(port)
+        self._unbound.clear()
 
     def _guard(self, function: str, action) -> None:
         try:
@@ -144,14 +153,14 @@ class Component:
         self._call(f"fmi{self.version}ExitInitializationMode", f, self.slave.component)
 
     def do_step(self, h: float) -> None:
-        s = self.slave
         started = perf_counter()
         if self.version == 2:
-            self._call("fmi2DoStep", s.fmi2DoStep, s.component, self.time, h, fmi2.fmi2True)
+            status = self._raw_step(self.slave.component, self.time, h, fmi2.fmi2True)
         else:
-            self._call("fmi3DoStep", s.fmi3DoStep, s.component, self.time, h, fmi3.fmi3True,
-                       *self._fmi3_step_flags)
+            status = self._raw_step(self.slave.component, self.time, h, fmi3.fmi3True, *self._fmi3_step_flags)
         self.step_seconds += perf_counter() - started
+        if status > 1:
+            raise ComponentError(self.name, f"fmi{self.version}DoStep", status, self.time, self.log)
         self.time += h
 
     def close(self) -> None:
@@ -184,31 +193,35 @@ class Component:
         vr_t = fmi2.fmi2ValueReference if self.version == 2 else fmi3.fmi3ValueReference
         value_t = {"real": ctypes.c_double, "int": ctypes.c_int32,
                    "bool": ctypes.c_int if self.version == 2 else ctypes.c_bool}[kind]
-        return Port(list(names), (vr_t * len(vrs))(*vrs), (value_t * len(vrs))())
-
-    def _accessor(self, kind: str, get: bool):
-        s = self.slave
-        if self.version == 2:
-            names = {"real": "Real", "int": "Integer", "bool": "Boolean"}
-            return f"fmi2{'Get' if get else 'Set'}{names[kind]}", getattr(s, f"fmi2{'Get' if get else 'Set'}{names[kind]}")
-        names = {"real": "Float64", "int": "Int32", "bool": "Boolean"}
-        return f"fmi3{'Get' if get else 'Set'}{names[kind]}", getattr(s, f"fmi3{'Get' if get else 'Set'}{names[kind]}")
-
-    def read(self, port: Port, kind: str) -> None:
-        function, f = self._accessor(kind, True)
-        n = len(port.names)
-        if self.version == 2:
-            self._call(function, f, self.slave.component, port.vrs, n, port.values)
+        port = Port(list(names), kind, (vr_t * len(vrs))(*vrs), (value_t * len(vrs))())
+        if self._instantiated:
+            self._bind(port)
         else:
-            self._call(function, f, self.slave.component, port.vrs, n, port.values, n)
+            self._unbound.append(port)
+        return port
 
-    def write(self, port: Port, kind: str) -> None:
-        function, f = self._accessor(kind, False)
+    def _bind(self, port: Port) -> None:
         n = len(port.names)
-        if self.version == 2:
-            self._call(function, f, self.slave.component, port.vrs, n, port.values)
-        else:
-            self._call(function, f, self.slave.component, port.vrs, n, port.values, n)
+        port.get = getattr(self.slave.dll, self._accessor(port.kind, True))
+        port.set = getattr(self.slave.dll, self._accessor(port.kind, False))
+        port.args = (self.slave.component, port.vrs, n, port.values) + ((n,) if self.version == 3 else ())
+
+    def _accessor(self, kind: str, get: bool) -> str:
+        names = ({"real": "Real", "int": "Integer", "bool": "Boolean"} if self.version == 2
+                 else {"real": "Float64", "int": "Int32", "bool": "Boolean"})
+        return f"fmi{self.version}{'Get' if get else 'Set'}{names[kind]}"
+
+    # get/set call the library functions themselves (fmpy's Python wrapper costs more than the
+    # FMU call); the status is checked here
+    def read(self, port: Port) -> None:
+        status = port.get(*port.args)
+        if status > 1:
+            raise ComponentError(self.name, self._accessor(port.kind, True), status, self.time, self.log)
+
+    def write(self, port: Port) -> None:
+        status = port.set(*port.args)
+        if status > 1:
+            raise ComponentError(self.name, self._accessor(port.kind, False), status, self.time, self.log)
 
     def kind_of(self, name: str) -> str:
         t = self.variable(name).type
@@ -228,4 +241,4 @@ class Component:
             port = self.port([n for n, _ in items], kind)
             for k, (_, v) in enumerate(items):
                 port.values[k] = float(v) if kind == "real" else int(v) if kind == "int" else bool(v)
-            self.write(port, kind)
+            self.write(port)
