@@ -37,7 +37,7 @@ import tempfile
 import time
 from importlib import metadata
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Dict, List
 
 REPO = Path(__file__).resolve().parents[1]
 SYSTEMS = ("LabColumn_openloop_V", "HighPurityColumn_openloop_V")

@@ -17,7 +17,6 @@ from __future__ import annotations
 import ctypes
 import fcntl
 import math
-import os
 import shutil
 import zipfile
 from dataclasses import dataclass, field
@@ -26,7 +25,6 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
 import pytest
 
-import fmpy
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy import fmi2, fmi3
@@ -220,24 +218,8 @@ def lab_fmu(request, built_fmus, fmu_cache, tmp_path_factory) -> BuiltFmu:
 # ----------------------------------------------------------------------------------------------
 # a status-returning wrapper around fmpy's low-level slaves
 
-_libc = ctypes.CDLL(None)
-_calloc = _libc.calloc
-_calloc.restype = ctypes.c_void_p
-_calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_free = _libc.free
-_free.argtypes = [ctypes.c_void_p]
-
-
-@dataclass
-class LogRecord:
-    status: int
-    category: str
-    message: str
-
-    def __str__(self) -> str:
-        label = ["OK", "Warning", "Discard", "Error", "Fatal"][self.status] \
-            if 0 <= self.status <= 4 else str(self.status)
-        return f"[{label}|{self.category}] {self.message}"
+# the importer's memory callbacks and the log record are the master's (one implementation)
+from neurocosim.master.component import LogRecord, _calloc, _free  # noqa: E402
 
 
 def _status_of(fn, *args) -> int:

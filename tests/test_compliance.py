@@ -33,7 +33,6 @@ import shutil
 import subprocess
 import sys
 import textwrap
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -43,9 +42,9 @@ import fmpy
 from fmpy import fmi2, fmi3
 from fmpy.validation import validate_fmu
 
-from conftest import (ALL_FMU_NAMES, ALL_FMUS, DISCARD, ERROR, FAILING_STEP, INPUTS,
+from conftest import (ALL_FMU_NAMES, DISCARD, ERROR, FAILING_STEP, INPUTS,
                       NOMINAL_STEADY, OK, OUTPUTS, WARNING, BuiltFmu, Plant, _calloc, _free,
-                      all_finite, build_fmus, fmu_id, load_fmu)
+                      all_finite, build_fmus, load_fmu)
 
 FMPY_DIR = Path(fmpy.__file__).parent
 SCHEMA_DIR = FMPY_DIR / "schema"
@@ -457,7 +456,7 @@ def test_fmu_state_refusals(any_fmu, make_plant):
                       (b"\x55" + data[1:], "corrupt header"), (bytes(len(data)), "zeros")):
         p.clear_logs()
         try:
-            s = p.deserialize(bad)
+            p.deserialize(bad)
             status = OK
         except fmpy.fmi1.FMICallException as exc:
             status = exc.status

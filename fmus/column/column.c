@@ -63,27 +63,7 @@ void model_reset(ModelInstance *inst) {
 }
 
 Status model_check_value(ModelInstance *inst, unsigned vr, double *value) {
-    const VarInfo *var = &MODEL_VARS[vr];
-    if (!isfinite(*value)) {
-        logMessage(inst, Error, "logStatusError", "%s = %g refused: the value must be finite", var->name, *value);
-        return Error;
-    }
-    if (var->type == T_BOOLEAN) return OK;
-    if (var->type == T_INTEGER && *value != floor(*value)) {
-        logMessage(inst, Error, "logStatusError", "%s = %g refused: not an integer", var->name, *value);
-        return Error;
-    }
-    if (*value >= var->min && *value <= var->max) return OK;
-    if (var->causality == C_INPUT) {   /* inputs come from other blocks: clamp and carry on */
-        double clamped = *value < var->min ? var->min : var->max;
-        logMessage(inst, Warning, "logStatusWarning", "%s = %g is outside [%g, %g]; clamped to %g",
-                   var->name, *value, var->min, var->max, clamped);
-        *value = clamped;
-        return Warning;
-    }
-    logMessage(inst, Error, "logStatusError", "%s = %g refused: outside its range [%g, %g]",
-               var->name, *value, var->min, var->max);
-    return Error;
+    return check_declared_value(inst, vr, value);   /* flows clamped at 0, eta to [0.01, 1], ... */
 }
 
 /* Outputs and locals in v[] from the current states and inputs. */

@@ -321,6 +321,31 @@ Status instance_set_values(ModelInstance *inst, const char *function, const unsi
     return s;
 }
 
+Status check_declared_value(ModelInstance *inst, unsigned vr, double *value)
+{
+    const VarInfo *var = &MODEL_VARS[vr];
+    if (!isfinite(*value)) {
+        logMessage(inst, Error, "logStatusError", "%s = %g refused: the value must be finite", var->name, *value);
+        return Error;
+    }
+    if (var->type == T_BOOLEAN) return OK;
+    if (var->type == T_INTEGER && *value != floor(*value)) {
+        logMessage(inst, Error, "logStatusError", "%s = %g refused: not an integer", var->name, *value);
+        return Error;
+    }
+    if (*value >= var->min && *value <= var->max) return OK;
+    if (var->causality == C_INPUT) {
+        double clamped = *value < var->min ? var->min : var->max;
+        logMessage(inst, Warning, "logStatusWarning", "%s = %g is outside [%g, %g]; clamped to %g",
+                   var->name, *value, var->min, var->max, clamped);
+        *value = clamped;
+        return Warning;
+    }
+    logMessage(inst, Error, "logStatusError", "%s = %g refused: outside its range [%g, %g]",
+               var->name, *value, var->min, var->max);
+    return Error;
+}
+
 int32_t instance_to_int32(double value)
 {
     if (value != value) return 0;

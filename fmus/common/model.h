@@ -66,6 +66,11 @@ typedef struct ModelInstance {
  * OK/Warning messages, always forwards Error/Fatal. */
 void logMessage(ModelInstance *inst, Status status, const char *category, const char *fmt, ...);
 
+/* The usual model_check_value, implemented by the glue (instance.c) for every model to call:
+ * NaN/Inf refused, Integer domain, declared [min, max] — inputs (they come from other blocks)
+ * clamped with a warning, everything else refused with an error; each with a log message. */
+Status check_declared_value(ModelInstance *inst, unsigned vr, double *value);
+
 /* ---- implemented by each model file ---- */
 
 /* Called after the table's start values were copied into v[] (instantiate and reset). */

@@ -1,5 +1,5 @@
 /* Shared helpers of the environment FMUs (Disturbances, Instruments, Schedule): the seeded
- * pseudo-random generator, the Gaussian variates, the value checks and the sample-instant
+ * pseudo-random generator, the Gaussian variates and the sample-instant
  * arithmetic. Header-only (static inline) so that each FMU stays one model file + this header;
  * no global state.
  *
@@ -155,35 +155,6 @@ static inline int env_instant_reached(double k, double interval, double tEnd)
     return k * interval <= tEnd + env_time_eps(tEnd, interval);
 }
 
-/* ---- value checks (model_check_value of every environment FMU) ---------------------------- */
-
-/* NaN/Inf refused, Integer domain, declared range: inputs clamped with a warning, everything
- * else refused with an error. */
-static inline Status env_check_value(ModelInstance *inst, unsigned vr, double *value)
-{
-    const VarInfo *var = &MODEL_VARS[vr];
-    if (!isfinite(*value)) {
-        logMessage(inst, Error, "logStatusError", "%s = %g refused: the value must be finite",
-                   var->name, *value);
-        return Error;
-    }
-    if (var->type == T_BOOLEAN) return OK;
-    if (var->type == T_INTEGER && *value != floor(*value)) {
-        logMessage(inst, Error, "logStatusError", "%s = %g refused: not an integer", var->name, *value);
-        return Error;
-    }
-    if (*value >= var->min && *value <= var->max) return OK;
-    if (var->causality == C_INPUT) {
-        double clamped = *value < var->min ? var->min : var->max;
-        logMessage(inst, Warning, "logStatusWarning", "%s = %g is outside [%g, %g]; clamped to %g",
-                   var->name, *value, var->min, var->max, clamped);
-        *value = clamped;
-        return Warning;
-    }
-    logMessage(inst, Error, "logStatusError", "%s = %g refused: outside its range [%g, %g]",
-               var->name, *value, var->min, var->max);
-    return Error;
-}
 
 static inline int env_all_finite(const double *a, int n)
 {

@@ -118,7 +118,7 @@ void model_reset(ModelInstance *inst)
 
 Status model_check_value(ModelInstance *inst, unsigned vr, double *value)
 {
-    return env_check_value(inst, vr, value);
+    return check_declared_value(inst, vr, value);
 }
 
 void model_update_outputs(ModelInstance *inst)

@@ -71,7 +71,7 @@ Status model_check_value(ModelInstance *inst, unsigned vr, double *value)
                    MODEL_VARS[vr].name, *value, MAXB);
         return Error;
     }
-    return env_check_value(inst, vr, value);
+    return check_declared_value(inst, vr, value);
 }
 
 void model_update_outputs(ModelInstance *inst)

@@ -7,7 +7,7 @@ import ctypes
 import shutil
 from time import perf_counter
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
