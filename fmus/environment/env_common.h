@@ -155,6 +155,29 @@ static inline int env_instant_reached(double k, double interval, double tEnd)
     return k * interval <= tEnd + env_time_eps(tEnd, interval);
 }
 
+/* Refuse (Error, before anything changes) a step to tEnd that would span more than
+ * ENV_MAX_SAMPLES_PER_STEP sample instants of one channel. Channel i's next sample index is
+ * states[i * stride + offset], its interval v[intervalVr0 + i]; `what` names the samples. */
+static inline Status env_check_step_length(ModelInstance *inst, double h, int nChannels,
+                                           size_t stride, size_t offset, unsigned intervalVr0,
+                                           const char *what)
+{
+    const double tEnd = inst->time + h;
+    int i;
+    for (i = 0; i < nChannels; i++) {
+        double interval = inst->v[intervalVr0 + (unsigned)i];
+        double n = env_samples_until(inst->xs[(size_t)i * stride + offset], tEnd, interval);
+        if (!(n <= ENV_MAX_SAMPLES_PER_STEP)) {
+            logMessage(inst, Error, "logStatusError",
+                       "communication step h = %g s spans %g %s of channel %d (interval %g s); "
+                       "at most %g per doStep: use shorter communication steps",
+                       h, n, what, i + 1, interval, ENV_MAX_SAMPLES_PER_STEP);
+            return Error;
+        }
+    }
+    return OK;
+}
+
 
 static inline int env_all_finite(const double *a, int n)
 {

@@ -164,17 +164,8 @@ Status model_do_step(ModelInstance *inst, double h)
     const double tEnd = inst->time + h;
     double *save = inst->work;
     int i;
-    for (i = 0; i < NCH; i++) {
-        double interval = inst->v[VR_interval_1 + i];
-        double n = env_samples_until(chan(inst, i)[X_NEXT], tEnd, interval);
-        if (!(n <= ENV_MAX_SAMPLES_PER_STEP)) {
-            logMessage(inst, Error, "logStatusError",
-                       "communication step h = %g s spans %g samples of channel %d (interval %g s); "
-                       "at most %g per doStep: use shorter communication steps",
-                       h, n, i + 1, interval, ENV_MAX_SAMPLES_PER_STEP);
-            return Error;
-        }
-    }
+    if (env_check_step_length(inst, h, NCH, NXS_CH, X_NEXT, VR_interval_1, "samples") != OK)
+        return Error;
     memcpy(save, inst->xs, sizeof(double) * MODEL_NSTATES);
     memcpy(save + MODEL_NSTATES, inst->v, sizeof(double) * MODEL_NVARS);
     for (i = 0; i < NCH; i++) {
