@@ -3,6 +3,7 @@ signal graph, step (Gauss–Seidel by default, Jacobi as an option; multi-rate),
 from __future__ import annotations
 
 import time as wallclock
+from time import perf_counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
@@ -110,6 +111,31 @@ def _inboxes(comps: Mapping[str, Component], watches: Mapping[str, Watch],
     return boxes
 
 
+class StepPlan:
+    """Everything one component does at one of its communication points, flattened for the hot
+    loop: copy its inputs out of the sources' buffers (factor·value + offset), write them, step,
+    read its watched variables back into its buffer."""
+
+    def __init__(self, comp: Component, boxes: Sequence[Inbox], watch: Watch, every: int, h: float) -> None:
+        self.comp, self.every, self.h = comp, every, h
+        self.copies = [(box.dst_port.values, k, link.src_values, i, f, o)
+                       for box in boxes for link in box.links
+                       for i, k, f, o in zip(link.src_index, link.dst_index, link.factor, link.offset)]
+        self.writes = [box.dst_port for box in boxes]
+        self.reads = list(watch.ports)
+        self.step_fn, self.handle, self.step_tail = comp._raw_step, comp.slave.component, comp._step_tail
+
+    def feed(self) -> None:
+        for dst, k, src, i, f, o in self.copies:
+            dst[k] = src[i] * f + o
+        for port in self.writes:
+            self.comp.write(port)
+
+    def refresh(self) -> None:
+        for port in self.reads:
+            self.comp.read(port)
+
+
 def _fill(box: Inbox) -> None:
     values = box.dst_port.values
     for link in box.links:
@@ -198,8 +224,10 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
         probes = [watches[c].index[v] for c, v in recorded]
         recorder = Recorder(names, out_dir)
 
+        probe_values = [(port.values, k) for port, k in probes]
+
         def sample(now: float) -> None:
-            recorder.record(now, [float(port.values[k]) for port, k in probes])
+            recorder.record(now, [values[k] for values, k in probe_values])
 
         # -- instantiate, start values, initialization with connections resolved upstream first
         for comp in comps.values():
@@ -222,22 +250,40 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
         sample(t)
 
         # -- communication steps
+        start = system.start_time
+        plans = [StepPlan(comps[name], boxes.get(name, []), watches[name], every[name],
+                          every[name] * step_size) for name in ordering.order]
         started = wallclock.perf_counter()
         for k in range(n_steps):
-            due = [name for name in ordering.order if k % every[name] == 0]
             if algorithm == "jacobi":
-                for name in due:          # every input from the buffers of time t, then the steps
-                    _feed(comps[name], boxes.get(name, []))
-                for name in due:
-                    comps[name].do_step(every[name] * step_size)
-                for name in due:
-                    watches[name].refresh()
+                due = [p for p in plans if k % p.every == 0]
+                for p in due:             # every input from the buffers of time t, then the steps
+                    p.feed()
+                for p in due:
+                    p.comp.do_step(p.h)
+                for p in due:
+                    p.refresh()
             else:
-                for name in due:          # upstream first, each right after its step
-                    _feed(comps[name], boxes.get(name, []))
-                    comps[name].do_step(every[name] * step_size)
-                    watches[name].refresh()
-            t = system.start_time + (k + 1) * step_size
+                for p in plans:           # upstream first, each right after its step
+                    if k % p.every == 0:
+                        # StepPlan.feed / Component.do_step / StepPlan.refresh written out: this
+                        # loop is the master's whole per-step cost
+                        for dst, j, src, i, f, o in p.copies:
+                            dst[j] = src[i] * f + o
+                        comp = p.comp
+                        for port in p.writes:
+                            if port.set(*port.args) > 1:
+                                comp.write(port)          # raises with the status and the log
+                        tic = perf_counter()
+                        status = p.step_fn(p.handle, comp.time, p.h, *p.step_tail)
+                        comp.step_seconds += perf_counter() - tic
+                        if status > 1:
+                            raise ComponentError(comp.name, f"fmi{comp.version}DoStep", status, comp.time, comp.log)
+                        comp.time += p.h
+                        for port in p.reads:
+                            if port.get(*port.args) > 1:
+                                comp.read(port)
+            t = start + (k + 1) * step_size
             sample(t)
             if progress:
                 progress(t)

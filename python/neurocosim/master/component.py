@@ -85,9 +85,9 @@ class Component:
         self._terminated = False
         self.step_seconds = 0.0        # wall time spent inside doStep (the master's overhead is the rest)
         self._unbound: List[Port] = []   # ports made before instantiation, bound to the instance then
-        self._fmi3_step_flags = tuple(ctypes.byref(x) for x in (
-            fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Float64())) \
-            if self.version == 3 else ()
+        # doStep arguments after the step size: noSetFMUStatePriorToCurrentPoint (+ FMI 3 out-flags)
+        self._step_tail = (fmi2.fmi2True,) if self.version == 2 else (fmi3.fmi3True,) + tuple(
+            ctypes.byref(x) for x in (fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Float64()))
 
     # ---- logging (the FMU reports through these; FMI 2 messages are printf formats)
     def _log2(self, env, instance_name, status, category, message):
@@ -154,10 +154,7 @@ class Component:
 
     def do_step(self, h: float) -> None:
         started = perf_counter()
-        if self.version == 2:
-            status = self._raw_step(self.slave.component, self.time, h, fmi2.fmi2True)
-        else:
-            status = self._raw_step(self.slave.component, self.time, h, fmi3.fmi3True, *self._fmi3_step_flags)
+        status = self._raw_step(self.slave.component, self.time, h, *self._step_tail)
         self.step_seconds += perf_counter() - started
         if status > 1:
             raise ComponentError(self.name, f"fmi{self.version}DoStep", status, self.time, self.log)

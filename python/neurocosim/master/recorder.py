@@ -28,7 +28,7 @@ class Recorder:
     def record(self, time: float, values: Sequence[float]) -> None:
         row = (time, *values)
         self.rows.append(row)
-        if self._writer:
+        if self._writer is not None:
             self._writer.writerow([repr(float(v)) for v in row])
             if len(self.rows) % self.flush_every == 0:
                 self._csv_file.flush()
