@@ -219,7 +219,7 @@ def lab_fmu(request, built_fmus, fmu_cache, tmp_path_factory) -> BuiltFmu:
 # a status-returning wrapper around fmpy's low-level slaves
 
 # the importer's memory callbacks and the log record are the master's (one implementation)
-from neurocosim.master.component import LogRecord, _calloc, _free  # noqa: E402
+from neurocosim.master.component import LogRecord, fmi2_callbacks, fmi3_logger  # noqa: E402
 
 
 def _status_of(fn, *args) -> int:
@@ -253,15 +253,6 @@ class Plant:
         self._keep = []          # ctypes objects that must outlive the instance
 
     # ---- logging
-    def _log2(self, env, instance_name, status, category, message):
-        # the FMI 2 message is a printf format: the FMU escapes '%' as '%%' and passes no args
-        text = message.decode("utf-8", "replace").replace("%%", "%") if message else ""
-        self.logs.append(LogRecord(int(status), category.decode() if category else "", text))
-
-    def _log3(self, env, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
-        self.logs.append(LogRecord(int(status), category.decode() if category else "", text))
-
     def messages(self, min_status: int = OK) -> List[str]:
         return [r.message for r in self.logs if r.status >= min_status]
 
@@ -271,16 +262,13 @@ class Plant:
     # ---- life cycle
     def instantiate(self) -> "Plant":
         if self.version == 2:
-            cb = fmi2.fmi2CallbackFunctions()
-            cb.logger = fmi2.fmi2CallbackLoggerTYPE(self._log2)
-            cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(_calloc)
-            cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(_free)
-            cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
-            cb.componentEnvironment = None
+            cb = fmi2_callbacks(self.logs)
             self._keep.append(cb)
             self.slave.instantiate(callbacks=cb, loggingOn=self.logging_on)
         else:
-            self.slave.instantiate(loggingOn=self.logging_on, logMessage=self._log3)
+            logger = fmi3_logger(self.logs)
+            self._keep.append(logger)
+            self.slave.instantiate(loggingOn=self.logging_on, logMessage=logger)
         self.component = self.slave.component
         self.time = 0.0
         return self

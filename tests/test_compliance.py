@@ -42,8 +42,9 @@ import fmpy
 from fmpy import fmi2, fmi3
 from fmpy.validation import validate_fmu
 
+from neurocosim.master.component import _calloc, _free  # the importer memory callbacks
 from conftest import (ALL_FMU_NAMES, DISCARD, ERROR, FAILING_STEP, INPUTS,
-                      NOMINAL_STEADY, OK, OUTPUTS, WARNING, BuiltFmu, Plant, _calloc, _free,
+                      NOMINAL_STEADY, OK, OUTPUTS, WARNING, BuiltFmu, Plant,
                       all_finite, build_fmus, load_fmu)
 
 FMPY_DIR = Path(fmpy.__file__).parent

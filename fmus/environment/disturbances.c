@@ -69,7 +69,7 @@ static void initialize(ModelInstance *inst)
 
 void model_reset(ModelInstance *inst)
 {
-    inst->outputsDirty = true;   /* outputs read in initialization mode are computed first (the glue sets it too) */
+    (void)inst;   /* nothing beyond the glue's reset: start values copied, outputs marked dirty */
 }
 
 Status model_check_value(ModelInstance *inst, unsigned vr, double *value)

@@ -37,6 +37,32 @@ class LogRecord:
         return f"[{label}|{self.category}] {self.message}"
 
 
+def _record(records: List[LogRecord], status, category, message, printf_escaped: bool) -> None:
+    # FMI 2 messages are printf formats: the FMU escapes '%' as '%%' and passes no arguments
+    text = message.decode("utf-8", "replace") if message else ""
+    if printf_escaped:
+        text = text.replace("%%", "%")
+    records.append(LogRecord(int(status), category.decode() if category else "", text))
+
+
+def fmi2_callbacks(records: List[LogRecord]) -> "fmi2.fmi2CallbackFunctions":
+    """The importer's FMI 2 callbacks: messages appended to `records`, libc memory functions.
+    Keep the returned object alive as long as the instance."""
+    cb = fmi2.fmi2CallbackFunctions()
+    cb.logger = fmi2.fmi2CallbackLoggerTYPE(
+        lambda env, name, status, category, message: _record(records, status, category, message, True))
+    cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(_calloc)
+    cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(_free)
+    cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
+    cb.componentEnvironment = None
+    return cb
+
+
+def fmi3_logger(records: List[LogRecord]):
+    """fmpy's FMI 3 logMessage callback, appending to `records`."""
+    return lambda env, status, category, message: _record(records, status, category, message, False)
+
+
 class ComponentError(RuntimeError):
     """An FMI call of a component returned Error/Fatal (or Discard where that ends the run)."""
 
@@ -89,15 +115,6 @@ class Component:
         self._step_tail = (fmi2.fmi2True,) if self.version == 2 else (fmi3.fmi3True,) + tuple(
             ctypes.byref(x) for x in (fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Float64()))
 
-    # ---- logging (the FMU reports through these; FMI 2 messages are printf formats)
-    def _log2(self, env, instance_name, status, category, message):
-        text = message.decode("utf-8", "replace").replace("%%", "%") if message else ""
-        self.log.append(LogRecord(int(status), category.decode() if category else "", text))
-
-    def _log3(self, env, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
-        self.log.append(LogRecord(int(status), category.decode() if category else "", text))
-
     def _call(self, function: str, fn, *args) -> int:
         try:
             status = fn(*args)
@@ -111,17 +128,14 @@ class Component:
     # ---- life cycle
     def instantiate(self, logging_on: bool = False) -> None:
         if self.version == 2:
-            cb = fmi2.fmi2CallbackFunctions()
-            cb.logger = fmi2.fmi2CallbackLoggerTYPE(self._log2)
-            cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(_calloc)
-            cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(_free)
-            cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
-            cb.componentEnvironment = None
+            cb = fmi2_callbacks(self.log)
             self._keep.append(cb)
             self._guard("fmi2Instantiate", lambda: self.slave.instantiate(callbacks=cb, loggingOn=logging_on))
         else:
+            logger = fmi3_logger(self.log)
+            self._keep.append(logger)
             self._guard("fmi3InstantiateCoSimulation",
-                        lambda: self.slave.instantiate(loggingOn=logging_on, logMessage=self._log3))
+                        lambda: self.slave.instantiate(loggingOn=logging_on, logMessage=logger))
         self._instantiated = True
         self._raw_step = getattr(self.slave.dll, f"fmi{self.version}DoStep")
         for port in self._unbound:
