@@ -6,7 +6,7 @@ Prints, measured side by side in this run (nothing asserted):
 1. seconds to generate each data set with the steady-state design model (lab 81 + 100 points,
    high purity 375 + 250), on one process and on all cores, and the speed-up;
 2. seconds to train each column's 4-5-2 net on its committed training set with the production
-   settings (neurocosim.experiments.inverse_nets.TRAINING: 10 restarts × ≤ 100 LM iterations), by
+   settings (neurocosim.experiments.inverse_nets.TRAINING: 30 restarts × ≤ 100 LM iterations), by
    our Marquardt and by scipy's MINPACK LM, best of --repeats; the goal ≤ 2 s per 375-point net;
 3. µs per inference of the committed ONNX nets: onnxruntime against the numpy forward pass, one
    point per call and the whole test set per call.
@@ -53,24 +53,24 @@ def main() -> None:
 
     import numpy as np
 
-    from neurocosim.experiments.inverse_nets import MODELS_DIR, TRAINING
+    from neurocosim.experiments.inverse_nets import MODELS_DIR, TRAINING, training_kwargs
     from neurocosim.nn import OnnxPredictor, load_onnx, train_inverse_net
-    from neurocosim.steady.column import SPEC_NAMES, STEADY_COLUMNS
+    from neurocosim.steady.column import STEADY_COLUMNS
     from neurocosim.steady.data import converged_xy, generate, read_csv
-    from neurocosim.steady.designs import intermediate_design, training_design
+    from neurocosim.steady.designs import data_designs
 
     cores = os.cpu_count() or 1
     print(f"Training-side benchmark; {cores} CPUs, Python {sys.version.split()[0]}, best / median of {args.repeats}")
 
     if not args.skip_data:
         print("\n1. Data generation (steady-state design model, Newton + continuation), seconds")
-        print(f"{'column':18} {'set':6} {'points':>6} {'1 process':>12} {f'{cores} processes':>14} {'speed-up':>9} {'ms/point':>9}")
+        print(f"{'column':18} {'set':9} {'points':>6} {'1 process':>12} {f'{cores} processes':>14} {'speed-up':>9} {'ms/point':>9}")
         for name, col in STEADY_COLUMNS.items():
-            for label, design in (("train", training_design(col)), ("test", intermediate_design(col))):
+            for label, design in data_designs(col).items():
                 generate(col, design[:2], workers=1)               # warm-up: CasADi functions built
                 one = best_of(lambda: generate(col, design, workers=1), 1)[0]
                 par = best_of(lambda: generate(col, design, workers=cores), 1)[0]
-                print(f"{name:18} {label:6} {len(design):6d} {one:12.2f} {par:14.2f} {one / par:9.2f} "
+                print(f"{name:18} {label:9} {len(design):6d} {one:12.2f} {par:14.2f} {one / par:9.2f} "
                       f"{1e3 * par / len(design):9.2f}")
 
     print(f"\n2. Training one 4-5-2 net ({TRAINING['restarts']} restarts, <= {TRAINING['max_iterations']} "
@@ -79,8 +79,7 @@ def main() -> None:
           f"{'train NRMSE':>12}")
     for name, col in STEADY_COLUMNS.items():
         X, Y = converged_xy(read_csv(MODELS_DIR / name / "train.csv"))
-        kw = dict(TRAINING, input_ranges=[col.ranges[n] for n in SPEC_NAMES],
-                  output_ranges=np.column_stack([Y.min(axis=0), Y.max(axis=0)]))
+        kw = training_kwargs(col, MODELS_DIR / name)
         for method in ("marquardt", "scipy-lm"):
             opts = dict(kw, method=method)
             if method != "marquardt":

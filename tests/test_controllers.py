@@ -85,6 +85,42 @@ def test_gmc_limits_and_anti_windup(fmus):
         assert s.get("intD", "intB") == [0.0, 0.0]     # neither integral wound up behind its limit
 
 
+def test_gmc_integral_holds_where_the_net_has_lost_its_gain(fmus):
+    """Conditional integration on the net's gain: a persistent error drives xB_ss down (K1 = 0, so
+    xB_ss = b + xB + K2·I); the integral stops at the first target where dV/dxB_ss has fallen below
+    gainFloor of its value at the centre of the training range, and runs again when the error
+    turns back toward the centre."""
+    net = load_onnx(MODELS_DIR / "HighPurityColumn" / "inverse.onnx")[0]
+    F, z = 800.0, 0.12
+    L0, V0 = net.forward([[F, z, 0.999, 0.001]])[0]
+    floor, K2B = 0.25, 50.0
+    centre = (0.9990, 0.0010)                                   # of the Table 3.1 training ranges
+
+    def ratio(xB_ss):                                           # dV/dxB_ss at the target / at the centre
+        g = net.input_jacobian([[F, z, xD_ss, xB_ss], [F, z, *centre]])[:, 1, 3]
+        return g[0] / g[1]
+
+    with gmc_session(fmus[2]["GMC_NN_HighPurityColumn"], F=F, z=z, xD=0.999, xB=0.001, xD_sp=0.999, xB_sp=0.001,
+                     auto=True, L_manual=L0, V_manual=V0, K1D=0.0, K2D=0.0, K1B=0.0, K2B=K2B, gainFloor=floor,
+                     tauRB=0.0, **WIDE) as s:
+        s.step(H)                                              # switch-on at the nominal point
+        s.set(xB=0.003)                                        # error -0.002 for as long as it takes
+        history = []
+        for _ in range(200):
+            s.step(H)
+            history.append(s.get("intB", "xB_ss"))
+            if len(history) > 2 and history[-1][0] == history[-2][0]:
+                break
+        (I_held, xB_ss), xD_ss = history[-1], s.get("xD_ss")[0]
+        assert len(history) < 200 and history[0][0] < 0          # it integrated, then held
+        step = K2B * -0.002 * DT                                # the increment refused
+        assert ratio(xB_ss) < floor <= ratio(xB_ss - step)      # the first target below the floor
+        assert xB_ss < 0.0005 - 0.001                           # beyond the old box: the net still answered there
+        s.set(xB=0.0)                                           # error +0.001: back toward the centre
+        s.step(H)
+        assert s.get("intB")[0] == pytest.approx(I_held + 0.001 * DT, abs=1e-15)
+
+
 def test_gmc_tolerates_meaningless_measurements(fmus):
     with gmc_session(fmus[2]["GMC_NN_LabColumn"], xD=0.90, xB=0.04, auto=True) as s:
         s.step(H)

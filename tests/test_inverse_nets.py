@@ -9,11 +9,12 @@ import numpy as np
 import onnx
 import pytest
 
-from neurocosim.experiments.inverse_nets import CHOSEN_HIDDEN, MODELS_DIR, TRAINING
+from neurocosim.experiments.inverse_nets import CHOSEN_HIDDEN, DATA_SETS, GAIN_SIGNS, MODELS_DIR, training_kwargs
 from neurocosim.nn import OnnxPredictor, load_onnx, metadata_props, nrmse, train_inverse_net
-from neurocosim.steady.column import SPEC_NAMES, STEADY_COLUMNS
+from neurocosim.nn.train import wrong_sign_fraction
+from neurocosim.steady.column import SPEC_NAMES, STEADY_COLUMNS, solve_design
 from neurocosim.steady.data import converged_xy, file_sha256, generate, read_csv
-from neurocosim.steady.designs import intermediate_design, training_design
+from neurocosim.steady.designs import data_designs
 
 COLUMNS = list(STEADY_COLUMNS)
 
@@ -51,6 +52,7 @@ def test_metadata_describes_the_data_and_the_fit(column):
     assert meta["column"] == column
     assert meta["train_data_sha256"] == file_sha256(MODELS_DIR / column / "train.csv")
     assert meta["test_data_sha256"] == file_sha256(MODELS_DIR / column / "test.csv")
+    assert meta["selection_data_sha256"] == file_sha256(MODELS_DIR / column / "selection.csv")
     for key in props:                              # every range and unit is in the file
         assert props[key] != ""
     col = STEADY_COLUMNS[column]
@@ -68,17 +70,40 @@ def test_net_is_reproduced_from_the_committed_data(column):
     """Training is deterministic: the committed CSV and settings give the committed weights."""
     net, _ = load_onnx(MODELS_DIR / column / "inverse.onnx")
     X, Y = _data(column, "train")
-    col = STEADY_COLUMNS[column]
-    again = train_inverse_net(X, Y, n_hidden=CHOSEN_HIDDEN, input_ranges=[col.ranges[n] for n in SPEC_NAMES],
-                              output_ranges=np.column_stack([Y.min(axis=0), Y.max(axis=0)]), **TRAINING)
+    again = train_inverse_net(X, Y, n_hidden=CHOSEN_HIDDEN, **training_kwargs(STEADY_COLUMNS[column], MODELS_DIR / column))
     np.testing.assert_allclose(again.net.weights, net.weights, rtol=1e-7, atol=1e-10)
 
 
-@pytest.mark.parametrize("name", ["train", "test"])
+def test_exported_nets_have_the_design_models_gain_directions(column):
+    """The restart selection keeps ∂L/∂xD > 0 and ∂V/∂xB < 0: the design model has these signs at
+    every selection point (so GAIN_SIGNS is the model's, not an assumption), and the exported net
+    has them at every selection and test point."""
+    col = STEADY_COLUMNS[column]
+    Xs, _ = _data(column, "selection")
+    h = [0.02 * (col.ranges[n][1] - col.ranges[n][0]) for n in ("xD", "xB")]
+    for F, z, xD, xB in Xs[::4]:
+        up, down = solve_design(col, (F, z, xD + h[0], xB)), solve_design(col, (F, z, xD - h[0], xB))
+        assert up.converged and down.converged and up.L > down.L
+        up, down = solve_design(col, (F, z, xD, xB + h[1])), solve_design(col, (F, z, xD, xB - h[1]))
+        assert up.converged and down.converged and up.V < down.V
+    net, _ = load_onnx(MODELS_DIR / column / "inverse.onnx")
+    for name in ("selection", "test"):
+        assert wrong_sign_fraction(net, _data(column, name)[0], GAIN_SIGNS) == 0.0
+
+
+def test_wrong_sign_fraction_counts_point_gain_pairs():
+    net, _ = load_onnx(MODELS_DIR / "LabColumn" / "inverse.onnx")
+    X, _ = _data("LabColumn", "test")
+    assert wrong_sign_fraction(net, X, ()) == 0.0
+    assert wrong_sign_fraction(net, X, ((0, 2, -1), (1, 3, -1))) == 0.5       # the first sign flipped
+    assert wrong_sign_fraction(net, X, ((0, 2, -1), (1, 3, +1))) == 1.0
+
+
+@pytest.mark.parametrize("name", DATA_SETS)
 def test_committed_data_are_what_the_model_gives(column, name):
     """`neurocosim train` regenerates the CSVs: every committed row equals a fresh solve."""
     col = STEADY_COLUMNS[column]
-    design = training_design(col) if name == "train" else intermediate_design(col)
+    design = data_designs(col)[name]
     data = read_csv(MODELS_DIR / column / f"{name}.csv")
     np.testing.assert_array_equal(np.column_stack([data[n] for n in SPEC_NAMES]), design)
     rows = generate(col, design)

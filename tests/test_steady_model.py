@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from neurocosim.steady import thermo
-from neurocosim.steady.column import HIGH_PURITY, LAB, SUBCOOLED_T_F, T_SCALE, _functions, solve_design
+from neurocosim.steady.column import HIGH_PURITY, LAB, T_SCALE, _functions, solve_design
 from neurocosim.steady.data import generate
 from neurocosim.steady.designs import training_design
+from neurocosim.steady.enthalpy import BASES, HYSIM_2ATM, OWN, SUBCOOLED_T_F, TABLE_C5
 
 
 def test_nominal_points_beside_table_3_1():
@@ -54,9 +55,10 @@ def test_balances_close_and_profile_is_physical(col):
     assert p.D * xD + p.B * xB == pytest.approx(F * z, rel=1e-10)
     # overall energy balance: feed + reboiler duty = distillate (at 120 °F) + bottoms + condenser duty
     T_feed = w[5 * N + 1] * T_SCALE
-    h = lambda x, t: float(thermo.h_liquid(x, t))       # noqa: E731
-    lhs = F * h(z, T_feed) + p.QR
-    rhs = p.D * h(xD, SUBCOOLED_T_F) + p.B * h(xB, p.TB) + p.QC
+    E = BASES[col.enthalpy]
+    h_feed = E.subcooled(z) if col.feed_subcooled else E.liquid(z, T_feed)
+    lhs = F * h_feed + p.QR
+    rhs = p.D * E.subcooled(xD) + p.B * E.liquid(xB, p.TB) + p.QC
     assert lhs == pytest.approx(rhs, rel=1e-9)
     x = w[0:5 * N:5]
     T = w[1:5 * N:5] * T_SCALE
@@ -91,3 +93,28 @@ def test_data_do_not_depend_on_the_number_of_processes():
     one = generate(LAB, X, workers=1)
     two = generate(LAB, X, workers=2)
     assert [r["L"] for r in one] == [r["L"] for r in two] and [r["V"] for r in one] == [r["V"] for r in two]
+
+
+def test_enthalpy_bases():
+    """OWN is thermo.py's; HYSIM_2ATM reproduces Table C.5 (the source's CAD enthalpies at 2 atma)
+    to 10 BTU/lbmol (0.05 % of the vapour's, 0.3 % of the liquid's); the high-purity model uses
+    it, the lab its own."""
+    for x, T in ((0.0, 200.0), (0.4, 180.0), (1.0, 150.0)):
+        assert OWN.liquid(x, T) == thermo.h_liquid(x, T) and OWN.vapour(x, T) == thermo.h_vapour(x, T)
+        assert OWN.subcooled(x) == thermo.h_liquid(x, SUBCOOLED_T_F)
+    for x, HV, hL, hSC in TABLE_C5:
+        assert abs(HYSIM_2ATM.vapour(x) - HV) < 10 and abs(HYSIM_2ATM.liquid(x) - hL) < 10
+        assert abs(HYSIM_2ATM.subcooled(x) - hSC) < 10
+    assert (LAB.enthalpy, HIGH_PURITY.enthalpy) == ("own", "hysim_2atm")
+
+
+def test_high_purity_energy_basis_sets_the_distillate_direction():
+    """Why the high-purity model takes the CAD enthalpies: with our own the Table 3.1 point needs
+    V − L ≈ 83 lbmol/h, with HYSIM's ≈ 78, which is what the dynamic plant (whose Appendix C
+    enthalpies are fits of the same HYSIM table) needs at its calibrated 180 / 258 lbmol/h."""
+    from dataclasses import replace
+    own = solve_design(replace(HIGH_PURITY, enthalpy="own"), HIGH_PURITY.nominal)
+    cad = solve_design(HIGH_PURITY, HIGH_PURITY.nominal)
+    print(f"\nV - L at the Table 3.1 point: own enthalpies {own.V - own.L:.2f}, HYSIM's {cad.V - cad.L:.2f}, "
+          f"Table 3.1 / plant {258 - 180:.2f} lbmol/h")
+    assert abs((cad.V - cad.L) - 78.0) < 1.0 < abs((own.V - own.L) - 78.0)

@@ -13,8 +13,9 @@
  *       x_ss = b + x + K1 (ref - x) + K2 I        (Eqs. 5.14/5.15, not clipped)
  *       (L, V) = NN(F_f, z_f, xD_ss, xB_ss)       (F_f, z_f: F, z through the optional lead-lag)
  *       (+ constant MV offsets when no targets reproduce the moves at switch-on, see there)
- *       rate and range limits on L, V; while a limit acts on L (V) the xD (xB) integral is not
- *       advanced (conditional integration, anti-windup).
+ *       rate and range limits on L, V; while a limit acts on L (V), or the net has lost its gain
+ *       where the integral pushes the target (below gainFloor of the gain at the centre of its
+ *       training range), the xD (xB) integral is not advanced (conditional integration).
  * Measurements are not clipped (the net's outputs are bounded, SPEC 4.2); meaningless ones are
  * logged once (ctrl_common.h).
  */
@@ -37,10 +38,32 @@ static void net(double F, double z, double xD, double xB, double out[2])
     nn_forward(in, out);
 }
 
-/* v beyond `margin` widths of the training range [lo, hi] and the change dv pointing further out */
-static int outward(double v, double dv, double lo, double hi, double margin)
+/* The net's diagonal gain dout[k]/dtarget[k] at the targets s (k = 0: dL/dxD_ss, 1: dV/dxB_ss),
+ * by a forward difference of 1e-6 training-range widths */
+static double diagonal_gain(double F, double z, const double s[2], int k)
 {
-    return (v < lo - margin * (hi - lo) && dv < 0) || (v > hi + margin * (hi - lo) && dv > 0);
+    const double width[2] = {GMC_XD_HI - GMC_XD_LO, GMC_XB_HI - GMC_XB_LO};
+    double e = 1e-6 * width[k], sp[2] = {s[0], s[1]}, y0[2], y1[2];
+    net(F, z, s[0], s[1], y0);
+    sp[k] += e;
+    net(F, z, sp[0], sp[1], y1);
+    return (y1[k] - y0[k]) / e;
+}
+
+/* Conditional integration for the net: the integral of loop k is held while its change dv moves
+ * target s[k] away from the centre of the training range into a region where the net has lost
+ * its gain — below `floor` times (or of the other sign than) the diagonal gain at the centre, for
+ * the same F, z. There the saturated tanh net no longer answers and integrating only winds up;
+ * back toward the centre, and wherever the net still answers (SPEC 4.2: the targets are not
+ * clipped), integration goes on. */
+static int stalled(double F, double z, const double s[2], int k, double dv, double floor)
+{
+    const double centre[2] = {0.5 * (GMC_XD_LO + GMC_XD_HI), 0.5 * (GMC_XB_LO + GMC_XB_HI)};
+    double g0, g;
+    if (dv == 0.0 || (s[k] - centre[k]) * dv <= 0.0) return 0;       /* not moving away */
+    g0 = diagonal_gain(F, z, centre, k);
+    g = diagonal_gain(F, z, s, k);
+    return !(g / g0 >= floor);
 }
 
 /* The targets s = (xD_ss, xB_ss) with NN(F, z, s) = (L, V): Levenberg-Marquardt on the 2x2 system
@@ -247,10 +270,12 @@ Status model_do_step(ModelInstance *inst, double h)
     x[X_L] = ctrl_limit(out[0] + x[X_OFF_L], x[X_L], P(dLmax), P(Lmin), P(Lmax), &limL);
     x[X_V] = ctrl_limit(out[1] + x[X_OFF_V], x[X_V], P(dVmax), P(Vmin), P(Vmax), &limB);
     /* conditional integration: no integration while a limit acts on the loop's MV, nor while it
-     * would push a target that lies beyond the net's extended training box (where the saturated
-     * net no longer answers) further out; integration back toward the box goes on */
-    if (limL || outward(x[X_SS_D], P(K2D) * eD, GMC_XD_LO, GMC_XD_HI, P(targetMargin))) x[X_INT_D] -= eD * dt;
-    if (limB || outward(x[X_SS_B], P(K2B) * eB, GMC_XB_LO, GMC_XB_HI, P(targetMargin))) x[X_INT_B] -= eB * dt;
+     * pushes a target further into a region where the net has lost its gain (stalled) */
+    {
+        const double ss[2] = {x[X_SS_D], x[X_SS_B]};
+        if (limL || stalled(x[X_FF_F], x[X_FF_Z], ss, 0, P(K2D) * eD, P(gainFloor))) x[X_INT_D] -= eD * dt;
+        if (limB || stalled(x[X_FF_F], x[X_FF_Z], ss, 1, P(K2B) * eB, P(gainFloor))) x[X_INT_B] -= eB * dt;
+    }
     publish(inst);
     return s;
 }

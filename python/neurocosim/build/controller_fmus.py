@@ -35,13 +35,13 @@ CONTROL_INTERVAL = 60.0        # s, SPEC §5.2 DEFAULT (the controllers' communi
 CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
     "LabColumn": dict(K1D=2.0, K2D=4.6, K1B=2.0, K2B=3.4, tauRD=0.218, tauRB=0.290,
                       Lmin=0.0321, Lmax=2.243, Vmin=0.0832, Vmax=2.166, L_manual=0.26, V_manual=0.37,
-                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0,
+                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25,
                       KcD=0.5 * 1.0, tauID=0.167, KcB=0.5 * -1.65, tauIB=0.167,
                       F0=0.35, z0=0.3, L0=0.132, V0=0.243, kLz=0.394, kVz=0.784,
                       xD=0.92, xB=0.025, F=0.35, z=0.3),
     "HighPurityColumn": dict(K1D=2.0, K2D=0.83, K1B=2.0, K2B=2.7, tauRD=1.20, tauRB=0.369,
                              Lmin=132.82, Lmax=263.64, Vmin=180.06, Vmax=375.09, L_manual=180.0, V_manual=258.0,
-                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0,
+                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25,
                              KcD=0.5 * 1217.0, tauID=0.63, KcB=0.5 * -4104.0, tauIB=0.26,
                              F0=800.0, z0=0.12, L0=180.0, V0=258.0, kLz=695.0, kVz=1213.0,
                              xD=0.999, xB=0.001, F=800.0, z=0.12),
@@ -128,7 +128,11 @@ def gmc_variables(d: Dict[str, float]) -> List[Variable]:
           description="First guess of the start-up target xB_ss0"),
         V("targetMargin", "parameter", "fixed", start=d["targetMargin"], unit="1", min=0.0,
           description="How far (in widths of the net's training range) the start-up targets may lie outside "
-                      "that range, and beyond which the integrals stop (the saturated net no longer answers)"),
+                      "that range (beyond, the saturated net gives spurious inverse solutions)"),
+        V("gainFloor", "parameter", "fixed", start=d["gainFloor"], unit="1", min=0.0,
+          description="Conditional integration: an integral is held while it pushes its target away from the "
+                      "centre of the net's training range where the net's diagonal gain (dL/dxD_ss, dV/dxB_ss) "
+                      "is below this fraction of its gain at the centre (the saturated net no longer answers)"),
     ]
 
 

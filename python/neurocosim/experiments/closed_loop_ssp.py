@@ -42,14 +42,13 @@ def controller_fmu(controller: str, column: str) -> str:
 
 def recorded_tuning(column: str, controller: str) -> Dict[str, float]:
     """The gains of the tuning `neurocosim tune` recorded in ssp/tuning/<column>_<controller>.json
-    (with its date, method and scores), or {} (none recorded, or the procedure found none)."""
+    (with its date, method and scores), or {} (none recorded). Where the procedure met not all
+    its criteria (found = false) its best candidate is still the tuning: the record says which
+    criterion failed."""
     path = TUNING_DIR / f"{column}_{controller}.json"
     if not path.exists():
         return {}
-    record = json.loads(path.read_text())
-    if record.get("found") is False:          # the procedure found no tuning: keep the defaults
-        return {}
-    best = record["best"]
+    best = json.loads(path.read_text())["best"]
     return {k: float(best[k]) for k in ("KcD", "tauID", "KcB", "tauIB", "K1D", "K2D", "K1B", "K2B") if k in best}
 
 

@@ -2,7 +2,9 @@
 size study → the 4-5-2 net exported to ONNX → report (parity plots like Figs. 3.1–3.4, NRMSE
 table, training effort).
 
-Artefacts (committed): fmus/models/<Column>/{train.csv, test.csv, inverse.onnx, training.json}.
+Artefacts (committed): fmus/models/<Column>/{train.csv, selection.csv, test.csv, inverse.onnx,
+training.json}: the net is trained on train.csv, the best of its restarts chosen on selection.csv
+(between the levels) and judged on test.csv.
 Report: docs/training/report.md and its figures.
 """
 from __future__ import annotations
@@ -17,16 +19,18 @@ import numpy as np
 
 from ..build.fmu_builder import REPO_ROOT
 from ..nn import OnnxPredictor, hidden_size_study, nrmse, save_onnx, train_inverse_net
+from ..nn.train import wrong_sign_fraction
 from ..steady.column import SPEC_NAMES, STEADY_COLUMNS, SteadyColumn, solve_design
 from ..steady.data import converged_xy, file_sha256, generate, read_csv, write_csv
-from ..steady.designs import intermediate_design, training_design
+from ..steady.designs import data_designs
+from ..steady.enthalpy import BASES
 
 MODELS_DIR = REPO_ROOT / "fmus" / "models"
 REPORT_DIR = REPO_ROOT / "docs" / "training"
 HIDDEN_SIZES = (3, 4, 5, 6, 7)
 CHOSEN_HIDDEN = 5                  # the source's choice (SPEC §4.2), exported whatever the study says
 # Training settings (SPEC §4.3/4.4 defaults where they exist)
-TRAINING = dict(restarts=10, seed=0, max_iterations=100, validation_fraction=0.1, init_range=0.1,
+TRAINING = dict(restarts=30, seed=0, max_iterations=100, validation_fraction=0.1, init_range=0.1,
                 output_scale=1.0,
                 # Marquardt's simple bounds (BMIN/BMAX of the source's routine) on every weight:
                 # unbounded, LM drives weights to ~1e14 chasing the ±1 corner targets with saturated
@@ -46,9 +50,9 @@ class DataSet:
 
 def generate_data(col: SteadyColumn, out_dir: Path, workers: Optional[int] = None,
                   echo: Callable[[str], None] = print) -> Dict[str, DataSet]:
-    """train.csv (factorial) and test.csv (intermediate points) for one column."""
+    """train.csv (factorial), selection.csv and test.csv (intermediate points) for one column."""
     sets = {}
-    for name, design in (("train", training_design(col)), ("test", intermediate_design(col))):
+    for name, design in data_designs(col).items():
         started = time.perf_counter()
         rows = generate(col, design, workers)
         seconds = time.perf_counter() - started
@@ -69,13 +73,32 @@ def existing_data_set(path: Path) -> DataSet:
     return DataSet(path.stem, path, len(ok), int(ok.sum()), float("nan"), failures)
 
 
+def _shown(path: Path) -> str:
+    """The path relative to the repository when inside it (committed records), else absolute."""
+    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
+
+
+DATA_SETS = ("train", "selection", "test")
+# the design model's gain directions over the whole operating range (tests/test_inverse_nets.py
+# checks them on the selection points): more reflux for a purer distillate, more boilup for a purer
+# bottoms product. (output index, input index, sign) in the net's [F, z, xD, xB] -> [L, V].
+GAIN_SIGNS = ((0, 2, +1), (1, 3, -1))
+
+
+def training_kwargs(col: SteadyColumn, data_dir: Path) -> dict:
+    """Everything train_inverse_net gets for a column's nets besides (X, Y) and the size: the
+    settings, the scaling ranges and the restart-selection set."""
+    Y = converged_xy(read_csv(data_dir / "train.csv"))[1]
+    return dict(TRAINING, input_ranges=[col.ranges[n] for n in SPEC_NAMES],
+                output_ranges=np.column_stack([Y.min(axis=0), Y.max(axis=0)]),
+                selection=converged_xy(read_csv(data_dir / "selection.csv")), gain_signs=GAIN_SIGNS)
+
+
 def train_column(col: SteadyColumn, data_dir: Path, echo: Callable[[str], None] = print) -> dict:
     """Hidden-size study, the chosen net, its ONNX export and the parity check; returns the summary."""
     X, Y = converged_xy(read_csv(data_dir / "train.csv"))
     Xt, Yt = converged_xy(read_csv(data_dir / "test.csv"))
-    input_ranges = [col.ranges[n] for n in SPEC_NAMES]
-    output_ranges = np.column_stack([Y.min(axis=0), Y.max(axis=0)])
-    kwargs = dict(TRAINING, input_ranges=input_ranges, output_ranges=output_ranges)
+    kwargs = training_kwargs(col, data_dir)
     study = []
     for early in (False, True):
         for row in hidden_size_study(X, Y, Xt, Yt, sizes=HIDDEN_SIZES, early_stopping=early, **kwargs):
@@ -87,14 +110,19 @@ def train_column(col: SteadyColumn, data_dir: Path, echo: Callable[[str], None] 
     per_test, mean_test = nrmse(final.net.forward(Xt), Yt)
     metadata = {
         "column": col.name,
-        "model": f"steady-state design model, NRTL, Murphree {col.eta:.2f}, {col.pressure_atm:g} atm (neurocosim.steady)",
+        "model": f"steady-state design model, NRTL, Murphree {col.eta:.2f}, {col.pressure_atm:g} atm, enthalpies "
+                 f"{BASES[col.enthalpy].description} (neurocosim.steady)",
         "train_data": "train.csv", "train_data_sha256": file_sha256(data_dir / "train.csv"),
+        "selection_data": "selection.csv", "selection_data_sha256": file_sha256(data_dir / "selection.csv"),
         "test_data": "test.csv", "test_data_sha256": file_sha256(data_dir / "test.csv"),
-        "n_train": int(len(X)), "n_test": int(len(Xt)),
+        "n_train": int(len(X)), "n_selection": int(len(kwargs["selection"][0])), "n_test": int(len(Xt)),
         "nrmse_train": {"L": float(final.nrmse_train_per_output[0]), "V": float(final.nrmse_train_per_output[1]),
                         "mean": float(final.nrmse_train)},
         "nrmse_test": {"L": float(per_test[0]), "V": float(per_test[1]), "mean": mean_test},
+        "wrong_sign_gains": {"selection": wrong_sign_fraction(final.net, kwargs["selection"][0], GAIN_SIGNS),
+                             "test": wrong_sign_fraction(final.net, Xt, GAIN_SIGNS)},
         "training": {**{k: v for k, v in TRAINING.items()}, "method": final.method,
+                     "restart_selection": "fewest wrong-signed dL/dxD, dV/dxB, then lowest NRMSE, on selection.csv",
                      "early_stopping": False, "iterations": int(final.iterations),
                      "best_restart": int(final.best_restart)},
     }
@@ -104,7 +132,7 @@ def train_column(col: SteadyColumn, data_dir: Path, echo: Callable[[str], None] 
     summary = {"column": col.name, "study": study, "chosen_hidden": CHOSEN_HIDDEN,
                "best_hidden_by_test": min((r for r in study if not r["early_stopping"]),
                                           key=lambda r: r["nrmse_test"])["n_hidden"],
-               "metadata": metadata, "onnx": str(onnx_path.relative_to(REPO_ROOT)),
+               "metadata": metadata, "onnx": _shown(onnx_path),
                "onnx_vs_numpy_max_rel": parity, "train_seconds": seconds,
                "iterations": int(final.iterations), "nfev": int(final.nfev)}
     # training.json is committed: no wall times in it, so that a rerun reproduces it byte for byte
@@ -157,7 +185,9 @@ def report_markdown(data: Dict[str, Dict[str, DataSet]], summaries: Dict[str, di
                     nominal: Dict[str, dict]) -> str:
     lines = ["# Inverse neural nets of the columns (generated by `neurocosim train --report`)", "",
              "Steady-state design model: `neurocosim.steady` (NRTL, Murphree 0.75 on the trays, ideal reboiler, "
-             "total condenser, reflux at 120 °F; lab feed at 120 °F, high-purity feed saturated; 1 / 2 atm). "
+             "total condenser, reflux at 120 °F; lab feed at 120 °F, high-purity feed saturated; 1 / 2 atm; "
+             "enthalpies: lab our own, high purity the source's CAD package's (HYSIM, Table C.5) — "
+             "`steady/enthalpy.py` says why). "
              "Nets: 4-H-2 tanh/tanh with bias, inputs and outputs scaled to ±1 (inputs on the Table 3.1 ranges, "
              "outputs on the training data's range), batch Levenberg–Marquardt (the source's MARQUARDT), "
              f"settings {json.dumps(TRAINING)}.", "",
@@ -218,11 +248,11 @@ def train_all(columns: Optional[Sequence[str]] = None, models_dir: Path = MODELS
     for name in names:
         col = STEADY_COLUMNS[name]
         out = models_dir / name
-        if regenerate or not (out / "train.csv").exists() or not (out / "test.csv").exists():
+        if regenerate or not all((out / f"{k}.csv").exists() for k in DATA_SETS):
             echo(f"generating the {name} data sets …")
             data[name] = generate_data(col, out, workers, echo)
         else:
-            data[name] = {k: existing_data_set(out / f"{k}.csv") for k in ("train", "test")}
+            data[name] = {k: existing_data_set(out / f"{k}.csv") for k in DATA_SETS}
         echo(f"training the {name} nets …")
         summaries[name] = train_column(col, out, echo)
         nominal[name] = nominal_comparison(col)

@@ -10,9 +10,12 @@ number of windows in which a test leaves control first, then by that score. Ever
 parameter overrides). The result is written with the date, the grid and every score.
 
 GMC_NN (SPEC §5.2, the source's procedure automated): with K2 = 0, raise the common K1 along
-K1_GRID until the loops oscillate — an MV pinned for half a window (saturated net or limit), or
-more than OSCILLATION_VT times the valve travel of the gentlest K1 — and back off to the last K1
-before that; then raise the common
+K1_GRID. Below some K1 the loops do not work at all — the law x_SS = b + (1 − K1)·x + K1·x_SP
+feeds (1 − K1)·x back positively, which a plant with more gain than the net (M) turns into a
+drift to the limits unless K1 > 1 − 1/M — so the search starts at the first *working* K1 (no MV
+pinned, run complete) and raises it until the loops oscillate — an MV pinned for half a window
+(saturated net or limit), or more than OSCILLATION_VT times the valve travel of that first
+working K1 — and backs off to the last K1 before that; then raise the common
 K2·T along K2T_GRID (T: the average open-loop time constants of SPEC §5.1) until the offset is
 removed in reasonable time — mean |error| over the last hour of every window below OFFSET_TOL —
 without oscillation or a window out of control; the smallest such K2 is kept. Where none does,
@@ -166,11 +169,19 @@ def tune_gmc(column: str, out_dir: Path, scheduler: Optional[str] = None, worker
     tables, res1 = _run_candidates(column, controller, {(k1, 0.0): gmc_tuning(column, k1, 0.0) for k1 in k1_grid},
                                    out_dir, scheduler, workers, f"GMC K1 ({column})")
     phase1 = [{"K1": k1, **_summary(tables, res1, (k1, 0.0))} for k1 in k1_grid]
-    gentle_vt = phase1[0]["VT"]
     for row in phase1:               # without K2 an offset is expected: judge the moves, not the errors
-        row["oscillates"] = bool(not row["complete"] or row["pinned"] or row["VT"] > OSCILLATION_VT * gentle_vt)
-    first_osc = next((k for k, row in enumerate(phase1) if row["oscillates"]), len(phase1))
-    K1 = phase1[max(first_osc - 1, 0)]["K1"]
+        row["works"] = bool(row["complete"] and not row["pinned"])
+    first_working = next((k for k, row in enumerate(phase1) if row["works"]), None)
+    gentle_vt = phase1[first_working]["VT"] if first_working is not None else float("nan")
+    for k, row in enumerate(phase1):
+        row["oscillates"] = bool(first_working is not None and k > first_working
+                                 and (not row["works"] or row["VT"] > OSCILLATION_VT * gentle_vt))
+    if first_working is None:
+        first_osc = len(phase1)
+        K1 = phase1[-1]["K1"]
+    else:
+        first_osc = next((k for k, row in enumerate(phase1) if row["oscillates"]), len(phase1))
+        K1 = phase1[first_osc - 1]["K1"]
     # 2. raise K2 until the offset is removed without oscillation
     tables, res2 = _run_candidates(column, controller, {(K1, k2t): gmc_tuning(column, K1, k2t) for k2t in k2t_grid},
                                    out_dir, scheduler, workers, f"GMC K2 ({column}, K1 = {K1:g})")
@@ -181,11 +192,12 @@ def tune_gmc(column: str, out_dir: Path, scheduler: Optional[str] = None, worker
                                  or row["VT"] > OSCILLATION_VT * gentle_vt)
         row["offset_removed"] = bool(row["max_offset_xD"] < tol and row["max_offset_xB"] < tol)
     good = [row for row in phase2 if row["offset_removed"] and not row["oscillates"]]
-    found = bool(good) and first_osc > 0
+    found = bool(good) and first_working is not None
     chosen = good[0] if good else min(phase2, key=lambda r: (r["windows_out_of_control"], r["max_offset_xD"] + r["max_offset_xB"]))
     record = {"column": column, "controller": controller, "date": dt.date.today().isoformat(),
-              "method": "SPEC 5.2: K2 = 0, raise K1 to oscillation (window out of control or valve travel > "
-                        f"{OSCILLATION_VT:g}x the gentlest), back off one step; raise K2*T until the offset "
+              "method": "SPEC 5.2: K2 = 0, raise K1 from the first working K1 (run complete, no MV pinned) to "
+                        f"oscillation (MV pinned or valve travel > {OSCILLATION_VT:g}x that of the first "
+                        "working K1), back off one step; raise K2*T until the offset "
                         f"(mean |e| over each window's last hour) < {tol:g} mf without oscillation",
               "tests": [f"Table {t}" for t in tables], "T_h": list(T_AVERAGE[column]),
               "found": found, "K1_phase": phase1, "K2_phase": phase2,

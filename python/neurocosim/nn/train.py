@@ -75,6 +75,15 @@ class TrainResult:
     extra: Dict[str, Any] = field(default_factory=dict)
 
 
+def wrong_sign_fraction(net: InverseNet, X: Any, gain_signs: Sequence[Tuple[int, int, int]]) -> float:
+    """Fraction of (point, gain) pairs where ∂output/∂input has not the given sign (0 if none given)."""
+    if not gain_signs:
+        return 0.0
+    J = net.input_jacobian(X)
+    wrong = [np.sign(J[:, o, i]) != sign for o, i, sign in gain_signs]
+    return float(np.mean(wrong))
+
+
 def _split(n: int, fraction: float, rng: np.random.Generator) -> Tuple[np.ndarray, np.ndarray]:
     """Held-out validation indices (SPEC §4.3, e.g. 10 %); at least 1 point if fraction > 0."""
     if not 0.0 <= fraction < 1.0:
@@ -150,14 +159,19 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
                       init_range: float = 0.1, output_scale: float = 1.0, weight_bound: float | None = None,
                       input_names: Sequence[str] | None = None, input_units: Sequence[str] | None = None,
                       output_names: Sequence[str] | None = None, output_units: Sequence[str] | None = None,
-                      ) -> TrainResult:
+                      selection: Tuple[Any, Any] | None = None,
+                      gain_signs: Sequence[Tuple[int, int, int]] = ()) -> TrainResult:
     """Train an n_in-n_hidden-n_out inverse net on (X, Y) in engineering units (SPEC §4.3–4.4).
 
     Default ranges: the column min/max of the full data set (the factorial design spans the
     Table 3.1 operating ranges). `validation_fraction` of the points is held out and not trained
     on; its NRMSE is logged every iteration. Without early stopping the best restart is the one
-    with the lowest training SSE; with it, the one with the lowest validation NRMSE, and its
-    best-validation weights are returned. `restarts` independent ±`init_range` starts.
+    with the lowest NRMSE on `selection` = (X, Y), points not trained on (e.g. between the
+    training levels), or without it the lowest training SSE; with early stopping, the one with
+    the lowest validation NRMSE, and its best-validation weights are returned. `gain_signs`
+    (output, input, ±1), e.g. ((0, 2, +1), (1, 3, -1)) for ∂L/∂x_D > 0 and ∂V/∂x_B < 0, makes
+    the selection first prefer the restart whose gains have those signs at the most selection
+    points (a controller that inverts the net needs the gain's direction right, SPEC §10.3). `restarts` independent ±`init_range` starts.
     `weight_bound` (marquardt only) optionally boxes every weight in ±weight_bound (not in the
     source; the faithful default is unbounded). `output_scale` 0.9 is the SPEC §4.2 variant.
     """
@@ -210,6 +224,11 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
 
     if early_stopping:
         best_r = int(np.argmin([s.nrmse_validation for s in summaries]))
+    elif selection is not None:
+        Xsel, Ysel = (np.asarray(a, float) for a in selection)
+        scores = [(wrong_sign_fraction(run["net"], Xsel, gain_signs),
+                   nrmse(run["net"].forward(Xsel), Ysel.reshape(len(Xsel), -1))[1]) for run in runs]
+        best_r = min(range(len(runs)), key=lambda k: scores[k])
     else:
         best_r = int(np.argmin([s.sse for s in summaries]))
     b = runs[best_r]

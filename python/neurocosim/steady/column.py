@@ -29,10 +29,10 @@ import casadi as ca
 import numpy as np
 
 from . import thermo
+from .enthalpy import BASES, SUBCOOLED_T_F
 
 T_SCALE = 100.0          # °F per unknown unit
 H_SCALE = 1e4            # BTU/lbmol per energy-residual unit
-SUBCOOLED_T_F = 120.0    # Table 3.1: reflux (both columns) and lab feed
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,7 @@ class SteadyColumn:
     nominal: Tuple[float, float, float, float]             # F lbmol/h, z, xD, xB
     nominal_LV: Tuple[float, float]                        # Table 3.1 L, V (lbmol/h) at nominal
     ranges: Dict[str, Tuple[float, float]] = field(default_factory=dict)   # normal operating range
+    enthalpy: str = "own"                    # enthalpy basis of the energy balances (enthalpy.py)
 
     @property
     def n_unknowns(self) -> int:
@@ -64,7 +65,8 @@ HIGH_PURITY = SteadyColumn(
     name="HighPurityColumn", N=45, NF=19, pressure_atm=2.0, feed_subcooled=False, eta=0.75,
     nominal=(800.0, 0.12, 0.999, 0.001), nominal_LV=(180.0, 258.0),
     ranges={"F": (600.0, 1000.0), "z": (0.1, 0.14), "xD": (0.9985, 0.9995), "xB": (0.0005, 0.0015),
-            "L": (132.82, 263.64), "V": (180.06, 375.09)})
+            "L": (132.82, 263.64), "V": (180.06, 375.09)},
+    enthalpy="hysim_2atm")                   # the CAD package's enthalpies (enthalpy.py: why)
 
 STEADY_COLUMNS: Dict[str, SteadyColumn] = {c.name: c for c in (LAB, HIGH_PURITY)}
 SPEC_NAMES = ("F", "z", "xD", "xB")
@@ -83,23 +85,24 @@ def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX) -> ca.SX:
     L_reflux = w[5 * N]
     T_feed = T_SCALE * w[5 * N + 1]
 
-    h_reflux = thermo.h_liquid(xD, SUBCOOLED_T_F)
-    h_feed = thermo.h_liquid(z, T_feed)
+    H = BASES[col.enthalpy]
+    h_reflux = H.subcooled(xD)
+    h_feed = H.subcooled(z) if col.feed_subcooled else H.liquid(z, T_feed)
     res: List[ca.SX] = []
     for i in range(N):
         f_i = 1.0 if i == NF - 1 else 0.0            # feed / F
         L_in, x_in = (L_reflux, xD) if i == N - 1 else (Lq[i + 1], x[i + 1])
-        h_in = h_reflux if i == N - 1 else thermo.h_liquid(x[i + 1], T[i + 1])
+        h_in = h_reflux if i == N - 1 else H.liquid(x[i + 1], T[i + 1])
         V_in, y_in = (0.0, 0.0) if i == 0 else (Vp[i - 1], y[i - 1])
-        H_in = 0.0 if i == 0 else thermo.h_vapour(y[i - 1], T[i - 1])
+        H_in = 0.0 if i == 0 else H.vapour(y[i - 1], T[i - 1])
         res.append(L_in + V_in + f_i - Lq[i] - Vp[i])                                   # total
         res.append(L_in * x_in + V_in * y_in + f_i * z - Lq[i] * x[i] - Vp[i] * y[i])  # methanol
         res.append(thermo.bubble_residual(x[i], T[i], P))                              # bubble T
         ystar = thermo.y_star(x[i], T[i], P)
         res.append(y[i] - (ystar if i == 0 else y_in + eta * (ystar - y_in)))         # Murphree
         if i > 0:                                                                      # energy
-            res.append((L_in * h_in + V_in * H_in + f_i * h_feed - Lq[i] * thermo.h_liquid(x[i], T[i])
-                        - Vp[i] * thermo.h_vapour(y[i], T[i])) / H_SCALE)
+            res.append((L_in * h_in + V_in * H_in + f_i * h_feed - Lq[i] * H.liquid(x[i], T[i])
+                        - Vp[i] * H.vapour(y[i], T[i])) / H_SCALE)
     res.append(x[0] - xB)                    # specifications
     res.append(y[N - 1] - xD)
     if col.feed_subcooled:
@@ -110,13 +113,26 @@ def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX) -> ca.SX:
 
 
 def _functions(col: SteadyColumn) -> Dict[str, ca.Function]:
-    return _structure_functions(col.N, col.NF, col.pressure_atm, col.feed_subcooled)
+    return _structure_functions(_structure(col))
+
+
+Structure = Tuple[int, int, float, bool, str]
+
+
+def _structure(col: SteadyColumn) -> Structure:
+    """What the equations depend on (η is a parameter, not part of it): the cache key."""
+    return (col.N, col.NF, col.pressure_atm, col.feed_subcooled, col.enthalpy)
+
+
+def _bare(structure: Structure) -> SteadyColumn:
+    N, NF, pressure_atm, feed_subcooled, enthalpy = structure
+    return SteadyColumn("", N, NF, pressure_atm, feed_subcooled, 0.0, (0, 0, 0, 0), (0, 0), enthalpy=enthalpy)
 
 
 @lru_cache(maxsize=8)
-def _structure_functions(N: int, NF: int, pressure_atm: float, feed_subcooled: bool) -> Dict[str, ca.Function]:
-    """Residual and Jacobian for one column structure (η is a parameter, not part of the key)."""
-    col = SteadyColumn("", N, NF, pressure_atm, feed_subcooled, 0.0, (0, 0, 0, 0), (0, 0))
+def _structure_functions(structure: Structure) -> Dict[str, ca.Function]:
+    """Residual and Jacobian for one column structure."""
+    col = _bare(structure)
     w = ca.SX.sym("w", col.n_unknowns)
     p = ca.SX.sym("p", 5)
     r = _residuals(col, w, p)
@@ -177,7 +193,7 @@ def _newton(col: SteadyColumn, w0: np.ndarray, p: np.ndarray, tol: float = 1e-10
     """CasADi's Newton rootfinder (line search, exact sparse Jacobian; flows and compositions
     constrained ≥ 0) from w0. Returns (w or None, iterations, |r|∞); None if it did not reach
     the tolerance (the continuation then shortens its step)."""
-    solver = _rootfinder(col.N, col.NF, col.pressure_atm, col.feed_subcooled, tol, max_iter)
+    solver = _rootfinder(_structure(col), tol, max_iter)
     w = np.array(solver(w0, p)).ravel()
     r = _functions(col)["residual"](w, p).full().ravel()
     norm = float(np.abs(r).max()) if np.all(np.isfinite(r)) else np.inf
@@ -195,9 +211,9 @@ def _physical(col: SteadyColumn, w: np.ndarray) -> bool:
 
 
 @lru_cache(maxsize=8)
-def _rootfinder(N: int, NF: int, pressure_atm: float, feed_subcooled: bool, tol: float,
-                max_iter: int) -> ca.Function:
-    col = SteadyColumn("", N, NF, pressure_atm, feed_subcooled, 0.0, (0, 0, 0, 0), (0, 0))
+def _rootfinder(structure: Structure, tol: float, max_iter: int) -> ca.Function:
+    col = _bare(structure)
+    N = col.N
     w = ca.SX.sym("w", col.n_unknowns)
     p = ca.SX.sym("p", 5)
     g = ca.Function("g", [w, p], [_residuals(col, w, p)])
@@ -221,11 +237,12 @@ def _point(col: SteadyColumn, spec: Sequence[float], w: np.ndarray, iterations: 
     D = F * (w[5 * (N - 1) + 4]) - L
     B = w[3] * F
     # duties from the reboiler and condenser energy balances
-    h = lambda x, t: float(thermo.h_liquid(x, t))           # noqa: E731
-    H = lambda y, t: float(thermo.h_vapour(y, t))           # noqa: E731
+    E = BASES[col.enthalpy]
+    h = lambda x, t: float(E.liquid(x, t))           # noqa: E731
+    H = lambda y, t: float(E.vapour(y, t))           # noqa: E731
     QR = V * H(w[2], T[0]) + B * h(xB, T[0]) - w[5 + 3] * F * h(w[5], T[1])
     V_top = w[5 * (N - 1) + 4] * F
-    QC = V_top * (H(xD, T[N - 1]) - h(xD, SUBCOOLED_T_F))
+    QC = V_top * (H(xD, T[N - 1]) - float(E.subcooled(xD)))
     return DesignPoint(F, z, xD, xB, True, L=L, V=V, D=D, B=B, QR=QR, QC=QC, TB=T[0], TD=T[N - 1],
                        newton_iterations=iterations, continuation_steps=steps, residual=residual,
                        unknowns=w)

@@ -1,5 +1,7 @@
 """The data designs of SPEC.md §4.3: full factorial training grids on the Table 3.1 operating
-ranges and Latin-hypercube test sets between the training levels."""
+ranges and Latin-hypercube sets between the training levels — the test sets, and smaller
+selection sets (another seed) on which the best of the training restarts is chosen: held-out grid
+points cannot show what a net does between the levels, where the controller inverts it."""
 from __future__ import annotations
 
 from typing import Dict, List, Sequence
@@ -16,6 +18,8 @@ LEVEL_COUNTS: Dict[str, Dict[str, int]] = {
 }
 TEST_SIZES: Dict[str, int] = {"LabColumn": 100, "HighPurityColumn": 250}
 TEST_SEED = 20261214
+SELECTION_SIZES: Dict[str, int] = {"LabColumn": 50, "HighPurityColumn": 100}
+SELECTION_SEED = 20261215
 EXCLUSION = 0.02          # test points within 2 % of range of a training level in every coordinate are rejected
 
 
@@ -61,6 +65,16 @@ def intermediate_design(col: SteadyColumn, n: int | None = None, seed: int = TES
             if not _near_a_level(p, lv, col) and len(kept) < n:
                 kept.append(p)
     return nearest_neighbour_order(np.array(kept), np.array(col.nominal), hi - lo)
+
+
+def selection_design(col: SteadyColumn) -> np.ndarray:
+    """The restart-selection set: like the test set, fewer points, another seed."""
+    return intermediate_design(col, SELECTION_SIZES[col.name], seed=SELECTION_SEED)
+
+
+def data_designs(col: SteadyColumn) -> Dict[str, np.ndarray]:
+    """Every data set of a column by file stem: train, selection, test."""
+    return {"train": training_design(col), "selection": selection_design(col), "test": intermediate_design(col)}
 
 
 def nearest_neighbour_order(points: np.ndarray, origin: Sequence[float], scale: np.ndarray) -> np.ndarray:
