@@ -97,6 +97,7 @@ def test_sweep_over_seeds(built_fmus, tmp_path):
     rows = out["windows"]
     assert [r["t_end"] for r in rows] == [w[1] for w in WINDOWS["LabColumn"]]
     assert all(r["runs"] == 3 for r in rows)
-    assert all(r["ISE_xD"]["std"] > 0 for r in rows)                  # the seeds really differ
+    kept = [r for r in rows if r["in_control"] > 1]                   # statistics of the runs in control
+    assert kept and all(r["ISE_xD"]["std"] > 0 for r in kept)         # the seeds really differ
     assert rows[0]["ISE_xB"]["published"] == PERFORMANCE[("6.1", "PI_FF")][0][1]
     assert json.loads((tmp_path / "sweep_6_1_PI_FF.json").read_text())["windows"] == rows

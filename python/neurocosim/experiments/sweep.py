@@ -1,6 +1,7 @@
 """`neurocosim sweep`: one Chapter VI test with many disturbance/noise seeds on the same dask path
 as `reproduce` and `tune` — every SPEC §9.1 metric per window as mean ± standard deviation over the
-seeds (and the count of runs that kept control), beside the published value."""
+seeds whose run kept control in that window (as in `reproduce`, a window out of control is no
+result; the count says how many kept it), beside the published value."""
 from __future__ import annotations
 
 import json
@@ -31,10 +32,12 @@ def sweep(table: str, controller: str, n_seeds: int, out_dir: Path, scheduler: O
     published = {row[0]: dict(zip(METRICS, row[1:])) for row in PERFORMANCE[(table, controller)]}
     rows: List[dict] = []
     for w, first in enumerate(runs[0]["metrics"]):
-        values = {m: np.array([r["metrics"][w][m] for r in runs if len(r["metrics"]) > w]) for m in METRICS}
-        in_control = sum(bool(r["metrics"][w]["in_control"]) for r in runs if len(r["metrics"]) > w)
-        rows.append({"t_end": first["t_end"], "in_control": in_control, "runs": len(values[METRICS[0]]),
-                     **{m: {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+        reached = [r["metrics"][w] for r in runs if len(r["metrics"]) > w]
+        kept = [m for m in reached if m["in_control"]]
+        values = {m: np.array([k[m] for k in kept]) for m in METRICS}
+        rows.append({"t_end": first["t_end"], "in_control": len(kept), "runs": len(reached),
+                     **{m: {"mean": float(v.mean()) if len(v) else float("nan"),
+                            "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
                             "published": published.get(int(first["t_end"]), {}).get(m)} for m, v in values.items()}})
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"sweep_{table.replace('.', '_')}_{controller}.json"
