@@ -1,7 +1,8 @@
 """FMI compliance tests of the FMUs (FMI 2.0 and 3.0 CS).
 
 Tests taking `any_fmu` run on every FMU the project builds (the column plants LabColumn and
-HighPurityColumn and the environment blocks Disturbances, Instruments, Schedule); tests taking
+HighPurityColumn, the environment blocks Disturbances, Instruments, Schedule, the controllers
+GMC_NN_LabColumn, GMC_NN_HighPurityColumn, PI_FF and the motor drive InductionMotorDrive); tests taking
 `fmu` (or `fmu2`, `lab_fmu`) use the column plants' interface (F, z, L, V, eta -> xD, xB, D, B).
 The environment blocks' own behaviour is tested in tests/test_environment_fmus.py.
 
@@ -176,9 +177,12 @@ def test_fmi3_build_description_validates_against_xsd(name, request, built_fmus,
 
 
 def test_simulate_fmu_default_experiment(any_fmu):
-    """fmpy.simulate_fmu with the default start values over 1 h: runs, finite outputs."""
+    """fmpy.simulate_fmu with the default start values over 1 h, or the FMU's default experiment
+    if shorter (the motor drive: 10 s of 100-µs steps): runs, finite outputs."""
     fmu = any_fmu
-    res = fmpy.simulate_fmu(str(fmu.unzipdir), stop_time=3600.0, output_interval=60.0,
+    default = fmu.md.defaultExperiment
+    stop = min(3600.0, float(default.stopTime)) if default is not None and default.stopTime else 3600.0
+    res = fmpy.simulate_fmu(str(fmu.unzipdir), stop_time=stop, output_interval=stop / 60,
                             output=fmu.output_names)
     assert len(res) >= 61
     for name in fmu.output_names:

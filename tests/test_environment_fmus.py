@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (CTRL_FMU_NAMES, DIST, ENV_FMU_NAMES, ERROR, OK, WARNING, build_fmus, fmu_path, get_fmu,
-                      load_fmu)
+from conftest import (CTRL_FMU_NAMES, DIST, ENV_FMU_NAMES, ERROR, MOTOR_FMU_NAMES, OK, WARNING, build_fmus,
+                      fmu_path, get_fmu, load_fmu)
 from neurocosim import environment as env
 
 H = 60.0
@@ -716,7 +716,8 @@ def test_engines_match_fmpy(name, engine, request, built_fmus, fmu_cache, tmp_pa
 
 # =============================================================================================
 # memory checking: ASan/UBSan build and valgrind, driven by tests/c_host/host_env.c, for the
-# environment blocks and the controller FMUs (those in automatic, with limits and a setpoint step)
+# environment blocks, the controller FMUs (those in automatic, with limits and a setpoint step)
+# and the motor drive
 
 HOST_SRC = Path(__file__).parent / "c_host" / "host_env.c"
 SANITIZE = ["-fsanitize=address,undefined", "-fno-omit-frame-pointer"]
@@ -742,7 +743,7 @@ def env_host_args(fmu) -> list:
     start = ",".join(f"{fmu.vr[n]}={v!r}" for n, v in HOST_START[fmu.name].items())
     booleans = ",".join(f"{fmu.vr[n]}={int(v)}" for n, v in HOST_BOOLEANS.get(fmu.name, {}).items())
     return [str(binary), fmu.md.guid, resources, ",".join(map(str, reals)), ",".join(map(str, settable)), start,
-            booleans]
+            booleans, repr(HOST_TIME_SCALE.get(fmu.name, 1.0))]
 
 
 # Real start values of the host runs: noise, dead time and ramps active
@@ -756,9 +757,12 @@ HOST_START = {
     "GMC_NN_HighPurityColumn": {"xD": 0.9992, "xB": 0.0012, "xD_sp": 0.999, "xB_sp": 0.001},
     "PI_FF": {"xD": 0.90, "xB": 0.04, "xD_sp": 0.93, "xB_sp": 0.03, "Lmax": 0.3, "tauFFlead": 0.1,
               "tauFFlag": 0.2},
+    # the motor drive accelerating under load (its scenario at 1/2400 of the time: steps of 25 ms)
+    "InductionMotorDrive": {"u": 7.5, "tau_load": 0.3},
 }
+HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400}
 HOST_BOOLEANS = {name: {"auto": True, "spTrack": False} for name in CTRL_FMU_NAMES}
-MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES
+MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES
 
 
 @pytest.fixture(scope="session")

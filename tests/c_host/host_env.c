@@ -4,11 +4,13 @@
  * Compile with -DFMI_VERSION=2 or -DFMI_VERSION=3.
  *
  *   host_env <binary.so> <guid/instantiationToken> <resource location> <real vrs> <settable real vrs>
- *            [<vr>=<value>,...] [<Boolean vr>=<0|1>,...]
+ *            [<vr>=<value>,...] [<Boolean vr>=<0|1>,...] [<time scale>]
  *
  * <real vrs>: comma-separated value references of Real variables to read (outputs, locals);
  * <settable real vrs>: Real inputs/parameters that must refuse NaN (before initialization);
- * the optional arguments: Real values, then Boolean values, set before every initialization. The scenario: two instances
+ * the optional arguments: Real values, then Boolean values, set before every initialization, then
+ * a factor on every step size (default 1: steps of 60 s and 1000 s, one of a day; the motor drive
+ * with its 0.1-ms internal steps runs the scenario at 1/2400). The scenario: two instances
  * stepped interleaved (equal to one alone), short and long steps, an absurd step refused,
  * FMU state get/set/serialize/deserialize replays exactly, reset + re-initialization replays,
  * NaN refused, terminate/free. Exit code 0 = all checks passed, else the number of failures
@@ -265,6 +267,10 @@ static void do_free(Inst c) { api.freeInstance(c); }
 /* ---- scenario ------------------------------------------------------------------------------ */
 
 #define NSTEPS 300
+static double g_scale = 1.0;           /* time scale of the scenario's steps */
+#define H_SHORT (60.0 * g_scale)
+#define H_OTHER (1000.0 * g_scale)
+#define H_DAY (86400.0 * g_scale)
 
 /* NSTEPS steps of h from t0, the read values after every step into rows (NSTEPS x g_nout). */
 static int run(Inst c, double t0, double h, double *rows)
@@ -307,6 +313,11 @@ int main(int argc, char **argv)
     g_nset = parse_list(argv[5], g_set);
     if (argc > 6) g_nstart = parse_assignments(argv[6], g_start_vr, g_start);
     if (argc > 7) g_nbool = parse_assignments(argv[7], g_bool_vr, g_bool);
+    if (argc > 8) g_scale = atof(argv[8]);
+    if (!(g_scale > 0.0)) {
+        fprintf(stderr, "time scale must be > 0, got %s\n", argv[8]);
+        return 2;
+    }
     lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         printf("FAIL: dlopen: %s\n", dlerror());
@@ -330,7 +341,7 @@ int main(int argc, char **argv)
 
     /* one instance alone */
     a = make("A");
-    if (a && init(a) && run(a, 0.0, 60.0, ref)) {
+    if (a && init(a) && run(a, 0.0, H_SHORT, ref)) {
         do_terminate(a);
     }
     if (a) do_free(a);
@@ -341,10 +352,10 @@ int main(int argc, char **argv)
     if (a && b && init(a) && init(b)) {
         int k;
         for (k = 0; k < NSTEPS; k++) {
-            s = step(a, k * 60.0, 60.0);
+            s = step(a, k * H_SHORT, H_SHORT);
             CHECK(s <= ST_WARNING, "A step %d: %d", k, s);
             get_reals(a, g_out, g_nout, rows + (size_t)k * g_nout);
-            s = step(b, k * 1000.0, 1000.0);
+            s = step(b, k * H_OTHER, H_OTHER);
             CHECK(s <= ST_WARNING, "B step %d: %d", k, s);
         }
         CHECK(same(ref, rows, n * g_nout), "interleaved instance differs from the single run");
@@ -352,10 +363,10 @@ int main(int argc, char **argv)
         /* FMU state: get, run on, set, replay */
         s = state_get(a, &st);
         CHECK(s == ST_OK && st != NULL, "getFMUstate: %d", s);
-        run(a, NSTEPS * 60.0, 60.0, rows);
+        run(a, NSTEPS * H_SHORT, H_SHORT, rows);
         s = state_set(a, st);
         CHECK(s == ST_OK, "setFMUstate: %d", s);
-        run(a, NSTEPS * 60.0, 60.0, rows2);
+        run(a, NSTEPS * H_SHORT, H_SHORT, rows2);
         CHECK(same(rows, rows2, n * g_nout), "setFMUstate did not replay");
         /* serialize, deserialize into the other instance */
         s = state_size(a, st, &size);
@@ -367,7 +378,7 @@ int main(int argc, char **argv)
         CHECK(s == ST_OK && st2 != NULL, "deSerializeFMUstate: %d", s);
         s = state_set(b, st2);
         CHECK(s == ST_OK, "setFMUstate (deserialized): %d", s);
-        run(b, NSTEPS * 60.0, 60.0, rows2);
+        run(b, NSTEPS * H_SHORT, H_SHORT, rows2);
         CHECK(same(rows, rows2, n * g_nout), "deserialized state in the other instance differs");
         /* a state with a valid header and garbage values: accepted, must not crash */
         {
@@ -381,7 +392,7 @@ int main(int argc, char **argv)
                 CHECK(s == ST_OK, "deserializing a garbage body: %d", s);
                 if (s == ST_OK && state_set(b, g) == ST_OK) {
                     memcpy(&t, bytes + 32, sizeof t);
-                    s = step(b, t, 60.0);
+                    s = step(b, t, H_SHORT);
                     printf("  step on garbage state %d: status %d\n", k, s);
                 }
                 state_free(b, &g);
@@ -396,9 +407,9 @@ int main(int argc, char **argv)
         state_free(b, &st2);
 
         /* one long step, and an absurd one (refused by the sampled blocks) */
-        s = step(a, 2 * NSTEPS * 60.0, 86400.0);
+        s = step(a, 2 * NSTEPS * H_SHORT, H_DAY);
         CHECK(s == ST_OK, "one-day step: %d", s);
-        s = step(a, 2 * NSTEPS * 60.0 + 86400.0, 1e300);
+        s = step(a, 2 * NSTEPS * H_SHORT + H_DAY, 1e300);
         printf("  step of 1e300 s: status %d\n", s);
         get_reals(a, g_out, g_nout, rows);
         for (i = 0; i < g_nout; i++) CHECK(isfinite(rows[i]), "output %u not finite", g_out[i]);
@@ -406,7 +417,7 @@ int main(int argc, char **argv)
         /* reset + re-initialization replays the single run */
         s = do_reset(a);
         CHECK(s == ST_OK, "reset: %d", s);
-        if (init(a) && run(a, 0.0, 60.0, rows)) {
+        if (init(a) && run(a, 0.0, H_SHORT, rows)) {
             CHECK(same(ref, rows, n * g_nout), "reset + re-initialization differs");
         }
         do_terminate(b);

@@ -5,10 +5,12 @@ from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
 
 from ..plants.column import COLUMNS
+from ..plants.motor import MotorData
 from .column_fmu import column_fmu_model
 from .controller_fmus import CONTROLLER_SOURCES
 from .environment_fmus import ENVIRONMENT_SOURCES
 from .fmu_builder import BUILD_DIR, DIST_DIR, FMUS_DIR, FmuSources, build_fmu
+from .motor_fmu import motor_fmu_model
 
 FMI_VERSIONS = (2, 3)
 
@@ -20,10 +22,18 @@ def column_sources(name: str, work_dir: Path = BUILD_DIR) -> FmuSources:
     return FmuSources(model=model, model_files=[FMUS_DIR / "column" / "column.c"], generated_dir=gen_dir)
 
 
+def motor_sources(work_dir: Path = BUILD_DIR) -> FmuSources:
+    data = MotorData()
+    gen_dir = work_dir / data.name / "generated"
+    return FmuSources(model=motor_fmu_model(data, gen_dir), model_files=[FMUS_DIR / "motor" / "motor.c"],
+                      generated_dir=gen_dir)
+
+
 # FMU name -> function that prepares its sources
 FMU_SOURCES: Dict[str, Callable[[Path], FmuSources]] = {
     name: (lambda work_dir, _n=name: column_sources(_n, work_dir)) for name in COLUMNS
 }
+FMU_SOURCES[MotorData().name] = motor_sources
 # the environment blocks in their default builds (variants: environment_fmus.*_sources(n_channels=...))
 FMU_SOURCES.update(ENVIRONMENT_SOURCES)
 # the controllers (GMC_NN around the committed nets; other nets: controller_fmus.gmc_sources(onnx=...))

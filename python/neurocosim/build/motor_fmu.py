@@ -1,0 +1,92 @@
+"""Interface and generated C of the induction-motor drive FMU (InductionMotorDrive, SPEC §11)."""
+from __future__ import annotations
+
+import hashlib
+import uuid
+from pathlib import Path
+from typing import Dict, List
+
+import casadi as ca
+
+from ..plants.motor import PARAMETER_NAMES, STATE_NAMES, MotorData, casadi_functions
+from .variables import FmuModel, Variable
+
+CASADI_PREFIX = "mot_"
+MAX_LOAD = 100.0      # N·m, |tau_load| accepted (a guard: ~70x the breakdown torque)
+
+PARAMETER_INFO = {    # unit, description (values: MotorData().parameters())
+    "Rs": ("Ohm", "Stator resistance per phase (equivalent circuit derived from the nameplate)"),
+    "Rr": ("Ohm", "Rotor resistance per phase, referred to the stator"),
+    "Ls": ("H", "Stator self inductance Lls + Lm"),
+    "Lr": ("H", "Rotor self inductance Llr + Lm, referred to the stator"),
+    "Lm": ("H", "Magnetizing inductance"),
+    "J": ("kg.m2", "Moment of inertia of rotor and load coupling"),
+    "b": ("N.m.s/rad", "Viscous friction (2 % of rated power at rated speed)"),
+    "tau_inv": ("s", "Time constant of the inverter's frequency response"),
+    "V_n": ("V", "Rated phase voltage (rms), reached at f_n by the V/f law"),
+    "f_n": ("Hz", "Rated frequency"),
+    "boost": ("1", "V/f low-speed boost: phase voltage at 0 Hz as a share of V_n"),
+    "pole_pairs": ("1", "Pole pairs"),
+}
+
+
+def motor_variables(data: MotorData) -> List[Variable]:
+    V = Variable
+    par = data.parameters()
+    vs: List[Variable] = [V("time", "independent", "continuous", unit="s", description="Simulation time")]
+    vs += [
+        V("u", "input", "continuous", start=0.0, unit="V", min=0.0, max=10.0,
+          description="Inverter command voltage, 0-10 V = 0-50 Hz; clamped to [0, 10]"),
+        V("tau_load", "input", "continuous", start=0.0, unit="N.m", min=-MAX_LOAD, max=MAX_LOAD,
+          description=f"Load torque on the shaft (rated 0.687 N.m); clamped to +-{MAX_LOAD:g}"),
+        V("speed", "output", "continuous", unit="rpm", description="Shaft speed (tachometer)"),
+        V("torque", "output", "continuous", unit="N.m", description="Electromagnetic torque"),
+        V("current", "output", "continuous", unit="A", description="Stator current magnitude, rms per phase"),
+        V("frequency", "output", "continuous", unit="Hz", description="Inverter output frequency"),
+    ]
+    positive = {"Rs", "Rr", "Ls", "Lr", "Lm", "J", "tau_inv", "V_n", "f_n", "pole_pairs"}
+    for name in PARAMETER_NAMES:
+        unit, desc = PARAMETER_INFO[name]
+        vs.append(V(name, "parameter", "fixed", start=float(par[name]), unit=unit, description=desc,
+                    min=1e-12 if name in positive else 0.0, max=1.0 if name == "boost" else None))
+    vs.append(V("dtInternal", "parameter", "fixed", start=data.dt_internal, unit="s", min=1e-7, max=1e-3,
+                description="Largest internal RK4 step; each communication step is split into equal substeps"))
+    vs += [V(f"x[{i + 1}]", "local", "continuous", unit=u, description=d)
+           for i, (u, d) in enumerate((("Wb", "Stator flux, d axis (frame of the supply)"),
+                                       ("Wb", "Stator flux, q axis"), ("Wb", "Rotor flux, d axis"),
+                                       ("Wb", "Rotor flux, q axis"), ("rad/s", "Shaft speed"),
+                                       ("Hz", "Inverter frequency")))]
+    return vs
+
+
+def generate_casadi_c(out_dir: Path) -> Dict[str, int]:
+    """motor_funcs.c/.h (standalone C, libm only) and the work size."""
+    funcs = casadi_functions()
+    gen = ca.CodeGenerator("motor_funcs.c", {"with_header": True, "casadi_real": "double"})
+    sz_w = 0
+    for name in ("outputs", "step_rk4"):
+        f = funcs[name]
+        f = ca.Function(CASADI_PREFIX + name, f.sx_in(), f.call(f.sx_in()))
+        gen.add(f)
+        sz_w = max(sz_w, f.sz_w())
+        if f.sz_iw():
+            raise RuntimeError("generated motor functions need integer work space; the model file has none")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    gen.generate(str(out_dir) + "/")
+    return {"casadi_w": sz_w}
+
+
+def motor_fmu_model(data: MotorData, gen_dir: Path) -> FmuModel:
+    sizes = generate_casadi_c(gen_dir)
+    variables = motor_variables(data)
+    nx = len(STATE_NAMES)
+    digest = hashlib.sha256()
+    digest.update((gen_dir / "motor_funcs.c").read_bytes())
+    digest.update(repr([(v.name, v.causality, v.start) for v in variables]).encode())
+    guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
+    return FmuModel(identifier=data.name, description=(
+        "Squirrel-cage induction motor (dq model, equivalent circuit derived from the nameplate 380 V, "
+        "50 Hz, 4 poles, 0.1 kW, 1390 rpm, Y) fed by a V/f frequency inverter; tachometer in rpm (SPEC 11)"),
+        guid=guid, variables=variables, stop_time=10.0, step_size=0.025,
+        c_defines={"MOT_NX": str(nx), "MOT_NP": str(len(PARAMETER_NAMES)), "MOT_CASADI_W": str(sizes["casadi_w"])},
+        n_states=nx, n_work=sizes["casadi_w"] + 2 * nx + 4, sources=["motor.c", "motor_funcs.c"])
