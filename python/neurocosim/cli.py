@@ -86,6 +86,18 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
 
 
 @app.command()
+def identify(out: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models/InductionMotorDrive)"),
+             report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/motor)"),
+             seed: int = typer.Option(1100, help="Seed of the PRBS (the noise uses seed + 1)")) -> None:
+    """NARX identification of the motor drive (SPEC §11.2-11.5): PRBS through the FMU with tachometer
+    noise, forward and inverse nets by back-propagation with momentum and by LM, validation
+    statistics beside the paper's Table 1, ONNX export."""
+    from .experiments.motor_identification import MODEL_DIR, REPORT_DIR, identify as run
+
+    run(out or MODEL_DIR, report_dir or REPORT_DIR, seed=seed, echo=typer.echo)
+
+
+@app.command()
 def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
              points: int = typer.Option(25, help="Test points per column (SPEC §10.2: 25)"),
              full: bool = typer.Option(True, help="Also run the plant with drifts and noise"),

@@ -262,4 +262,6 @@ ENVIRONMENT_SOURCES = {
     "Disturbances": disturbances_sources,
     "Instruments": instruments_sources,
     "Schedule": schedule_sources,
+    # one channel of up to 256 levels: the PRBS of the motor identification (SPEC 11.2)
+    "Schedule1x256": lambda work_dir=BUILD_DIR: schedule_sources(work_dir, n_channels=1, max_breakpoints=256),
 }

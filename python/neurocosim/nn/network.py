@@ -65,6 +65,7 @@ class InverseNet:
     output_names: Tuple[str, ...] = DEFAULT_OUTPUT_NAMES
     output_units: Tuple[str, ...] = DEFAULT_OUTPUT_UNITS
     output_scale: float = 1.0
+    output_activation: str = "tanh"      # "tanh" (the column nets, SPEC §4.2) or "linear" (NARX, §11.3)
     info: Dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -86,6 +87,8 @@ class InverseNet:
                 raise ValueError(f"{what}: expected {n}, got {len(names)}")
         if not 0.0 < self.output_scale <= 1.0:
             raise ValueError("output_scale must lie in (0, 1]")
+        if self.output_activation not in ("tanh", "linear"):
+            raise ValueError(f"output_activation must be 'tanh' or 'linear', got {self.output_activation!r}")
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -151,8 +154,8 @@ class InverseNet:
     def _layers(self, Xs: np.ndarray, weights: np.ndarray | None) -> Tuple[np.ndarray, np.ndarray]:
         W1, b1, W2, b2 = self.unpack(weights)
         H = np.tanh(Xs @ W1.T + b1)          # z_j = w_j0 + Σ w_ji x_i, h_j = tanh(z_j)  [Eqs. 2.2–2.3]
-        Y = np.tanh(H @ W2.T + b2)           # o_k = w_k0 + Σ w_kj h_j, y_k = tanh(o_k)  [Eqs. 2.4–2.5]
-        return H, Y
+        O = H @ W2.T + b2                    # o_k = w_k0 + Σ w_kj h_j, y_k = tanh(o_k)  [Eqs. 2.4–2.5]
+        return H, (np.tanh(O) if self.output_activation == "tanh" else O)
 
     def forward_scaled(self, Xs: Any, weights: np.ndarray | None = None) -> np.ndarray:
         """Scaled inputs (n, n_in) → scaled outputs (n, n_out), each in (−1, 1)."""
@@ -174,7 +177,7 @@ class InverseNet:
         W1, _, W2, _ = self.unpack(weights)
         H, Y = self._layers(Xs, weights)
         n, ni, nh, no = Xs.shape[0], self.n_in, self.n_hidden, self.n_out
-        dY = 1.0 - Y * Y                                        # tanh' at the output  [Eq. A.2]
+        dY = self._output_slope(Y)                              # tanh' at the output  [Eq. A.2]
         dH = 1.0 - H * H                                        # tanh' at the hidden layer
         J = np.zeros((n, no, self.n_weights))
         # Hidden block: ∂y_k/∂w_{j,i} = dY_k · W2_kj · dH_j · [1, x_i]
@@ -188,6 +191,10 @@ class InverseNet:
             J[:, k, base + k * (nh + 1): base + (k + 1) * (nh + 1)] = dY[:, k, None] * Hb
         return J.reshape(n * no, self.n_weights)
 
+    def _output_slope(self, Y: np.ndarray) -> np.ndarray:
+        """d(output)/d(output activation's argument): tanh' = 1 − y², or 1 for a linear output."""
+        return 1.0 - Y * Y if self.output_activation == "tanh" else np.ones_like(Y)
+
     def input_jacobian(self, X: Any) -> np.ndarray:
         """∂outputs/∂inputs in engineering units, shape (n, n_out, n_in); e.g. [:, 0, 2] = ∂L/∂x_D
         and [:, 1, 3] = ∂V/∂x_B (the gains used in SPEC §5)."""
@@ -195,7 +202,7 @@ class InverseNet:
         W1, _, W2, _ = self.unpack()
         H, Y = self._layers(self.scale_inputs(X), None)
         # chain rule: scaled-output sensitivity, times the two linear scalings
-        ds = ((1.0 - Y * Y)[:, :, None] * W2[None]) @ ((1.0 - H * H)[:, :, None] * W1[None])
+        ds = (self._output_slope(Y)[:, :, None] * W2[None]) @ ((1.0 - H * H)[:, :, None] * W1[None])
         in_gain = 2.0 / (self.input_ranges[:, 1] - self.input_ranges[:, 0])            # ds_in/dv_in
         out_gain = 0.5 * (self.output_ranges[:, 1] - self.output_ranges[:, 0]) / self.output_scale
         return ds * out_gain[None, :, None] * in_gain[None, None, :]
@@ -206,7 +213,8 @@ class InverseNet:
         return {
             "format": "neurocosim.InverseNet/1",
             "n_in": self.n_in, "n_hidden": self.n_hidden, "n_out": self.n_out,
-            "activation": "tanh (hidden and output)",
+            "activation": f"tanh (hidden), {self.output_activation} (output)",
+            "output_activation": self.output_activation,
             "weight_layout": WEIGHT_LAYOUT,
             "weights": [float(v) for v in self.weights],
             "input_names": list(self.input_names), "input_units": list(self.input_units),
@@ -228,6 +236,7 @@ class InverseNet:
             output_names=tuple(d.get("output_names", DEFAULT_OUTPUT_NAMES)),
             output_units=tuple(d.get("output_units", DEFAULT_OUTPUT_UNITS)),
             output_scale=float(d.get("output_scale", 1.0)),
+            output_activation=str(d.get("output_activation", "tanh")),
             info=dict(d.get("info", {})),
         )
 
@@ -239,7 +248,12 @@ class InverseNet:
 
     def output_bounds(self) -> np.ndarray:
         """(n_out, 2): the range every output stays inside for ANY input (tanh is bounded);
-        equals `output_ranges` for the faithful ±1 scaling (SPEC §4.2)."""
+        equals `output_ranges` for the faithful ±1 scaling (SPEC §4.2). A linear output layer is
+        bounded too, by Σ|w| of its hidden layer's tanh outputs."""
+        if self.output_activation == "linear":
+            _, _, W2, b2 = self.unpack()
+            reach = np.abs(W2).sum(axis=1)
+            return np.column_stack([self.unscale_outputs(b2 - reach), self.unscale_outputs(b2 + reach)])
         return np.column_stack([self.unscale_outputs(-np.ones(self.n_out)),
                                 self.unscale_outputs(np.ones(self.n_out))])
 

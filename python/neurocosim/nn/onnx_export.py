@@ -59,6 +59,8 @@ def to_onnx(net: InverseNet, metadata: Dict[str, Any] | None = None) -> onnx.Mod
     out_d = lo_out + 0.5 * (hi_out - lo_out)
 
     D = TensorProto.DOUBLE
+    tanh_out = net.output_activation == "tanh"
+    out_text = "tanh" if tanh_out else "linear"
     init = [
         numpy_helper.from_array(in_a.reshape(1, -1).astype(np.float64), "in_scale"),
         numpy_helper.from_array(in_b.reshape(1, -1).astype(np.float64), "in_offset"),
@@ -70,37 +72,47 @@ def to_onnx(net: InverseNet, metadata: Dict[str, Any] | None = None) -> onnx.Mod
         numpy_helper.from_array(out_d.reshape(1, -1).astype(np.float64), "out_offset"),
         numpy_helper.from_array(np.ones(net.n_out, dtype=np.int64), "split_sizes"),
     ]
+    reserved = set(net.input_names) | set(net.output_names)
+
+    def t(name: str) -> str:
+        """An internal tensor's name, moved aside if the net's inputs or outputs use it (SSA)."""
+        while name in reserved:
+            name = "_" + name
+        return name
+
     nodes = [
-        helper.make_node("Concat", list(net.input_names), ["x"], axis=1, name="concat_inputs"),
-        helper.make_node("Mul", ["x", "in_scale"], ["x_mul"], name="scale_inputs_mul"),
-        helper.make_node("Add", ["x_mul", "in_offset"], ["x_s"], name="scale_inputs_add"),
-        helper.make_node("Gemm", ["x_s", "W1", "b1"], ["z_h"], transB=1, name="hidden_gemm"),
-        helper.make_node("Tanh", ["z_h"], ["h"], name="hidden_tanh"),
-        helper.make_node("Gemm", ["h", "W2", "b2"], ["z_o"], transB=1, name="output_gemm"),
-        helper.make_node("Tanh", ["z_o"], ["y_s"], name="output_tanh"),
-        helper.make_node("Mul", ["y_s", "out_scale"], ["y_mul"], name="unscale_outputs_mul"),
-        helper.make_node("Add", ["y_mul", "out_offset"], ["y"], name="unscale_outputs_add"),
-        helper.make_node("Split", ["y", "split_sizes"], list(net.output_names), axis=1, name="split_outputs"),
+        helper.make_node("Concat", list(net.input_names), [t("x")], axis=1, name="concat_inputs"),
+        helper.make_node("Mul", [t("x"), "in_scale"], [t("x_mul")], name="scale_inputs_mul"),
+        helper.make_node("Add", [t("x_mul"), "in_offset"], [t("x_s")], name="scale_inputs_add"),
+        helper.make_node("Gemm", [t("x_s"), "W1", "b1"], [t("z_h")], transB=1, name="hidden_gemm"),
+        helper.make_node("Tanh", [t("z_h")], [t("h")], name="hidden_tanh"),
+        helper.make_node("Gemm", [t("h"), "W2", "b2"], [t("z_o") if tanh_out else t("y_s")], transB=1,
+                         name="output_gemm"),
+        *([helper.make_node("Tanh", [t("z_o")], [t("y_s")], name="output_tanh")] if tanh_out else []),
+        helper.make_node("Mul", [t("y_s"), "out_scale"], [t("y_mul")], name="unscale_outputs_mul"),
+        helper.make_node("Add", [t("y_mul"), "out_offset"], [t("y")], name="unscale_outputs_add"),
+        helper.make_node("Split", [t("y"), "split_sizes"], list(net.output_names), axis=1, name="split_outputs"),
     ]
     inputs = [helper.make_tensor_value_info(n, D, ["batch", 1]) for n in net.input_names]
     outputs = [helper.make_tensor_value_info(n, D, ["batch", 1]) for n in net.output_names]
     arch = f"{net.n_in}-{net.n_hidden}-{net.n_out}"
     graph = helper.make_graph(nodes, "inverse_net", inputs, outputs, init,
-                              doc_string=f"steady-state inverse network {arch}, tanh hidden and output layers")
+                              doc_string=f"network {arch}, tanh hidden layer, {out_text} output layer")
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", OPSET)],
                               producer_name="neurocosim", producer_version=_version(),
-                              doc_string=(f"neurocosim steady-state process-inverse network (SPEC §4): "
+                              doc_string=(f"neurocosim network (SPEC §4 / §11): "
                                           f"({', '.join(net.input_names)}) -> ({', '.join(net.output_names)}), "
-                                          f"{arch} feedforward, tanh on hidden and output neurons, linear "
-                                          f"+-1 min-max scaling on the training ranges included in the graph; "
-                                          f"inputs are not clipped, so outputs stay inside the output range."))
+                                          f"{arch} feedforward, tanh hidden neurons, {out_text} output neurons, "
+                                          f"linear +-1 min-max scaling on the training ranges included in the "
+                                          f"graph; inputs are not clipped."))
     model.ir_version = IR_VERSION
 
     ranges = lambda names, r: {n: [float(a), float(b)] for n, (a, b) in zip(names, r)}
     props: Dict[str, str] = {
         "format": FORMAT,
         "n_in": str(net.n_in), "n_hidden": str(net.n_hidden), "n_out": str(net.n_out),
-        "activation": "tanh (hidden and output neurons)",
+        "activation": f"tanh (hidden neurons), {out_text} (output neurons)",
+        "output_activation": net.output_activation,
         "weight_layout": WEIGHT_LAYOUT + "; stored as initializers W1[n_hidden,n_in], b1[n_hidden], "
                                          "W2[n_out,n_hidden], b2[n_out]",
         "output_scale": repr(float(net.output_scale)),
@@ -157,6 +169,7 @@ def from_onnx(model: onnx.ModelProto) -> Tuple[InverseNet, Dict[str, Any]]:
         input_names=tuple(in_names), input_units=tuple(in_units[n] for n in in_names),
         output_names=tuple(out_names), output_units=tuple(out_units[n] for n in out_names),
         output_scale=float(props["output_scale"]),
+        output_activation=props.get("output_activation", "tanh"),
     )
     kinds = json.loads(props.get("user_metadata_keys", "{}"))
     user = {k: (props[k] if kind == "str" else json.loads(props[k])) for k, kind in kinds.items()}

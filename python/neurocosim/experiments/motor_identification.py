@@ -1,0 +1,221 @@
+"""`neurocosim identify`: NARX identification of the motor drive (SPEC.md §11.2–11.5).
+
+1. The settling time of the drive FMU (2 % band of a 5 → 7.5 V step, no load) fixes the sampling
+   time T_s = t_settle / 40 (the paper's rule; 25 ms here).
+2. A PRBS random in amplitude (u uniform in 0.5–10 V) and in hold time (uniform 1–4 settling
+   times), seeded, drives InductionMotorDrive in co-simulation (our master, Gauss–Seidel): a
+   `Schedule` variant carries the levels, an `Instruments` block adds the tachometer noise
+   (σ = 0.3 % of 1500 rpm, white, sampled at T_s). 6000 samples: the first half trains, the
+   second validates.
+3. Forward (4-5-1) and inverse (4-6-1) NARX nets (`nn.narx`), each trained by the paper's
+   back-propagation with momentum and by Levenberg–Marquardt; validation statistics Eqs. 15–22,
+   residual auto- and input cross-correlations with 99 % limits, for both sets.
+4. The chosen nets (LM: the better validation mean square) go to fmus/models/InductionMotorDrive/
+   {forward,inverse}.onnx with the data (identification.csv) and training.json; the report to
+   docs/motor/identification.md with figures.
+
+Sampling convention (a DAQ card's): u[k] is the command written at t_k and held over
+(t_k, t_k+1], y[k] the speed read at t_k. In the Gauss–Seidel master a schedule's value at the end
+of a step acts on that step, so the command applied over (t_k, t_k+1] is the one recorded at
+t_k+1: u[k] = recorded[k+1].
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Dict, Optional, Tuple
+
+import numpy as np
+
+from ..build.fmu_builder import DIST_DIR, REPO_ROOT
+from ..nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net,
+                       train_backprop, train_marquardt)
+from ..nn.onnx_export import OnnxPredictor, save_onnx
+from ..nn.validation import correlation_tests, residual_statistics
+
+MODEL_DIR = REPO_ROOT / "fmus" / "models" / "InductionMotorDrive"
+REPORT_DIR = REPO_ROOT / "docs" / "motor"
+SCHEDULE_VARIANT = "Schedule1x256"          # one channel, up to 256 levels
+N_TRAIN = N_VALIDATION = 3000               # SPEC §11.2
+SEED = 1100
+SPEED_FULL_SCALE = 1500.0                   # rpm: the normalisation of SPEC §11.1 (n / 1500 rpm)
+U_FULL_SCALE = 10.0                         # V
+NOISE_RPM = 0.003 * SPEED_FULL_SCALE        # tachometer noise σ, SPEC §11.1
+U_LEVELS = (0.05 * U_FULL_SCALE, U_FULL_SCALE)
+HOLD_SETTLING_TIMES = (1.0, 4.0)
+Y_RANGE = (0.0, SPEED_FULL_SCALE)
+U_RANGE = (0.0, U_FULL_SCALE)
+HIDDEN = {"forward": 5, "inverse": 6}        # SPEC §11.3
+BACKPROP = dict(alpha=0.01, beta=0.9, max_epochs=400, init_range=0.5, patience=20)
+# SPEC §11.4: the inverse net stops at SSE < 1 in [0, 1]-normalised units; the nets scale to ±1,
+# where the same residuals have 4× the SSE
+INVERSE_SSE_GOAL = 4.0 * 1.0
+LM = dict(restarts=5, max_iterations=100, init_range=0.5)
+VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)   # SPEC §11.5 DEFAULTs (μ: 5 % of full scale)
+
+
+def settling_time(fmu: Path, u0: float = 5.0, u1: float = 7.5, band: float = 0.02) -> float:
+    """2 % settling time (s) of the speed after a u0 → u1 step from the steady state at u0."""
+    import fmpy
+
+    t_step, t_end, dt = 4.0, 9.0, 0.001
+    sig = np.array([(0.0, u0, 0.0), (t_step, u0, 0.0), (t_step, u1, 0.0), (t_end, u1, 0.0)],
+                   dtype=[("time", float), ("u", float), ("tau_load", float)])
+    r = fmpy.simulate_fmu(str(fmu), stop_time=t_end, output_interval=dt, input=sig, output=["speed"])
+    t, y = r["time"], r["speed"]
+    k0 = int(np.searchsorted(t, t_step))
+    y0, y1 = y[k0 - 1], y[-1]
+    outside = np.nonzero(np.abs(y[k0:] - y1) > band * abs(y1 - y0))[0]
+    return float(t[k0 + outside[-1] + 1] - t_step) if outside.size else 0.0
+
+
+def prbs(n_samples: int, Ts: float, t_settle: float, seed: int = SEED) -> Tuple[np.ndarray, np.ndarray]:
+    """Breakpoint times (multiples of Ts) and levels of the random-amplitude, random-hold signal."""
+    rng = np.random.default_rng(seed)
+    times, levels, t = [0.0], [float(rng.uniform(*U_LEVELS))], 0.0
+    horizon = (n_samples + 2) * Ts
+    while True:
+        t += max(Ts, round(rng.uniform(*HOLD_SETTLING_TIMES) * t_settle / Ts) * Ts)
+        if t >= horizon:
+            break
+        times.append(t)
+        levels.append(float(rng.uniform(*U_LEVELS)))
+    return np.array(times), np.array(levels)
+
+
+def identification_system(times: np.ndarray, levels: np.ndarray, Ts: float, seed: int, dist: Path = DIST_DIR):
+    from ..master import ComponentSpec, ConnectionSpec, SystemSpec
+
+    fmi2 = dist / "fmi2"
+    if len(times) > 256:
+        raise ValueError(f"{len(times)} PRBS levels do not fit the {SCHEDULE_VARIANT} build (256)")
+    schedule = {"n[1]": len(times), "mode[1]": 0,
+                **{f"t[1,{j + 1}]": float(t) for j, t in enumerate(times)},
+                **{f"v[1,{j + 1}]": float(v) for j, v in enumerate(levels)}}
+    instruments = {"seed": seed, "sigma[1]": NOISE_RPM, "alpha[1]": 1.0, "interval[1]": Ts, "deadTime[1]": 0.0}
+    return SystemSpec("motor_identification", [
+        ComponentSpec("prbs", str(fmi2 / f"{SCHEDULE_VARIANT}.fmu"), schedule),
+        ComponentSpec("motor", str(fmi2 / "InductionMotorDrive.fmu"), {}),
+        ComponentSpec("tacho", str(fmi2 / "Instruments.fmu"), instruments),
+    ], [ConnectionSpec("prbs", "y[1]", "motor", "u"), ConnectionSpec("motor", "speed", "tacho", "u[1]")])
+
+
+def acquire(Ts: float, t_settle: float, n_samples: int = N_TRAIN + N_VALIDATION, seed: int = SEED,
+            dist: Path = DIST_DIR) -> Dict[str, np.ndarray]:
+    """Run the experiment; returns time, u (V, DAQ convention), y (measured rpm), y_true (rpm)."""
+    from ..master import simulate_system
+
+    times, levels = prbs(n_samples, Ts, t_settle, seed)
+    system = identification_system(times, levels, Ts, seed + 1, dist)
+    r = simulate_system(system, stop_time=(n_samples + 1) * Ts, step_size=Ts,
+                        output=["prbs.y[1]", "tacho.y[1]", "motor.speed"])
+    u_rec = np.asarray(r["prbs.y[1]"])
+    return {"time": np.asarray(r["time"])[:n_samples], "u": u_rec[1:n_samples + 1],
+            "y": np.asarray(r["tacho.y[1]"])[:n_samples], "y_true": np.asarray(r["motor.speed"])[:n_samples]}
+
+
+@dataclass
+class FittedNet:
+    name: str
+    method: str
+    net: object
+    seconds: float
+    epochs_or_iterations: int
+    stopped: str
+    history: list
+
+
+def _statistics(net, X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, full_scale: float) -> dict:
+    """Eqs. 15–22 and the correlation tests on residuals in normalised units (÷ full scale)."""
+    eps = (target - net.forward(X)[:, 0]) / full_scale
+    st = residual_statistics(eps, u_aligned / U_FULL_SCALE, VALIDATION["lags"])
+    corr = correlation_tests(eps, u_aligned / U_FULL_SCALE, VALIDATION["max_lag"])
+    return {**st.as_dict(), "M_percent": 100 * st.M, "accepted": st.accepted(VALIDATION["mu"], VALIDATION["gamma"]),
+            "auto_inside": corr["auto_inside"], "cross_inside": corr["cross_inside"], "limit": corr["limit"],
+            "_auto": corr["auto"].tolist(), "_cross": corr["cross"].tolist()}
+
+
+def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,
+               echo: Callable[[str], None] = print) -> Dict[str, dict]:
+    """Forward and inverse nets by back-propagation and by LM; statistics on both halves."""
+    n = N_TRAIN if len(data["y"]) >= N_TRAIN + N_VALIDATION else len(data["y"]) // 2
+    y, u = data["y"], data["u"]
+    halves = {"training": slice(0, n), "validation": slice(n, len(y))}
+    out: Dict[str, dict] = {}
+    for kind in ("forward", "inverse"):
+        regress = forward_regressors if kind == "forward" else inverse_regressors
+        sets = {k: regress(y[s], u[s]) for k, s in halves.items()}
+        # input of the residual correlations: u(t-1) for the forward model (its most recent input), u(t) itself for the inverse
+        aligned = {k: (u[s][1:-1] if kind == "forward" else u[s][:-2]) for k, s in halves.items()}
+        if kind == "forward":
+            template = narx_net(FORWARD_INPUTS, ("rpm", "rpm", "V", "V"), [Y_RANGE, Y_RANGE, U_RANGE, U_RANGE],
+                                "speed", "rpm", Y_RANGE, HIDDEN[kind])
+            full, goal = SPEED_FULL_SCALE, None
+        else:
+            template = narx_net(INVERSE_INPUTS, ("rpm", "rpm", "rpm", "V"), [Y_RANGE, Y_RANGE, Y_RANGE, U_RANGE],
+                                "u", "V", U_RANGE, HIDDEN[kind])
+            full, goal = U_FULL_SCALE, INVERSE_SSE_GOAL
+        X, T = sets["training"]
+        bp_opts = dict(BACKPROP, **({"max_epochs": backprop_epochs} if backprop_epochs else {}))
+        bp = train_backprop(template, X, T, seed=seed, sse_goal=goal, validation=sets["validation"], **bp_opts)
+        started = time.perf_counter()
+        lm_net, lm = train_marquardt(template, X, T, seed=seed, **LM)
+        lm_seconds = time.perf_counter() - started
+        fits = {"backprop": FittedNet(kind, "backprop-momentum", bp.net, bp.seconds, bp.epochs, bp.stopped,
+                                      bp.sse_history),
+                "marquardt": FittedNet(kind, "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
+                                       str(lm.message), [])}
+        stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], full) for k in halves} for m, f in fits.items()}
+        chosen = min(fits, key=lambda m: stats[m]["validation"]["S"])
+        out[kind] = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets}
+        for m, f in fits.items():
+            echo(f"  {kind} 4-{HIDDEN[kind]}-1, {f.method}: {f.epochs_or_iterations} "
+                 f"{'epochs' if m == 'backprop' else 'iterations'}, {f.seconds:.1f} s, S_N train "
+                 f"{stats[m]['training']['S']:.3g} / validation {stats[m]['validation']['S']:.3g}, M_N "
+                 f"{stats[m]['validation']['M_percent']:.2f} % ({f.stopped})")
+    return out
+
+
+PUBLISHED = {"S": (2.869e-4, 2.936e-4), "M_percent": (2.9692, 3.0286)}   # [S3] Table 1: training, validation
+
+
+def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR, dist: Path = DIST_DIR,
+             seed: int = SEED, backprop_epochs: Optional[int] = None,
+             echo: Callable[[str], None] = print) -> Dict[str, object]:
+    fmu = dist / "fmi2" / "InductionMotorDrive.fmu"
+    t_settle = settling_time(fmu)
+    Ts = round(t_settle / 40, 3)
+    echo(f"settling time {t_settle:.3f} s (2 % band, 5 -> 7.5 V) -> sampling time {Ts * 1e3:.0f} ms")
+    data = acquire(Ts, t_settle, seed=seed, dist=dist)
+    echo(f"{len(data['y'])} samples: u {data['u'].min():.2f}-{data['u'].max():.2f} V, speed "
+         f"{data['y'].min():.0f}-{data['y'].max():.0f} rpm, noise sigma {NOISE_RPM:g} rpm")
+    models = fit_models(data, seed, backprop_epochs, echo)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    csv = out_dir / "identification.csv"
+    np.savetxt(csv, np.column_stack([data["time"], data["u"], data["y"], data["y_true"]]), delimiter=",",
+               header="time [s],u [V],speed_measured [rpm],speed_true [rpm]", comments="", fmt="%.17g")
+    summary: Dict[str, object] = {"sampling_time_s": Ts, "settling_time_s": t_settle, "seed": seed,
+                                  "noise_rpm": NOISE_RPM, "n_train": N_TRAIN, "n_validation": N_VALIDATION,
+                                  "backprop": BACKPROP, "lm": LM, "validation_defaults": VALIDATION}
+    for kind, m in models.items():
+        f = m["fits"][m["chosen"]]
+        path = save_onnx(f.net, out_dir / f"{kind}.onnx", {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (SPEC 11.3)",
+                                                            "method": f.method, "sampling_time_s": Ts,
+                                                            "data": "identification.csv"})
+        X = m["sets"]["validation"][0]
+        parity = float(np.max(np.abs(OnnxPredictor(path).predict(X) - f.net.forward(X))))
+        summary[kind] = {"chosen": m["chosen"], "onnx": str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT)
+                         else str(path), "onnx_vs_numpy_max_abs": parity,
+                         "stats": {meth: {k: {a: b for a, b in v.items() if not a.startswith("_")}
+                                          for k, v in st.items()} for meth, st in m["stats"].items()},
+                         "training": {meth: {"epochs_or_iterations": ff.epochs_or_iterations, "stopped": ff.stopped}
+                                      for meth, ff in m["fits"].items()}}
+    (out_dir / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    if report_dir is not None:
+        from .motor_report import write_report
+        write_report(data, models, summary, report_dir)
+        echo(f"report: {report_dir / 'identification.md'}")
+    return {"data": data, "models": models, "summary": summary}
