@@ -759,9 +759,12 @@ HOST_START = {
               "tauFFlag": 0.2},
     # the motor drive accelerating under load (its scenario at 1/2400 of the time: steps of 25 ms)
     "InductionMotorDrive": {"u": 7.5, "tau_load": 0.3},
+    # the inverse controller with its PID, far from the reference (saturates, integral held)
+    "NARX_Inverse": {"speed_ref": 1390.0, "speed": 300.0, "uStart": 2.0},
 }
-HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400}
-HOST_BOOLEANS = {name: {"auto": True, "spTrack": False} for name in CTRL_FMU_NAMES}
+HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400}
+HOST_BOOLEANS = {**{name: {"auto": True, "spTrack": False} for name in CTRL_FMU_NAMES},
+                 "NARX_Inverse": {"withPID": True}}
 MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES
 
 

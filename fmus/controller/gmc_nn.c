@@ -20,13 +20,12 @@
  * logged once (ctrl_common.h).
  */
 #include <math.h>
-#include <stdio.h>
-#include <string.h>
 
 #include "model.h"
 #include "ctrl_common.h"
 #include "nn_net.h"
-#include "sha256.h"
+#define NN_REBUILD_HINT "neurocosim build-gmc --onnx FILE"
+#include "nn_resource.h"
 
 enum { X_INT_D = CTRL_NXS, X_INT_B, X_BIAS_D, X_BIAS_B, X_SS_D, X_SS_B, X_OFF_L, X_OFF_V, GMC_NXS };
 
@@ -160,22 +159,7 @@ static double track_manual(ModelInstance *inst, double F, double z)
 
 Status model_instantiate(ModelInstance *inst)
 {
-    char path[4096], hex[65];
-    if (resource_path(inst, "inverse.onnx", path, sizeof path) != 0) return Error;
-    if (sha256_file_hex(path, hex) != 0) {
-        logMessage(inst, Error, "logStatusError",
-                   "cannot read %s: this FMU evaluates the network of resources/inverse.onnx "
-                   "(SHA-256 %s) and refuses to run without it", path, NN_ONNX_SHA256);
-        return Error;
-    }
-    if (strcmp(hex, NN_ONNX_SHA256) != 0) {
-        logMessage(inst, Error, "logStatusError",
-                   "resources/inverse.onnx has SHA-256 %s, but this FMU was built for the network with "
-                   "SHA-256 %s: rebuild the FMU around the new file (neurocosim build-gmc --onnx FILE)",
-                   hex, NN_ONNX_SHA256);
-        return Error;
-    }
-    return OK;
+    return nn_check_resource(inst);
 }
 
 void model_reset(ModelInstance *inst)

@@ -116,14 +116,34 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
 
 
 @app.command()
-def reproduce(out: Path = typer.Option(Path("results/reproduce"), help="Folder for runs, tables and figures"),
+def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, Tables 6.1-6.4) or motor (R1-R5)"),
+              out: Optional[Path] = typer.Option(None, help="Folder for runs, tables and figures "
+                                                            "(default: results/reproduce, results/motor)"),
               scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler "
                                                                    "(default: a local cluster on this machine)"),
-              workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
-    """Tables 6.1-6.4 with GMC_NN and PI_FF on dask; Tables 6.5-6.7 side by side, figures, SPEC 9.5 verdicts."""
+              workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
+              reuse_nets: bool = typer.Option(False, "--reuse-nets", help="motor: keep the committed NARX nets "
+                                                                          "instead of identifying them again")) -> None:
+    """columns: Tables 6.1-6.4 with GMC_NN and PI_FF on dask; Tables 6.5-6.7 side by side, figures,
+    SPEC 9.5 verdicts. motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
+    around the new inverse net, then tests R1-R5 (direct inverse and with its parallel PID):
+    steady-state error, overshoot and the Table 2 error bands beside the paper's."""
+    if what == "motor":
+        from .build import build_all
+        from .experiments.motor_control import reproduce_motor, write_motor_ssps
+        from .experiments.motor_identification import identify as run_identification
+
+        if not reuse_nets:
+            run_identification(echo=typer.echo)
+            build_all(["NARX_Inverse"], progress=typer.echo)
+            write_motor_ssps()
+        reproduce_motor(out or Path("results/motor"), echo=typer.echo)
+        return
+    if what != "columns":
+        raise typer.BadParameter("what must be 'columns' or 'motor'")
     from .experiments.reproduce import reproduce as run
 
-    run(out, scheduler=scheduler, workers=workers, echo=typer.echo)
+    run(out or Path("results/reproduce"), scheduler=scheduler, workers=workers, echo=typer.echo)
 
 
 @app.command()
@@ -163,12 +183,16 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
 @app.command("make-ssps")
 def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
               pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs")) -> None:
-    """Write the SPEC §7.1 open-loop SSPs (both columns, steps in L, V, F, z) and the SPEC §8
-    closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF) into ssp/."""
+    """Write the SPEC §7.1 open-loop SSPs (both columns, steps in L, V, F, z), the SPEC §8
+    closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF) and the motor tests R1-R5 (SPEC §11.6 x
+    NARX, NARX_PID) into ssp/."""
     from .experiments.closed_loop_ssp import write_closed_loop_ssps
+    from .experiments.motor_control import write_motor_ssps
     from .experiments.open_loop_ssp import SSP_DIR, write_open_loop_ssps
 
-    for path in write_open_loop_ssps(out or SSP_DIR, pack) + write_closed_loop_ssps(out or SSP_DIR, pack):
+    folder = out or SSP_DIR
+    for path in (write_open_loop_ssps(folder, pack) + write_closed_loop_ssps(folder, pack)
+                 + write_motor_ssps(folder, pack)):
         typer.echo(f"  {path}")
 
 

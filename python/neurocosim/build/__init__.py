@@ -11,6 +11,7 @@ from .controller_fmus import CONTROLLER_SOURCES
 from .environment_fmus import ENVIRONMENT_SOURCES
 from .fmu_builder import BUILD_DIR, DIST_DIR, FMUS_DIR, FmuSources, build_fmu
 from .motor_fmu import motor_fmu_model
+from .narx_fmu import narx_sources
 
 FMI_VERSIONS = (2, 3)
 
@@ -38,6 +39,8 @@ FMU_SOURCES[MotorData().name] = motor_sources
 FMU_SOURCES.update(ENVIRONMENT_SOURCES)
 # the controllers (GMC_NN around the committed nets; other nets: controller_fmus.gmc_sources(onnx=...))
 FMU_SOURCES.update(CONTROLLER_SOURCES)
+# the motor drive's direct inverse controller, around the committed inverse NARX net
+FMU_SOURCES["NARX_Inverse"] = narx_sources
 
 
 def build_all(names: Optional[Iterable[str]] = None, versions: Iterable[int] = FMI_VERSIONS,

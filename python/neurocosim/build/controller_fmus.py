@@ -48,7 +48,7 @@ CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
 }
 
 
-def _guid(identifier: str, variables: List[Variable], blobs: List[bytes]) -> str:
+def controller_guid(identifier: str, variables: List[Variable], blobs: List[bytes]) -> str:
     digest = hashlib.sha256(identifier.encode())
     digest.update(repr([(v.name, v.causality, v.variability, v.type, v.start, v.min, v.max)
                         for v in variables]).encode())
@@ -164,11 +164,12 @@ def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) ->
     net, meta = load_onnx(onnx_path)
     (xd_lo, xd_hi), (xb_lo, xb_hi) = net.input_ranges[2], net.input_ranges[3]
     variables = gmc_variables(d)
-    blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h")]
+    blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
+                                                                         CTRL_DIR / "nn_resource.h")]
     return FmuModel(identifier=ident,
                     description=f"Generic Model Control with the steady-state inverse net {Path(onnx_path).name} "
                                 f"({meta.get('column', column)}), xD-L / xB-V (SPEC 5.2)",
-                    guid=_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
+                    guid=controller_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
                     step_size=CONTROL_INTERVAL, n_states=GMC_NXS, n_work=0,
                     c_defines={"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
                                "GMC_XB_LO": repr(float(xb_lo)), "GMC_XB_HI": repr(float(xb_hi))},
@@ -185,7 +186,8 @@ def gmc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: Opt
     for stale in gen_dir.iterdir():
         stale.unlink()
     write_c(onnx_path, gen_dir, prefix="nn")
-    return FmuSources(model=model, model_files=[CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h"],
+    return FmuSources(model=model, model_files=[CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
+                                                CTRL_DIR / "nn_resource.h"],
                       generated_dir=gen_dir, resources={"inverse.onnx": onnx_path.read_bytes()})
 
 
@@ -195,7 +197,7 @@ def pi_ff_model(identifier: str = "PI_FF") -> FmuModel:
     return FmuModel(identifier=identifier,
                     description="Two PI loops (xD-L, xB-V, velocity form, anti-windup, bumpless) with static "
                                 "feedforward from F and z, no decouplers (SPEC 6); lab-column defaults",
-                    guid=_guid(identifier, variables, blobs), variables=variables, stop_time=216000.0,
+                    guid=controller_guid(identifier, variables, blobs), variables=variables, stop_time=216000.0,
                     step_size=CONTROL_INTERVAL, n_states=PI_NXS, n_work=0, sources=["pi_ff.c"])
 
 

@@ -830,9 +830,11 @@ def generate_c(net: OnnxNet, prefix: str = "nn") -> Tuple[str, str]:
     return "\n".join(h), "\n".join(src)
 
 
-def write_c(onnx_path: Union[str, Path], out_dir: Union[str, Path], prefix: str = "nn") -> List[Path]:
-    """Generate `<prefix>_net.h` and `<prefix>_net.c` in out_dir from an ONNX file; return both paths."""
-    header, source = generate_c(load_network(onnx_path), prefix)
+def write_c(onnx_path: Union[str, Path], out_dir: Union[str, Path], prefix: str = "nn",
+            input_names: Sequence[str] = DEFAULT_INPUTS, output_names: Sequence[str] = DEFAULT_OUTPUTS) -> List[Path]:
+    """Generate `<prefix>_net.h` and `<prefix>_net.c` in out_dir from an ONNX file with the given
+    graph inputs and outputs (default: the column nets'); return both paths."""
+    header, source = generate_c(load_network(onnx_path, input_names, output_names), prefix)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{prefix}_net.h", out_dir / f"{prefix}_net.c"]

@@ -31,6 +31,8 @@ UNITS: Dict[str, Tuple[Dict[str, int], float, float]] = {
     "rad/s": ({"rad": 1, "s": -1}, 1.0, 0.0),
     "rpm": ({"rad": 1, "s": -1}, 2.0 * math.pi / 60.0, 0.0),
     "Hz": ({"s": -1}, 1.0, 0.0),
+    "V/rpm": ({"kg": 1, "m": 2, "s": -2, "A": -1, "rad": -1}, 60.0 / (2.0 * math.pi), 0.0),
+    "rpm.s": ({"rad": 1}, 2.0 * math.pi / 60.0, 0.0),
 }
 
 

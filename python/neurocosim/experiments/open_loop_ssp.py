@@ -45,8 +45,8 @@ def _component(name: str, fmu: str, values: Dict[str, float], wired: Dict[str, s
     for var in values:
         kinds.setdefault(var, "parameter" if types[var][1] == "parameter" else "input")
     connectors = [Connector(var, kind, types[var][0]) for var, kind in kinds.items()]
-    parameters = [Parameter(var, types[var][0], int(v) if types[var][0] == "Integer" else float(v))
-                  for var, v in values.items()]
+    cast = {"Integer": int, "Boolean": bool}
+    parameters = [Parameter(var, types[var][0], cast.get(types[var][0], float)(v)) for var, v in values.items()]
     return Component(name, f"resources/{fmu}.fmu", connectors=connectors,
                      # one inline set per component, named as Ecos expects ("initialValues");
                      # libcosim reads the first binding of a component, fmpy-style readers all of them
