@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from ..nn import load_onnx
-from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources
+from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
 
@@ -181,10 +181,7 @@ def gmc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: Opt
     """GMC_NN around `onnx` (default: the committed net of the column)."""
     onnx_path = Path(onnx) if onnx else MODELS_DIR / column / "inverse.onnx"
     model = gmc_model(column, onnx_path, identifier)
-    gen_dir = work_dir / model.identifier / "generated"
-    gen_dir.mkdir(parents=True, exist_ok=True)
-    for stale in gen_dir.iterdir():
-        stale.unlink()
+    gen_dir = generated_dir(work_dir, model.identifier)
     write_c(onnx_path, gen_dir, prefix="nn")
     return FmuSources(model=model, model_files=[CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
                                                 CTRL_DIR / "nn_resource.h"],
@@ -203,10 +200,7 @@ def pi_ff_model(identifier: str = "PI_FF") -> FmuModel:
 
 def pi_ff_sources(work_dir: Path = BUILD_DIR) -> FmuSources:
     model = pi_ff_model()
-    gen_dir = work_dir / model.identifier / "generated"
-    gen_dir.mkdir(parents=True, exist_ok=True)
-    for stale in gen_dir.iterdir():
-        stale.unlink()
+    gen_dir = generated_dir(work_dir, model.identifier)
     return FmuSources(model=model, model_files=[CTRL_DIR / "pi_ff.c", CTRL_DIR / "ctrl_common.h"],
                       generated_dir=gen_dir)
 

@@ -16,7 +16,7 @@ import uuid
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
-from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources
+from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources, generated_dir
 from .variables import FmuModel, Variable
 
 ENV_DIR = FMUS_DIR / "environment"
@@ -239,10 +239,7 @@ def schedule_model(n_channels: int = DEFAULT_SCHEDULE_CHANNELS,
 
 
 def _sources(model: FmuModel, c_name: str, work_dir: Path) -> FmuSources:
-    gen_dir = work_dir / model.identifier / "generated"     # nothing generated beyond the tables
-    gen_dir.mkdir(parents=True, exist_ok=True)
-    for stale in gen_dir.iterdir():
-        stale.unlink()
+    gen_dir = generated_dir(work_dir, model.identifier)
     return FmuSources(model=model, model_files=[ENV_DIR / c_name, COMMON_HEADER], generated_dir=gen_dir)
 
 

@@ -48,6 +48,16 @@ class FmuSources:
     resources: Dict[str, bytes] | None = None
 
 
+def generated_dir(work_dir: Path, identifier: str) -> Path:
+    """<work_dir>/<identifier>/generated, created and emptied: nothing stale from an earlier
+    build (another net, another variant) can be compiled into the FMU."""
+    gen_dir = work_dir / identifier / "generated"
+    gen_dir.mkdir(parents=True, exist_ok=True)
+    for stale in gen_dir.iterdir():
+        stale.unlink()
+    return gen_dir
+
+
 def fmpy_header_dir() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 

@@ -9,7 +9,7 @@ from typing import List, Optional
 
 from ..nn import load_onnx
 from .controller_fmus import CTRL_DIR, MODELS_DIR, controller_guid
-from .fmu_builder import BUILD_DIR, FmuSources
+from .fmu_builder import BUILD_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
 
@@ -64,10 +64,7 @@ def narx_model(onnx_path: Path, identifier: str = "NARX_Inverse") -> FmuModel:
 def narx_sources(work_dir: Path = BUILD_DIR, onnx: Optional[Path] = None) -> FmuSources:
     onnx_path = Path(onnx) if onnx else MODELS_DIR / "InductionMotorDrive" / "inverse.onnx"
     model = narx_model(onnx_path)
-    gen_dir = work_dir / model.identifier / "generated"
-    gen_dir.mkdir(parents=True, exist_ok=True)
-    for stale in gen_dir.iterdir():
-        stale.unlink()
+    gen_dir = generated_dir(work_dir, model.identifier)
     write_c(onnx_path, gen_dir, prefix="nn", input_names=INPUTS, output_names=("u",))
     return FmuSources(model=model, model_files=[CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h"],
                       generated_dir=gen_dir, resources={"inverse.onnx": onnx_path.read_bytes()})
