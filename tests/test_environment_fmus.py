@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (CTRL_FMU_NAMES, DIST, ENV_FMU_NAMES, ERROR, MOTOR_FMU_NAMES, OK, WARNING, build_fmus,
-                      fmu_path, get_fmu, load_fmu)
+from conftest import (BIO_FMU_NAMES, CTRL_FMU_NAMES, DIST, ENV_FMU_NAMES, ERROR, MOTOR_FMU_NAMES, OK, WARNING,
+                      build_fmus, fmu_path, get_fmu, load_fmu)
 from neurocosim import environment as env
 
 H = 60.0
@@ -761,11 +761,13 @@ HOST_START = {
     "InductionMotorDrive": {"u": 7.5, "tau_load": 0.3},
     # the inverse controller with its PID, far from the reference (saturates, integral held)
     "NARX_Inverse": {"speed_ref": 1390.0, "speed": 300.0, "uStart": 2.0},
+    # the chemostat moved off its steady state, toward washout
+    "Chemostat": {"D": 0.42},
 }
-HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400}
+HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400, "Chemostat": 1 / 10}
 HOST_BOOLEANS = {**{name: {"auto": True, "spTrack": False} for name in CTRL_FMU_NAMES},
                  "NARX_Inverse": {"withPID": True}}
-MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES
+MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES
 
 
 @pytest.fixture(scope="session")

@@ -1,5 +1,5 @@
-"""Simulate the Modelica source of the plants (``modelica_src/NeuroCoSim``: the columns and the
-motor drive) with rumoca.
+"""Simulate the Modelica source of the plants (``modelica_src/NeuroCoSim``: the columns, the
+motor drive and the chemostat) with rumoca.
 
 This is the independent half of the single-source check: the FMUs are generated from the CasADi
 equations in :mod:`neurocosim.plants.column`, the Modelica package states the same equations
@@ -42,12 +42,14 @@ MODELS: Dict[str, str] = {
     "LabColumn": f"{PACKAGE}.Examples.LabColumnConstantInputs",
     "HighPurityColumn": f"{PACKAGE}.Examples.HighPurityColumnConstantInputs",
     "InductionMotorDrive": f"{PACKAGE}.Examples.InductionMotorDriveConstantInputs",
+    "Chemostat": f"{PACKAGE}.Examples.ChemostatConstantInputs",
 }
 
 #: Inputs of the column models and the parameters the ``*ConstantInputs`` examples bind them to.
 INPUT_PARAMETERS: Dict[str, str] = {
     "F": "F_set", "z": "z_set", "L": "L_set", "V": "V_set", "eta": "eta_set",
     "u": "u_set", "tau_load": "tau_load_set",                  # the motor drive
+    "D": "D_set", "S_feed": "S_feed_set",                      # the chemostat
 }
 
 #: Default solver settings (solver, rtol, atol) per short model name: rumoca's BDF. (With the
@@ -57,6 +59,7 @@ SOLVER_DEFAULTS: Dict[str, Tuple[str, float, float]] = {
     "LabColumn": ("bdf", 1e-6, 1e-10),
     "HighPurityColumn": ("bdf", 1e-6, 1e-10),
     "InductionMotorDrive": ("bdf", 1e-8, 1e-10),
+    "Chemostat": ("bdf", 1e-9, 1e-12),
 }
 _FALLBACK_SOLVER: Tuple[str, float, float] = ("bdf", 1e-6, 1e-10)
 

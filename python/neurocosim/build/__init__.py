@@ -4,8 +4,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
 
+from ..plants.chemostat import ChemostatData
 from ..plants.column import COLUMNS
 from ..plants.motor import MotorData
+from .chemostat_fmu import chemostat_fmu_model
 from .column_fmu import column_fmu_model
 from .controller_fmus import CONTROLLER_SOURCES
 from .environment_fmus import ENVIRONMENT_SOURCES
@@ -30,11 +32,19 @@ def motor_sources(work_dir: Path = BUILD_DIR) -> FmuSources:
                       generated_dir=gen_dir)
 
 
+def chemostat_sources(work_dir: Path = BUILD_DIR) -> FmuSources:
+    data = ChemostatData()
+    gen_dir = work_dir / data.name / "generated"
+    return FmuSources(model=chemostat_fmu_model(data, gen_dir),
+                      model_files=[FMUS_DIR / "chemostat" / "chemostat.c"], generated_dir=gen_dir)
+
+
 # FMU name -> function that prepares its sources
 FMU_SOURCES: Dict[str, Callable[[Path], FmuSources]] = {
     name: (lambda work_dir, _n=name: column_sources(_n, work_dir)) for name in COLUMNS
 }
 FMU_SOURCES[MotorData().name] = motor_sources
+FMU_SOURCES[ChemostatData().name] = chemostat_sources
 # the environment blocks in their default builds (variants: environment_fmus.*_sources(n_channels=...))
 FMU_SOURCES.update(ENVIRONMENT_SOURCES)
 # the controllers (GMC_NN around the committed nets; other nets: controller_fmus.gmc_sources(onnx=...))

@@ -1,0 +1,141 @@
+/* Chemostat plant model file over the shared FMI glue (SPEC 12.3).
+ *
+ * The physics is generated C (chemostat_funcs.c, from python/neurocosim/plants/chemostat.py by
+ * `neurocosim build`): Monod growth, substrate and product balances, one RK4 step with the
+ * concentrations clipped at 0. This file adds the start state (the steady state of the start
+ * inputs, in closed form: growing if D < mu_max and the growth steady state needs less substrate
+ * than the feed holds, else washout), fixed-step substepping with roll-back on a non-finite state,
+ * the washout flag and the output mapping. FMI time in s, model time in min.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "model.h"
+#include "chemostat_funcs.h"
+
+#define NX CHEM_NX
+#define SECONDS_PER_MINUTE 60.0
+#define WASHOUT_X 1e-6                 /* g/L: below it the culture counts as washed out */
+#define FLAG_WASHED_OUT 1
+#define MAX_SUBSTEPS 100000000L
+
+#define W_CASADI 0
+#define W_SAVE   (W_CASADI + CHEM_CASADI_W)
+#define W_NEXT   (W_SAVE + NX)
+#define W_OUT    (W_NEXT + NX)
+
+typedef int (*CasadiFn)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
+
+static void call(ModelInstance *inst, CasadiFn fn, const double *xs, double h, double *out) {
+    const double u[2] = {inst->v[VR_D], inst->v[VR_S_feed]};
+    const double p[CHEM_NP] = {inst->v[VR_mu_max], inst->v[VR_K_s], inst->v[VR_Y_xs], inst->v[VR_Y_px]};
+    const casadi_real *arg[4] = {xs, u, p, &h};
+    casadi_real *res[1] = {out};
+    casadi_int iw[1];
+    fn(arg, res, iw, inst->work + W_CASADI, 0);
+}
+
+static bool all_finite(const double *a, int n) {
+    for (int i = 0; i < n; i++) if (!isfinite(a[i])) return false;
+    return true;
+}
+
+Status model_instantiate(ModelInstance *inst) {
+    (void)inst;
+    return OK;
+}
+
+void model_reset(ModelInstance *inst) {
+    inst->xs[0] = inst->v[VR_X_start];
+    inst->xs[1] = inst->v[VR_S_start];
+    inst->xs[2] = inst->v[VR_P_start];
+    inst->modelFlags = 0;
+}
+
+Status model_check_value(ModelInstance *inst, unsigned vr, double *value) {
+    return check_declared_value(inst, vr, value);   /* NaN/Inf refused, D and S_feed clamped */
+}
+
+/* x, s, p at the steady state of the current inputs (the closed form of plants/chemostat.py) */
+static void steady_state(ModelInstance *inst) {
+    const double D = inst->v[VR_D], SF = inst->v[VR_S_feed], mu = inst->v[VR_mu_max], Ks = inst->v[VR_K_s];
+    if (D > 0.0 && D < mu) {
+        const double s = Ks * D / (mu - D);
+        if (s < SF) {
+            inst->xs[0] = inst->v[VR_Y_xs] * (SF - s);
+            inst->xs[1] = s;
+            inst->xs[2] = inst->v[VR_Y_px] * inst->xs[0];
+            return;
+        }
+    }
+    inst->xs[0] = 0.0;                   /* washout */
+    inst->xs[1] = SF;
+    inst->xs[2] = 0.0;
+}
+
+static void compute_outputs(ModelInstance *inst) {
+    double *out = inst->work + W_OUT;
+    call(inst, chem_outputs, inst->xs, 0.0, out);
+    inst->v[VR_X] = out[0];
+    inst->v[VR_S] = out[1];
+    inst->v[VR_P] = out[2];
+    inst->v[VR_mu] = out[3];
+    inst->v[VR_washedOut] = out[0] < WASHOUT_X ? 1.0 : 0.0;
+    inst->outputsDirty = false;
+}
+
+static void note_washout(ModelInstance *inst) {
+    const bool now = inst->v[VR_washedOut] > 0.5, was = (inst->modelFlags & FLAG_WASHED_OUT) != 0;
+    if (now && !was)
+        logMessage(inst, Warning, "logStatusWarning", "t = %g s: the biomass is washed out (X = %g g/L at D = %g "
+                   "1/min, S_feed = %g g/L); it does not grow back by itself", inst->time, inst->v[VR_X],
+                   inst->v[VR_D], inst->v[VR_S_feed]);
+    inst->modelFlags = now ? (inst->modelFlags | FLAG_WASHED_OUT) : (inst->modelFlags & ~FLAG_WASHED_OUT);
+}
+
+static void initial_state(ModelInstance *inst) {
+    model_reset(inst);
+    if (inst->v[VR_initSteady] > 0.5) steady_state(inst);
+}
+
+void model_update_outputs(ModelInstance *inst) {
+    if (inst->state == InitializationMode) initial_state(inst);
+    compute_outputs(inst);
+}
+
+Status model_exit_initialization(ModelInstance *inst) {
+    initial_state(inst);
+    compute_outputs(inst);
+    if (inst->v[VR_washedOut] > 0.5) inst->modelFlags |= FLAG_WASHED_OUT;
+    return OK;
+}
+
+Status model_do_step(ModelInstance *inst, double h) {
+    double *save = inst->work + W_SAVE, *next = inst->work + W_NEXT;
+    const double h_min = h / SECONDS_PER_MINUTE;
+    const double n_real = ceil(h_min / inst->v[VR_dtInternal] - 1e-9);
+    if (!(n_real <= (double)MAX_SUBSTEPS)) {
+        logMessage(inst, Error, "logStatusError", "a communication step of %g s needs %.3g internal steps of %g min "
+                   "(at most %ld): use a shorter step or a larger dtInternal", h, n_real, inst->v[VR_dtInternal],
+                   MAX_SUBSTEPS);
+        return Error;
+    }
+    const long n = n_real < 1.0 ? 1 : (long)n_real;
+    const double hs = h_min / (double)n;
+    memcpy(save, inst->xs, sizeof(double) * NX);
+    for (long k = 0; k < n; k++) {
+        call(inst, chem_step_rk4, inst->xs, hs, next);
+        if (!all_finite(next, NX)) {
+            memcpy(inst->xs, save, sizeof(double) * NX);
+            logMessage(inst, Error, "logStatusError", "t = %g s: non-finite state in internal step %ld of %ld "
+                       "(D = %g 1/min, S_feed = %g g/L); state restored to the start of the step",
+                       inst->time, k + 1, n, inst->v[VR_D], inst->v[VR_S_feed]);
+            compute_outputs(inst);
+            return Error;
+        }
+        memcpy(inst->xs, next, sizeof(double) * NX);
+    }
+    compute_outputs(inst);
+    note_washout(inst);
+    return OK;
+}

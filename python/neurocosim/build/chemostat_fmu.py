@@ -1,0 +1,87 @@
+"""Interface and generated C of the Chemostat plant FMU (SPEC §12.3)."""
+from __future__ import annotations
+
+import hashlib
+import uuid
+from pathlib import Path
+from typing import Dict, List
+
+import casadi as ca
+
+from ..plants.chemostat import PARAMETER_NAMES, STATE_NAMES, ChemostatData, casadi_functions, steady_state
+from .variables import FmuModel, Variable
+
+CASADI_PREFIX = "chem_"
+D_MAX = 10.0          # 1/min accepted (a guard: 20x the washout rate)
+SF_MAX = 1000.0       # g/L accepted
+
+PARAMETER_INFO = {
+    "mu_max": ("1/min", "Maximum specific growth rate (Monod)"),
+    "K_s": ("g/L", "Monod saturation constant"),
+    "Y_xs": ("1", "Biomass yield on substrate, g/g"),
+    "Y_px": ("1", "Product yield on biomass, g/g (growth-associated)"),
+}
+
+
+def chemostat_variables(data: ChemostatData) -> List[Variable]:
+    V = Variable
+    x0, s0, p0 = steady_state(data, data.D, data.S_feed)
+    vs: List[Variable] = [V("time", "independent", "continuous", unit="s", description="Simulation time")]
+    vs += [
+        V("D", "input", "continuous", start=data.D, unit="1/min", min=0.0, max=D_MAX,
+          description=f"Dilution rate (washout from {data.washout_D:.4f} 1/min at the nominal feed); clamped to [0, {D_MAX:g}]"),
+        V("S_feed", "input", "continuous", start=data.S_feed, unit="g/L", min=0.0, max=SF_MAX,
+          description=f"Substrate concentration of the feed; clamped to [0, {SF_MAX:g}]"),
+        V("S", "output", "continuous", unit="g/L", description="Substrate concentration (the controlled variable)"),
+        V("X", "output", "continuous", unit="g/L", description="Biomass concentration"),
+        V("P", "output", "continuous", unit="g/L", description="Product concentration"),
+        V("mu", "local", "continuous", unit="1/min", description="Specific growth rate mu(S)"),
+        V("washedOut", "output", "discrete", type="Boolean",
+          description="True while the biomass is below 1e-6 g/L (the culture is lost)"),
+    ]
+    par = data.parameters()
+    for name in PARAMETER_NAMES:
+        unit, desc = PARAMETER_INFO[name]
+        vs.append(V(name, "parameter", "fixed", start=float(par[name]), unit=unit, min=1e-12, description=desc))
+    vs += [
+        V("initSteady", "parameter", "fixed", type="Boolean", start=1.0,
+          description="Start from the steady state of the start inputs (growing, else washout); else from *_start"),
+        V("X_start", "parameter", "fixed", start=x0, unit="g/L", min=0.0, description="Initial biomass (initSteady = false)"),
+        V("S_start", "parameter", "fixed", start=s0, unit="g/L", min=0.0, description="Initial substrate (initSteady = false)"),
+        V("P_start", "parameter", "fixed", start=p0, unit="g/L", min=0.0, description="Initial product (initSteady = false)"),
+        V("dtInternal", "parameter", "fixed", start=data.dt_internal, unit="min", min=1e-6, max=1.0,
+          description="Largest internal RK4 step; each communication step is split into equal substeps"),
+    ]
+    return vs
+
+
+def generate_casadi_c(out_dir: Path) -> Dict[str, int]:
+    funcs = casadi_functions()
+    gen = ca.CodeGenerator("chemostat_funcs.c", {"with_header": True, "casadi_real": "double"})
+    sz_w = 0
+    for name in ("outputs", "step_rk4"):
+        f = funcs[name]
+        f = ca.Function(CASADI_PREFIX + name, f.sx_in(), f.call(f.sx_in()))
+        gen.add(f)
+        sz_w = max(sz_w, f.sz_w())
+        if f.sz_iw():
+            raise RuntimeError("generated chemostat functions need integer work space; the model file has none")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    gen.generate(str(out_dir) + "/")
+    return {"casadi_w": sz_w}
+
+
+def chemostat_fmu_model(data: ChemostatData, gen_dir: Path) -> FmuModel:
+    sizes = generate_casadi_c(gen_dir)
+    variables = chemostat_variables(data)
+    digest = hashlib.sha256()
+    digest.update((gen_dir / "chemostat_funcs.c").read_bytes())
+    digest.update(repr([(v.name, v.causality, v.start) for v in variables]).encode())
+    guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
+    nx = len(STATE_NAMES)
+    return FmuModel(identifier=data.name, description=(
+        "Chemostat: Monod growth with substrate and growth-associated product balances (SPEC 12.3 "
+        "defaults), dilution rate and feed substrate in, S, X, P out; time in the FMU in s, in the model in min"),
+        guid=guid, variables=variables, stop_time=6000.0, step_size=6.0,
+        c_defines={"CHEM_NX": str(nx), "CHEM_NP": str(len(PARAMETER_NAMES)), "CHEM_CASADI_W": str(sizes["casadi_w"])},
+        n_states=nx, n_work=sizes["casadi_w"] + 2 * nx + 4, sources=["chemostat.c", "chemostat_funcs.c"])
