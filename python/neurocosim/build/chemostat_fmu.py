@@ -1,14 +1,11 @@
 """Interface and generated C of the Chemostat plant FMU (SPEC §12.3)."""
 from __future__ import annotations
 
-import hashlib
-import uuid
 from pathlib import Path
 from typing import Dict, List
 
-import casadi as ca
-
 from ..plants.chemostat import PARAMETER_NAMES, STATE_NAMES, ChemostatData, casadi_functions, steady_state
+from .plant_codegen import plant_guid, write_casadi_c
 from .variables import FmuModel, Variable
 
 CASADI_PREFIX = "chem_"
@@ -56,28 +53,15 @@ def chemostat_variables(data: ChemostatData) -> List[Variable]:
 
 
 def generate_casadi_c(out_dir: Path) -> Dict[str, int]:
-    funcs = casadi_functions()
-    gen = ca.CodeGenerator("chemostat_funcs.c", {"with_header": True, "casadi_real": "double"})
-    sz_w = 0
-    for name in ("outputs", "step_rk4"):
-        f = funcs[name]
-        f = ca.Function(CASADI_PREFIX + name, f.sx_in(), f.call(f.sx_in()))
-        gen.add(f)
-        sz_w = max(sz_w, f.sz_w())
-        if f.sz_iw():
-            raise RuntimeError("generated chemostat functions need integer work space; the model file has none")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    gen.generate(str(out_dir) + "/")
-    return {"casadi_w": sz_w}
+    """chemostat_funcs.c/.h (standalone C, libm only) and the work size."""
+    return {"casadi_w": write_casadi_c(casadi_functions(), ("outputs", "step_rk4"), "chemostat_funcs", CASADI_PREFIX,
+                                       out_dir)}
 
 
 def chemostat_fmu_model(data: ChemostatData, gen_dir: Path) -> FmuModel:
     sizes = generate_casadi_c(gen_dir)
     variables = chemostat_variables(data)
-    digest = hashlib.sha256()
-    digest.update((gen_dir / "chemostat_funcs.c").read_bytes())
-    digest.update(repr([(v.name, v.causality, v.start) for v in variables]).encode())
-    guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
+    guid = plant_guid(gen_dir / "chemostat_funcs.c", variables)
     nx = len(STATE_NAMES)
     return FmuModel(identifier=data.name, description=(
         "Chemostat: Monod growth with substrate and growth-associated product balances (SPEC 12.3 "

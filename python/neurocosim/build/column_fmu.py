@@ -1,15 +1,12 @@
 """Interface and generated C of the column plant FMUs (LabColumn, HighPurityColumn)."""
 from __future__ import annotations
 
-import hashlib
-import uuid
 from pathlib import Path
 from typing import Dict, List
 
-import casadi as ca
-
 from ..plants.column import (INPUT_NAMES, PARAMETER_NAMES, ColumnData, casadi_functions,
                              output_layout)
+from .plant_codegen import plant_guid, write_casadi_c
 from .variables import FmuModel, Variable
 
 CASADI_PREFIX = "col_"
@@ -81,19 +78,8 @@ def column_variables(col: ColumnData) -> List[Variable]:
 
 def generate_casadi_c(col: ColumnData, out_dir: Path) -> Dict[str, int]:
     """Write column_funcs.c/.h (standalone C, libm only) and return the work sizes."""
-    funcs = casadi_functions(col)
-    gen = ca.CodeGenerator("column_funcs.c", {"with_header": True, "casadi_real": "double"})
-    sz_w = sz_iw = 0
-    for name in ("ode", "jacobian", "outputs", "step_euler", "step_rk4"):
-        f = funcs[name]
-        f = ca.Function(CASADI_PREFIX + name, f.sx_in(), f.call(f.sx_in()))
-        gen.add(f)
-        sz_w = max(sz_w, f.sz_w())
-        sz_iw = max(sz_iw, f.sz_iw())
-    if sz_iw:
-        raise RuntimeError("generated column functions need integer work space; the model file has none")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    gen.generate(str(out_dir) + "/")
+    sz_w = write_casadi_c(casadi_functions(col), ("ode", "jacobian", "outputs", "step_euler", "step_rk4"),
+                          "column_funcs", CASADI_PREFIX, out_dir)
     n_out = sum(n for _, n in output_layout(col))
     return {"casadi_w": sz_w, "n_out": n_out}
 
@@ -114,11 +100,7 @@ def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
     defines.update({f"COL_OUT_{name}": str(off) for name, off in offsets.items()})
     # work: casadi scratch + Jacobian + residual, update, trial state, saved state + outputs
     n_work = sizes["casadi_w"] + nx * nx + 4 * nx + sizes["n_out"]
-    digest = hashlib.sha256()
-    digest.update((gen_dir / "column_funcs.c").read_bytes())
-    digest.update(repr([(v.name, v.causality, v.start) for v in variables]).encode())
-    guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
-    return FmuModel(identifier=col.name, description=col.description, guid=guid,
+    return FmuModel(identifier=col.name, description=col.description, guid=plant_guid(gen_dir / "column_funcs.c", variables),
                     variables=variables, stop_time=36000.0, step_size=60.0, c_defines=defines,
                     n_states=nx, n_work=n_work,
                     sources=["column.c", "column_funcs.c"])

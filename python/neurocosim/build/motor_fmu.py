@@ -1,14 +1,11 @@
 """Interface and generated C of the induction-motor drive FMU (InductionMotorDrive, SPEC §11)."""
 from __future__ import annotations
 
-import hashlib
-import uuid
 from pathlib import Path
 from typing import Dict, List
 
-import casadi as ca
-
 from ..plants.motor import PARAMETER_NAMES, STATE_NAMES, MotorData, casadi_functions
+from .plant_codegen import plant_guid, write_casadi_c
 from .variables import FmuModel, Variable
 
 CASADI_PREFIX = "mot_"
@@ -61,29 +58,15 @@ def motor_variables(data: MotorData) -> List[Variable]:
 
 def generate_casadi_c(out_dir: Path) -> Dict[str, int]:
     """motor_funcs.c/.h (standalone C, libm only) and the work size."""
-    funcs = casadi_functions()
-    gen = ca.CodeGenerator("motor_funcs.c", {"with_header": True, "casadi_real": "double"})
-    sz_w = 0
-    for name in ("outputs", "step_rk4"):
-        f = funcs[name]
-        f = ca.Function(CASADI_PREFIX + name, f.sx_in(), f.call(f.sx_in()))
-        gen.add(f)
-        sz_w = max(sz_w, f.sz_w())
-        if f.sz_iw():
-            raise RuntimeError("generated motor functions need integer work space; the model file has none")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    gen.generate(str(out_dir) + "/")
-    return {"casadi_w": sz_w}
+    return {"casadi_w": write_casadi_c(casadi_functions(), ("outputs", "step_rk4"), "motor_funcs", CASADI_PREFIX,
+                                       out_dir)}
 
 
 def motor_fmu_model(data: MotorData, gen_dir: Path) -> FmuModel:
     sizes = generate_casadi_c(gen_dir)
     variables = motor_variables(data)
     nx = len(STATE_NAMES)
-    digest = hashlib.sha256()
-    digest.update((gen_dir / "motor_funcs.c").read_bytes())
-    digest.update(repr([(v.name, v.causality, v.start) for v in variables]).encode())
-    guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
+    guid = plant_guid(gen_dir / "motor_funcs.c", variables)
     return FmuModel(identifier=data.name, description=(
         "Squirrel-cage induction motor (dq model, equivalent circuit derived from the nameplate 380 V, "
         "50 Hz, 4 poles, 0.1 kW, 1390 rpm, Y) fed by a V/f frequency inverter; tachometer in rpm (SPEC 11)"),

@@ -20,6 +20,8 @@ from typing import Dict, Tuple
 
 import casadi as ca
 
+from .rk4 import rk4_step
+
 STATE_NAMES = ("X", "S", "P")
 INPUT_NAMES = ("D", "S_feed")
 PARAMETER_NAMES = ("mu_max", "K_s", "Y_xs", "Y_px")
@@ -73,10 +75,6 @@ def casadi_functions() -> Dict[str, ca.Function]:
     h = ca.SX.sym("h")
     dx, y = _model(x, u, p)
     ode = ca.Function("ode", [x, u, p], [dx])
-    k1 = ode(x, u, p)
-    k2 = ode(x + h / 2 * k1, u, p)
-    k3 = ode(x + h / 2 * k2, u, p)
-    k4 = ode(x + h * k3, u, p)
-    step = ca.fmax(x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 0.0)
+    step = ca.fmax(rk4_step(ode, x, u, p, h), 0.0)
     return {"ode": ode, "outputs": ca.Function("outputs", [x, u, p], [y]),
             "step_rk4": ca.Function("step_rk4", [x, u, p, h], [step])}

@@ -13,6 +13,7 @@ import casadi as ca
 import numpy as np
 
 from .media import Medium, MethanolWater1atm, MethanolWater2atm, at_least, clip
+from .rk4 import rk4_step
 
 WEIR_CONSTANT = 3.33      # Francis formula, Q in ft³/s with lengths in ft
 M_MIN = 1e-9              # lbmol, floor of tray holdups (guards the division in dx/dt)
@@ -181,11 +182,7 @@ def casadi_functions(col: ColumnData) -> Dict[str, ca.Function]:
     outs = ca.vertcat(*[eq[name] for name, _ in output_layout(col)])
 
     euler = xs + h * eq["dxs"]
-    k1 = eq["dxs"]
-    k2 = f(xs + h / 2 * k1, u, p)
-    k3 = f(xs + h / 2 * k2, u, p)
-    k4 = f(xs + h * k3, u, p)
-    rk4 = xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    rk4 = rk4_step(f, xs, u, p, h)
     return {
         "ode": f,
         "jacobian": ca.Function("jacobian", [xs, u, p], [ca.densify(ca.jacobian(eq["dxs"], xs))]),

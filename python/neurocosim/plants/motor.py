@@ -41,6 +41,8 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
+from .rk4 import rk4_step
+
 SQRT2 = math.sqrt(2.0)
 SQRT3 = math.sqrt(3.0)
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
@@ -235,12 +237,8 @@ def casadi_functions() -> Dict[str, ca.Function]:
     h = ca.SX.sym("h")
     dx, y = _model(x, u, p)
     ode = ca.Function("ode", [x, u, p], [dx])
-    k1 = ode(x, u, p)
-    k2 = ode(x + h / 2 * k1, u, p)
-    k3 = ode(x + h / 2 * k2, u, p)
-    k4 = ode(x + h * k3, u, p)
     return {"ode": ode, "outputs": ca.Function("outputs", [x, u, p], [y]),
-            "step_rk4": ca.Function("step_rk4", [x, u, p, h], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])}
+            "step_rk4": ca.Function("step_rk4", [x, u, p, h], [rk4_step(ode, x, u, p, h)])}
 
 
 def simulate(data: MotorData, t_end: float, u, tau_load, x0=None, record_every: float = 1e-3,
