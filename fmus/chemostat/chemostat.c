@@ -8,16 +8,15 @@
  * the washout flag and the output mapping. FMI time in s, model time in min.
  */
 #include <math.h>
-#include <string.h>
 
 #include "model.h"
 #include "chemostat_funcs.h"
+#include "substeps.h"
 
 #define NX CHEM_NX
 #define SECONDS_PER_MINUTE 60.0
 #define WASHOUT_X 1e-6                 /* g/L: below it the culture counts as washed out */
 #define FLAG_WASHED_OUT 1
-#define MAX_SUBSTEPS 100000000L
 
 #define W_CASADI 0
 #define W_SAVE   (W_CASADI + CHEM_CASADI_W)
@@ -33,11 +32,6 @@ static void call(ModelInstance *inst, CasadiFn fn, const double *xs, double h, d
     casadi_real *res[1] = {out};
     casadi_int iw[1];
     fn(arg, res, iw, inst->work + W_CASADI, 0);
-}
-
-static bool all_finite(const double *a, int n) {
-    for (int i = 0; i < n; i++) if (!isfinite(a[i])) return false;
-    return true;
 }
 
 Status model_instantiate(ModelInstance *inst) {
@@ -110,32 +104,17 @@ Status model_exit_initialization(ModelInstance *inst) {
     return OK;
 }
 
+static void rk4(ModelInstance *inst, const double *x, double h, double *next) {
+    call(inst, chem_step_rk4, x, h, next);
+}
+
 Status model_do_step(ModelInstance *inst, double h) {
-    double *save = inst->work + W_SAVE, *next = inst->work + W_NEXT;
-    const double h_min = h / SECONDS_PER_MINUTE;
-    const double n_real = ceil(h_min / inst->v[VR_dtInternal] - 1e-9);
-    if (!(n_real <= (double)MAX_SUBSTEPS)) {
-        logMessage(inst, Error, "logStatusError", "a communication step of %g s needs %.3g internal steps of %g min "
-                   "(at most %ld): use a shorter step or a larger dtInternal", h, n_real, inst->v[VR_dtInternal],
-                   MAX_SUBSTEPS);
-        return Error;
-    }
-    const long n = n_real < 1.0 ? 1 : (long)n_real;
-    const double hs = h_min / (double)n;
-    memcpy(save, inst->xs, sizeof(double) * NX);
-    for (long k = 0; k < n; k++) {
-        call(inst, chem_step_rk4, inst->xs, hs, next);
-        if (!all_finite(next, NX)) {
-            memcpy(inst->xs, save, sizeof(double) * NX);
-            logMessage(inst, Error, "logStatusError", "t = %g s: non-finite state in internal step %ld of %ld "
-                       "(D = %g 1/min, S_feed = %g g/L); state restored to the start of the step",
-                       inst->time, k + 1, n, inst->v[VR_D], inst->v[VR_S_feed]);
-            compute_outputs(inst);
-            return Error;
-        }
-        memcpy(inst->xs, next, sizeof(double) * NX);
-    }
+    const Status s = substeps(inst, rk4, NX, h / SECONDS_PER_MINUTE, inst->v[VR_dtInternal], "min",
+                              inst->work + W_SAVE, inst->work + W_NEXT);
+    if (s != OK)
+        logMessage(inst, Error, "logStatusError", "t = %g s: step refused at D = %g 1/min, S_feed = %g g/L",
+                   inst->time, inst->v[VR_D], inst->v[VR_S_feed]);
     compute_outputs(inst);
-    note_washout(inst);
-    return OK;
+    if (s == OK) note_washout(inst);
+    return s;
 }

@@ -12,9 +12,9 @@
 
 #include "model.h"
 #include "motor_funcs.h"
+#include "substeps.h"
 
 #define NX MOT_NX
-#define MAX_SUBSTEPS 100000000L        /* 1e8 internal steps per doStep: ~3 h of drive time */
 
 /* scratch layout in inst->work */
 #define W_CASADI 0
@@ -94,32 +94,15 @@ Status model_exit_initialization(ModelInstance *inst) {
     return OK;
 }
 
+static void rk4(ModelInstance *inst, const double *x, double h, double *next) {
+    call(inst, mot_step_rk4, x, h, next);
+}
+
 Status model_do_step(ModelInstance *inst, double h) {
-    double *save = inst->work + W_SAVE, *next = inst->work + W_NEXT;
-    const double n_real = ceil(h / inst->v[VR_dtInternal] - 1e-9);
-    if (!(n_real <= (double)MAX_SUBSTEPS)) {
-        logMessage(inst, Error, "logStatusError",
-                   "a communication step of %g s needs %.3g internal steps of %g s (at most %ld): "
-                   "use a shorter communication step or a larger dtInternal", h, n_real,
-                   inst->v[VR_dtInternal], MAX_SUBSTEPS);
-        return Error;
-    }
-    const long n = n_real < 1.0 ? 1 : (long)n_real;
-    const double hs = h / (double)n;
-    memcpy(save, inst->xs, sizeof(double) * NX);
-    for (long k = 0; k < n; k++) {
-        call(inst, mot_step_rk4, inst->xs, hs, next);
-        if (!all_finite(next, NX)) {
-            memcpy(inst->xs, save, sizeof(double) * NX);   /* the step is refused, nothing changed */
-            logMessage(inst, Error, "logStatusError",
-                       "t = %g s: the state became non-finite in internal step %ld of %ld (u = %g V, "
-                       "tau_load = %g N.m); state restored to the start of the step",
-                       inst->time, k + 1, n, inst->v[VR_u], inst->v[VR_tau_load]);
-            compute_outputs(inst);
-            return Error;
-        }
-        memcpy(inst->xs, next, sizeof(double) * NX);
-    }
+    const Status s = substeps(inst, rk4, NX, h, inst->v[VR_dtInternal], "s", inst->work + W_SAVE, inst->work + W_NEXT);
+    if (s != OK)
+        logMessage(inst, Error, "logStatusError", "t = %g s: step refused at u = %g V, tau_load = %g N.m",
+                   inst->time, inst->v[VR_u], inst->v[VR_tau_load]);
     compute_outputs(inst);
-    return OK;
+    return s;
 }
