@@ -164,8 +164,6 @@ def metrics(test: str, r: np.ndarray) -> Dict[str, float]:
     if test in ("R2", "R3", "R4"):
         jumps = [tt.times[k] for k in range(1, len(tt.times)) if abs(tt.values[k] - tt.values[k - 1]) > 50 and
                  (not tt.ramp or tt.times[k] - tt.times[k - 1] < 2 * SAMPLE)]
-        if tt.ramp and test == "R4":
-            jumps = [6.0 * k for k in range(1, 3)]
         keep = te >= tt.period
         for j in jumps:
             keep &= ~((te >= j) & (te < j + SETTLE))

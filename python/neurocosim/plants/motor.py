@@ -198,8 +198,7 @@ PARAMETER_NAMES = ("Rs", "Rr", "Ls", "Lr", "Lm", "J", "b", "tau_inv", "V_n", "f_
 
 def vf_voltage(f, V_n, f_n, boost):
     """Phase voltage (V rms) of the V/f law with boost, for f ≥ 0 Hz; rated voltage above f_n."""
-    ramp = V_n * (boost + (1 - boost) * f / f_n)
-    return ca.if_else(f < f_n, ramp, V_n) if isinstance(f, (ca.SX, ca.MX)) else min(ramp, V_n) if f < f_n else V_n
+    return ca.if_else(f < f_n, V_n * (boost + (1 - boost) * f / f_n), V_n)
 
 
 def _symbols():
