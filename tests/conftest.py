@@ -35,7 +35,7 @@ FMU_NAMES = ("LabColumn", "HighPurityColumn")          # the column plants (the 
 ENV_FMU_NAMES = ("Disturbances", "Instruments", "Schedule")
 CTRL_FMU_NAMES = ("GMC_NN_LabColumn", "GMC_NN_HighPurityColumn", "PI_FF")
 MOTOR_FMU_NAMES = ("InductionMotorDrive", "NARX_Inverse")
-BIO_FMU_NAMES = ("Chemostat",)
+BIO_FMU_NAMES = ("Chemostat", "NARX_Chemostat")
 ALL_FMU_NAMES = FMU_NAMES + ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES   # everything `neurocosim build` makes
 FMI_VERSIONS = (2, 3)
 ALL_FMUS = [(n, v) for n in FMU_NAMES for v in FMI_VERSIONS]
@@ -46,7 +46,8 @@ ENV_FMUS = [(n, v) for n in ENV_FMU_NAMES for v in FMI_VERSIONS]
 FAILING_STEP = {"LabColumn": 1e300, "HighPurityColumn": 1e300, "Disturbances": 1e300,
                 "Instruments": 1e300, "Schedule": None,
                 "GMC_NN_LabColumn": None, "GMC_NN_HighPurityColumn": None, "PI_FF": None,
-                "InductionMotorDrive": 1e5, "NARX_Inverse": None, "Chemostat": 1e9}
+                "InductionMotorDrive": 1e5, "NARX_Inverse": None, "Chemostat": 1e9,
+                "NARX_Chemostat": None}
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 INPUTS = ("F", "z", "L", "V", "eta")

@@ -3,7 +3,7 @@
 Tests taking `any_fmu` run on every FMU the project builds (the column plants LabColumn and
 HighPurityColumn, the environment blocks Disturbances, Instruments, Schedule, the controllers
 GMC_NN_LabColumn, GMC_NN_HighPurityColumn, PI_FF, NARX_Inverse, the motor drive
-InductionMotorDrive and the Chemostat); tests taking
+InductionMotorDrive, the Chemostat and its controller NARX_Chemostat); tests taking
 `fmu` (or `fmu2`, `lab_fmu`) use the column plants' interface (F, z, L, V, eta -> xD, xB, D, B).
 The environment blocks' own behaviour is tested in tests/test_environment_fmus.py.
 

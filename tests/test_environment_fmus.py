@@ -763,10 +763,13 @@ HOST_START = {
     "NARX_Inverse": {"speed_ref": 1390.0, "speed": 300.0, "uStart": 2.0},
     # the chemostat moved off its steady state, toward washout
     "Chemostat": {"D": 0.42},
+    # the chemostat's IMC controller far from its reference (the inverse saturates, the model runs)
+    "NARX_Chemostat": {"S_ref": 1.3, "S": 0.6},
 }
-HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400, "Chemostat": 1 / 10}
+HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400, "Chemostat": 1 / 10,
+                   "NARX_Chemostat": 1 / 10}
 HOST_BOOLEANS = {**{name: {"auto": True, "spTrack": False} for name in CTRL_FMU_NAMES},
-                 "NARX_Inverse": {"withPID": True}}
+                 "NARX_Inverse": {"withPID": True}, "NARX_Chemostat": {"withIMC": True}}
 MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES
 
 

@@ -86,15 +86,23 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
 
 
 @app.command()
-def identify(out: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models/InductionMotorDrive)"),
-             report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/motor)"),
-             seed: int = typer.Option(1100, help="Seed of the PRBS (the noise uses seed + 1)")) -> None:
-    """NARX identification of the motor drive (SPEC §11.2-11.5): PRBS through the FMU with tachometer
+def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or chemostat (SPEC §12)"),
+             out: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models/<plant FMU>)"),
+             report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/motor, docs/chemostat)"),
+             seed: Optional[int] = typer.Option(None, help="Seed of the PRBS (the noise uses seed + 1; default: "
+                                                           "motor 1100, chemostat 1300)")) -> None:
+    """NARX identification. motor (SPEC §11.2-11.5): PRBS through the drive FMU with tachometer
     noise, forward and inverse nets by back-propagation with momentum and by LM, validation
-    statistics beside the paper's Table 1, ONNX export."""
-    from .experiments.motor_identification import MODEL_DIR, REPORT_DIR, identify as run
-
-    run(out or MODEL_DIR, report_dir or REPORT_DIR, seed=seed, echo=typer.echo)
+    statistics beside the paper's Table 1. chemostat (SPEC §12.2): 1000 samples at 0.1 min, nets
+    from noise-free and 7.5 %-noise data by LM, residual whiteness tests. Both export ONNX."""
+    if plant == "motor":
+        from .experiments import motor_identification as ident
+    elif plant == "chemostat":
+        from .experiments import chemostat_identification as ident
+    else:
+        raise typer.BadParameter("plant must be 'motor' or 'chemostat'")
+    ident.identify(out or ident.MODEL_DIR, report_dir or ident.REPORT_DIR, seed=ident.SEED if seed is None else seed,
+                   echo=typer.echo)
 
 
 @app.command()
@@ -116,18 +124,34 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
 
 
 @app.command()
-def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, Tables 6.1-6.4) or motor (R1-R5)"),
+def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, Tables 6.1-6.4), motor (R1-R5) or "
+                                                         "chemostat (Figs 18-20)"),
               out: Optional[Path] = typer.Option(None, help="Folder for runs, tables and figures "
-                                                            "(default: results/reproduce, results/motor)"),
+                                                            "(default: results/<what>, results/reproduce for columns)"),
               scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler "
                                                                    "(default: a local cluster on this machine)"),
               workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
-              reuse_nets: bool = typer.Option(False, "--reuse-nets", help="motor: keep the committed NARX nets "
-                                                                          "instead of identifying them again")) -> None:
+              reuse_nets: bool = typer.Option(False, "--reuse-nets", help="motor, chemostat: keep the committed "
+                                                                          "NARX nets (and tuning) instead of identifying "
+                                                                          "them again")) -> None:
     """columns: Tables 6.1-6.4 with GMC_NN and PI_FF on dask; Tables 6.5-6.7 side by side, figures,
     SPEC 9.5 verdicts. motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
     around the new inverse net, then tests R1-R5 (direct inverse and with its parallel PID):
-    steady-state error, overshoot and the Table 2 error bands beside the paper's."""
+    steady-state error, overshoot and the Table 2 error bands beside the paper's. chemostat: the
+    identification (as `neurocosim identify chemostat`), NARX_Chemostat rebuilt around the new nets,
+    the Ziegler-Nichols tuning of its PID, then the sine, pulse, feed-step, noise and mismatch tests
+    with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios."""
+    if what == "chemostat":
+        from .build import build_all
+        from .experiments.chemostat_control import reproduce_chemostat, tune_chemostat
+        from .experiments.chemostat_identification import identify as run_identification
+
+        if not reuse_nets:
+            run_identification(echo=typer.echo)
+            build_all(["NARX_Chemostat"], progress=typer.echo)
+            tune_chemostat(echo=typer.echo)
+        reproduce_chemostat(out or Path("results/chemostat"), echo=typer.echo)
+        return
     if what == "motor":
         from .build import build_all
         from .experiments.motor_control import reproduce_motor, write_motor_ssps
@@ -140,7 +164,7 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
         reproduce_motor(out or Path("results/motor"), echo=typer.echo)
         return
     if what != "columns":
-        raise typer.BadParameter("what must be 'columns' or 'motor'")
+        raise typer.BadParameter("what must be 'columns', 'motor' or 'chemostat'")
     from .experiments.reproduce import reproduce as run
 
     run(out or Path("results/reproduce"), scheduler=scheduler, workers=workers, echo=typer.echo)
@@ -148,18 +172,24 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
 
 @app.command()
 def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
-         controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, SPEC 6) or GMC_NN "
-                                                      "(raise K1 to oscillation, back off; raise K2, SPEC 5.2)"),
+         controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, SPEC 6), GMC_NN "
+                                                      "(raise K1 to oscillation, back off; raise K2, SPEC 5.2) or "
+                                                      "NARX_Chemostat (Ziegler-Nichols of its parallel PID, SPEC 12.1)"),
          out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs"),
          scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
          workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """Tune a controller on its column's Chapter VI tests; the result goes to ssp/tuning/ with the
     date and every score, and `neurocosim make-ssps` writes it into the closed-loop SSPs."""
+    if controller == "NARX_Chemostat":
+        from .experiments.chemostat_control import tune_chemostat
+
+        tune_chemostat(echo=typer.echo)
+        return
     from .experiments.tuning import tune_gmc, tune_pi
 
     tuners = {"PI_FF": tune_pi, "GMC_NN": tune_gmc}
     if controller not in tuners:
-        raise typer.BadParameter(f"controller must be one of {sorted(tuners)}")
+        raise typer.BadParameter(f"controller must be one of {sorted(tuners) + ['NARX_Chemostat']}")
     for name in column or ["LabColumn", "HighPurityColumn"]:
         tuners[controller](name, out, scheduler=scheduler, workers=workers, echo=typer.echo)
 
@@ -184,15 +214,16 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
 def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
               pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs")) -> None:
     """Write the SPEC §7.1 open-loop SSPs (both columns, steps in L, V, F, z), the SPEC §8
-    closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF) and the motor tests R1-R5 (SPEC §11.6 x
-    NARX, NARX_PID) into ssp/."""
+    closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (SPEC §11.6 x
+    NARX, NARX_PID) and the chemostat tests (SPEC §12.2 x direct, PID, IMC) into ssp/."""
+    from .experiments.chemostat_control import write_chemostat_ssps
     from .experiments.closed_loop_ssp import write_closed_loop_ssps
     from .experiments.motor_control import write_motor_ssps
     from .experiments.open_loop_ssp import SSP_DIR, write_open_loop_ssps
 
     folder = out or SSP_DIR
     for path in (write_open_loop_ssps(folder, pack) + write_closed_loop_ssps(folder, pack)
-                 + write_motor_ssps(folder, pack)):
+                 + write_motor_ssps(folder, pack) + write_chemostat_ssps(folder, pack)):
         typer.echo(f"  {path}")
 
 

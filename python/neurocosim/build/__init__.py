@@ -13,7 +13,7 @@ from .controller_fmus import CONTROLLER_SOURCES
 from .environment_fmus import ENVIRONMENT_SOURCES
 from .fmu_builder import BUILD_DIR, DIST_DIR, FMUS_DIR, FmuSources, build_fmu
 from .motor_fmu import motor_fmu_model
-from .narx_fmu import narx_sources
+from .narx_fmu import chemostat_narx_sources, narx_sources
 
 FMI_VERSIONS = (2, 3)
 
@@ -51,6 +51,8 @@ FMU_SOURCES.update(ENVIRONMENT_SOURCES)
 FMU_SOURCES.update(CONTROLLER_SOURCES)
 # the motor drive's direct inverse controller, around the committed inverse NARX net
 FMU_SOURCES["NARX_Inverse"] = narx_sources
+# the chemostat's inverse / inverse + PID / IMC controller, around the committed NNARX nets
+FMU_SOURCES["NARX_Chemostat"] = chemostat_narx_sources
 
 
 def build_all(names: Optional[Iterable[str]] = None, versions: Iterable[int] = FMI_VERSIONS,

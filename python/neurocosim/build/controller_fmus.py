@@ -182,7 +182,7 @@ def gmc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: Opt
     onnx_path = Path(onnx) if onnx else MODELS_DIR / column / "inverse.onnx"
     model = gmc_model(column, onnx_path, identifier)
     gen_dir = generated_dir(work_dir, model.identifier)
-    write_c(onnx_path, gen_dir, prefix="nn")
+    write_c(onnx_path, gen_dir, prefix="nn", resource_name="inverse.onnx")
     return FmuSources(model=model, model_files=[CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
                                                 CTRL_DIR / "nn_resource.h"],
                       generated_dir=gen_dir, resources={"inverse.onnx": onnx_path.read_bytes()})

@@ -1,11 +1,20 @@
-"""Interface of the NARX_Inverse controller FMU (SPEC 11.6; model file
-fmus/controller/narx_inverse.c): direct inverse control of the motor drive with the inverse NARX
-net compiled in from fmus/models/InductionMotorDrive/inverse.onnx (which also travels in
-resources/), optionally with a parallel PID (SPEC 12.1, structure 2)."""
+"""Interfaces of the inverse NARX controller FMUs (one model file, fmus/controller/narx_inverse.c):
+
+* `NARX_Inverse` — direct inverse control of the motor drive (SPEC 11.6) with the inverse net of
+  fmus/models/InductionMotorDrive/inverse.onnx, optionally with a parallel PID (SPEC 12.1,
+  structure 2);
+* `NARX_Chemostat` — the chemostat's three structures of SPEC 12.1: direct inverse, inverse + PID
+  (`withPID`) and IMC (`withIMC`: the forward net of fmus/models/Chemostat/forward.onnx in
+  parallel with the plant, the filtered model–plant difference fed back to the reference).
+
+Each build names the signals for its plant: the C sees roles (VR_REF, VR_Y, VR_U, …) that
+model_config.h maps to the variables declared here. The nets travel in resources/ and their C is
+generated from those files."""
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import List, Optional
+from typing import Dict, List, Optional, Tuple
 
 from ..nn import load_onnx
 from .controller_fmus import CTRL_DIR, MODELS_DIR, controller_guid
@@ -13,58 +22,163 @@ from .fmu_builder import BUILD_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
 
-NARX_NXS = 8                    # narx_inverse.c
-INPUTS = ("r_next", "y", "y_1", "u_1")   # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
-SAMPLING_TIME = 0.025           # s, the identification's (SPEC 11.2)
-# parallel PID on e = r - y (V per rpm, s): a slow trim that removes the direct inverse's offset
-PID_DEFAULTS = {"Kp": 0.002, "Ti": 0.5, "Td": 0.0}
+NARX_NXS = 12                                  # narx_inverse.c
+INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
+FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
+MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
 
 
-def narx_variables(u_range) -> List[Variable]:
+@dataclass(frozen=True)
+class NarxController:
+    """What differs between the plants: names, units, defaults, nets, timing."""
+    identifier: str
+    plant: str                                 # fmus/models/<plant>/ holds the nets
+    summary: str
+    ref: str                                   # reference input r(t+1)
+    y: str                                     # measured output y(t)
+    u: str                                     # command output
+    y_unit: str
+    u_unit: str
+    y_what: str                                # "speed", "substrate concentration S"
+    u_what: str
+    y_start: Tuple[str, float]                 # (name, default) of y(t-1) before the first sample
+    u_start: Tuple[str, float]
+    u_limits: Tuple[str, str]                  # names of the command limits (defaults: the net's range)
+    pid: Dict[str, float]                      # Kp (u per y unit), Ti, Td (s)
+    kp_unit: str                               # unit of Kp
+    integral_unit: str                         # unit of the error's integral
+    sampling_time: float                       # s
+    stop_time: float                           # s
+    with_forward: bool = False                 # IMC: forward net inside
+    tau_filter: float = 0.0                    # s, IMC filter time constant default
+    y_model: str = ""                          # IMC: the forward net's output variable
+    forward_output: Optional[str] = None       # graph output name of forward.onnx (None: any single one)
+    extra: Dict[str, str] = field(default_factory=dict)
+
+    def onnx(self, kind: str) -> Path:
+        return MODELS_DIR / self.plant / f"{kind}.onnx"
+
+    @property
+    def rebuild_hint(self) -> str:
+        return f"neurocosim build --only {self.identifier}, around fmus/models/{self.plant}/*.onnx"
+
+
+MOTOR = NarxController(
+    identifier="NARX_Inverse", plant="InductionMotorDrive",
+    summary="Direct inverse NARX control of the motor drive, optional parallel PID (SPEC 11.6, 12.1)",
+    ref="speed_ref", y="speed", u="u", y_unit="rpm", u_unit="V", y_what="speed (tachometer)",
+    u_what="inverter command", y_start=("speedStart", 0.0), u_start=("uStart", 0.0), u_limits=("uMin", "uMax"),
+    # a slow trim that removes the direct inverse's offset (V per rpm, s)
+    pid={"Kp": 0.002, "Ti": 0.5, "Td": 0.0}, kp_unit="V/rpm", integral_unit="rpm.s", sampling_time=0.025, stop_time=12.0)
+
+CHEMOSTAT = NarxController(
+    identifier="NARX_Chemostat", plant="Chemostat",
+    summary="Inverse NNARX control of the chemostat: direct inverse, inverse + PID or IMC with the forward net "
+            "(SPEC 12.1, 12.2)",
+    ref="S_ref", y="S", u="D", y_unit="g/L", u_unit="1/min", y_what="substrate concentration S (measured)",
+    u_what="dilution rate", y_start=("S_start", 1.0), u_start=("D_start", 0.25), u_limits=("D_min", "D_max"),
+    # Ziegler-Nichols (experiments.chemostat_control.ziegler_nichols, recorded in ssp/tuning/)
+    pid={"Kp": 0.0, "Ti": 60.0, "Td": 0.0}, kp_unit="L/(g.min)", integral_unit="g.s/L", sampling_time=6.0, stop_time=6000.0,
+    with_forward=True, tau_filter=30.0, y_model="S_model")
+
+CONTROLLERS = {c.identifier: c for c in (MOTOR, CHEMOSTAT)}
+
+
+def narx_variables(c: NarxController, u_range) -> List[Variable]:
     V = Variable
     lo, hi = (float(a) for a in u_range)
-    return [
+    yu, uu = c.y_unit, c.u_unit
+    vs = [
         V("time", "independent", "continuous", unit="s", description="Simulation time"),
-        V("speed_ref", "input", "continuous", start=0.0, unit="rpm", min=-1e5, max=1e5,
-          description="Reference speed for the next sample r(t+1)"),
-        V("speed", "input", "continuous", start=0.0, unit="rpm", min=-1e5, max=1e5,
-          description="Measured speed y(t) (tachometer)"),
-        V("u", "output", "discrete", unit="V", description="Inverter command, held over the next sample"),
-        V("u_nn", "local", "discrete", unit="V", description="Inverse net's command NN_inv(r(t+1), y(t), y(t-1), u(t-1))"),
-        V("u_pid", "local", "discrete", unit="V", description="Parallel PID's command (withPID)"),
-        V("error", "local", "discrete", unit="rpm", description="r - y at the last sample"),
-        V("integral", "local", "discrete", unit="rpm.s", description="PID integral of the error"),
+        V(c.ref, "input", "continuous", start=c.y_start[1], unit=yu, min=-1e5, max=1e5,
+          description=f"Reference for the next sample r(t+1), {yu}"),
+        V(c.y, "input", "continuous", start=c.y_start[1], unit=yu, min=-1e5, max=1e5,
+          description=f"Measured {c.y_what} y(t)"),
+        V(c.u, "output", "discrete", unit=uu, description=f"{c.u_what[0].upper()}{c.u_what[1:]}, held over the next sample"),
+        V(f"{c.u}_nn", "local", "discrete", unit=uu, description="Inverse net's command NN_inv(r(t+1), y(t), y(t-1), u(t-1))"
+          + (" (IMC: r* and the model's outputs)" if c.with_forward else "")),
+        V(f"{c.u}_pid", "local", "discrete", unit=uu, description="Parallel PID's command (withPID)"),
+        V("error", "local", "discrete", unit=yu, description="r - y at the last sample"),
+        V("integral", "local", "discrete", unit=c.integral_unit, description="PID integral of the error"),
         V("withPID", "parameter", "fixed", type="Boolean", start=0.0,
           description="Add the parallel PID to the inverse net (SPEC 12.1, structure 2)"),
-        V("Kp", "parameter", "fixed", start=PID_DEFAULTS["Kp"], unit="V/rpm", min=0.0, description="PID gain"),
-        V("Ti", "parameter", "fixed", start=PID_DEFAULTS["Ti"], unit="s", min=0.0, description="PID integral time"),
-        V("Td", "parameter", "fixed", start=PID_DEFAULTS["Td"], unit="s", min=0.0, description="PID derivative time"),
-        V("uMin", "parameter", "fixed", start=lo, unit="V", description="Lower command limit (the net's training range)"),
-        V("uMax", "parameter", "fixed", start=hi, unit="V", description="Upper command limit (the net's training range)"),
-        V("uStart", "parameter", "fixed", start=0.0, unit="V", description="u(t-1) at the first sample"),
-        V("speedStart", "parameter", "fixed", start=0.0, unit="rpm", description="y(t-1) at the first sample"),
+        V("Kp", "parameter", "fixed", start=c.pid["Kp"], unit=c.kp_unit, min=0.0,
+          description=f"PID gain ({uu} per {yu})"),
+        V("Ti", "parameter", "fixed", start=c.pid["Ti"], unit="s", min=0.0, description="PID integral time"),
+        V("Td", "parameter", "fixed", start=c.pid["Td"], unit="s", min=0.0, description="PID derivative time"),
+        V(c.u_limits[0], "parameter", "fixed", start=lo, unit=uu, description="Lower command limit (the net's training range)"),
+        V(c.u_limits[1], "parameter", "fixed", start=hi, unit=uu, description="Upper command limit (the net's training range)"),
+        V(c.u_start[0], "parameter", "fixed", start=c.u_start[1], unit=uu, description="u(t-1) before the first sample"),
+        V(c.y_start[0], "parameter", "fixed", start=c.y_start[1], unit=yu,
+          description="y(t-1) (and the model's outputs) before the first sample"),
     ]
+    if c.with_forward:
+        vs += [
+            V(c.y_model, "local", "discrete", unit=yu,
+              description="Forward net's output in parallel with the plant, NN_fwd(ym(t-1), ym(t-2), u(t-1), u(t-2))"),
+            V("d_hat", "local", "discrete", unit=yu, description="Filtered model-plant difference fed back (IMC)"),
+            V("withIMC", "parameter", "fixed", type="Boolean", start=0.0,
+              description="Internal model control with the forward net (SPEC 12.1, structure 3)"),
+            V("tauFilter", "parameter", "fixed", start=c.tau_filter, unit="s", min=0.0,
+              description="Time constant of the IMC filter on the model-plant difference (0: none)"),
+        ]
+    return vs
 
 
-def narx_model(onnx_path: Path, identifier: str = "NARX_Inverse") -> FmuModel:
-    net, meta = load_onnx(onnx_path)
+def _role_defines(c: NarxController) -> Dict[str, str]:
+    from .variables import c_identifier
+
+    roles = {"VR_REF": c.ref, "VR_Y": c.y, "VR_U": c.u, "VR_U_NN": f"{c.u}_nn", "VR_U_PID": f"{c.u}_pid",
+             "VR_U_MIN": c.u_limits[0], "VR_U_MAX": c.u_limits[1], "VR_U_START": c.u_start[0],
+             "VR_Y_START": c.y_start[0]}
+    if c.with_forward:
+        roles["VR_Y_MODEL"] = c.y_model
+    out = {k: f"VR_{c_identifier(v)}" for k, v in roles.items()}
+    out["NARX_HAS_FORWARD"] = "1" if c.with_forward else "0"
+    out["NN_REBUILD_HINT"] = f'"{c.rebuild_hint}"'
+    return out
+
+
+def narx_model(c: NarxController, inverse: Path, forward: Optional[Path] = None) -> FmuModel:
+    net, meta = load_onnx(inverse)
     if tuple(net.input_names) != INPUTS or tuple(net.output_names) != ("u",):
-        raise ValueError(f"{onnx_path}: an inverse NARX net has inputs (r_next, y, y_1, u_1) and output u, "
+        raise ValueError(f"{inverse}: an inverse NARX net has inputs (r_next, y, y_1, u_1) and output u, "
                          f"got {net.input_names} -> {net.output_names}")
-    variables = narx_variables(net.output_ranges[0])
-    blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in (CTRL_DIR / "narx_inverse.c",
-                                                                         CTRL_DIR / "nn_resource.h")]
-    return FmuModel(identifier=identifier,
-                    description=f"Direct inverse NARX control of the motor drive with {Path(onnx_path).name} "
-                                f"({meta.get('model', 'inverse NARX net')}), optional parallel PID (SPEC 11.6, 12.1)",
-                    guid=controller_guid(identifier, variables, blobs), variables=variables, stop_time=12.0,
-                    step_size=SAMPLING_TIME, n_states=NARX_NXS, n_work=0, sources=["narx_inverse.c"])
+    blobs = [Path(inverse).read_bytes()]
+    if c.with_forward:
+        fnet, _ = load_onnx(forward)
+        if tuple(fnet.input_names) != FORWARD_INPUTS or len(fnet.output_names) != 1:
+            raise ValueError(f"{forward}: a forward NARX net has inputs (y_1, y_2, u_1, u_2) and one output, "
+                             f"got {fnet.input_names} -> {fnet.output_names}")
+        blobs.append(Path(forward).read_bytes())
+    variables = narx_variables(c, net.output_ranges[0])
+    blobs += [p.read_bytes() for p in MODEL_FILES]
+    return FmuModel(identifier=c.identifier,
+                    description=f"{c.summary}, with {Path(inverse).name} ({meta.get('model', 'inverse NARX net')})"
+                                + (f" and {Path(forward).name}" if c.with_forward else ""),
+                    guid=controller_guid(c.identifier, variables, blobs), variables=variables, stop_time=c.stop_time,
+                    step_size=c.sampling_time, n_states=NARX_NXS, n_work=0, sources=["narx_inverse.c"],
+                    c_defines=_role_defines(c))
 
 
-def narx_sources(work_dir: Path = BUILD_DIR, onnx: Optional[Path] = None) -> FmuSources:
-    onnx_path = Path(onnx) if onnx else MODELS_DIR / "InductionMotorDrive" / "inverse.onnx"
-    model = narx_model(onnx_path)
+def narx_sources(work_dir: Path = BUILD_DIR, onnx: Optional[Path] = None, forward: Optional[Path] = None,
+                 controller: NarxController = MOTOR) -> FmuSources:
+    """Sources of one NARX controller build, around the committed nets or the given ones."""
+    c = controller
+    inverse_path = Path(onnx) if onnx else c.onnx("inverse")
+    forward_path = (Path(forward) if forward else c.onnx("forward")) if c.with_forward else None
+    model = narx_model(c, inverse_path, forward_path)
     gen_dir = generated_dir(work_dir, model.identifier)
-    write_c(onnx_path, gen_dir, prefix="nn", input_names=INPUTS, output_names=("u",))
-    return FmuSources(model=model, model_files=[CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h"],
-                      generated_dir=gen_dir, resources={"inverse.onnx": onnx_path.read_bytes()})
+    write_c(inverse_path, gen_dir, prefix="nn", input_names=INPUTS, output_names=("u",), resource_name="inverse.onnx")
+    resources = {"inverse.onnx": inverse_path.read_bytes()}
+    if forward_path is not None:
+        fnet, _ = load_onnx(forward_path)
+        write_c(forward_path, gen_dir, prefix="fwd", input_names=FORWARD_INPUTS, output_names=tuple(fnet.output_names),
+                resource_name="forward.onnx")
+        resources["forward.onnx"] = forward_path.read_bytes()
+    return FmuSources(model=model, model_files=list(MODEL_FILES), generated_dir=gen_dir, resources=resources)
+
+
+def chemostat_narx_sources(work_dir: Path = BUILD_DIR, onnx: Optional[Path] = None,
+                           forward: Optional[Path] = None) -> FmuSources:
+    return narx_sources(work_dir, onnx, forward, CHEMOSTAT)

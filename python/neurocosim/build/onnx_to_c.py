@@ -790,7 +790,7 @@ def _header_comment(net: OnnxNet, file_name: str) -> str:
             f" * Network {io}; graph operators: {', '.join(net.graph_ops)}.\n */\n")
 
 
-def generate_c(net: OnnxNet, prefix: str = "nn") -> Tuple[str, str]:
+def generate_c(net: OnnxNet, prefix: str = "nn", resource_name: Optional[str] = None) -> Tuple[str, str]:
     """(header text, source text) of `<prefix>_forward` for the network (C99, no globals but
     static const weight arrays, needs only libm)."""
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", prefix):
@@ -802,7 +802,7 @@ def generate_c(net: OnnxNet, prefix: str = "nn") -> Tuple[str, str]:
          f"#ifndef {P}_NET_H", f"#define {P}_NET_H", "",
          f"#define {P}_N_IN {net.n_in}", f"#define {P}_N_OUT {net.n_out}",
          "/* SHA-256 (hex) of the bytes of the .onnx file this code was generated from */",
-         f'#define {P}_ONNX_SHA256 "{net.sha256}"', f"#define {P}_ONNX_FILE {_c_string(net.path.name)}", "",
+         f'#define {P}_ONNX_SHA256 "{net.sha256}"', f"#define {P}_ONNX_FILE {_c_string(resource_name or net.path.name)}", "",
          "/* variable names in the order of in[] and out[] (initializers for const char *const arrays) */",
          f"#define {P}_INPUT_NAMES {quoted(net.input_names)}",
          f"#define {P}_OUTPUT_NAMES {quoted(net.output_names)}"]
@@ -831,10 +831,12 @@ def generate_c(net: OnnxNet, prefix: str = "nn") -> Tuple[str, str]:
 
 
 def write_c(onnx_path: Union[str, Path], out_dir: Union[str, Path], prefix: str = "nn",
-            input_names: Sequence[str] = DEFAULT_INPUTS, output_names: Sequence[str] = DEFAULT_OUTPUTS) -> List[Path]:
+            input_names: Sequence[str] = DEFAULT_INPUTS, output_names: Sequence[str] = DEFAULT_OUTPUTS,
+            resource_name: Optional[str] = None) -> List[Path]:
     """Generate `<prefix>_net.h` and `<prefix>_net.c` in out_dir from an ONNX file with the given
-    graph inputs and outputs (default: the column nets'); return both paths."""
-    header, source = generate_c(load_network(onnx_path, input_names, output_names), prefix)
+    graph inputs and outputs (default: the column nets'); return both paths. `resource_name` is the
+    file name the FMU keeps the net under in resources/ (default: the file's own name)."""
+    header, source = generate_c(load_network(onnx_path, input_names, output_names), prefix, resource_name)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{prefix}_net.h", out_dir / f"{prefix}_net.c"]

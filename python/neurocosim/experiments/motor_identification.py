@@ -34,7 +34,7 @@ from ..build.fmu_builder import DIST_DIR, REPO_ROOT
 from ..nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net,
                        train_backprop, train_marquardt)
 from ..nn.onnx_export import OnnxPredictor, save_onnx
-from ..nn.validation import correlation_tests, residual_statistics
+from ..nn.validation import validation_summary
 
 MODEL_DIR = REPO_ROOT / "fmus" / "models" / "InductionMotorDrive"
 REPORT_DIR = REPO_ROOT / "docs" / "motor"
@@ -131,11 +131,7 @@ class FittedNet:
 def _statistics(net, X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, full_scale: float) -> dict:
     """Eqs. 15–22 and the correlation tests on residuals in normalised units (÷ full scale)."""
     eps = (target - net.forward(X)[:, 0]) / full_scale
-    st = residual_statistics(eps, u_aligned / U_FULL_SCALE, VALIDATION["lags"])
-    corr = correlation_tests(eps, u_aligned / U_FULL_SCALE, VALIDATION["max_lag"])
-    return {**st.as_dict(), "M_percent": 100 * st.M, "accepted": st.accepted(VALIDATION["mu"], VALIDATION["gamma"]),
-            "auto_inside": corr["auto_inside"], "cross_inside": corr["cross_inside"], "limit": corr["limit"],
-            "_auto": corr["auto"].tolist(), "_cross": corr["cross"].tolist()}
+    return validation_summary(eps, u_aligned / U_FULL_SCALE, **VALIDATION)
 
 
 def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,

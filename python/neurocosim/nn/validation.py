@@ -84,3 +84,14 @@ def correlation_tests(eps: np.ndarray, u: np.ndarray, max_lag: int = 20) -> Dict
     return {"limit": lim, "auto": ac, "cross": cc,
             "auto_inside": float(np.mean(np.abs(ac[1:]) <= lim)),
             "cross_inside": float(np.mean(np.abs(cc) <= lim))}
+
+
+def validation_summary(eps: np.ndarray, u: np.ndarray, mu: float, gamma: float, lags: int = 10,
+                       max_lag: int = 20) -> Dict[str, object]:
+    """Eqs. 15–22 and the correlation tests for normalised residuals ε and the aligned input u, as
+    one dict (M also in %; the correlation sequences under keys starting with "_")."""
+    st = residual_statistics(eps, u, lags)
+    corr = correlation_tests(eps, u, max_lag)
+    return {**st.as_dict(), "M_percent": 100 * st.M, "accepted": st.accepted(mu, gamma),
+            "auto_inside": corr["auto_inside"], "cross_inside": corr["cross_inside"], "limit": corr["limit"],
+            "_auto": corr["auto"].tolist(), "_cross": corr["cross"].tolist()}
