@@ -508,3 +508,13 @@ def make_plant(request):
 
 def all_finite(values: Iterable[float]) -> bool:
     return all(math.isfinite(v) for v in values)
+
+
+def assert_tuning_reproduced(tuning_file: Path, fresh: dict) -> None:
+    """A Ziegler–Nichols result equals the record in ssp/tuning/ (same nets and FMUs: same numbers)."""
+    import json
+
+    recorded = json.loads(Path(tuning_file).read_text())
+    assert fresh["ultimate_gain"] == pytest.approx(recorded["ultimate_gain"], rel=1e-12)
+    assert fresh["ultimate_period_s"] == pytest.approx(recorded["ultimate_period_s"], rel=1e-12)
+    assert fresh["pid"] == pytest.approx(recorded["pid"], rel=1e-12)

@@ -17,13 +17,14 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from conftest import DIST, fmu_path
+from conftest import DIST, assert_tuning_reproduced, fmu_path
 from neurocosim.experiments import chemostat_control as cc
 from neurocosim.experiments.chemostat_identification import D_RANGE, MODEL_DIR
+from neurocosim.experiments.ziegler_nichols import sustained
 from neurocosim.fmu_session import FmuSession
 from neurocosim.master import simulate_ssp
 from neurocosim.nn import load_onnx
-from neurocosim.ssp import save_ssp, ssd_bytes
+from neurocosim.ssp import ssd_bytes
 
 H = 6.0                                  # s, one 0.1-min sample
 ENGINE_SCRIPT = Path(__file__).parent / "engines" / "run_in_engine.py"
@@ -193,27 +194,27 @@ def test_rebuild_around_other_nets(tmp_path):
 
 def test_sustained_oscillation_criterion():
     k = np.arange(300)
-    assert cc._sustained(1.0 + 0.01 * (-1.0) ** k)[0]                       # a limit cycle
-    assert cc._sustained(1.0 + 0.01 * 1.001 ** k * (-1.0) ** k)[0]           # growing
-    assert not cc._sustained(1.0 + 0.01 * 0.98 ** k * (-1.0) ** k)[0]        # decaying
-    assert not cc._sustained(np.full(300, 1.1))[0]                           # settled
-    assert cc._sustained(1.0 + 0.01 * (-1.0) ** k)[1] == pytest.approx(2 * H)
+    assert sustained(1.0 + 0.01 * (-1.0) ** k, H)[0]                       # a limit cycle
+    assert sustained(1.0 + 0.01 * 1.001 ** k * (-1.0) ** k, H)[0]           # growing
+    assert not sustained(1.0 + 0.01 * 0.98 ** k * (-1.0) ** k, H)[0]        # decaying
+    assert not sustained(np.full(300, 1.1), H)[0]                           # settled
+    assert sustained(1.0 + 0.01 * (-1.0) ** k, H)[1] == pytest.approx(2 * H)
+    slow = 1.0 + 0.01 * np.sin(2 * np.pi * k / 25.0)
+    assert sustained(slow, H)[1] == pytest.approx(25 * H, rel=0.05)
 
 
 def test_recorded_tuning_is_what_the_procedure_gives(built_fmus, tmp_path):
     """ssp/tuning/NARX_Chemostat.json = ziegler_nichols() on the committed nets and FMUs."""
     assert not built_fmus, built_fmus
-    recorded = json.loads(cc.TUNING_FILE.read_text())
     fresh = cc.ziegler_nichols(tmp_path, echo=lambda _: None)
-    assert fresh["ultimate_gain"] == pytest.approx(recorded["ultimate_gain"], rel=1e-12)
-    assert fresh["pid"] == pytest.approx(recorded["pid"], rel=1e-12)
+    assert_tuning_reproduced(cc.TUNING_FILE, fresh)
     assert fresh["pid"]["Kp"] == pytest.approx(0.6 * fresh["ultimate_gain"])
     assert fresh["pid"]["Ti"] == pytest.approx(fresh["ultimate_period_s"] / 2)
     # just below Ku the inverse + P loop settles, at Ku it keeps oscillating
     below = cc._p_only_run(tmp_path, 0.95 * fresh["ultimate_gain"])
     at = cc._p_only_run(tmp_path, fresh["ultimate_gain"])
-    assert not cc._sustained(np.asarray(below["chemostat.S"]))[0]
-    assert cc._sustained(np.asarray(at["chemostat.S"]))[0]
+    assert not sustained(np.asarray(below["chemostat.S"]), H)[0]
+    assert sustained(np.asarray(at["chemostat.S"]), H)[0]
 
 
 # ---------------------------------------------------------------------------------------------

@@ -10,7 +10,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from conftest import DIST, fmu_path
+from conftest import DIST, assert_tuning_reproduced, fmu_path
 from neurocosim.experiments import motor_control as mc
 from neurocosim.experiments.motor_identification import MODEL_DIR
 from neurocosim.fmu_session import FmuSession
@@ -111,15 +111,33 @@ def test_committed_motor_ssps_are_current(built_fmus, tmp_path):
         assert fresh.read_bytes() == committed, f"{test}/{variant}: run neurocosim make-ssps"
 
 
+def test_reference_runs_ahead_by_the_horizon():
+    """The schedule gives r(t + (d−1)·T_s): held steps move earlier (the one at 0 stays), ramps are
+    resampled; reference_at is the test's own r(t)."""
+    r2 = mc.TESTS["R2"]
+    times, values = mc.advanced_reference(r2, 5 * mc.SAMPLE)
+    assert times[0] == 0.0 and times[1] == pytest.approx(2.0 - 5 * mc.SAMPLE) and values[:2] == (1390.0, 700.0)
+    r3 = mc.TESTS["R3"]
+    times, values = mc.advanced_reference(r3, 0.1)
+    np.testing.assert_allclose(values, mc.reference_at(r3, np.asarray(times) + 0.1), rtol=1e-12)
+    assert mc.advanced_reference(r2, 0.0) == (r2.times, r2.values)
+    np.testing.assert_array_equal(mc.reference_at(r2, [0.0, 1.99, 2.0, 3.0]), [1390.0, 1390.0, 700.0, 700.0])
+
+
+def test_recorded_tuning_is_what_the_procedure_gives(built_fmus, tmp_path):
+    """ssp/tuning/NARX_Inverse.json = Ziegler–Nichols on the committed net and FMUs."""
+    assert not built_fmus, built_fmus
+    assert_tuning_reproduced(mc.TUNING_FILE, mc.ziegler_nichols(tmp_path, echo=lambda _: None))
+
+
 def test_r1_and_r5_run_and_are_scored(built_fmus, tmp_path):
-    """The step test with both variants and the load test run through the SSPs to the end with a
-    finite speed near the reference (within 10 %: the published 0.29 % is NOT met, see
-    `neurocosim reproduce motor`), the metrics are computed and the load pulls the speed down."""
+    """The step test with both variants and the load test run through the SSPs to the end; the
+    direct inverse holds 1390 rpm within 0.29 % (the paper's figure, measured 0.04 %) with less
+    than 13 % overshoot, the load pulls the speed down and the PID brings it back within 1 %."""
     assert not built_fmus, built_fmus
     from neurocosim.ssp import save_ssp
 
-    fmus = {f"resources/{n}.fmu": str(DIST / "fmi2" / f"{n}.fmu")
-            for n in (mc.SCHEDULE_VARIANT, "Schedule", "NARX_Inverse", "InductionMotorDrive", "Instruments")}
+    fmus = {f"resources/{n}.fmu": str(DIST / "fmi2" / f"{n}.fmu") for n in mc.FMU_NAMES}
     m = {}
     for test, variant in (("R1", "NARX"), ("R1", "NARX_PID"), ("R5", "NARX_PID")):
         ssp = save_ssp(mc.motor_system(test, variant), tmp_path / f"{test}_{variant}.ssp", resources=fmus)
@@ -127,7 +145,7 @@ def test_r1_and_r5_run_and_are_scored(built_fmus, tmp_path):
         m[(test, variant)] = mc.metrics(test, r)
         assert m[(test, variant)]["complete"] == 1.0
         assert np.all(np.isfinite(r["motor.speed"]))
-        assert abs(float(np.mean(r["motor.speed"][-40:])) - 1390.0) < 0.1 * 1390.0
-    for key, v in m.items():
-        assert np.isfinite(v["steady_state_error"]) and np.isfinite(v["overshoot"]), key
-    assert m[("R5", "NARX_PID")]["load_dip"] < 0.0            # the load pulls the speed down
+    assert m[("R1", "NARX")]["steady_state_error"] < 0.29 and m[("R1", "NARX")]["overshoot"] < 13.0
+    assert m[("R1", "NARX_PID")]["steady_state_error"] < 1.0
+    assert m[("R5", "NARX_PID")]["load_dip"] < -1.0            # the load pulls the speed down
+    assert m[("R5", "NARX_PID")]["recovery_s"] < 2.0           # and the speed comes back inside ±1 %

@@ -60,7 +60,14 @@ def test_acquisition_follows_the_daq_convention(built):
 
 def test_fits_on_a_short_record(built):
     d = mi.acquire(0.025, 1.0, n_samples=1200, seed=11, dist=built)
-    models = mi.fit_models(d, seed=11, backprop_epochs=5, echo=lambda s: None)
+    models = mi.fit_models(d, seed=11, backprop_epochs=5, echo=lambda s: None, horizons=(1, 3))
+    scan = models["inverse"]["horizon_scan"]
+    assert set(scan) == {1, 3} and models["inverse"]["horizon"] == min(scan, key=scan.get)
+    # the kept inverse is the LM net of that horizon, on that horizon's regressors
+    X, T = models["inverse"]["sets"]["validation"]
+    lm = models["inverse"]["fits"]["marquardt"].net
+    assert float(np.mean(((T - lm.forward(X)[:, 0]) / mi.U_FULL_SCALE) ** 2)) == pytest.approx(
+        scan[models["inverse"]["horizon"]], rel=1e-12)
     for kind in ("forward", "inverse"):
         assert set(models[kind]["fits"]) == {"backprop", "marquardt"}
         for meth, st in models[kind]["stats"].items():
@@ -83,7 +90,13 @@ def test_committed_nets_and_data():
     for kind, regress, hidden in (("forward", forward_regressors, 5), ("inverse", inverse_regressors, 6)):
         net, meta = load_onnx(d / f"{kind}.onnx")
         assert net.n_hidden == hidden and net.output_activation == "linear" and meta["sampling_time_s"] == 0.025
-        X, T = regress(y[mi.N_TRAIN:], u[mi.N_TRAIN:])
+        extra = {}
+        if kind == "inverse":
+            extra["horizon"] = meta["horizon_samples"]
+            assert extra["horizon"] == summary["inverse"]["horizon_samples"]
+            scan = {int(k): v for k, v in summary["inverse"]["horizon_scan"].items()}
+            assert set(scan) == set(mi.INVERSE_HORIZONS) and extra["horizon"] == min(scan, key=scan.get)
+        X, T = regress(y[mi.N_TRAIN:], u[mi.N_TRAIN:], **extra)
         np.testing.assert_allclose(OnnxPredictor(d / f"{kind}.onnx").predict(X), net.forward(X), rtol=1e-12, atol=1e-9)
         st = summary[kind]["stats"][summary[kind]["chosen"]]["validation"]
         eps = (T - net.forward(X)[:, 0]) / (mi.SPEED_FULL_SCALE if kind == "forward" else mi.U_FULL_SCALE)

@@ -136,7 +136,7 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
                                                                           "them again")) -> None:
     """columns: Tables 6.1-6.4 with GMC_NN and PI_FF on dask; Tables 6.5-6.7 side by side, figures,
     SPEC 9.5 verdicts. motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
-    around the new inverse net, then tests R1-R5 (direct inverse and with its parallel PID):
+    around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse and with its parallel PID):
     steady-state error, overshoot and the Table 2 error bands beside the paper's. chemostat: the
     identification (as `neurocosim identify chemostat`), NARX_Chemostat rebuilt around the new nets,
     the Ziegler-Nichols tuning of its PID, then the sine, pulse, feed-step, noise and mismatch tests
@@ -154,12 +154,13 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
         return
     if what == "motor":
         from .build import build_all
-        from .experiments.motor_control import reproduce_motor, write_motor_ssps
+        from .experiments.motor_control import reproduce_motor, tune_motor, write_motor_ssps
         from .experiments.motor_identification import identify as run_identification
 
         if not reuse_nets:
             run_identification(echo=typer.echo)
             build_all(["NARX_Inverse"], progress=typer.echo)
+            tune_motor(echo=typer.echo)
             write_motor_ssps()
         reproduce_motor(out or Path("results/motor"), echo=typer.echo)
         return
@@ -174,7 +175,7 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
 def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
          controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, SPEC 6), GMC_NN "
                                                       "(raise K1 to oscillation, back off; raise K2, SPEC 5.2) or "
-                                                      "NARX_Chemostat (Ziegler-Nichols of its parallel PID, SPEC 12.1)"),
+                                                      "NARX_Inverse / NARX_Chemostat (Ziegler-Nichols of the parallel PID, SPEC 12.1)"),
          out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs"),
          scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
          workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
@@ -185,11 +186,16 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
 
         tune_chemostat(echo=typer.echo)
         return
+    if controller == "NARX_Inverse":
+        from .experiments.motor_control import tune_motor
+
+        tune_motor(echo=typer.echo)
+        return
     from .experiments.tuning import tune_gmc, tune_pi
 
     tuners = {"PI_FF": tune_pi, "GMC_NN": tune_gmc}
     if controller not in tuners:
-        raise typer.BadParameter(f"controller must be one of {sorted(tuners) + ['NARX_Chemostat']}")
+        raise typer.BadParameter(f"controller must be one of {sorted(tuners) + ['NARX_Inverse', 'NARX_Chemostat']}")
     for name in column or ["LabColumn", "HighPurityColumn"]:
         tuners[controller](name, out, scheduler=scheduler, workers=workers, echo=typer.echo)
 

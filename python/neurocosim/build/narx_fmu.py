@@ -84,14 +84,15 @@ CHEMOSTAT = NarxController(
 CONTROLLERS = {c.identifier: c for c in (MOTOR, CHEMOSTAT)}
 
 
-def narx_variables(c: NarxController, u_range) -> List[Variable]:
+def narx_variables(c: NarxController, u_range, horizon: int = 1) -> List[Variable]:
     V = Variable
     lo, hi = (float(a) for a in u_range)
     yu, uu = c.y_unit, c.u_unit
+    ahead = "the next sample r(t+1)" if horizon == 1 else f"{horizon} samples ahead r(t+{horizon})"
     vs = [
         V("time", "independent", "continuous", unit="s", description="Simulation time"),
         V(c.ref, "input", "continuous", start=c.y_start[1], unit=yu, min=-1e5, max=1e5,
-          description=f"Reference for the next sample r(t+1), {yu}"),
+          description=f"Reference for {ahead}, {yu} (the inverse net's horizon)"),
         V(c.y, "input", "continuous", start=c.y_start[1], unit=yu, min=-1e5, max=1e5,
           description=f"Measured {c.y_what} y(t)"),
         V(c.u, "output", "discrete", unit=uu, description=f"{c.u_what[0].upper()}{c.u_what[1:]}, held over the next sample"),
@@ -111,6 +112,9 @@ def narx_variables(c: NarxController, u_range) -> List[Variable]:
         V(c.u_start[0], "parameter", "fixed", start=c.u_start[1], unit=uu, description="u(t-1) before the first sample"),
         V(c.y_start[0], "parameter", "fixed", start=c.y_start[1], unit=yu,
           description="y(t-1) (and the model's outputs) before the first sample"),
+        V("horizon", "local", "constant", type="Integer", start=horizon,
+          description="Horizon d of the inverse net u(t) = NN(y(t+d), y(t), y(t-1), u(t-1)), samples: the reference "
+                      "input is r(t+d)"),
     ]
     if c.with_forward:
         vs += [
@@ -151,7 +155,7 @@ def narx_model(c: NarxController, inverse: Path, forward: Optional[Path] = None)
             raise ValueError(f"{forward}: a forward NARX net has inputs (y_1, y_2, u_1, u_2) and one output, "
                              f"got {fnet.input_names} -> {fnet.output_names}")
         blobs.append(Path(forward).read_bytes())
-    variables = narx_variables(c, net.output_ranges[0])
+    variables = narx_variables(c, net.output_ranges[0], int(meta.get("horizon_samples", 1)))
     blobs += [p.read_bytes() for p in MODEL_FILES]
     return FmuModel(identifier=c.identifier,
                     description=f"{c.summary}, with {Path(inverse).name} ({meta.get('model', 'inverse NARX net')})"

@@ -27,12 +27,10 @@ prints it per test and structure with the IMC/direct and PID/direct ratios.
 """
 from __future__ import annotations
 
-import json
 import math
 import shutil
 import time
 from dataclasses import dataclass
-from datetime import date
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Tuple
 
@@ -96,9 +94,9 @@ def system_name(test: str, structure: str) -> str:
 
 def load_tuning(path: Path = TUNING_FILE) -> Dict[str, float]:
     """Kp (1/min per g/L), Ti, Td (s) of the recorded Ziegler–Nichols tuning."""
-    if not path.exists():
-        raise FileNotFoundError(f"{path} is missing: run `neurocosim tune --controller {CONTROLLER}`")
-    return {k: float(v) for k, v in json.loads(path.read_text())["pid"].items()}
+    from .ziegler_nichols import load
+
+    return load(path, f"neurocosim tune --controller {CONTROLLER}")
 
 
 def controller_values(structure: str, tuning: Optional[Dict[str, float]] = None) -> Dict[str, float]:
@@ -209,62 +207,29 @@ def _p_only_run(ssp_dir: Path, kp: float, minutes: float = 30.0) -> np.ndarray:
     return simulate_ssp(str(path), step_size=SAMPLE_S, output=["chemostat.S", "controller.D"])
 
 
-SUSTAINED = 0.9        # late / early peak-to-peak from which an oscillation counts as sustained
 STEP = 0.01            # relative reference step of the ultimate-gain runs (small: D stays off its limits)
 
 
-def _sustained(S: np.ndarray) -> Tuple[bool, float]:
-    """(the oscillation has not decayed, its period in s): peak-to-peak of S over the last fifth of
-    the run against the second fifth. A linear oscillation just below the ultimate gain (amplitude
-    ratio g per 2-sample period) passes when g^60 > 0.9, g > 0.998; at the D limits the loop settles
-    into a limit cycle of constant amplitude, which passes too."""
-    n = len(S)
-    early, late = S[n // 5: 2 * n // 5], S[4 * n // 5:]
-    if np.ptp(late) < 1e-9 or np.ptp(late) < SUSTAINED * np.ptp(early):
-        return False, float("nan")
-    s = late - np.mean(late)
-    zero = np.nonzero(np.diff(np.signbit(s)))[0]
-    period = 2.0 * float(np.mean(np.diff(zero))) * SAMPLE_S if len(zero) > 2 else float("nan")
-    return True, period
+def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print) -> Dict[str, object]:
+    """Ku, Pu of the inverse + P loop at S 1 -> 1.01 g/L and the classic ZN PID (experiments.ziegler_nichols)."""
+    from . import ziegler_nichols as zn
 
-
-def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print, kp_hi: float = 50.0,
-                    iterations: int = 20) -> Dict[str, object]:
-    """The ultimate gain of the inverse + P loop by bisection (the smallest Kp whose oscillation no
-    longer decays), its period, and the classic ZN PID: Kp = 0.6 Ku, Ti = Pu/2, Td = Pu/8."""
     work_dir.mkdir(parents=True, exist_ok=True)
-    lo, hi = 0.0, kp_hi
-    ok_hi, period_hi = _sustained(np.asarray(_p_only_run(work_dir, hi)["chemostat.S"]))
-    if not ok_hi:
-        raise RuntimeError(f"the loop does not oscillate even at Kp = {hi:g}: no ultimate gain below it")
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        ok, p = _sustained(np.asarray(_p_only_run(work_dir, mid)["chemostat.S"]))
-        if ok:
-            hi, period_hi = mid, p
-        else:
-            lo = mid
-    ku, pu = hi, period_hi
-    pid = {"Kp": 0.6 * ku, "Ti": 0.5 * pu, "Td": 0.125 * pu}
-    echo(f"ultimate gain Ku = {ku:.4g} (1/min)/(g/L), period Pu = {pu:.4g} s -> Kp {pid['Kp']:.4g}, "
-         f"Ti {pid['Ti']:.4g} s, Td {pid['Td']:.4g} s")
-    return {"ultimate_gain": ku, "ultimate_period_s": pu, "pid": pid}
+    return zn.tune(lambda kp: np.asarray(_p_only_run(work_dir, kp)["chemostat.S"]), SAMPLE_S, 0.05,
+                   "(1/min)/(g/L)", echo)
 
 
 def tune_chemostat(out: Path = TUNING_FILE, echo: Callable[[str], None] = print) -> Path:
     import tempfile
 
+    from . import ziegler_nichols as zn
+
     with tempfile.TemporaryDirectory() as tmp:
         result = ziegler_nichols(Path(tmp), echo)
-    record = {"controller": CONTROLLER, "date": date.today().isoformat(),
-              "procedure": "Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at the working point "
-                           "S 1 -> 1.01 g/L, D 0.25 1/min, bisection on Kp until the oscillation no longer decays; "
-                           "classic PID rule Kp = 0.6 Ku, Ti = Pu/2, Td = Pu/8 (experiments/chemostat_control.py)",
-              "nets": "fmus/models/Chemostat/{inverse,forward}.onnx", **result}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(record, indent=1) + "\n")
-    echo(f"recorded: {out}")
-    return out
+    return zn.record(out, CONTROLLER, "Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at the "
+                     "working point S 1 -> 1.01 g/L, D 0.25 1/min, bisection on Kp until the oscillation no longer "
+                     "decays; classic PID rule Kp = 0.6 Ku, Ti = Pu/2, Td = Pu/8 (experiments/ziegler_nichols.py)",
+                     "fmus/models/Chemostat/{inverse,forward}.onnx", result, echo)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -5,16 +5,19 @@
     controller.u ──▶ motor ──▶ tacho (Instruments: σ 4.5 rpm) ──▶ controller.speed   (y(t))
 
 The controller is `NARX_Inverse` (direct inverse) or the same FMU with its parallel PID
-(`withPID`, SPEC §12.1 structure 2). Every test starts the drive at rest. Timelines (SPEC §11.6
+(`withPID`, SPEC §12.1 structure 2). Its inverse net has the horizon d the identification chose
+(u(t) = NN(r(t+d), y(t), y(t−1), u(t−1))), so the reference schedule runs d − 1 samples ahead:
+read at t_k as the value of t_k+1, it gives r(t_k + d·T_s). Every test starts the drive at rest. Timelines (SPEC §11.6
 DEFAULTs): R1 a step to 1390 rpm (10 s); R2 a square wave 1390/700 rpm, period 4 s (16 s); R3 a
 sine between 700 and 1390 rpm, period 8 s (16 s); R4 a saw-tooth 700 → 1390 rpm, period 6 s (18 s);
 R5 the step to 1390 rpm with the rated load 0.687 N·m from 4 to 8 s (12 s) — the paper's 2 N·m
 stalls this machine (SPEC §13, item 30; plants/motor.py).
 
 Metrics, on the true speed (the tachometer noise is the paper's measurement, not the
-controller's error), in % of the reference: R1 steady-state error (mean over the last 2 s) and
+controller's error) against the test's reference r(t) at the same instant, in % of it: R1 steady-state error (mean over the last 2 s) and
 maximum overshoot; R2–R4 the steady-state error band (min and max after the first period,
-leaving out one settling time after every jump of the reference); R5 the largest dip after the
+leaving out one settling time after every jump of the reference, and the d samples before it in
+which the preview already acts); R5 the largest dip after the
 load step and the time back inside ±1 %.
 """
 from __future__ import annotations
@@ -22,14 +25,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, List, Tuple
+from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
 from ..build.fmu_builder import DIST_DIR, REPO_ROOT
 from ..plants.motor import RATED_TORQUE
 from ..ssp.model import Connection, DefaultExperiment, System, SystemDescription
-from .motor_identification import NOISE_RPM, SCHEDULE_VARIANT
+from .motor_identification import MODEL_DIR, NOISE_RPM, SCHEDULE_VARIANT
 from .open_loop_ssp import SSP_DIR, _component, write_systems
 
 SAMPLE = 0.025                  # s, the controller's sampling time (the identification's)
@@ -90,17 +93,63 @@ def system_name(test: str, variant: str) -> str:
     return f"Motor_{test}_{variant}"
 
 
-def motor_system(test: str, variant: str) -> SystemDescription:
-    tt = TESTS[test]
-    ref = {"n[1]": len(tt.times), "mode[1]": 1 if tt.ramp else 0,
-           **{f"t[1,{j + 1}]": t for j, t in enumerate(tt.times)},
-           **{f"v[1,{j + 1}]": v for j, v in enumerate(tt.values)}}
+def inverse_horizon(path: Path = MODEL_DIR / "inverse.onnx") -> int:
+    """The horizon d (samples) of the inverse net NARX_Inverse is built around (1 if not stated)."""
+    from ..nn import load_onnx
+
+    return int(load_onnx(path)[1].get("horizon_samples", 1))
+
+
+def reference_at(tt: MotorTest, t) -> np.ndarray:
+    """The test's reference r(t) (rpm): held breakpoints, or linear between them for ramps."""
+    t = np.asarray(t, float)
+    if tt.ramp:
+        return np.interp(t, tt.times, tt.values)
+    return np.asarray(tt.values)[np.searchsorted(tt.times, t + 1e-9, side="right") - 1]
+
+
+def advanced_reference(tt: MotorTest, shift: float) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+    """Breakpoints of r(t + shift): what the schedule gives so that the controller, which reads it
+    at t_k as the value of t_k+1 (Gauss–Seidel), gets r(t_k + d·T_s) for shift = (d − 1)·T_s."""
+    times = np.asarray(tt.times)
+    if shift <= 0.0:
+        return tt.times, tt.values
+    grid = np.union1d(times - shift, [0.0])
+    grid = grid[grid >= 0.0]
+    return tuple(float(a) for a in grid), tuple(float(v) for v in reference_at(tt, grid + shift))
+
+
+TUNING_FILE = SSP_DIR / "tuning" / "NARX_Inverse.json"
+
+
+def load_tuning(path: Path = TUNING_FILE) -> Dict[str, float]:
+    """Kp (V/rpm), Ti, Td (s) of the recorded Ziegler–Nichols tuning of the parallel PID."""
+    from .ziegler_nichols import load
+
+    return load(path, "neurocosim tune --controller NARX_Inverse")
+
+
+def controller_values(variant: str, tuning: Optional[Dict[str, float]] = None) -> Dict[str, float]:
+    if variant == "NARX_PID":
+        return {**VARIANTS[variant], **(tuning if tuning is not None else load_tuning())}
+    return dict(VARIANTS[variant])
+
+
+def motor_system(test: str, variant: str, horizon: Optional[int] = None, tuning: Optional[Dict[str, float]] = None,
+                 definition: Optional[MotorTest] = None, noise: bool = True) -> SystemDescription:
+    """The SSP of test `test` (of TESTS, or `definition` under that name) with one variant."""
+    tt = definition or TESTS[test]
+    d = inverse_horizon() if horizon is None else horizon
+    times, values = advanced_reference(tt, (d - 1) * SAMPLE)
+    ref = {"n[1]": len(times), "mode[1]": 1 if tt.ramp else 0,
+           **{f"t[1,{j + 1}]": t for j, t in enumerate(times)},
+           **{f"v[1,{j + 1}]": v for j, v in enumerate(values)}}
     load = {"n[1]": len(tt.load), "mode[1]": 0,
             **{f"t[1,{j + 1}]": t for j, (t, _) in enumerate(tt.load)},
             **{f"v[1,{j + 1}]": v for j, (_, v) in enumerate(tt.load)}}
-    tacho = {"seed": SEED + int(test[1:]), "sigma[1]": NOISE_RPM, "alpha[1]": 1.0, "interval[1]": SAMPLE,
-             "deadTime[1]": 0.0}
-    ctrl = dict(VARIANTS[variant])
+    tacho = {"seed": SEED + (int(test[1:]) if test in TESTS else 0), "sigma[1]": NOISE_RPM if noise else 0.0,
+             "alpha[1]": 1.0, "interval[1]": SAMPLE, "deadTime[1]": 0.0}
+    ctrl = controller_values(variant, tuning)
     components = [
         _component("reference", SCHEDULE_VARIANT, ref, {"y[1]": "output"}),
         _component("load", "Schedule", load, {"y[1]": "output"}),
@@ -116,7 +165,8 @@ def motor_system(test: str, variant: str) -> SystemDescription:
     name = system_name(test, variant)
     system = System(name, elements=components, connections=connections,
                     description=f"SPEC 11.6 test {test} ({tt.description}) with {variant}; drive from rest, "
-                                f"tachometer noise {NOISE_RPM:g} rpm (seed {tacho['seed']}), sampling {SAMPLE * 1e3:g} ms")
+                                f"tachometer noise {NOISE_RPM:g} rpm (seed {tacho['seed']}), sampling {SAMPLE * 1e3:g} ms; "
+                                f"the reference schedule runs {d - 1} samples ahead (inverse horizon d = {d})")
     return SystemDescription(name, system, default_experiment=DefaultExperiment(0.0, tt.stop),
                              meta={"generationTool": "neurocosim make-ssps"})
 
@@ -125,10 +175,51 @@ def all_motor_tests() -> List[Tuple[str, str]]:
     return [(t, v) for t in TESTS for v in VARIANTS]
 
 
+FMU_NAMES = (SCHEDULE_VARIANT, "Schedule", "NARX_Inverse", "InductionMotorDrive", "Instruments")
+
+
 def write_motor_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
-    fmus = {f"resources/{n}.fmu": str(DIST_DIR / "fmi2" / f"{n}.fmu")
-            for n in (SCHEDULE_VARIANT, "Schedule", "NARX_Inverse", "InductionMotorDrive", "Instruments")}
-    return write_systems([(motor_system(t, v), fmus) for t, v in all_motor_tests()], out_dir, pack)
+    fmus = {f"resources/{n}.fmu": str(DIST_DIR / "fmi2" / f"{n}.fmu") for n in FMU_NAMES}
+    d, tuning = inverse_horizon(), load_tuning()
+    return write_systems([(motor_system(t, v, d, tuning), fmus) for t, v in all_motor_tests()], out_dir, pack)
+
+
+# Ziegler–Nichols of the parallel PID (experiments.ziegler_nichols), at 1000 -> 1010 rpm, no load
+ZN_SPEED, ZN_STEP_AT, ZN_STOP = 1000.0, 5.0, 15.0
+
+
+def _p_only_run(work_dir: Path, kp: float) -> np.ndarray:
+    """Speed (rpm) after the 1 % reference step of the inverse + P loop (Ti → ∞), tachometer noise off."""
+    from ..master import simulate_ssp
+    from ..ssp import save_ssp
+
+    tt = MotorTest("ZN", "working point", ZN_STOP, (0.0, ZN_STEP_AT), (ZN_SPEED, 1.01 * ZN_SPEED), False, 0.0)
+    sd = motor_system("ZN", "NARX_PID", tuning={"Kp": kp, "Ti": 1e12, "Td": 0.0}, definition=tt, noise=False)
+    fmus = {f"resources/{n}.fmu": str(DIST_DIR / "fmi2" / f"{n}.fmu") for n in FMU_NAMES}
+    r = simulate_ssp(str(save_ssp(sd, work_dir / f"zn_{kp:.6g}.ssp", resources=fmus)), step_size=SAMPLE,
+                     output=["motor.speed"])
+    return np.asarray(r["motor.speed"])[np.asarray(r["time"]) > ZN_STEP_AT]
+
+
+def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print) -> Dict[str, object]:
+    from . import ziegler_nichols as zn
+
+    work_dir.mkdir(parents=True, exist_ok=True)
+    return zn.tune(lambda kp: _p_only_run(work_dir, kp), SAMPLE, 1e-4, "V/rpm", echo)
+
+
+def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print) -> Path:
+    import tempfile
+
+    from . import ziegler_nichols as zn
+
+    with tempfile.TemporaryDirectory() as tmp:
+        result = ziegler_nichols(Path(tmp), echo)
+    return zn.record(out, "NARX_Inverse", "Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at "
+                     f"the working point {ZN_SPEED:g} -> {1.01 * ZN_SPEED:g} rpm, no load, tachometer noise off, "
+                     "bisection on Kp until the oscillation no longer decays; classic PID rule Kp = 0.6 Ku, "
+                     "Ti = Pu/2, Td = Pu/8 (experiments/ziegler_nichols.py)",
+                     "fmus/models/InductionMotorDrive/inverse.onnx", result, echo)
 
 
 RECORD = ["reference.y[1]", "motor.speed", "tacho.y[1]", "controller.u", "controller.u_nn", "load.y[1]"]
@@ -143,12 +234,15 @@ def run_motor_test(ssp: Path) -> np.ndarray:
         return exc.result
 
 
-def metrics(test: str, r: np.ndarray) -> Dict[str, float]:
+def metrics(test: str, r: np.ndarray, horizon: Optional[int] = None) -> Dict[str, float]:
     tt = TESTS[test]
+    # with the horizon-d preview the controller starts on a jump d samples early: leave that out too
+    lead = (inverse_horizon() if horizon is None else horizon) * SAMPLE
     t = np.asarray(r["time"])
-    ref, y = np.asarray(r["reference.y[1]"]), np.asarray(r["motor.speed"])
-    # the controller asks for r(t+1) at t: compare y(t) with the reference it was asked for one sample before
-    e = 100.0 * (y[1:] - ref[:-1]) / ref[:-1]
+    y = np.asarray(r["motor.speed"])
+    # the controller asked at t_k-1 for the speed at t_k (horizon 1) or later: y(t_k) against r(t_k)
+    ref = reference_at(tt, t)
+    e = 100.0 * (y[1:] - ref[1:]) / ref[1:]
     te = t[1:]
     out: Dict[str, float] = {}
     if test in ("R1", "R5"):
@@ -166,15 +260,17 @@ def metrics(test: str, r: np.ndarray) -> Dict[str, float]:
                  (not tt.ramp or tt.times[k] - tt.times[k - 1] < 2 * SAMPLE)]
         keep = te >= tt.period
         for j in jumps:
-            keep &= ~((te >= j) & (te < j + SETTLE))
+            keep &= ~((te >= j - lead) & (te < j + SETTLE))
         out["band_min"], out["band_max"] = float(e[keep].min()), float(e[keep].max())
     out["complete"] = float(t[-1] >= tt.stop - 1e-9)
     return out
 
 
 def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", ssp_dir: Path = SSP_DIR,
-                    echo: Callable[[str], None] = print) -> Dict[Tuple[str, str], Dict[str, float]]:
-    """Pack the R1–R5 SSPs into out_dir, run them, print the metrics beside the paper's."""
+                    echo: Callable[[str], None] = print,
+                    docs_dir: Optional[Path] = REPO_ROOT / "docs" / "motor") -> Dict[Tuple[str, str], Dict[str, float]]:
+    """Pack the R1–R5 SSPs into out_dir, run them, print the metrics beside the paper's; the report
+    and figure also go to docs_dir/control.md (None: not)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     write_motor_ssps(out_dir / "ssp", pack=True)
     results: Dict[Tuple[str, str], Dict[str, float]] = {}
@@ -187,14 +283,24 @@ def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", ssp_dir: Pa
     for line in lines:
         echo(line)
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
-    figure(runs, out_dir / "motor_tests.png")
+    fig = figure(runs, out_dir / "motor_tests.png")
+    if docs_dir is not None:
+        import shutil
+
+        docs_dir.mkdir(parents=True, exist_ok=True)
+        shutil.copy(fig, docs_dir / fig.name)
+        (docs_dir / "control.md").write_text("\n".join(lines + ["", f"![motor tests]({fig.name})"]) + "\n")
+        echo(f"report: {docs_dir / 'control.md'}")
     return results
 
 
 def report_lines(results: Dict[Tuple[str, str], Dict[str, float]]) -> List[str]:
+    tuning = load_tuning()
     lines = ["# Motor tests R1–R5 (generated by `neurocosim reproduce motor`)", "",
              "Errors in % of the reference, on the true speed; bands after the first period without one "
-             "settling time after each jump (see experiments/motor_control.py).", "",
+             "settling time after each jump (see experiments/motor_control.py). Inverse net horizon "
+             f"d = {inverse_horizon()} samples; NARX_PID: Ziegler–Nichols Kp {tuning['Kp']:.3g} V/rpm, Ti "
+             f"{tuning['Ti']:.3g} s, Td {tuning['Td']:.3g} s ({TUNING_FILE.relative_to(REPO_ROOT)}).", "",
              "| test | variant | ours | published | verdict |", "|---|---|---|---|---|"]
     for (test, variant), m in results.items():
         if test == "R1":
@@ -225,7 +331,7 @@ def figure(runs: Dict[Tuple[str, str], np.ndarray], path: Path) -> Path:
             r = runs[(test, variant)]
             ax.plot(r["time"], r["motor.speed"], lw=0.9, label=variant)
         r = runs[(test, "NARX")]
-        ax.plot(r["time"], r["reference.y[1]"], "k--", lw=0.8, label="reference")
+        ax.plot(r["time"], reference_at(TESTS[test], r["time"]), "k--", lw=0.8, label="reference")
         ax.set_title(f"{test}: {TESTS[test].description}")
         ax.set_ylabel("speed (rpm)")
         ax.legend(loc="lower right", fontsize=8)

@@ -22,7 +22,6 @@ t_k+1: u[k] = recorded[k+1].
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +53,11 @@ BACKPROP = dict(alpha=0.01, beta=0.9, max_epochs=400, init_range=0.5, patience=2
 # where the same residuals have 4× the SSE
 INVERSE_SSE_GOAL = 4.0 * 1.0
 LM = dict(restarts=5, max_iterations=100, init_range=0.5)
+# Horizons d (samples) of the inverse model u(t) = NN(y(t+d), y(t), y(t-1), u(t-1)) that are tried;
+# the one with the lowest validation mean square of u is kept. SPEC §11.3's one-step inverse (d = 1)
+# is in the set, but at 25 ms one sample moves the speed by 0.67 rpm per volt under 4.5 rpm of
+# noise: u(t) is hardly identifiable from y(t+1) and the net learns persistence, u(t) ≈ u(t-1).
+INVERSE_HORIZONS = tuple(range(1, 11))
 VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)   # SPEC §11.5 DEFAULTs (μ: 5 % of full scale)
 
 
@@ -134,31 +138,60 @@ def _statistics(net, X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, f
     return validation_summary(eps, u_aligned / U_FULL_SCALE, **VALIDATION)
 
 
+def select_horizon(y: np.ndarray, u: np.ndarray, n: int, horizons=INVERSE_HORIZONS, seed: int = SEED,
+                   echo: Callable[[str], None] = print) -> Tuple[int, Dict[int, float], Dict[int, Tuple[object, object]]]:
+    """LM inverse nets for every horizon on the first n samples; (the horizon with the lowest
+    validation S_N of u (÷ 10 V), {d: validation S_N}, {d: (net, LM result)})."""
+    template = _inverse_template()
+    scan: Dict[int, float] = {}
+    fits: Dict[int, Tuple[object, object]] = {}
+    for d in horizons:
+        X, T = inverse_regressors(y[:n], u[:n], d)
+        Xv, Tv = inverse_regressors(y[n:], u[n:], d)
+        net, res = train_marquardt(template, X, T, seed=seed, **LM)
+        scan[d] = float(np.mean(((Tv - net.forward(Xv)[:, 0]) / U_FULL_SCALE) ** 2))
+        fits[d] = (net, res)
+    best = min(scan, key=scan.get)
+    echo("  inverse horizon d (samples): validation S_N " + ", ".join(f"{d}: {v:.3g}" for d, v in scan.items())
+         + f" -> d = {best}")
+    return best, scan, fits
+
+
+def _inverse_template():
+    return narx_net(INVERSE_INPUTS, ("rpm", "rpm", "rpm", "V"), [Y_RANGE, Y_RANGE, Y_RANGE, U_RANGE],
+                    "u", "V", U_RANGE, HIDDEN["inverse"])
+
+
 def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,
-               echo: Callable[[str], None] = print) -> Dict[str, dict]:
-    """Forward and inverse nets by back-propagation and by LM; statistics on both halves."""
+               echo: Callable[[str], None] = print, horizons=INVERSE_HORIZONS) -> Dict[str, dict]:
+    """Forward and inverse nets by back-propagation and by LM (the inverse at the horizon the
+    validation picks); statistics on both halves."""
     n = N_TRAIN if len(data["y"]) >= N_TRAIN + N_VALIDATION else len(data["y"]) // 2
     y, u = data["y"], data["u"]
     halves = {"training": slice(0, n), "validation": slice(n, len(y))}
+    horizon, scan, lm_fits = select_horizon(y, u, n, horizons, seed, echo)
     out: Dict[str, dict] = {}
     for kind in ("forward", "inverse"):
-        regress = forward_regressors if kind == "forward" else inverse_regressors
-        sets = {k: regress(y[s], u[s]) for k, s in halves.items()}
-        # input of the residual correlations: u(t-1) for the forward model (its most recent input), u(t) itself for the inverse
-        aligned = {k: (u[s][1:-1] if kind == "forward" else u[s][:-2]) for k, s in halves.items()}
         if kind == "forward":
+            sets = {k: forward_regressors(y[s], u[s]) for k, s in halves.items()}
+            # input of the residual correlations: u(t-1), the forward model's most recent input
+            aligned = {k: u[s][1:-1] for k, s in halves.items()}
             template = narx_net(FORWARD_INPUTS, ("rpm", "rpm", "V", "V"), [Y_RANGE, Y_RANGE, U_RANGE, U_RANGE],
                                 "speed", "rpm", Y_RANGE, HIDDEN[kind])
             full, goal = SPEED_FULL_SCALE, None
         else:
-            template = narx_net(INVERSE_INPUTS, ("rpm", "rpm", "rpm", "V"), [Y_RANGE, Y_RANGE, Y_RANGE, U_RANGE],
-                                "u", "V", U_RANGE, HIDDEN[kind])
+            sets = {k: inverse_regressors(y[s], u[s], horizon) for k, s in halves.items()}
+            aligned = {k: u[s][:len(sets[k][1])] for k, s in halves.items()}     # u(t-1) beside the target u(t)
+            template = _inverse_template()
             full, goal = U_FULL_SCALE, INVERSE_SSE_GOAL
         X, T = sets["training"]
         bp_opts = dict(BACKPROP, **({"max_epochs": backprop_epochs} if backprop_epochs else {}))
         bp = train_backprop(template, X, T, seed=seed, sse_goal=goal, validation=sets["validation"], **bp_opts)
         started = time.perf_counter()
-        lm_net, lm = train_marquardt(template, X, T, seed=seed, **LM)
+        if kind == "inverse":
+            lm_net, lm = lm_fits[horizon]
+        else:
+            lm_net, lm = train_marquardt(template, X, T, seed=seed, **LM)
         lm_seconds = time.perf_counter() - started
         fits = {"backprop": FittedNet(kind, "backprop-momentum", bp.net, bp.seconds, bp.epochs, bp.stopped,
                                       bp.sse_history),
@@ -167,6 +200,8 @@ def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: O
         stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], full) for k in halves} for m, f in fits.items()}
         chosen = min(fits, key=lambda m: stats[m]["validation"]["S"])
         out[kind] = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets}
+        if kind == "inverse":
+            out[kind].update({"horizon": horizon, "horizon_scan": scan})
         for m, f in fits.items():
             echo(f"  {kind} 4-{HIDDEN[kind]}-1, {f.method}: {f.epochs_or_iterations} "
                  f"{'epochs' if m == 'backprop' else 'iterations'}, {f.seconds:.1f} s, S_N train "
@@ -198,9 +233,11 @@ def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR,
                                   "backprop": BACKPROP, "lm": LM, "validation_defaults": VALIDATION}
     for kind, m in models.items():
         f = m["fits"][m["chosen"]]
-        path = save_onnx(f.net, out_dir / f"{kind}.onnx", {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (SPEC 11.3)",
-                                                            "method": f.method, "sampling_time_s": Ts,
-                                                            "data": "identification.csv"})
+        meta = {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (SPEC 11.3)", "method": f.method, "sampling_time_s": Ts,
+                "data": "identification.csv"}
+        if kind == "inverse":
+            meta["horizon_samples"] = m["horizon"]
+        path = save_onnx(f.net, out_dir / f"{kind}.onnx", meta)
         X = m["sets"]["validation"][0]
         parity = float(np.max(np.abs(OnnxPredictor(path).predict(X) - f.net.forward(X))))
         summary[kind] = {"chosen": m["chosen"], "onnx": str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT)
@@ -209,6 +246,8 @@ def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR,
                                           for k, v in st.items()} for meth, st in m["stats"].items()},
                          "training": {meth: {"epochs_or_iterations": ff.epochs_or_iterations, "stopped": ff.stopped}
                                       for meth, ff in m["fits"].items()}}
+        if kind == "inverse":
+            summary[kind].update({"horizon_samples": m["horizon"], "horizon_scan": m["horizon_scan"]})
     (out_dir / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     if report_dir is not None:
         from .motor_report import write_report

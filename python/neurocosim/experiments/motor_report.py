@@ -99,6 +99,14 @@ def write_report(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: 
                  f"{fwd['validation']['S']:.4g} | {PUBLISHED['S'][1]:.4g} |")
     lines.append(f"| max \\|ε\\| M_N | {fwd['training']['M_percent']:.3f} % | {PUBLISHED['M_percent'][0]:.4f} % | "
                  f"{fwd['validation']['M_percent']:.3f} % | {PUBLISHED['M_percent'][1]:.4f} % |")
+    scan = models["inverse"]["horizon_scan"]
+    lines += ["", "## Horizon of the inverse model", "",
+              "u(t) = NN(y(t+d), y(t), y(t−1), u(t−1)), LM, validation S_N of u (÷ 10 V) per horizon d "
+              "(samples of 25 ms); the lowest is kept and in control the net gets r(t+d) for y(t+d). SPEC §11.3's "
+              "one-step inverse is d = 1.", "",
+              "| d | " + " | ".join(str(d) for d in scan) + " |", "|---|" + "---|" * len(scan),
+              "| S_N | " + " | ".join(f"{v:.3g}" for v in scan.values()) + " |", "",
+              f"Kept: d = {models['inverse']['horizon']} ({1e3 * models['inverse']['horizon'] * summary['sampling_time_s']:.0f} ms)."]
     lines += ["", f"Chosen nets (lower validation S_N): forward — {models['forward']['chosen']}, inverse — "
               f"{models['inverse']['chosen']}. The tachometer noise alone gives S_N = "
               f"{(summary['noise_rpm'] / 1500) ** 2:.3g} (σ² normalised).", "",
@@ -110,7 +118,8 @@ def write_report(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: 
         for meth, st in models[kind]["stats"].items():
             for k, v in st.items():
                 acc = v["accepted"]
-                lines.append(f"| {kind} 4-{HIDDEN[kind]}-1 | {meth} | {k} | {v['S']:.4g} | {v['M_percent']:.2f} % | "
+                label = f"{kind} 4-{HIDDEN[kind]}-1" + (f" (d = {models[kind]['horizon']})" if kind == "inverse" else "")
+                lines.append(f"| {label} | {meth} | {k} | {v['S']:.4g} | {v['M_percent']:.2f} % | "
                              f"{v['m']:.2e} | {v['xi']:.3g} | {'yes' if acc['max_residual'] else 'no'} | "
                              f"{'yes' if acc['xi'] else 'no'} | {100 * v['auto_inside']:.0f} % | "
                              f"{100 * v['cross_inside']:.0f} % |")

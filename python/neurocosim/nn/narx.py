@@ -32,11 +32,17 @@ def forward_regressors(y: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.nda
     return X, y[2:]
 
 
-def inverse_regressors(y: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """(Φ_inv, target) for t = 1 … N−2: rows [y(t+1), y(t), y(t−1), u(t−1)], target u(t)."""
+def inverse_regressors(y: np.ndarray, u: np.ndarray, horizon: int = 1) -> Tuple[np.ndarray, np.ndarray]:
+    """(Φ_inv, target) for t = 1 … N−1−d: rows [y(t+d), y(t), y(t−1), u(t−1)], target u(t); d =
+    `horizon` samples (1: SPEC §11.3's one-step inverse; d > 1: the command that, held, brings the
+    output to y(t+d) — in control r(t+d))."""
     y, u = np.asarray(y, float), np.asarray(u, float)
-    X = np.column_stack([y[2:], y[1:-1], y[:-2], u[:-2]])
-    return X, u[1:-1]
+    d = int(horizon)
+    if d < 1 or len(y) < d + 3:
+        raise ValueError(f"horizon must be >= 1 and below len(y) - 2, got {horizon} for {len(y)} samples")
+    n = len(y) - d - 1                      # t = 1 … N−1−d
+    X = np.column_stack([y[1 + d: 1 + d + n], y[1: 1 + n], y[: n], u[: n]])
+    return X, u[1: 1 + n]
 
 
 def narx_net(input_names: Sequence[str], input_units: Sequence[str], input_ranges, output_name: str,
