@@ -144,6 +144,16 @@ class Channel:
         if any(b <= a for a, b in zip(self.times, self.times[1:])):
             raise ValueError(f"breakpoint times must increase strictly: {self.times}")
 
+    def schedule_values(self, i: int = 1, max_breakpoints: Optional[int] = None) -> Dict[str, float]:
+        """Start values of channel i of a Schedule FMU (n, mode, then t, v per breakpoint)."""
+        if max_breakpoints is not None and len(self.times) > max_breakpoints:
+            raise ValueError(f"{len(self.times)} breakpoints, the Schedule build holds {max_breakpoints}")
+        values: Dict[str, float] = {f"n[{i}]": len(self.times), f"mode[{i}]": self.mode}
+        for j, (t, v) in enumerate(zip(self.times, self.values), start=1):
+            values[f"t[{i},{j}]"] = float(t)
+            values[f"v[{i},{j}]"] = float(v)
+        return values
+
     def __call__(self, t: float) -> float:
         """The value at time t, as the Schedule FMU computes it."""
         j = -1
@@ -193,11 +203,7 @@ class Timeline:
         for i, ch in enumerate(self.channels.values(), start=1):
             if len(ch.times) > max_breakpoints:
                 raise ValueError(f"{self.name}: {len(ch.times)} breakpoints, the FMU holds {max_breakpoints}")
-            values[f"n[{i}]"] = len(ch.times)
-            values[f"mode[{i}]"] = ch.mode
-            for j, (t, v) in enumerate(zip(ch.times, ch.values), start=1):
-                values[f"t[{i},{j}]"] = t
-                values[f"v[{i},{j}]"] = v
+            values.update(ch.schedule_values(i))
         return values
 
     def __call__(self, name: str, t: float) -> float:

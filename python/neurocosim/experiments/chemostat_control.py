@@ -38,10 +38,12 @@ import numpy as np
 
 from ..build.fmu_builder import DIST_DIR, REPO_ROOT
 from ..build.narx_fmu import CHEMOSTAT
+from ..environment import Channel
 from ..plants.chemostat import ChemostatData, steady_state
-from ..ssp.model import Connection, DefaultExperiment, System, SystemDescription
+from ..ssp.model import DefaultExperiment, System, SystemDescription
 from .chemostat_identification import NOISE_REL, REPORT_DIR, SAMPLE_MIN, SAMPLE_S, SCHEDULE_VARIANT
-from .open_loop_ssp import SSP_DIR, _component, write_systems
+from .narx_loop import narx_loop
+from .open_loop_ssp import SSP_DIR, write_systems
 
 S_BAR = 1.0                         # g/L, nominal substrate (SPEC §12.3)
 SEED = 1400
@@ -113,12 +115,8 @@ def chemostat_system(test: str, structure: str, tuning: Optional[Dict[str, float
                      definition: Optional[ChemostatTest] = None) -> SystemDescription:
     """The SSP of test `test` (of TESTS, or `definition` under that name) with one structure."""
     tt = definition or TESTS[test]
-    ref = {"n[1]": len(tt.times_min), "mode[1]": 1 if tt.ramp else 0,
-           **{f"t[1,{j + 1}]": 60.0 * t for j, t in enumerate(tt.times_min)},
-           **{f"v[1,{j + 1}]": v for j, v in enumerate(tt.values)}}
-    feed = {"n[1]": len(tt.feed), "mode[1]": 0,
-            **{f"t[1,{j + 1}]": 60.0 * t for j, (t, _) in enumerate(tt.feed)},
-            **{f"v[1,{j + 1}]": v for j, (_, v) in enumerate(tt.feed)}}
+    ref = Channel([60.0 * t for t in tt.times_min], list(tt.values), 1 if tt.ramp else 0).schedule_values()
+    feed = Channel([60.0 * t for t, _ in tt.feed], [v for _, v in tt.feed]).schedule_values()
     seed = SEED + (list(TESTS).index(test) if test in TESTS else len(TESTS))
     analyzer = {"seed": seed, "sigma[1]": 0.0, "sigmaRel[1]": tt.noise_rel, "alpha[1]": 1.0,
                 "interval[1]": SAMPLE_S, "deadTime[1]": 0.0}
@@ -127,19 +125,8 @@ def chemostat_system(test: str, structure: str, tuning: Optional[Dict[str, float
     data = ChemostatData(mu_max=tt.mu_max)
     x0, s0, p0 = steady_state(data, tt.mu_max * S_BAR / (data.K_s + S_BAR), tt.feed[0][1])
     plant = {"mu_max": tt.mu_max, "initSteady": False, "X_start": x0, "S_start": s0, "P_start": p0}
-    components = [
-        _component("reference", SCHEDULE_VARIANT, ref, {"y[1]": "output"}),
-        _component("feed", "Schedule", feed, {"y[1]": "output"}),
-        _component("controller", CONTROLLER, controller_values(structure, tuning),
-                   {"S_ref": "input", "S": "input", "D": "output"}),
-        _component("chemostat", "Chemostat", plant, {"D": "input", "S_feed": "input", "S": "output"}),
-        _component("analyzer", "Instruments", analyzer, {"u[1]": "input", "y[1]": "output"}),
-    ]
-    connections = [Connection("reference", "y[1]", "controller", "S_ref"),
-                   Connection("feed", "y[1]", "chemostat", "S_feed"),
-                   Connection("controller", "D", "chemostat", "D"),
-                   Connection("chemostat", "S", "analyzer", "u[1]"),
-                   Connection("analyzer", "y[1]", "controller", "S")]
+    components, connections = narx_loop(CHEMOSTAT, ("chemostat", "Chemostat", plant), ("feed", "S_feed", feed),
+                                        ("analyzer", analyzer), ref, controller_values(structure, tuning))
     name = system_name(test, structure)
     noise = f"{100 * tt.noise_rel:g} % relative noise (seed {seed})" if tt.noise_rel else "no measurement noise"
     system = System(name, elements=components, connections=connections,

@@ -33,6 +33,7 @@ from typing import Callable, Dict, Optional, Tuple
 import numpy as np
 
 from ..build.fmu_builder import DIST_DIR, REPO_ROOT
+from ..environment import Channel
 from ..nn.narx import FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net, train_marquardt
 from ..nn.onnx_export import OnnxPredictor, save_onnx
 from ..nn.validation import validation_summary
@@ -77,9 +78,7 @@ def identification_system(times: np.ndarray, levels: np.ndarray, seed: int, dist
     fmi2 = dist / "fmi2"
     if len(times) > 256:
         raise ValueError(f"{len(times)} PRBS levels do not fit the {SCHEDULE_VARIANT} build (256)")
-    schedule = {"n[1]": len(times), "mode[1]": 0,
-                **{f"t[1,{j + 1}]": float(t) for j, t in enumerate(times)},
-                **{f"v[1,{j + 1}]": float(v) for j, v in enumerate(levels)}}
+    schedule = Channel(list(times), list(levels)).schedule_values()
     instruments = {"seed": seed}
     for ch, rel in ((1, 0.0), (2, NOISE_REL)):
         instruments.update({f"sigma[{ch}]": 0.0, f"sigmaRel[{ch}]": rel, f"alpha[{ch}]": 1.0,

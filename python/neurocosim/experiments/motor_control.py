@@ -30,10 +30,13 @@ from typing import Callable, Dict, List, Optional, Tuple
 import numpy as np
 
 from ..build.fmu_builder import DIST_DIR, REPO_ROOT
+from ..build.narx_fmu import MOTOR
+from ..environment import Channel
 from ..plants.motor import RATED_TORQUE
-from ..ssp.model import Connection, DefaultExperiment, System, SystemDescription
+from ..ssp.model import DefaultExperiment, System, SystemDescription
 from .motor_identification import MODEL_DIR, NOISE_RPM, SCHEDULE_VARIANT
-from .open_loop_ssp import SSP_DIR, _component, write_systems
+from .narx_loop import narx_loop
+from .open_loop_ssp import SSP_DIR, write_systems
 
 SAMPLE = 0.025                  # s, the controller's sampling time (the identification's)
 SETTLE = 1.0                    # s, the drive's settling time (experiments.motor_identification)
@@ -141,27 +144,13 @@ def motor_system(test: str, variant: str, horizon: Optional[int] = None, tuning:
     tt = definition or TESTS[test]
     d = inverse_horizon() if horizon is None else horizon
     times, values = advanced_reference(tt, (d - 1) * SAMPLE)
-    ref = {"n[1]": len(times), "mode[1]": 1 if tt.ramp else 0,
-           **{f"t[1,{j + 1}]": t for j, t in enumerate(times)},
-           **{f"v[1,{j + 1}]": v for j, v in enumerate(values)}}
-    load = {"n[1]": len(tt.load), "mode[1]": 0,
-            **{f"t[1,{j + 1}]": t for j, (t, _) in enumerate(tt.load)},
-            **{f"v[1,{j + 1}]": v for j, (_, v) in enumerate(tt.load)}}
+    ref = Channel(list(times), list(values), 1 if tt.ramp else 0).schedule_values()
+    load = Channel([t for t, _ in tt.load], [v for _, v in tt.load]).schedule_values()
     tacho = {"seed": SEED + (int(test[1:]) if test in TESTS else 0), "sigma[1]": NOISE_RPM if noise else 0.0,
              "alpha[1]": 1.0, "interval[1]": SAMPLE, "deadTime[1]": 0.0}
     ctrl = controller_values(variant, tuning)
-    components = [
-        _component("reference", SCHEDULE_VARIANT, ref, {"y[1]": "output"}),
-        _component("load", "Schedule", load, {"y[1]": "output"}),
-        _component("controller", "NARX_Inverse", ctrl, {"speed_ref": "input", "speed": "input", "u": "output"}),
-        _component("motor", "InductionMotorDrive", {}, {"u": "input", "tau_load": "input", "speed": "output"}),
-        _component("tacho", "Instruments", tacho, {"u[1]": "input", "y[1]": "output"}),
-    ]
-    connections = [Connection("reference", "y[1]", "controller", "speed_ref"),
-                   Connection("load", "y[1]", "motor", "tau_load"),
-                   Connection("controller", "u", "motor", "u"),
-                   Connection("motor", "speed", "tacho", "u[1]"),
-                   Connection("tacho", "y[1]", "controller", "speed")]
+    components, connections = narx_loop(MOTOR, ("motor", "InductionMotorDrive", {}), ("load", "tau_load", load),
+                                        ("tacho", tacho), ref, ctrl)
     name = system_name(test, variant)
     system = System(name, elements=components, connections=connections,
                     description=f"SPEC 11.6 test {test} ({tt.description}) with {variant}; drive from rest, "

@@ -61,9 +61,7 @@ def open_loop_system(column: str, stepped: str) -> SystemDescription:
                 for u in STEPPED}
     schedule_values = {}
     for i, ch in enumerate(channels.values(), start=1):
-        schedule_values.update({f"n[{i}]": len(ch.times), f"mode[{i}]": ch.mode})
-        for j, (t, v) in enumerate(zip(ch.times, ch.values), start=1):
-            schedule_values.update({f"t[{i},{j}]": t, f"v[{i},{j}]": v})
+        schedule_values.update(ch.schedule_values(i))
     dist_values = disturbance_start_values(column, seed, eta=col.eta)
     for i in (1, 2):                      # F and z nominal come from the schedule
         del dist_values[f"nominal[{i}]"]
