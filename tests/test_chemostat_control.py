@@ -189,6 +189,17 @@ def test_rebuild_around_other_nets(tmp_path):
         assert s.get("D_nn")[0] == pytest.approx(raw, rel=1e-12)
 
 
+def test_nets_with_the_wrong_graph_refused(tmp_path):
+    """The builder names what it expects: an inverse net as the forward model (or the reverse) is
+    refused before any C is generated."""
+    from neurocosim.build.narx_fmu import chemostat_narx_sources
+
+    with pytest.raises(ValueError, match="forward NARX net has inputs"):
+        chemostat_narx_sources(tmp_path, forward=MODEL_DIR / "inverse.onnx")
+    with pytest.raises(ValueError, match="inverse NARX net has inputs"):
+        chemostat_narx_sources(tmp_path, onnx=MODEL_DIR / "forward.onnx")
+
+
 # ---------------------------------------------------------------------------------------------
 # Ziegler–Nichols
 

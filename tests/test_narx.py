@@ -34,6 +34,12 @@ def test_regressors_are_aligned():
     assert X.shape == (8, 4) and list(X[0]) == [1, 0, 101, 100] and T[0] == 2      # t = 2
     Xi, Ti = inverse_regressors(y, u)
     assert Xi.shape == (8, 4) and list(Xi[0]) == [2, 1, 0, 100] and Ti[0] == 101   # t = 1: u(1) from y(2), y(1), y(0), u(0)
+    Xd, Td = inverse_regressors(y, u, horizon=3)                                    # u(t) from y(t+3), y(t), y(t-1), u(t-1)
+    assert Xd.shape == (6, 4) and list(Xd[0]) == [4, 1, 0, 100] and Td[0] == 101
+    assert list(Xd[-1]) == [9, 6, 5, 105] and Td[-1] == 106                         # the last t with y(t+3) = y(9)
+    for bad in (0, 8):
+        with pytest.raises(ValueError, match="horizon"):
+            inverse_regressors(y, u, horizon=bad)
 
 
 def test_backprop_update_by_hand():

@@ -16,6 +16,15 @@ def _minutes(r: np.ndarray) -> np.ndarray:
     return np.asarray(r["time"]) / 60.0
 
 
+def _save(fig, path: Path, dpi: int) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def draw_figures(runs: Dict[Tuple[str, str], np.ndarray], out_dir: Path) -> List[Path]:
     import matplotlib
 
@@ -33,10 +42,7 @@ def draw_figures(runs: Dict[Tuple[str, str], np.ndarray], out_dir: Path) -> List
         ax.set_ylabel("S (g/L)")
         ax.legend(fontsize=7)
     fig.suptitle("Fig 18: sine references under direct inverse control")
-    fig.tight_layout()
-    paths.append(out_dir / "fig18_sines.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+    paths.append(_save(fig, out_dir / "fig18_sines.png", 100))
 
     r = runs[("Pulses", "direct")]
     fig, axes = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
@@ -52,10 +58,7 @@ def draw_figures(runs: Dict[Tuple[str, str], np.ndarray], out_dir: Path) -> List
         ax.set_ylabel(label)
     axes[-1].set_xlabel("time (min)")
     fig.suptitle("Fig 19: square pulses of the substrate reference, direct inverse control")
-    fig.tight_layout()
-    paths.append(out_dir / "fig19_pulses.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+    paths.append(_save(fig, out_dir / "fig19_pulses.png", 100))
 
     fig, axes = plt.subplots(3, 1, figsize=(10, 8))
     for ax, test in zip(axes, ("FeedStep", "Noise", "Mismatch")):
@@ -70,10 +73,7 @@ def draw_figures(runs: Dict[Tuple[str, str], np.ndarray], out_dir: Path) -> List
         ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("time (min)")
     fig.suptitle("Fig 20: direct inverse against internal model control")
-    fig.tight_layout()
-    paths.append(out_dir / "fig20_direct_vs_imc.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+    paths.append(_save(fig, out_dir / "fig20_direct_vs_imc.png", 100))
 
     fig, axes = plt.subplots(len(TESTS), 2, figsize=(12, 2.2 * len(TESTS)), sharex="row")
     for row, test in zip(axes, TESTS):
@@ -89,8 +89,5 @@ def draw_figures(runs: Dict[Tuple[str, str], np.ndarray], out_dir: Path) -> List
         row[0].legend(fontsize=6)
     for ax in axes[-1]:
         ax.set_xlabel("time (min)")
-    fig.tight_layout()
-    paths.append(out_dir / "all_structures.png")
-    fig.savefig(paths[-1], dpi=90)
-    plt.close(fig)
+    paths.append(_save(fig, out_dir / "all_structures.png", 90))
     return paths
