@@ -214,8 +214,8 @@ def tune_chemostat(out: Path = TUNING_FILE, echo: Callable[[str], None] = print)
     with tempfile.TemporaryDirectory() as tmp:
         result = ziegler_nichols(Path(tmp), echo)
     return zn.record(out, CONTROLLER, "Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at the "
-                     "working point S 1 -> 1.01 g/L, D 0.25 1/min, bisection on Kp until the oscillation no longer "
-                     "decays; classic PID rule Kp = 0.6 Ku, Ti = Pu/2, Td = Pu/8 (experiments/ziegler_nichols.py)",
+                     "working point S 1 -> 1.01 g/L, D 0.25 1/min: Kp raised by 1.25x until the oscillation no longer "
+                     "decays, then bisection; classic PID rule Kp = 0.6 Ku, Ti = Pu/2, Td = Pu/8 (experiments/ziegler_nichols.py)",
                      "fmus/models/Chemostat/{inverse,forward}.onnx", result, echo)
 
 

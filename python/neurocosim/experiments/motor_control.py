@@ -206,7 +206,7 @@ def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print) -> 
         result = ziegler_nichols(Path(tmp), echo)
     return zn.record(out, "NARX_Inverse", "Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at "
                      f"the working point {ZN_SPEED:g} -> {1.01 * ZN_SPEED:g} rpm, no load, tachometer noise off, "
-                     "bisection on Kp until the oscillation no longer decays; classic PID rule Kp = 0.6 Ku, "
+                     "Kp raised by 1.25x until the oscillation no longer decays, then bisection; classic PID rule Kp = 0.6 Ku, "
                      "Ti = Pu/2, Td = Pu/8 (experiments/ziegler_nichols.py)",
                      "fmus/models/InductionMotorDrive/inverse.onnx", result, echo)
 

@@ -138,18 +138,19 @@ def _statistics(net, X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, f
 
 
 def select_horizon(y: np.ndarray, u: np.ndarray, n: int, horizons=INVERSE_HORIZONS, seed: int = SEED,
-                   echo: Callable[[str], None] = print) -> Tuple[int, Dict[int, float], Dict[int, Tuple[object, object]]]:
+                   echo: Callable[[str], None] = print) -> Tuple[int, Dict[int, float], Dict[int, Tuple[object, object, float]]]:
     """LM inverse nets for every horizon on the first n samples; (the horizon with the lowest
-    validation S_N of u (÷ 10 V), {d: validation S_N}, {d: (net, LM result)})."""
+    validation S_N of u (÷ 10 V), {d: validation S_N}, {d: (net, LM result, training seconds)})."""
     template = _inverse_template()
     scan: Dict[int, float] = {}
-    fits: Dict[int, Tuple[object, object]] = {}
+    fits: Dict[int, Tuple[object, object, float]] = {}
     for d in horizons:
         X, T = inverse_regressors(y[:n], u[:n], d)
         Xv, Tv = inverse_regressors(y[n:], u[n:], d)
+        started = time.perf_counter()
         net, res = train_marquardt(template, X, T, seed=seed, **LM)
+        fits[d] = (net, res, time.perf_counter() - started)
         scan[d] = float(np.mean(((Tv - net.forward(Xv)[:, 0]) / U_FULL_SCALE) ** 2))
-        fits[d] = (net, res)
     best = min(scan, key=scan.get)
     echo("  inverse horizon d (samples): validation S_N " + ", ".join(f"{d}: {v:.3g}" for d, v in scan.items())
          + f" -> d = {best}")
@@ -186,12 +187,12 @@ def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: O
         X, T = sets["training"]
         bp_opts = dict(BACKPROP, **({"max_epochs": backprop_epochs} if backprop_epochs else {}))
         bp = train_backprop(template, X, T, seed=seed, sse_goal=goal, validation=sets["validation"], **bp_opts)
-        started = time.perf_counter()
         if kind == "inverse":
-            lm_net, lm = lm_fits[horizon]
+            lm_net, lm, lm_seconds = lm_fits[horizon]
         else:
+            started = time.perf_counter()
             lm_net, lm = train_marquardt(template, X, T, seed=seed, **LM)
-        lm_seconds = time.perf_counter() - started
+            lm_seconds = time.perf_counter() - started
         fits = {"backprop": FittedNet(kind, "backprop-momentum", bp.net, bp.seconds, bp.epochs, bp.stopped,
                                       bp.sse_history),
                 "marquardt": FittedNet(kind, "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
