@@ -36,14 +36,14 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
+from ..build.fmu_builder import REPO_ROOT
 from ..build.narx_fmu import CHEMOSTAT
 from ..environment import Channel
 from ..plants.chemostat import ChemostatData, steady_state
 from ..ssp.model import DefaultExperiment, System, SystemDescription
 from .chemostat_identification import NOISE_REL, REPORT_DIR, SAMPLE_MIN, SAMPLE_S, SCHEDULE_VARIANT
 from .narx_loop import narx_loop
-from .open_loop_ssp import SSP_DIR, write_systems
+from .open_loop_ssp import SSP_DIR, dist_fmus, write_systems
 
 S_BAR = 1.0                         # g/L, nominal substrate (SPEC §12.3)
 SEED = 1400
@@ -144,7 +144,7 @@ FMU_NAMES = (SCHEDULE_VARIANT, "Schedule", CONTROLLER, "Chemostat", "Instruments
 
 
 def write_chemostat_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
-    fmus = {f"resources/{n}.fmu": str(DIST_DIR / "fmi2" / f"{n}.fmu") for n in FMU_NAMES}
+    fmus = dist_fmus(FMU_NAMES)
     tuning = load_tuning()
     return write_systems([(chemostat_system(t, s, tuning), fmus) for t, s in all_chemostat_tests()], out_dir, pack)
 
@@ -175,8 +175,7 @@ def metrics(r: np.ndarray) -> Dict[str, float]:
     e = np.asarray(r["chemostat.S"]) - np.asarray(r["reference.y[1]"])
     t = np.asarray(r["time"]) / 60.0
     return {"ise": tracking_ise(r), "iae": float(np.sum(np.abs(e[1:])) * SAMPLE_MIN),
-            "travel": float(np.sum(np.abs(np.diff(D)))), "final_offset": float(np.mean(np.abs(e[t >= t[-1] - 5.0]))),
-            "complete": float(len(D) > 1)}
+            "travel": float(np.sum(np.abs(np.diff(D)))), "final_offset": float(np.mean(np.abs(e[t >= t[-1] - 5.0])))}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -189,7 +188,7 @@ def _p_only_run(ssp_dir: Path, kp: float, minutes: float = 30.0) -> np.ndarray:
 
     tt = ChemostatTest("ZN", "working point", "-", minutes, (0.0, 1.0), (S_BAR, (1.0 + STEP) * S_BAR), False)
     sd = chemostat_system("ZN", "PID", {"Kp": kp, "Ti": 1e12, "Td": 0.0}, definition=tt)
-    fmus = {f"resources/{n}.fmu": str(DIST_DIR / "fmi2" / f"{n}.fmu") for n in FMU_NAMES}
+    fmus = dist_fmus(FMU_NAMES)
     path = save_ssp(sd, ssp_dir / f"zn_{kp:.6g}.ssp", resources=fmus)
     return simulate_ssp(str(path), step_size=SAMPLE_S, output=["chemostat.S", "controller.D"])
 

@@ -18,10 +18,9 @@ from pathlib import Path
 from typing import Dict, List, Tuple
 
 from ..build.controller_fmus import pi_ff_parameters
-from ..build.fmu_builder import DIST_DIR
 from ..environment import TIMELINES, disturbance_start_values, instrument_start_values
 from ..ssp.model import Connection, DefaultExperiment, System, SystemDescription
-from .open_loop_ssp import SSP_DIR, _component, write_systems
+from .open_loop_ssp import SSP_DIR, _component, dist_fmus, write_systems
 
 HOUR = 3600.0
 T_ON_H = 10.0                                 # controller switch-on (SPEC §8)
@@ -116,7 +115,7 @@ def closed_loop_system(table: str, controller: str) -> SystemDescription:
 def fmus_of(table: str, controller: str) -> Dict[str, str]:
     column = TABLE_COLUMN[table]
     names = ("Schedule", "Disturbances", controller_fmu(controller, column), column, "Instruments")
-    return {f"resources/{n}.fmu": str(DIST_DIR / "fmi2" / f"{n}.fmu") for n in names}
+    return dist_fmus(names)
 
 
 def all_tests() -> List[Tuple[str, str]]:

@@ -96,6 +96,11 @@ def open_loop_system(column: str, stepped: str) -> SystemDescription:
                              meta={"generationTool": "neurocosim make-ssps"})
 
 
+def dist_fmus(names) -> Dict[str, str]:
+    """{archive path: FMU file} of the named FMI 2 builds in fmus/dist, for packing an SSP."""
+    return {f"resources/{n}.fmu": str(DIST_DIR / "fmi2" / f"{n}.fmu") for n in names}
+
+
 def write_systems(systems, out_dir: Path, pack: bool) -> List[Path]:
     """For each (SystemDescription, {archive path: FMU file}): ssp/<name>/SystemStructure.ssd and,
     with `pack`, ssp/<name>.ssp with those FMUs in resources/. Returns what was written."""
@@ -115,7 +120,5 @@ def write_systems(systems, out_dir: Path, pack: bool) -> List[Path]:
 def write_open_loop_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
     """ssp/<name>/SystemStructure.ssd for every column and stepped input; with `pack`, also
     ssp/<name>.ssp with the FMI 2 FMUs in resources/. Returns what was written."""
-    return write_systems([(open_loop_system(column, stepped),
-                           {f"resources/{f}.fmu": str(DIST_DIR / "fmi2" / f"{f}.fmu")
-                            for f in ("Schedule", "Disturbances", column, "Instruments")})
+    return write_systems([(open_loop_system(column, stepped), dist_fmus(("Schedule", "Disturbances", column, "Instruments")))
                           for column in COLUMNS for stepped in STEPPED], out_dir, pack)
