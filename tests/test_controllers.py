@@ -6,6 +6,7 @@ import shutil
 import zipfile
 
 import numpy as np
+import onnx
 import onnxruntime
 import pytest
 from fmpy import read_model_description
@@ -136,14 +137,56 @@ def test_gmc_tolerates_meaningless_measurements(fmus):
 def test_embedded_net_equals_onnxruntime_on_the_test_set(fmus, column):
     """K1 = K2 = 0 and no limits: xD_ss = bias + xD, so each step evaluates the net at a point of
     the test set; the FMU's L, V equal onnxruntime's to 1e-6 (relative)."""
-    onnx_file = MODELS_DIR / column / "inverse.onnx"
+    assert_fmu_evaluates(fmus[2][f"GMC_NN_{column}"], MODELS_DIR / column / "inverse.onnx", column)
+
+
+def foreign_copy(net, path):
+    """The lab net as another tool would export it: MatMul/Add/Tanh, scaling as plain Mul/Add
+    constants, no neurocosim metadata."""
+    W1, b1, W2, b2 = net.unpack()
+    lo, hi = net.input_ranges[:, 0], net.input_ranges[:, 1]
+    olo, ohi = net.output_ranges[:, 0], net.output_ranges[:, 1]
+    c = lambda v, n: onnx.numpy_helper.from_array(np.asarray(v, dtype=np.float64), n)
+    inits = [c([2.0 / (hi - lo)], "a"), c([-2.0 * lo / (hi - lo) - 1.0], "b"), c(W1.T, "W1t"), c(b1, "b1"),
+             c(W2.T, "W2t"), c(b2, "b2"), c([0.5 * (ohi - olo)], "oc"), c([olo + 0.5 * (ohi - olo)], "od"),
+             onnx.numpy_helper.from_array(np.array([1, 1], dtype=np.int64), "parts")]
+    ops = [("Concat", ["F", "z", "xD", "xB"], ["x"], {"axis": 1}), ("Mul", ["x", "a"], ["xa"], {}),
+           ("Add", ["xa", "b"], ["xs"], {}), ("MatMul", ["xs", "W1t"], ["h0"], {}), ("Add", ["h0", "b1"], ["h1"], {}),
+           ("Tanh", ["h1"], ["h"], {}), ("MatMul", ["h", "W2t"], ["o0"], {}), ("Add", ["o0", "b2"], ["o1"], {}),
+           ("Tanh", ["o1"], ["o"], {}), ("Mul", ["o", "oc"], ["y0"], {}), ("Add", ["y0", "od"], ["y"], {}),
+           ("Split", ["y", "parts"], ["L", "V"], {"axis": 1})]
+    io = lambda n: onnx.helper.make_tensor_value_info(n, onnx.TensorProto.DOUBLE, ["batch", 1])
+    graph = onnx.helper.make_graph([onnx.helper.make_node(o, i, out, **a) for o, i, out, a in ops], "user_net",
+                                   [io(n) for n in ("F", "z", "xD", "xB")], [io("L"), io("V")], inits)
+    model = onnx.helper.make_model(graph, opset_imports=[onnx.helper.make_opsetid("", 17)])
+    model.ir_version = 8
+    onnx.save_model(model, str(path))
+    return path
+
+
+def test_build_gmc_around_a_users_net(tmp_path):
+    """`neurocosim build-gmc` takes an ONNX file from another tool (only the names F, z, xD, xB ->
+    L, V in common with ours): the FMU it builds evaluates that graph as onnxruntime does."""
+    from typer.testing import CliRunner
+    from neurocosim.cli import app
+
+    user = foreign_copy(lab_net(), tmp_path / "user.onnx")
+    run = CliRunner().invoke(app, ["build-gmc", "--onnx", str(user), "--column", "LabColumn", "--name", "UserGMC",
+                                   "--fmi", "2", "--dist", str(tmp_path / "dist")])
+    assert run.exit_code == 0, run.output
+    assert_fmu_evaluates(tmp_path / "dist" / "fmi2" / "UserGMC.fmu", user, "LabColumn")
+
+
+def assert_fmu_evaluates(fmu, onnx_file, column):
+    """The GMC FMU's L, V equal onnxruntime's for the test set of `column` (K1 = K2 = 0, no limits:
+    xD_ss = bias + xD, so each step evaluates the net at a test point)."""
     X, _ = converged_xy(read_csv(MODELS_DIR / column / "test.csv"))
     sess = onnxruntime.InferenceSession(str(onnx_file), providers=["CPUExecutionProvider"])
     ref = np.hstack(sess.run(["L", "V"], {n: X[:, [k]] for k, n in enumerate(("F", "z", "xD", "xB"))}))
     d = CONTROLLER_DEFAULTS[column]
     # manual moves the net reproduces exactly, so that no MV offset is taken at switch-on
-    L0, V0 = load_onnx(onnx_file)[0].forward([[d["F"], d["z"], d["xD"], d["xB"]]])[0]
-    with gmc_session(fmus[2][f"GMC_NN_{column}"], xD=d["xD"], xB=d["xB"], auto=True, L_manual=L0, V_manual=V0,
+    L0, V0 = np.hstack(sess.run(["L", "V"], {n: np.array([[d[n]]]) for n in ("F", "z", "xD", "xB")}))[0]
+    with gmc_session(fmu, xD=d["xD"], xB=d["xB"], auto=True, L_manual=L0, V_manual=V0,
                      K1D=0.0, K2D=0.0, K1B=0.0, K2B=0.0, **WIDE) as s:
         s.step(H)
         bD, bB = s.get("biasD", "biasB")

@@ -12,11 +12,14 @@ outputs L, V (lbmol/h); GMC_NN also xD_ss, xB_ss (the steady-state targets it gi
 from __future__ import annotations
 
 import hashlib
+import json
 import uuid
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
-from ..nn import load_onnx
+import onnx
+
+from ..nn.onnx_export import FORMAT, metadata_props
 from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
@@ -158,17 +161,35 @@ def pi_ff_variables(d: Dict[str, float]) -> List[Variable]:
     ]
 
 
+def target_ranges(onnx_path: Path, column: str) -> Tuple[Tuple[float, float], Tuple[float, float], str]:
+    """The (xD, xB) ranges the GMC's target search and gain checks are scaled by: the training
+    ranges written by our exporter, or, for a net from elsewhere (any ONNX with inputs F, z, xD,
+    xB), the column's Table 3.1 operating ranges; and the column the net says it models."""
+    from ..steady.column import STEADY_COLUMNS
+
+    model = onnx.load_model(str(onnx_path), load_external_data=False)
+    props = metadata_props(model)
+    if props.get("format") == FORMAT:
+        ranges = json.loads(props["input_ranges"])
+        xd, xb = ranges["xD"], ranges["xB"]
+        kinds = json.loads(props.get("user_metadata_keys", "{}"))
+        named = props["column"] if kinds.get("column") == "str" else column
+    else:
+        xd, xb = STEADY_COLUMNS[column].ranges["xD"], STEADY_COLUMNS[column].ranges["xB"]
+        named = column
+    return (float(xd[0]), float(xd[1])), (float(xb[0]), float(xb[1])), named
+
+
 def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) -> FmuModel:
     d = CONTROLLER_DEFAULTS[column]
     ident = identifier or f"GMC_NN_{column}"
-    net, meta = load_onnx(onnx_path)
-    (xd_lo, xd_hi), (xb_lo, xb_hi) = net.input_ranges[2], net.input_ranges[3]
+    (xd_lo, xd_hi), (xb_lo, xb_hi), named = target_ranges(onnx_path, column)
     variables = gmc_variables(d)
     blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
                                                                          CTRL_DIR / "nn_resource.h")]
     return FmuModel(identifier=ident,
                     description=f"Generic Model Control with the steady-state inverse net {Path(onnx_path).name} "
-                                f"({meta.get('column', column)}), xD-L / xB-V (SPEC 5.2)",
+                                f"({named}), xD-L / xB-V (SPEC 5.2)",
                     guid=controller_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
                     step_size=CONTROL_INTERVAL, n_states=GMC_NXS, n_work=0,
                     c_defines={"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
@@ -180,9 +201,9 @@ def gmc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: Opt
                 identifier: Optional[str] = None) -> FmuSources:
     """GMC_NN around `onnx` (default: the committed net of the column)."""
     onnx_path = Path(onnx) if onnx else MODELS_DIR / column / "inverse.onnx"
+    gen_dir = generated_dir(work_dir, identifier or f"GMC_NN_{column}")
+    write_c(onnx_path, gen_dir, prefix="nn", resource_name="inverse.onnx")    # refuses a net it cannot run
     model = gmc_model(column, onnx_path, identifier)
-    gen_dir = generated_dir(work_dir, model.identifier)
-    write_c(onnx_path, gen_dir, prefix="nn", resource_name="inverse.onnx")
     return FmuSources(model=model, model_files=[CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
                                                 CTRL_DIR / "nn_resource.h"],
                       generated_dir=gen_dir, resources={"inverse.onnx": onnx_path.read_bytes()})
