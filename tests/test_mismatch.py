@@ -71,3 +71,23 @@ def test_gain_prediction_signs_on_the_lab_column(fmus, lab_net):
     agree = gain_agreement(gains)
     assert agree["dLdxD_model_sign_agreement"] == 1.0 and agree["dVdxB_model_sign_agreement"] == 1.0
     print("\n", agree)
+
+
+def test_targets_the_gmc_needs_reproduce_the_plants_flows(fmus):
+    """At the 6.3 feed-rate step (F 900): the plant's L, V hold x = (0.999, 0.001) at η 0.80, and
+    the targets found for the net give those L, V back to the reported residual. Both are found
+    by searches, checked here by forward evaluation."""
+    from neurocosim.experiments.target_offsets import target_study
+
+    predict = OnnxPredictor(MODELS_DIR / "HighPurityColumn" / "inverse.onnx").predict
+    (p,) = target_study(predict, fmus["HighPurityColumn"], points=(("F +12.5 %", 900.0, 0.12),))
+    with FmuSession(fmus["HighPurityColumn"]) as s:
+        s.initialize({"F": 900.0, "z": 0.12, "L": p.L_plant, "V": p.V_plant, "eta": 0.80})
+        xD, xB = s.get("xD", "xB")
+    assert xD == pytest.approx(0.999, abs=1e-8) and xB == pytest.approx(0.001, abs=1e-9)
+    L, V = predict(np.array([[900.0, 0.12, p.xD_net, p.xB_net]]))[0]
+    assert max(abs(L / p.L_plant - 1), abs(V / p.V_plant - 1)) == pytest.approx(p.net_residual, rel=1e-6, abs=1e-12)
+    # the net reaches them exactly, but only beyond its training range (x_B,SS below zero here:
+    # the value the GMC's integral winds to in Table 6.3)
+    assert p.net_residual < 1e-6 and 0.99 < p.xD_net < 0.9985 and -0.01 < p.xB_net < 0.0
+    assert p.model_residual < 1e-2 and 0.99 < p.xD_model < 1

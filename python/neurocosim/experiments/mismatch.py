@@ -119,10 +119,12 @@ class SteadyPlant:
         xD, xB = self.session.get("xD", "xB")
         return xD, xB
 
-    def design(self, F: float, z: float, xD: float, xB: float, guess: Tuple[float, float]) -> Tuple[float, float]:
-        """L, V whose steady state has xD, xB (log-impurity residuals; least squares)."""
+    def design(self, F: float, z: float, xD: float, xB: float, guess: Tuple[float, float],
+               **inputs: float) -> Tuple[float, float]:
+        """L, V whose steady state has xD, xB (log-impurity residuals; least squares); `inputs`
+        sets other inputs (e.g. eta) for every evaluation."""
         def residual(lv: np.ndarray) -> np.ndarray:
-            d, b = self.steady(F=F, z=z, L=float(lv[0]), V=float(lv[1]))
+            d, b = self.steady(F=F, z=z, L=float(lv[0]), V=float(lv[1]), **inputs)
             return np.array([np.log(max(1 - d, 1e-15) / (1 - xD)), np.log(max(b, 1e-15) / xB)])
 
         sol = least_squares(residual, x0=np.array(guess), x_scale=np.abs(guess), diff_step=1e-7,
@@ -300,6 +302,11 @@ def run_mismatch(columns: Sequence[str], models_dir: Path, fmus: Dict[str, Path]
              f"full rms {s['mismatch_full_rms']['xD']:.4g} / {s['mismatch_full_rms']['xB']:.4g}; "
              f"gain signs {100 * s['dLdxD_sign_agreement']:.0f} % / {100 * s['dVdxB_sign_agreement']:.0f} %, "
              f"log r {s['dLdxD_log_r']:.3f} / {s['dVdxB_log_r']:.3f}")
+    if "HighPurityColumn" in columns:
+        from .target_offsets import run_target_study
+
+        results["HighPurityColumn"]["targets"], section = run_target_study(models_dir, fmus["HighPurityColumn"], echo)
+        lines += section
     (out_dir / "mismatch.md").write_text("\n".join(lines) + "\n")
     echo(f"report: {out_dir / 'mismatch.md'}")
     return results
