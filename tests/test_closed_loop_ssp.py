@@ -6,15 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neurocosim.experiments.closed_loop_ssp import (CONTROLLERS, SSP_DIR, all_tests, closed_loop_system,
-                                                     fmus_of, system_name)
+from neurocosim.experiments.closed_loop_ssp import (CONTROLLERS, SSP_DIR, VARIANT_TESTS, all_tests,
+                                                     closed_loop_system, fmus_of, system_name)
 from neurocosim.master import simulate_ssp
 from neurocosim.ssp import save_ssp, ssd_bytes
 
 HOUR = 3600.0
 
 
-@pytest.mark.parametrize("table, controller", all_tests())
+@pytest.mark.parametrize("table, controller", all_tests() + list(VARIANT_TESTS))
 def test_committed_ssd_is_what_the_generator_writes(table, controller, built_fmus):
     assert not built_fmus, built_fmus
     committed = (SSP_DIR / system_name(table, controller) / "SystemStructure.ssd").read_bytes()
@@ -55,3 +55,15 @@ def test_both_controllers_see_the_same_disturbances(lab_runs):
     for name in ("disturbances.y[1]", "disturbances.y[2]", "disturbances.y[3]"):
         np.testing.assert_array_equal(a[name], b[name])
     assert np.ptp(a["disturbances.y[1]"]) > 0                         # the drifts are on
+
+
+def test_compensated_variant_differs_only_in_the_lag():
+    """Fig. 6.3: the same system as Table 6.1 / GMC_NN but for the controller's tauFFlag."""
+    def controller_values(controller):
+        c = next(e for e in closed_loop_system("6.1", controller).system.elements if e.name == "controller")
+        return {q.name: q.value for q in c.parameter_bindings[0].parameter_set.parameters}
+
+    plain, comp = controller_values("GMC_NN"), controller_values("GMC_NN_compensated")
+    assert comp.pop("tauFFlag") == 0.283 and "tauFFlag" not in plain and comp == plain
+    with pytest.raises(ValueError):
+        closed_loop_system("6.2", "GMC_NN_compensated")

@@ -73,6 +73,26 @@ def test_gmc_manual_switch_on_and_first_moves(fmus, version):
         np.testing.assert_allclose(s.get("L", "V"), [L, V], rtol=1e-12)
 
 
+def test_gmc_dynamic_compensation_lags_the_feed_by_hand(fmus):
+    """Fig. 6.3 variant: with tauFFlag the net sees F through a backward-Euler first-order lag,
+    F_f(k) = (T F_f(k-1) + dt F) / (T + dt); K1 = K2 = 0 keeps the targets at bias + x."""
+    net = lab_net()
+    T = 0.283
+    L0, V0 = net.forward([[0.35, 0.3, 0.90, 0.04]])[0]
+    with gmc_session(fmus[2]["GMC_NN_LabColumn"], xD=0.90, xB=0.04, F=0.35, z=0.3, xD_sp=0.90, xB_sp=0.04,
+                     auto=True, L_manual=L0, V_manual=V0, tauFFlag=T, K1D=0.0, K2D=0.0, K1B=0.0, K2B=0.0,
+                     **WIDE) as s:
+        s.step(H)
+        targets = s.get("xD_ss", "xB_ss")
+        s.set(F=0.42)
+        Ff = 0.35
+        for _ in range(5):
+            s.step(H)
+            Ff = (T * Ff + DT * 0.42) / (T + DT)
+            np.testing.assert_allclose(s.get("L", "V"), net.forward([[Ff, 0.3, *targets]])[0], rtol=1e-12)
+        assert 0.2 < (Ff - 0.35) / 0.07 < 0.3      # five minutes into a 17-minute lag: a quarter of the step
+
+
 def test_gmc_limits_and_anti_windup(fmus):
     with gmc_session(fmus[2]["GMC_NN_LabColumn"], xD=0.90, xB=0.04, xD_sp=0.90, xB_sp=0.04,
                      auto=True, Lmax=0.27, dVmax=0.001) as s:

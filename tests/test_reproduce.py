@@ -101,3 +101,45 @@ def test_sweep_over_seeds(built_fmus, tmp_path):
     assert kept and all(r["ISE_xD"]["std"] > 0 for r in kept)         # the seeds really differ
     assert rows[0]["ISE_xB"]["published"] == PERFORMANCE[("6.1", "PI_FF")][0][1]
     assert json.loads((tmp_path / "sweep_6_1_PI_FF.json").read_text())["windows"] == rows
+
+
+def _series(hours: float = 60.0, **columns) -> np.ndarray:
+    t = np.arange(0.0, hours * 3600.0 + 1.0, 60.0)
+    names = ["time", *columns]
+    out = np.zeros(len(t), dtype=[(n, float) for n in names])
+    out["time"] = t
+    for n, f in columns.items():
+        out[n] = f(t / 3600.0)
+    return out
+
+
+def test_turn_arounds_by_hand():
+    """After the 30-h step L jumps by 1 and then falls back by 0.5 within the hour (a turn-around);
+    V jumps and keeps rising (none); at the other upsets nothing moves (none)."""
+    from neurocosim.experiments.series_findings import turn_arounds
+
+    step = lambda h: (h >= 30.0).astype(float)
+    r = _series(**{"controller.L": lambda h: step(h) * (1.0 - 0.5 * np.clip(h - 30.1, 0.0, 1.0)),
+                   "controller.V": lambda h: step(h) * (1.0 + 0.5 * np.clip(h - 30.1, 0.0, 1.0))})
+    rows = {(x["t_h"], x["mv"]): x for x in turn_arounds(r)}
+    assert rows[(30.0, "L")]["early"] == pytest.approx(1.0) and rows[(30.0, "L")]["later"] == pytest.approx(-0.5)
+    assert rows[(30.0, "L")]["turns"] and not rows[(30.0, "V")]["turns"]
+    assert sum(x["turns"] for x in rows.values()) == 1 and len(rows) == 12
+
+
+def test_finding_8_by_hand():
+    """x_B,SS below zero for 1 % of the closed-loop time with bounded MVs and the window in control:
+    holds; for 10 % of the time: not 'brief'."""
+    from neurocosim.experiments.published import WINDOWS
+    from neurocosim.experiments.series_findings import finding_8
+
+    ranges = np.array([[0.0, 2.0], [0.0, 2.0]])
+    metrics = [{"t_end": w[1], "in_control": True} for w in WINDOWS["LabColumn"]]
+    for width, holds in ((0.5, True), (5.0, False)):
+        r = _series(**{"controller.xB_ss": lambda h, w=width: np.where((h > 30.0) & (h <= 30.0 + w), -0.001, 0.02),
+                       "controller.xD_ss": lambda h: np.full_like(h, 0.9), "controller.xD_op": lambda h: np.full_like(h, 0.92),
+                       "controller.xB_op": lambda h: np.full_like(h, 0.025), "controller.L": lambda h: np.full_like(h, 0.3),
+                       "controller.V": lambda h: np.full_like(h, 0.4)})
+        text, ok, numbers = finding_8(r, metrics, ranges, WINDOWS["LabColumn"])
+        assert ok is holds, numbers
+        assert "min x_B,SS -0.001" in numbers and "mean x_SS − setpoint x_D -0.02" in numbers

@@ -1,5 +1,6 @@
 """The Chapter VI closed-loop tests (SPEC §8, Tables 6.1–6.4) as SSP systems, one per table and
-controller (GMC_NN, PI_FF), with identical disturbance, noise and drift seeds for both
+controller (GMC_NN, PI_FF) and the Fig. 6.3 variant (lab GMC with dynamic compensation of its
+feedforward), with identical disturbance, noise and drift seeds for both
 controllers, open-loop start-up from the listed L, V and switch-on at 10 h:
 
     schedule (xD_SP, xB_SP, F, z nominal) ─┬─────────────▶ controller.xD_sp, xB_sp
@@ -26,6 +27,14 @@ HOUR = 3600.0
 T_ON_H = 10.0                                 # controller switch-on (SPEC §8)
 TABLE_COLUMN = {"6.1": "LabColumn", "6.2": "HighPurityColumn", "6.3": "HighPurityColumn", "6.4": "HighPurityColumn"}
 CONTROLLERS = ("GMC_NN", "PI_FF")
+# Fig. 6.3 (SPEC §5.2, §8 end): the lab GMC with its F and z feedforward through a first-order lag
+# of the outputs' average open-loop time constant for F and z steps, (0.286 + 0.272 + 0.329 +
+# 0.243)/4 h, on the Table 6.1 timeline. Variant name -> (controller, start values over its own,
+# what it is).
+VARIANTS: Dict[str, Tuple[str, Dict[str, float], str]] = {
+    "GMC_NN_compensated": ("GMC_NN", {"tauFFlag": 0.283},
+                           "GMC_NN with F and z through a 0.283-h first-order lag (Fig. 6.3)")}
+VARIANT_TESTS: Tuple[Tuple[str, str], ...] = (("6.1", "GMC_NN_compensated"),)
 # one seed pair per table, the same for both controllers (SPEC §8: identical sequences)
 SEEDS = {"6.1": 6100, "6.2": 6200, "6.3": 6300, "6.4": 6400}
 TUNING_DIR = SSP_DIR / "tuning"               # recorded tunings (neurocosim tune), committed
@@ -35,8 +44,17 @@ def system_name(table: str, controller: str) -> str:
     return f"Table{table.replace('.', '_')}_{controller}"
 
 
+def base_controller(controller: str) -> str:
+    """The controller a variant runs (GMC_NN_compensated -> GMC_NN); a controller itself."""
+    return VARIANTS[controller][0] if controller in VARIANTS else controller
+
+
+def controller_text(controller: str) -> str:
+    return VARIANTS[controller][2] if controller in VARIANTS else controller
+
+
 def controller_fmu(controller: str, column: str) -> str:
-    return f"GMC_NN_{column}" if controller == "GMC_NN" else "PI_FF"
+    return f"GMC_NN_{column}" if base_controller(controller) == "GMC_NN" else "PI_FF"
 
 
 def recorded_tuning(column: str, controller: str) -> Dict[str, float]:
@@ -54,14 +72,16 @@ def recorded_tuning(column: str, controller: str) -> Dict[str, float]:
 def controller_values(controller: str, column: str, L: float, V: float) -> Dict[str, float]:
     """Start values of the controller: the column's defaults (PI_FF is built with the lab's), the
     recorded tuning if there is one, and the table's open-loop moves."""
-    values = pi_ff_parameters(column) if controller == "PI_FF" and column != "LabColumn" else {}
-    values.update(recorded_tuning(column, controller))
+    base = base_controller(controller)
+    values = pi_ff_parameters(column) if base == "PI_FF" and column != "LabColumn" else {}
+    values.update(recorded_tuning(column, base))
+    values.update(VARIANTS[controller][1] if controller in VARIANTS else {})
     values.update(L_manual=L, V_manual=V)
     return values
 
 
 def closed_loop_system(table: str, controller: str) -> SystemDescription:
-    if table not in TIMELINES or controller not in CONTROLLERS:
+    if table not in TIMELINES or (table, controller) not in set(all_tests()) | set(VARIANT_TESTS):
         raise ValueError(f"unknown test {table!r} / controller {controller!r}")
     tl = TIMELINES[table]()
     column = TABLE_COLUMN[table]
@@ -104,7 +124,7 @@ def closed_loop_system(table: str, controller: str) -> SystemDescription:
     ]
     name = system_name(table, controller)
     system = System(name, elements=components, connections=connections,
-                    description=f"SPEC 8 / Table {table}: {column} under {controller}, open loop from L = "
+                    description=f"SPEC 8 / Table {table}: {column} under {controller_text(controller)}, open loop from L = "
                                 f"{tl.initial['L']:g}, V = {tl.initial['V']:g} lbmol/h, controller on at "
                                 f"{T_ON_H:g} h; drifts and noise with seeds {seed}/{seed + 1} (same for both "
                                 f"controllers)")
@@ -119,8 +139,10 @@ def fmus_of(table: str, controller: str) -> Dict[str, str]:
 
 
 def all_tests() -> List[Tuple[str, str]]:
+    """The Chapter VI tables x both controllers (without the Fig. 6.3 variant)."""
     return [(t, c) for t in TIMELINES for c in CONTROLLERS]
 
 
 def write_closed_loop_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
-    return write_systems([(closed_loop_system(t, c), fmus_of(t, c)) for t, c in all_tests()], out_dir, pack)
+    tests = all_tests() + list(VARIANT_TESTS)
+    return write_systems([(closed_loop_system(t, c), fmus_of(t, c)) for t, c in tests], out_dir, pack)

@@ -13,7 +13,8 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, all_tests, closed_loop_system, fmus_of, system_name
+from .closed_loop_ssp import (CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS, all_tests, base_controller, closed_loop_system,
+                              controller_text, fmus_of, system_name)
 from .metrics import METRICS, run_metrics
 from .published import PERFORMANCE, WINDOWS
 
@@ -30,7 +31,7 @@ def run_test(ssp_path: str, controller: str, out_dir: str) -> dict:
     """One closed-loop run (in a dask worker): results streamed to out_dir, metrics per window."""
     from ..master import SimulationError, simulate_ssp
 
-    record = RECORD + (["controller.xD_ss", "controller.xB_ss"] if controller == "GMC_NN" else [])
+    record = RECORD + (["controller.xD_ss", "controller.xB_ss"] if base_controller(controller) == "GMC_NN" else [])
     report: dict = {}
     started = time.perf_counter()
     try:
@@ -98,9 +99,12 @@ def metrics_of(runs: Dict[Tuple[str, str], dict]) -> Dict[Tuple[str, str], List[
 
 
 def _table(table: str, controller: str, ours: List[dict]) -> List[str]:
-    published = {row[0]: dict(zip(METRICS, row[1:])) for row in PERFORMANCE[(table, controller)]}
-    lines = [f"#### Table {table} — {controller} ({TEST_NAMES[table]}): ours / published (per-sample sums, "
-             f"1-min samples)", "", "| t_end (h) | " + " | ".join(METRICS) + " |", "|---" * (len(METRICS) + 1) + "|"]
+    base = base_controller(controller)
+    published = {row[0]: dict(zip(METRICS, row[1:])) for row in PERFORMANCE[(table, base)]}
+    against = "" if base == controller else f" (published: {base}, no table for this variant)"
+    lines = [f"#### Table {table} — {controller_text(controller)} ({TEST_NAMES[table]}): ours / published{against} "
+             f"(per-sample sums, 1-min samples)", "", "| t_end (h) | " + " | ".join(METRICS) + " |",
+             "|---" * (len(METRICS) + 1) + "|"]
     for row in ours:
         pub = published.get(int(row["t_end"]), {})
         cells = [f"{row[m]:.3g} / {pub[m]:.3g}" if m in pub else f"{row[m]:.3g} / –" for m in METRICS]
@@ -176,6 +180,52 @@ def _raw_verdicts(metrics: Dict[Tuple[str, str], List[dict]]) -> List[Tuple[str,
     return out
 
 
+def series_verdicts(runs: Dict[Tuple[str, str], dict], metrics: Dict[Tuple[str, str], List[dict]]
+                    ) -> List[Tuple[str, bool, str]]:
+    """SPEC §9.5 findings 7 and 8 from the lab runs' time series (those that were run)."""
+    from ..nn import load_onnx
+    from .inverse_nets import MODELS_DIR
+    from .series_findings import finding_7, finding_8
+
+    out = []
+    plain, comp = ("6.1", "GMC_NN"), ("6.1", "GMC_NN_compensated")
+    if plain in runs and comp in runs:
+        out.append(finding_7(runs[plain]["result"], runs[comp]["result"], metrics[plain], metrics[comp]))
+    if plain in runs:
+        r = runs[plain]["result"]
+        ranges = load_onnx(MODELS_DIR / "LabColumn" / "inverse.onnx")[0].output_ranges
+        others = {f"Table {t}": runs[(t, "GMC_NN")]["result"] for t in ("6.2", "6.3", "6.4") if (t, "GMC_NN") in runs}
+        out.append(finding_8(r, metrics[plain], ranges, completed_windows("LabColumn", r), others))
+    return out
+
+
+def compensation_figure(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
+    """Fig. 6.3 layout: the lab GMC with and without dynamic compensation over the upsets."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pair = [(c, runs[("6.1", c)]["result"]) for c in ("GMC_NN", "GMC_NN_compensated") if ("6.1", c) in runs]
+    if len(pair) < 2:
+        return []
+    fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    for controller, r in pair:
+        t = r["time"] / 3600.0
+        for ax, key in zip(axes, ("instruments.y[1]", "instruments.y[2]", "controller.L", "controller.V")):
+            ax.plot(t, r[key], lw=0.7, label=controller_text(controller))
+    for ax, label in zip(axes, ("xD measured (mf)", "xB measured (mf)", "L (lbmol/h)", "V (lbmol/h)")):
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7, loc="best")
+    axes[-1].set_xlim(28.0, 60.0)
+    axes[-1].set_xlabel("time (h)")
+    axes[0].set_title("Table 6.1 upsets: GMC without and with dynamic compensation of F, z (Fig. 6.3)")
+    fig.tight_layout()
+    path = out_dir / "fig_6_3_compensation.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return [path]
+
+
 def figures(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
     import matplotlib
     matplotlib.use("Agg")
@@ -212,7 +262,7 @@ def figures(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
 def reproduce(out_dir: Path, scheduler: Optional[str] = None, workers: Optional[int] = None,
               tests: Optional[Sequence[Tuple[str, str]]] = None, echo: Callable[[str], None] = print) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
-    tests = list(tests or all_tests())
+    tests = list(tests or all_tests() + list(VARIANT_TESTS))
     started = time.perf_counter()
     runs = run_all(out_dir, tests, scheduler, workers, echo)
     metrics = metrics_of(runs)
@@ -227,10 +277,10 @@ def reproduce(out_dir: Path, scheduler: Optional[str] = None, workers: Optional[
                          f"{rep.get('function')} at t = {rep.get('time')} s")
         lines += _table(table, controller, metrics[(table, controller)])
     lines += ["## SPEC §9.5 findings", ""]
-    found = verdicts(metrics) if set(all_tests()) <= set(runs) else []
+    found = (verdicts(metrics) if set(all_tests()) <= set(runs) else []) + series_verdicts(runs, metrics)
     for text, holds, numbers in found:
         lines.append(f"* **{text}: {'holds' if holds else 'does not hold'}** — {numbers}")
-    lines += ["", *[f"![{p.stem}]({p.name})" for p in figures(runs, out_dir)], ""]
+    lines += ["", *[f"![{p.stem}]({p.name})" for p in figures(runs, out_dir) + compensation_figure(runs, out_dir)], ""]
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
     (out_dir / "metrics.json").write_text(json.dumps(
         {system_name(*k): v for k, v in metrics.items()}, indent=1) + "\n")
