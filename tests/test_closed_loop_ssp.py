@@ -57,13 +57,22 @@ def test_both_controllers_see_the_same_disturbances(lab_runs):
     assert np.ptp(a["disturbances.y[1]"]) > 0                         # the drifts are on
 
 
-def test_compensated_variant_differs_only_in_the_lag():
-    """Fig. 6.3: the same system as Table 6.1 / GMC_NN but for the controller's tauFFlag."""
+@pytest.mark.parametrize("table, variant", VARIANT_TESTS)
+def test_variants_differ_from_the_gmc_only_in_their_parameter(table, variant):
+    """Fig. 6.3 (tauFFlag 0.283 h) and the ratio variant (F_ref = the nominal feed): the same system
+    as the table's GMC_NN test but for that start value of the controller."""
     def controller_values(controller):
-        c = next(e for e in closed_loop_system("6.1", controller).system.elements if e.name == "controller")
+        c = next(e for e in closed_loop_system(table, controller).system.elements if e.name == "controller")
         return {q.name: q.value for q in c.parameter_bindings[0].parameter_set.parameters}
 
-    plain, comp = controller_values("GMC_NN"), controller_values("GMC_NN_compensated")
-    assert comp.pop("tauFFlag") == 0.283 and "tauFFlag" not in plain and comp == plain
+    plain, other = controller_values("GMC_NN"), controller_values(variant)
+    expected = {"GMC_NN_compensated": ("tauFFlag", 0.283),
+                "GMC_NN_ratio": ("F_ref", 0.35 if table == "6.1" else 800.0)}[variant]
+    assert (expected[0], other.pop(expected[0])) == expected and expected[0] not in plain and other == plain
+
+
+def test_unknown_variant_tests_are_refused():
     with pytest.raises(ValueError):
         closed_loop_system("6.2", "GMC_NN_compensated")
+    with pytest.raises(ValueError):
+        closed_loop_system("6.1", "GMC_NN_unknown")

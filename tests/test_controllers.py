@@ -93,6 +93,25 @@ def test_gmc_dynamic_compensation_lags_the_feed_by_hand(fmus):
         assert 0.2 < (Ff - 0.35) / 0.07 < 0.3      # five minutes into a 17-minute lag: a quarter of the step
 
 
+def test_gmc_ratio_feedforward_around_the_net_by_hand(fmus):
+    """F_ref > 0: the net is taken at F_ref and its moves scaled by F / F_ref, at switch-on (the
+    start-up targets reproduce the manual moves that way) and after a feed step."""
+    net = lab_net()
+    Fref = 0.35
+    L0, V0 = net.forward([[Fref, 0.3, 0.90, 0.04]])[0] * 0.30 / Fref
+    with gmc_session(fmus[2]["GMC_NN_LabColumn"], xD=0.90, xB=0.04, F=0.30, z=0.3, xD_sp=0.90, xB_sp=0.04,
+                     auto=True, L_manual=L0, V_manual=V0, F_ref=Fref, K1D=0.0, K2D=0.0, K1B=0.0, K2B=0.0,
+                     **WIDE) as s:
+        s.step(H)
+        np.testing.assert_allclose(s.get("L", "V"), [L0, V0], rtol=1e-9)            # bumpless
+        targets = s.get("xD_ss", "xB_ss")
+        np.testing.assert_allclose(targets, [0.90, 0.04], atol=1e-7)               # the targets of those moves
+        s.set(F=0.42)
+        s.step(H)
+        np.testing.assert_allclose(s.get("L", "V"), net.forward([[Fref, 0.3, *targets]])[0] * 0.42 / Fref,
+                                   rtol=1e-12)
+
+
 def test_gmc_limits_and_anti_windup(fmus):
     with gmc_session(fmus[2]["GMC_NN_LabColumn"], xD=0.90, xB=0.04, xD_sp=0.90, xB_sp=0.04,
                      auto=True, Lmax=0.27, dVmax=0.001) as s:

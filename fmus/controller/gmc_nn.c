@@ -11,7 +11,8 @@
  *       the current L, V (bumpless);
  *   automatic: ref += dt/(tauR + dt) (sp - ref);  I += (ref - x) dt;
  *       x_ss = b + x + K1 (ref - x) + K2 I        (Eqs. 5.14/5.15, not clipped)
- *       (L, V) = NN(F_f, z_f, xD_ss, xB_ss)       (F_f, z_f: F, z through the optional lead-lag)
+ *       (L, V) = NN(F_f, z_f, xD_ss, xB_ss)       (F_f, z_f: F, z through the optional lead-lag;
+ *                                                 with F_ref > 0: (F_f / F_ref) NN(F_ref, z_f, ...))
  *       (+ constant MV offsets when no targets reproduce the moves at switch-on, see there)
  *       rate and range limits on L, V; while a limit acts on L (V), or the net has lost its gain
  *       where the integral pushes the target (below gainFloor of the gain at the centre of its
@@ -31,21 +32,31 @@ enum { X_INT_D = CTRL_NXS, X_INT_B, X_BIAS_D, X_BIAS_B, X_SS_D, X_SS_B, X_OFF_L,
 
 #define P(name) (inst->v[VR_##name])
 
-static void net(double F, double z, double xD, double xB, double out[2])
+/* The moves the net asks for at feed F, z and targets xD, xB. With F_ref > 0 the net is taken at
+ * F_ref and its moves scaled by F / F_ref: ratio feedforward around the net, exact wherever the
+ * tray efficiency does not depend on the loading (L/F, V/F depend on z, xD, xB only; SPEC 10.5,
+ * the source's 8.4.7), also where the targets lie outside the training range and the net's own
+ * F-dependence has no data behind it. F_ref = 0: the net takes F itself (the source's form). */
+static void net(const ModelInstance *inst, double F, double z, double xD, double xB, double out[2])
 {
-    const double in[4] = {F, z, xD, xB};
+    const double Fref = P(F_ref);
+    const double in[4] = {Fref > 0.0 ? Fref : F, z, xD, xB};
     nn_forward(in, out);
+    if (Fref > 0.0) {
+        out[0] *= F / Fref;
+        out[1] *= F / Fref;
+    }
 }
 
 /* The net's diagonal gain dout[k]/dtarget[k] at the targets s (k = 0: dL/dxD_ss, 1: dV/dxB_ss),
  * by a forward difference of 1e-6 training-range widths */
-static double diagonal_gain(double F, double z, const double s[2], int k)
+static double diagonal_gain(const ModelInstance *inst, double F, double z, const double s[2], int k)
 {
     const double width[2] = {GMC_XD_HI - GMC_XD_LO, GMC_XB_HI - GMC_XB_LO};
     double e = 1e-6 * width[k], sp[2] = {s[0], s[1]}, y0[2], y1[2];
-    net(F, z, s[0], s[1], y0);
+    net(inst, F, z, s[0], s[1], y0);
     sp[k] += e;
-    net(F, z, sp[0], sp[1], y1);
+    net(inst, F, z, sp[0], sp[1], y1);
     return (y1[k] - y0[k]) / e;
 }
 
@@ -55,20 +66,21 @@ static double diagonal_gain(double F, double z, const double s[2], int k)
  * the same F, z. There the saturated tanh net no longer answers and integrating only winds up;
  * back toward the centre, and wherever the net still answers (SPEC 4.2: the targets are not
  * clipped), integration goes on. */
-static int stalled(double F, double z, const double s[2], int k, double dv, double floor)
+static int stalled(const ModelInstance *inst, double F, double z, const double s[2], int k, double dv, double floor)
 {
     const double centre[2] = {0.5 * (GMC_XD_LO + GMC_XD_HI), 0.5 * (GMC_XB_LO + GMC_XB_HI)};
     double g0, g;
     if (dv == 0.0 || (s[k] - centre[k]) * dv <= 0.0) return 0;       /* not moving away */
-    g0 = diagonal_gain(F, z, centre, k);
-    g = diagonal_gain(F, z, s, k);
+    g0 = diagonal_gain(inst, F, z, centre, k);
+    g = diagonal_gain(inst, F, z, s, k);
     return !(g / g0 >= floor);
 }
 
 /* The targets s = (xD_ss, xB_ss) with NN(F, z, s) = (L, V): Levenberg-Marquardt on the 2x2 system
  * with finite-difference Jacobians in variables scaled by the operating ranges. Starts from s
  * (in/out). Returns the remaining relative residual max |NN - (L, V)| / (L, V). */
-static double startup_targets(double F, double z, double L, double V, double margin, double s[2])
+static double startup_targets(const ModelInstance *inst, double F, double z, double L, double V, double margin,
+                              double s[2])
 {
     /* the training ranges (build-time) scale the unknowns; the search stays within `margin`
      * range widths outside them, where the tanh net still extrapolates smoothly (beyond,
@@ -78,7 +90,7 @@ static double startup_targets(double F, double z, double L, double V, double mar
     const double hi[2] = {GMC_XD_HI + margin * scale[0], GMC_XB_HI + margin * scale[1]};
     double lambda = 1e-3, r[2], y[2], res;
     int it;
-    net(F, z, s[0], s[1], y);
+    net(inst, F, z, s[0], s[1], y);
     r[0] = (y[0] - L) / L;
     r[1] = (y[1] - V) / V;
     res = fmax(fabs(r[0]), fabs(r[1]));
@@ -88,7 +100,7 @@ static double startup_targets(double F, double z, double L, double V, double mar
         for (k = 0; k < 2; k++) {
             double e = 1e-7 * scale[k], sp[2] = {s[0], s[1]}, yp[2];
             sp[k] += e;
-            net(F, z, sp[0], sp[1], yp);
+            net(inst, F, z, sp[0], sp[1], yp);
             J[0][k] = (yp[0] - y[0]) / L / e * scale[k];
             J[1][k] = (yp[1] - y[1]) / V / e * scale[k];
         }
@@ -106,7 +118,7 @@ static double startup_targets(double F, double z, double L, double V, double mar
             d1 = -(a2 * g1 - c * g0) / det;
             trial[0] = ctrl_clamp(s[0] + d0 * scale[0], lo[0], hi[0]);
             trial[1] = ctrl_clamp(s[1] + d1 * scale[1], lo[1], hi[1]);
-            net(F, z, trial[0], trial[1], yt);
+            net(inst, F, z, trial[0], trial[1], yt);
             rt[0] = (yt[0] - L) / L;
             rt[1] = (yt[1] - V) / V;
             rest = fmax(fabs(rt[0]), fabs(rt[1]));
@@ -151,7 +163,7 @@ static double track_manual(ModelInstance *inst, double F, double z)
     double res;
     x[X_L] = P(L_manual);
     x[X_V] = P(V_manual);
-    res = startup_targets(F, z, x[X_L], x[X_V], P(targetMargin), s);
+    res = startup_targets(inst, F, z, x[X_L], x[X_V], P(targetMargin), s);
     x[X_SS_D] = s[0];
     x[X_SS_B] = s[1];
     return res;
@@ -221,7 +233,7 @@ Status model_do_step(ModelInstance *inst, double h)
         if (res > 1e-6) {
             /* no targets reproduce the current moves: keep the rest as a constant MV offset, so
              * that the switch-on stays bumpless (an extension of Eqs. 5.12/5.13, logged) */
-            net(x[X_FF_F], x[X_FF_Z], x[X_SS_D], x[X_SS_B], out);
+            net(inst, x[X_FF_F], x[X_FF_Z], x[X_SS_D], x[X_SS_B], out);
             x[X_OFF_L] = x[X_L] - out[0];
             x[X_OFF_V] = x[X_V] - out[1];
             logMessage(inst, Warning, "logStatusWarning",
@@ -250,15 +262,15 @@ Status model_do_step(ModelInstance *inst, double h)
     x[X_INT_B] += eB * dt;
     x[X_SS_D] = x[X_BIAS_D] + xD + P(K1D) * eD + P(K2D) * x[X_INT_D];
     x[X_SS_B] = x[X_BIAS_B] + xB + P(K1B) * eB + P(K2B) * x[X_INT_B];
-    net(x[X_FF_F], x[X_FF_Z], x[X_SS_D], x[X_SS_B], out);
+    net(inst, x[X_FF_F], x[X_FF_Z], x[X_SS_D], x[X_SS_B], out);
     x[X_L] = ctrl_limit(out[0] + x[X_OFF_L], x[X_L], P(dLmax), P(Lmin), P(Lmax), &limL);
     x[X_V] = ctrl_limit(out[1] + x[X_OFF_V], x[X_V], P(dVmax), P(Vmin), P(Vmax), &limB);
     /* conditional integration: no integration while a limit acts on the loop's MV, nor while it
      * pushes a target further into a region where the net has lost its gain (stalled) */
     {
         const double ss[2] = {x[X_SS_D], x[X_SS_B]};
-        if (limL || stalled(x[X_FF_F], x[X_FF_Z], ss, 0, P(K2D) * eD, P(gainFloor))) x[X_INT_D] -= eD * dt;
-        if (limB || stalled(x[X_FF_F], x[X_FF_Z], ss, 1, P(K2B) * eB, P(gainFloor))) x[X_INT_B] -= eB * dt;
+        if (limL || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, 0, P(K2D) * eD, P(gainFloor))) x[X_INT_D] -= eD * dt;
+        if (limB || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, 1, P(K2B) * eB, P(gainFloor))) x[X_INT_B] -= eB * dt;
     }
     publish(inst);
     return s;

@@ -202,17 +202,19 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
 
 @app.command()
 def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 or 6.4"),
-          controller: str = typer.Option("GMC_NN", help="GMC_NN or PI_FF"),
+          controller: str = typer.Option("GMC_NN", help="GMC_NN, PI_FF or a GMC variant (GMC_NN_ratio, "
+                                                        "GMC_NN_compensated for 6.1)"),
           seeds: int = typer.Option(20, help="Number of disturbance/noise seeds"),
           out: Path = typer.Option(Path("results/sweep"), help="Folder for the packed SSP and the summary"),
           scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """One Chapter VI test over many seeds on dask: mean ± std of every metric per window."""
-    from .experiments.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN
+    from .experiments.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS
     from .experiments.sweep import sweep as run
 
-    if test not in TABLE_COLUMN or controller not in CONTROLLERS or seeds < 1:
-        raise typer.BadParameter(f"test one of {sorted(TABLE_COLUMN)}, controller one of {list(CONTROLLERS)}, seeds >= 1")
+    known = [(t, c) for t in TABLE_COLUMN for c in CONTROLLERS] + list(VARIANT_TESTS)
+    if (test, controller) not in known or seeds < 1:
+        raise typer.BadParameter(f"(test, controller) one of {known}; seeds >= 1")
     run(test, controller, seeds, out, scheduler=scheduler, workers=workers, echo=typer.echo)
 
 

@@ -136,6 +136,9 @@ def gmc_variables(d: Dict[str, float]) -> List[Variable]:
           description="Conditional integration: an integral is held while it pushes its target away from the "
                       "centre of the net's training range where the net's diagonal gain (dL/dxD_ss, dV/dxB_ss) "
                       "is below this fraction of its gain at the centre (the saturated net no longer answers)"),
+        V("F_ref", "parameter", "fixed", start=0.0, unit="lbmol/h", min=0.0,
+          description="Ratio feedforward around the net: > 0 evaluates the net at F = F_ref and scales its L, V "
+                      "by F_f/F_ref (exact at constant tray efficiency, SPEC 10.5); 0: the net takes F (the source)"),
     ]
 
 

@@ -18,7 +18,7 @@ import json
 from pathlib import Path
 from typing import Dict, List, Tuple
 
-from ..build.controller_fmus import pi_ff_parameters
+from ..build.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
 from ..environment import TIMELINES, disturbance_start_values, instrument_start_values
 from ..ssp.model import Connection, DefaultExperiment, System, SystemDescription
 from .open_loop_ssp import SSP_DIR, _component, dist_fmus, write_systems
@@ -27,14 +27,23 @@ HOUR = 3600.0
 T_ON_H = 10.0                                 # controller switch-on (SPEC §8)
 TABLE_COLUMN = {"6.1": "LabColumn", "6.2": "HighPurityColumn", "6.3": "HighPurityColumn", "6.4": "HighPurityColumn"}
 CONTROLLERS = ("GMC_NN", "PI_FF")
-# Fig. 6.3 (SPEC §5.2, §8 end): the lab GMC with its F and z feedforward through a first-order lag
-# of the outputs' average open-loop time constant for F and z steps, (0.286 + 0.272 + 0.329 +
-# 0.243)/4 h, on the Table 6.1 timeline. Variant name -> (controller, start values over its own,
-# what it is).
-VARIANTS: Dict[str, Tuple[str, Dict[str, float], str]] = {
-    "GMC_NN_compensated": ("GMC_NN", {"tauFFlag": 0.283},
-                           "GMC_NN with F and z through a 0.283-h first-order lag (Fig. 6.3)")}
-VARIANT_TESTS: Tuple[Tuple[str, str], ...] = (("6.1", "GMC_NN_compensated"),)
+# Variants of the GMC, run beside the two controllers: name -> (controller, start values over its
+# own per column, what it is).
+# * compensated — Fig. 6.3 (SPEC §5.2, §8 end): the lab GMC with its F and z feedforward through a
+#   first-order lag of the outputs' average open-loop time constant for F and z steps,
+#   (0.286 + 0.272 + 0.329 + 0.243)/4 h, on the Table 6.1 timeline;
+# * ratio — beyond the source: the net evaluated at the nominal feed and its moves scaled with the
+#   measured one (F_ref; SPEC §10.5's reduced-model idea with the same net), because out of its
+#   training range, where the mismatch puts the targets, the net does not scale with F
+#   (docs/training/mismatch.md, last section).
+VARIANTS: Dict[str, Tuple[str, Dict[str, Dict[str, float]], str]] = {
+    "GMC_NN_compensated": ("GMC_NN", {"LabColumn": {"tauFFlag": 0.283}},
+                           "GMC_NN with F and z through a 0.283-h first-order lag (Fig. 6.3)"),
+    "GMC_NN_ratio": ("GMC_NN", {c: {"F_ref": CONTROLLER_DEFAULTS[c]["F0"]} for c in ("LabColumn", "HighPurityColumn")},
+                     "GMC_NN with ratio feedforward around the net (F_ref = nominal F)"),
+}
+VARIANT_TESTS: Tuple[Tuple[str, str], ...] = (("6.1", "GMC_NN_compensated"), ("6.1", "GMC_NN_ratio"),
+                                              ("6.2", "GMC_NN_ratio"), ("6.3", "GMC_NN_ratio"), ("6.4", "GMC_NN_ratio"))
 # one seed pair per table, the same for both controllers (SPEC §8: identical sequences)
 SEEDS = {"6.1": 6100, "6.2": 6200, "6.3": 6300, "6.4": 6400}
 TUNING_DIR = SSP_DIR / "tuning"               # recorded tunings (neurocosim tune), committed
@@ -75,7 +84,7 @@ def controller_values(controller: str, column: str, L: float, V: float) -> Dict[
     base = base_controller(controller)
     values = pi_ff_parameters(column) if base == "PI_FF" and column != "LabColumn" else {}
     values.update(recorded_tuning(column, base))
-    values.update(VARIANTS[controller][1] if controller in VARIANTS else {})
+    values.update(VARIANTS[controller][1][column] if controller in VARIANTS else {})
     values.update(L_manual=L, V_manual=V)
     return values
 

@@ -122,30 +122,31 @@ def _value(metrics: Dict[Tuple[str, str], List[dict]], table: str, controller: s
     return float("nan")
 
 
-def _out_of_control(metrics, cases: Sequence[Tuple[str, float]]) -> str:
+def _out_of_control(metrics, cases: Sequence[Tuple[str, float]], controllers: Sequence[str] = CONTROLLERS) -> str:
     """'' when both controllers are in control in every (table, t_end) window, else which not."""
-    bad = [f"{c} in Table {t} window ending {te:g} h" for t, te in cases for c in CONTROLLERS
+    bad = [f"{c} in Table {t} window ending {te:g} h" for t, te in cases for c in controllers
            if not _value(metrics, t, c, te, "in_control")]
     return "; out of control: " + ", ".join(bad) if bad else ""
 
 
-def verdicts(metrics: Dict[Tuple[str, str], List[dict]]) -> List[Tuple[str, bool, str]]:
-    """SPEC §9.5 findings 1–6 evaluated on our runs: (finding, holds, numbers). A finding holds
-    only where both controllers kept control in the windows it compares."""
-    raw = _raw_verdicts(metrics)
+def verdicts(metrics: Dict[Tuple[str, str], List[dict]], nn: str = "GMC_NN") -> List[Tuple[str, bool, str]]:
+    """SPEC §9.5 findings 1–6 evaluated on our runs: (finding, holds, numbers), with `nn` (GMC_NN or
+    a variant of it) as the NN controller. A finding holds only where both controllers kept
+    control in the windows it compares."""
+    raw = _raw_verdicts(metrics, nn)
     cases = {1: [("6.1", t) for t in (15, 20, 25, 30)], 2: [("6.1", 40)],
              3: [("6.1", t) for t in (35, 40, 45, 50, 55, 60)],
              4: [("6.2", t) for t in (15, 25, 35, 45, 55)],
              5: [("6.3", 35), ("6.4", 35)], 6: [(t, te) for t in ("6.2", "6.3", "6.4") for te in (25, 35, 45, 55)]}
     out = []
     for k, (text, holds, numbers) in enumerate(raw, start=1):
-        bad = _out_of_control(metrics, cases[k])
+        bad = _out_of_control(metrics, cases[k], (nn, "PI_FF"))
         out.append((text, holds and not bad, numbers + bad))
     return out
 
 
-def _raw_verdicts(metrics: Dict[Tuple[str, str], List[dict]]) -> List[Tuple[str, bool, str]]:
-    v = lambda t, c, te, k: _value(metrics, t, c, te, k)          # noqa: E731
+def _raw_verdicts(metrics: Dict[Tuple[str, str], List[dict]], nn_controller: str) -> List[Tuple[str, bool, str]]:
+    v = lambda t, c, te, k: _value(metrics, t, nn_controller if c == "GMC_NN" else c, te, k)          # noqa: E731
     out = []
     nn = [v("6.1", "GMC_NN", t, "ISE_xD") for t in (15, 20, 25, 30)]
     pi = [v("6.1", "PI_FF", t, "ISE_xD") for t in (15, 20, 25, 30)]
@@ -278,13 +279,22 @@ def reproduce(out_dir: Path, scheduler: Optional[str] = None, workers: Optional[
         lines += _table(table, controller, metrics[(table, controller)])
     lines += ["## SPEC §9.5 findings", ""]
     found = (verdicts(metrics) if set(all_tests()) <= set(runs) else []) + series_verdicts(runs, metrics)
+    ratio_tests = {(t, "GMC_NN_ratio") for t in TABLE_COLUMN} | {(t, "PI_FF") for t in TABLE_COLUMN}
+    beyond = verdicts(metrics, "GMC_NN_ratio") if ratio_tests <= set(runs) else []
     for text, holds, numbers in found:
         lines.append(f"* **{text}: {'holds' if holds else 'does not hold'}** — {numbers}")
+    if beyond:
+        lines += ["", "### Beyond the source: findings 1–6 with GMC_NN_ratio in place of GMC_NN", "",
+                  f"{controller_text('GMC_NN_ratio')}: the net at the nominal feed, its moves scaled by "
+                  "F_f/F_ref — ratio feedforward, exact for the plant (docs/training/mismatch.md, last section).", ""]
+        lines += [f"* **{text}: {'holds' if holds else 'does not hold'}** — {numbers}" for text, holds, numbers in beyond]
     lines += ["", *[f"![{p.stem}]({p.name})" for p in figures(runs, out_dir) + compensation_figure(runs, out_dir)], ""]
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
     (out_dir / "metrics.json").write_text(json.dumps(
         {system_name(*k): v for k, v in metrics.items()}, indent=1) + "\n")
     for text, holds, numbers in found:
         echo(f"{'HOLDS' if holds else 'does not hold'}: {text} — {numbers}")
+    for text, holds, numbers in beyond:
+        echo(f"with GMC_NN_ratio, {'HOLDS' if holds else 'does not hold'}: {text} — {numbers}")
     echo(f"report: {out_dir / 'report.md'} ({time.perf_counter() - started:.1f} s)")
-    return {"runs": runs, "metrics": metrics, "verdicts": found}
+    return {"runs": runs, "metrics": metrics, "verdicts": found, "ratio_verdicts": beyond}

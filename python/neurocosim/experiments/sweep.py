@@ -10,7 +10,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from .closed_loop_ssp import SEEDS, TABLE_COLUMN
+from .closed_loop_ssp import SEEDS, TABLE_COLUMN, base_controller
 from .metrics import METRICS
 from .published import PERFORMANCE
 from .tuning import _run_candidates
@@ -29,7 +29,7 @@ def sweep(table: str, controller: str, n_seeds: int, out_dir: Path, scheduler: O
                                  out_dir, scheduler, workers, f"Table {table} x {n_seeds} seeds ({controller})",
                                  tables=[table])
     runs = [results[((k,), table)] for k in range(n_seeds)]
-    published = {row[0]: dict(zip(METRICS, row[1:])) for row in PERFORMANCE[(table, controller)]}
+    published = {row[0]: dict(zip(METRICS, row[1:])) for row in PERFORMANCE[(table, base_controller(controller))]}
     rows: List[dict] = []
     for w, first in enumerate(runs[0]["metrics"]):
         reached = [r["metrics"][w] for r in runs if len(r["metrics"]) > w]
