@@ -134,8 +134,8 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
               reuse_nets: bool = typer.Option(False, "--reuse-nets", help="motor, chemostat: keep the committed "
                                                                           "NARX nets (and tuning) instead of identifying "
                                                                           "them again")) -> None:
-    """columns: Tables 6.1-6.4 with GMC_NN and PI_FF (and the lab GMC with dynamic compensation, Fig. 6.3)
-    on dask; Tables 6.5-6.7 side by side, figures, SPEC 9.5 verdicts 1-8. motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
+    """columns: Tables 6.1-6.4 with GMC_NN and PI_FF (and the GMC variants: dynamic compensation, Fig. 6.3;
+    ratio feedforward around the net) on dask; Tables 6.5-6.7 side by side, figures, SPEC 9.5 verdicts 1-8. motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
     around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse and with its parallel PID):
     steady-state error, overshoot and the Table 2 error bands beside the paper's. chemostat: the
     identification (as `neurocosim identify chemostat`), NARX_Chemostat rebuilt around the new nets,

@@ -1,6 +1,6 @@
 """The Chapter VI closed-loop tests (SPEC §8, Tables 6.1–6.4) as SSP systems, one per table and
-controller (GMC_NN, PI_FF) and the Fig. 6.3 variant (lab GMC with dynamic compensation of its
-feedforward), with identical disturbance, noise and drift seeds for both
+controller (GMC_NN, PI_FF) and the GMC variants (VARIANTS: the Fig. 6.3 dynamic compensation,
+ratio feedforward around the net), with identical disturbance, noise and drift seeds for both
 controllers, open-loop start-up from the listed L, V and switch-on at 10 h:
 
     schedule (xD_SP, xB_SP, F, z nominal) ─┬─────────────▶ controller.xD_sp, xB_sp
@@ -148,7 +148,7 @@ def fmus_of(table: str, controller: str) -> Dict[str, str]:
 
 
 def all_tests() -> List[Tuple[str, str]]:
-    """The Chapter VI tables x both controllers (without the Fig. 6.3 variant)."""
+    """The Chapter VI tables x both controllers (the variants are VARIANT_TESTS)."""
     return [(t, c) for t in TIMELINES for c in CONTROLLERS]
 
 

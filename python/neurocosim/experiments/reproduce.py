@@ -122,8 +122,8 @@ def _value(metrics: Dict[Tuple[str, str], List[dict]], table: str, controller: s
     return float("nan")
 
 
-def _out_of_control(metrics, cases: Sequence[Tuple[str, float]], controllers: Sequence[str] = CONTROLLERS) -> str:
-    """'' when both controllers are in control in every (table, t_end) window, else which not."""
+def _out_of_control(metrics, cases: Sequence[Tuple[str, float]], controllers: Sequence[str]) -> str:
+    """'' when the controllers are in control in every (table, t_end) window, else which not."""
     bad = [f"{c} in Table {t} window ending {te:g} h" for t, te in cases for c in controllers
            if not _value(metrics, t, c, te, "in_control")]
     return "; out of control: " + ", ".join(bad) if bad else ""
@@ -227,6 +227,20 @@ def compensation_figure(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> Lis
     return [path]
 
 
+PLOTTED = (*CONTROLLERS, "GMC_NN_ratio")          # the controllers in the Figs. 6.1-6.10 layout
+
+
+def _data_limits(ax, after: float) -> None:
+    """y range of the plotted lines from `after` h on: the analyzer's output is 0 until its dead
+    time has passed, which would squeeze a 0.999-mf trace into a flat line at the top."""
+    ys = [line.get_ydata()[line.get_xdata() >= after] for line in ax.get_lines()]
+    ys = np.concatenate([y for y in ys if len(y)]) if any(len(y) for y in ys) else np.array([])
+    if ys.size:
+        lo, hi = float(np.min(ys)), float(np.max(ys))
+        pad = 0.05 * (hi - lo) if hi > lo else max(abs(hi), 1e-12) * 1e-3
+        ax.set_ylim(lo - pad, hi + pad)
+
+
 def figures(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
     import matplotlib
     matplotlib.use("Agg")
@@ -235,7 +249,7 @@ def figures(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
     paths = []
     for table in sorted({t for t, _ in runs}):
         fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
-        for controller in CONTROLLERS:
+        for controller in PLOTTED:
             run = runs.get((table, controller))
             if run is None:
                 continue
@@ -245,12 +259,13 @@ def figures(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
             axes[1].plot(t, r["instruments.y[2]"], lw=0.7, label=f"xB measured, {controller}")
             axes[2].plot(t, r["controller.L"], lw=0.7, label=f"L, {controller}")
             axes[3].plot(t, r["controller.V"], lw=0.7, label=f"V, {controller}")
-        r = next(iter(runs[(table, c)]["result"] for c in CONTROLLERS if (table, c) in runs))
+        r = next(iter(runs[(table, c)]["result"] for c in PLOTTED if (table, c) in runs))
         axes[0].plot(r["time"] / 3600.0, r["controller.xD_op"], "k--", lw=0.8, label="setpoint")
         axes[1].plot(r["time"] / 3600.0, r["controller.xB_op"], "k--", lw=0.8, label="setpoint")
         for ax, label in zip(axes, ("xD (mf)", "xB (mf)", "L (lbmol/h)", "V (lbmol/h)")):
             ax.set_ylabel(label)
             ax.legend(fontsize=7, loc="best")
+            _data_limits(ax, after=1.0)
         axes[-1].set_xlabel("time (h)")
         axes[0].set_title(f"Table {table}: {TEST_NAMES[table]}")
         fig.tight_layout()
@@ -290,8 +305,8 @@ def reproduce(out_dir: Path, scheduler: Optional[str] = None, workers: Optional[
         lines += [f"* **{text}: {'holds' if holds else 'does not hold'}** — {numbers}" for text, holds, numbers in beyond]
     lines += ["", *[f"![{p.stem}]({p.name})" for p in figures(runs, out_dir) + compensation_figure(runs, out_dir)], ""]
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
-    (out_dir / "metrics.json").write_text(json.dumps(
-        {system_name(*k): v for k, v in metrics.items()}, indent=1) + "\n")
+    (out_dir / "metrics.json").write_text(json.dumps(          # in the order of the tests, not of completion
+        {system_name(*k): metrics[k] for k in tests}, indent=1) + "\n")
     for text, holds, numbers in found:
         echo(f"{'HOLDS' if holds else 'does not hold'}: {text} — {numbers}")
     for text, holds, numbers in beyond:
