@@ -12,14 +12,13 @@ outputs L, V (lbmol/h); GMC_NN also xD_ss, xB_ss (the steady-state targets it gi
 from __future__ import annotations
 
 import hashlib
-import json
 import uuid
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 import onnx
 
-from ..nn.onnx_export import FORMAT, metadata_props
+from ..nn.onnx_export import FORMAT, from_onnx, metadata_props
 from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
@@ -171,12 +170,11 @@ def target_ranges(onnx_path: Path, column: str) -> Tuple[Tuple[float, float], Tu
     from ..steady.column import STEADY_COLUMNS
 
     model = onnx.load_model(str(onnx_path), load_external_data=False)
-    props = metadata_props(model)
-    if props.get("format") == FORMAT:
-        ranges = json.loads(props["input_ranges"])
+    if metadata_props(model).get("format") == FORMAT:
+        net, meta = from_onnx(model)
+        ranges = dict(zip(net.input_names, net.input_ranges))
         xd, xb = ranges["xD"], ranges["xB"]
-        kinds = json.loads(props.get("user_metadata_keys", "{}"))
-        named = props["column"] if kinds.get("column") == "str" else column
+        named = str(meta.get("column", column))
     else:
         xd, xb = STEADY_COLUMNS[column].ranges["xD"], STEADY_COLUMNS[column].ranges["xB"]
         named = column

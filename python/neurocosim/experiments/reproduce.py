@@ -200,78 +200,70 @@ def series_verdicts(runs: Dict[Tuple[str, str], dict], metrics: Dict[Tuple[str, 
     return out
 
 
-def compensation_figure(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
-    """Fig. 6.3 layout: the lab GMC with and without dynamic compensation over the upsets."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    pair = [(c, runs[("6.1", c)]["result"]) for c in ("GMC_NN", "GMC_NN_compensated") if ("6.1", c) in runs]
-    if len(pair) < 2:
-        return []
-    fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
-    for controller, r in pair:
-        t = r["time"] / 3600.0
-        for ax, key in zip(axes, ("instruments.y[1]", "instruments.y[2]", "controller.L", "controller.V")):
-            ax.plot(t, r[key], lw=0.7, label=controller_text(controller))
-    for ax, label in zip(axes, ("xD measured (mf)", "xB measured (mf)", "L (lbmol/h)", "V (lbmol/h)")):
-        ax.set_ylabel(label)
-        ax.legend(fontsize=7, loc="best")
-    axes[-1].set_xlim(28.0, 60.0)
-    axes[-1].set_xlabel("time (h)")
-    axes[0].set_title("Table 6.1 upsets: GMC without and with dynamic compensation of F, z (Fig. 6.3)")
-    fig.tight_layout()
-    path = out_dir / "fig_6_3_compensation.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return [path]
-
-
+PANELS = (("instruments.y[1]", "xD measured (mf)"), ("instruments.y[2]", "xB measured (mf)"),
+          ("controller.L", "L (lbmol/h)"), ("controller.V", "V (lbmol/h)"))
 PLOTTED = (*CONTROLLERS, "GMC_NN_ratio")          # the controllers in the Figs. 6.1-6.10 layout
 
 
 def _data_limits(ax, after: float) -> None:
     """y range of the plotted lines from `after` h on: the analyzer's output is 0 until its dead
     time has passed, which would squeeze a 0.999-mf trace into a flat line at the top."""
-    ys = [line.get_ydata()[line.get_xdata() >= after] for line in ax.get_lines()]
-    ys = np.concatenate([y for y in ys if len(y)]) if any(len(y) for y in ys) else np.array([])
+    ys = np.concatenate([np.empty(0)] + [line.get_ydata()[line.get_xdata() >= after] for line in ax.get_lines()])
     if ys.size:
         lo, hi = float(np.min(ys)), float(np.max(ys))
         pad = 0.05 * (hi - lo) if hi > lo else max(abs(hi), 1e-12) * 1e-3
         ax.set_ylim(lo - pad, hi + pad)
 
 
-def figures(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
+def _panels(series: Sequence[Tuple[str, np.ndarray]], title: str, path: Path, setpoints: bool = True,
+            limits_after: Optional[float] = None, xlim: Optional[Tuple[float, float]] = None) -> Path:
+    """xD, xB (measured), L, V over time (h) of each (label, result), in the Figs. 6.1-6.10 layout;
+    the first run's setpoints dashed."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    fig, axes = plt.subplots(len(PANELS), 1, figsize=(10, 11), sharex=True)
+    for label, r in series:
+        for ax, (key, _) in zip(axes, PANELS):
+            ax.plot(r["time"] / 3600.0, r[key], lw=0.7, label=label)
+    if setpoints:
+        r = series[0][1]
+        for ax, key in zip(axes, ("controller.xD_op", "controller.xB_op")):
+            ax.plot(r["time"] / 3600.0, r[key], "k--", lw=0.8, label="setpoint")
+    for ax, (_, ylabel) in zip(axes, PANELS):
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=7, loc="best")
+        if limits_after is not None:
+            _data_limits(ax, limits_after)
+    if xlim is not None:
+        axes[-1].set_xlim(*xlim)
+    axes[-1].set_xlabel("time (h)")
+    axes[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def compensation_figure(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
+    """Fig. 6.3 layout: the lab GMC with and without dynamic compensation over the upsets."""
+    pair = [(controller_text(c), runs[("6.1", c)]["result"]) for c in ("GMC_NN", "GMC_NN_compensated")
+            if ("6.1", c) in runs]
+    if len(pair) < 2:
+        return []
+    return [_panels(pair, "Table 6.1 upsets: GMC without and with dynamic compensation of F, z (Fig. 6.3)",
+                    out_dir / "fig_6_3_compensation.png", setpoints=False, xlim=(28.0, 60.0))]
+
+
+def figures(runs: Dict[Tuple[str, str], dict], out_dir: Path) -> List[Path]:
+    """One figure per table with every controller in PLOTTED that ran it."""
     paths = []
     for table in sorted({t for t, _ in runs}):
-        fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
-        for controller in PLOTTED:
-            run = runs.get((table, controller))
-            if run is None:
-                continue
-            r = run["result"]
-            t = r["time"] / 3600.0
-            axes[0].plot(t, r["instruments.y[1]"], lw=0.7, label=f"xD measured, {controller}")
-            axes[1].plot(t, r["instruments.y[2]"], lw=0.7, label=f"xB measured, {controller}")
-            axes[2].plot(t, r["controller.L"], lw=0.7, label=f"L, {controller}")
-            axes[3].plot(t, r["controller.V"], lw=0.7, label=f"V, {controller}")
-        r = next(iter(runs[(table, c)]["result"] for c in PLOTTED if (table, c) in runs))
-        axes[0].plot(r["time"] / 3600.0, r["controller.xD_op"], "k--", lw=0.8, label="setpoint")
-        axes[1].plot(r["time"] / 3600.0, r["controller.xB_op"], "k--", lw=0.8, label="setpoint")
-        for ax, label in zip(axes, ("xD (mf)", "xB (mf)", "L (lbmol/h)", "V (lbmol/h)")):
-            ax.set_ylabel(label)
-            ax.legend(fontsize=7, loc="best")
-            _data_limits(ax, after=1.0)
-        axes[-1].set_xlabel("time (h)")
-        axes[0].set_title(f"Table {table}: {TEST_NAMES[table]}")
-        fig.tight_layout()
-        paths.append(out_dir / f"table_{table.replace('.', '_')}.png")
-        fig.savefig(paths[-1], dpi=100)
-        plt.close(fig)
+        series = [(c, runs[(table, c)]["result"]) for c in PLOTTED if (table, c) in runs]
+        if series:
+            paths.append(_panels(series, f"Table {table}: {TEST_NAMES[table]}",
+                                 out_dir / f"table_{table.replace('.', '_')}.png", limits_after=1.0))
     return paths
 
 
@@ -296,20 +288,19 @@ def reproduce(out_dir: Path, scheduler: Optional[str] = None, workers: Optional[
     found = (verdicts(metrics) if set(all_tests()) <= set(runs) else []) + series_verdicts(runs, metrics)
     ratio_tests = {(t, "GMC_NN_ratio") for t in TABLE_COLUMN} | {(t, "PI_FF") for t in TABLE_COLUMN}
     beyond = verdicts(metrics, "GMC_NN_ratio") if ratio_tests <= set(runs) else []
-    for text, holds, numbers in found:
-        lines.append(f"* **{text}: {'holds' if holds else 'does not hold'}** — {numbers}")
+    bullet = lambda v: f"* **{v[0]}: {'holds' if v[1] else 'does not hold'}** — {v[2]}"     # noqa: E731
+    lines += [bullet(v) for v in found]
     if beyond:
         lines += ["", "### Beyond the source: findings 1–6 with GMC_NN_ratio in place of GMC_NN", "",
                   f"{controller_text('GMC_NN_ratio')}: the net at the nominal feed, its moves scaled by "
                   "F_f/F_ref — ratio feedforward, exact for the plant (docs/training/mismatch.md, last section).", ""]
-        lines += [f"* **{text}: {'holds' if holds else 'does not hold'}** — {numbers}" for text, holds, numbers in beyond]
+        lines += [bullet(v) for v in beyond]
     lines += ["", *[f"![{p.stem}]({p.name})" for p in figures(runs, out_dir) + compensation_figure(runs, out_dir)], ""]
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
     (out_dir / "metrics.json").write_text(json.dumps(          # in the order of the tests, not of completion
         {system_name(*k): metrics[k] for k in tests}, indent=1) + "\n")
-    for text, holds, numbers in found:
-        echo(f"{'HOLDS' if holds else 'does not hold'}: {text} — {numbers}")
-    for text, holds, numbers in beyond:
-        echo(f"with GMC_NN_ratio, {'HOLDS' if holds else 'does not hold'}: {text} — {numbers}")
+    for prefix, group in (("", found), ("with GMC_NN_ratio, ", beyond)):
+        for text, holds, numbers in group:
+            echo(f"{prefix}{'HOLDS' if holds else 'does not hold'}: {text} — {numbers}")
     echo(f"report: {out_dir / 'report.md'} ({time.perf_counter() - started:.1f} s)")
     return {"runs": runs, "metrics": metrics, "verdicts": found, "ratio_verdicts": beyond}

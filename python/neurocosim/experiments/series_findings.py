@@ -22,10 +22,20 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-HOUR = 3600.0
-T_ON_H = 10.0
-UPSETS_H: Tuple[float, ...] = (30.0, 35.0, 40.0, 45.0, 50.0, 55.0)   # Table 6.1 F and z steps
-UPSET_WINDOWS_END_H: Tuple[float, ...] = (35.0, 40.0, 45.0, 50.0, 55.0, 60.0)
+from ..environment import TIMELINES
+from .closed_loop_ssp import HOUR, T_ON_H
+from .published import WINDOWS
+
+
+def _upsets() -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+    """The Table 6.1 F and z step times (h) after switch-on, from the test's timeline, and the ends
+    of the accumulation windows that follow the first of them."""
+    tl = TIMELINES["6.1"]()
+    steps = sorted(t / HOUR for name in ("F", "z") for t in tl.channels[name].times if t / HOUR > T_ON_H)
+    return tuple(steps), tuple(w[1] for w in WINDOWS["LabColumn"] if w[0] >= steps[0])
+
+
+UPSETS_H, UPSET_WINDOWS_END_H = _upsets()            # (30, 35, …, 55), (35, 40, …, 60)
 EARLY_H = 0.1               # the feedforward's move: the first 6 min after a step
 LATER_H = 1.0               # then the feedback's, over an hour
 TURN_FRACTION = 0.25
