@@ -54,7 +54,7 @@ INPUTS = ("F", "z", "L", "V", "eta")
 OUTPUTS = ("xD", "xB", "D", "B")
 
 # Nominal steady state at the default inputs (docs and README of the FMUs)
-NOMINAL_STEADY = {"LabColumn": (0.887927, 0.042349), "HighPurityColumn": (0.999699, 0.001510)}
+NOMINAL_STEADY = {"LabColumn": (0.889550, 0.041079), "HighPurityColumn": (0.999699, 0.001510)}
 
 
 def fmu_id(param: Tuple[str, int]) -> str:

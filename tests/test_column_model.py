@@ -2,6 +2,8 @@
 the generated FMU against its Python source, and guards that must not hide a failure."""
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 import numpy as np
@@ -94,11 +96,15 @@ def test_feed_and_reflux_thermal_conditions():
 # ---------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("name", list(COLUMNS))
 def test_spec_reference_steady_states(name):
-    """SPEC §7.6 (lab: xD 0.888, xB 0.042) and §1.8.1 (high purity: 0.999699 / 0.001510, D 94.96)."""
+    """The independent implementation's reference steady states of the specification's authors (lab with
+    feed stage 4: xD 0.888, xB 0.042; high purity: 0.999699 / 0.001510, D 94.96), and the calibrated
+    lab column's (feed stage 3; docs/fidelity/calibration.md)."""
     col = COLUMNS[name]
     xs = solve_steady_state(col)
     if name == "LabColumn":
-        assert xs[col.N] == pytest.approx(0.888, abs=5e-4) and xs[0] == pytest.approx(0.042, abs=5e-4)
+        xs4 = solve_steady_state(dataclasses.replace(col, NF=4))
+        assert xs4[col.N] == pytest.approx(0.888, abs=5e-4) and xs4[0] == pytest.approx(0.042, abs=5e-4)
+        assert xs[col.N] == pytest.approx(0.88955, abs=1e-5) and xs[0] == pytest.approx(0.041079, abs=1e-5)
     else:
         assert xs[col.N] == pytest.approx(0.999699, abs=2e-6) and xs[0] == pytest.approx(0.001510, abs=2e-6)
         D = float(casadi_functions(col)["outputs"](xs, list(col.inputs.values()), list(col.parameters.values()))[2])
@@ -154,7 +160,7 @@ def test_outputs_in_initialization_mode_without_any_set(version, built_fmus):
         else:
             s.fmu.enterInitializationMode(startTime=0.0)
         during = s.get("xD", "xB", "D", "B")
-    assert during == pytest.approx([0.887927, 0.042349, 0.10665, 0.24335], abs=1e-5)
+    assert during == pytest.approx([0.889550, 0.041079, 0.10681, 0.24319], abs=1e-5)
 
 
 def test_clipping_does_not_hide_nan():

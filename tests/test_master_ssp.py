@@ -28,12 +28,12 @@ def test_simulate_ssp_equals_the_system_built_by_hand(two_columns_ssp, lab_fmu_p
     assert ours["time"][-1] == 600.0
     np.testing.assert_array_equal(ours, by_hand)
     np.testing.assert_allclose(ours["hp.z"], 0.5 * ours["lab.xD"] + 0.3, rtol=1e-15)   # the transformation
-    assert ours["lab.D"][0] != pytest.approx(0.10665, abs=1e-4)                       # the binding V = 0.25 acted
+    assert ours["lab.D"][0] != pytest.approx(0.10681, abs=1e-4)                       # the binding V = 0.25 acted
 
 
 def test_parameters_override_the_ssp(two_columns_ssp):
     r = simulate_ssp(two_columns_ssp, step_size=60.0, parameters={"lab.V": 0.243}, output=["lab.D"])
-    assert r["lab.D"][0] == pytest.approx(0.10665, abs=1e-4)
+    assert r["lab.D"][0] == pytest.approx(0.10681, abs=1e-4)
 
 
 def test_run_command(two_columns_ssp, tmp_path):

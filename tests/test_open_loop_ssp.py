@@ -91,7 +91,7 @@ def test_deterministic_case_agrees(packed, engine, tmp_path):
 
 def test_open_loop_ssp_reproduces_the_step_response(packed, tmp_path):
     """Deterministic lab V test through the whole SSP (schedule → column → instruments): after
-    10 h at +10 % V the column sits at the steady state the fidelity study found (xD 0.78884),
+    10 h at +10 % V the column sits at the steady state the fidelity study found (xD 0.77981),
     and the instrument reads it through its filter."""
     from neurocosim.build.fmu_builder import DIST_DIR
 
@@ -104,8 +104,8 @@ def test_open_loop_ssp_reproduces_the_step_response(packed, tmp_path):
     before = {h: int(h * 60) - 1 for h in (10, 20, 40, 50)}
     assert r["time"][-1] == 50 * 3600.0
     assert r["column.V"][before[20]] == pytest.approx(0.2673)
-    assert r["column.xD"][before[10]] == pytest.approx(0.887927, abs=1e-6)
-    assert r["column.xD"][before[20]] == pytest.approx(0.78884, abs=2e-5)
-    assert r["column.xD"][before[40]] == pytest.approx(0.91914, abs=2e-5)
-    assert r["column.xD"][-1] == pytest.approx(0.887927, abs=2e-5)
+    assert r["column.xD"][before[10]] == pytest.approx(0.889550, abs=1e-6)
+    assert r["column.xD"][before[20]] == pytest.approx(0.77981, abs=2e-5)
+    assert r["column.xD"][before[40]] == pytest.approx(0.93495, abs=2e-5)
+    assert r["column.xD"][-1] == pytest.approx(0.889550, abs=2e-5)
     assert r["instruments.y[1]"][before[20]] == pytest.approx(r["column.xD"][before[20]], abs=1e-6)

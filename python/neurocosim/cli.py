@@ -59,6 +59,21 @@ def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for
 
 
 @app.command()
+def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the only column with NOT GIVEN "
+                                                       "feed stage and geometry to calibrate)"),
+              out: Path = typer.Option(Path("results/calibration"), help="Folder for calibration.md and .csv")) -> None:
+    """Score candidate feed stages and tray/weir/holdup geometries of the lab column against the
+    published open-loop data (S1 Tables 4.1, 4.3, 4.5 and the §4.4 worked example), print every
+    candidate's score, the choice with its reason, and the design model beside Table 3.1."""
+    if column != "lab":
+        raise typer.BadParameter("only 'lab' has NOT GIVEN geometry (the high-purity column's is in S1 Table 3.1 "
+                                 "and docs/column-model.md)")
+    from .experiments.calibration import calibrate as run
+
+    run(out, echo=typer.echo)
+
+
+@app.command()
 def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
           report: bool = typer.Option(False, "--report", help="Also write docs/training/report.md and the parity plots"),
           reuse_data: bool = typer.Option(False, "--reuse-data", help="Train on the existing CSVs instead of regenerating them"),

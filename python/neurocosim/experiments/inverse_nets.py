@@ -204,13 +204,12 @@ def report_markdown(data: Dict[str, Dict[str, DataSet]], summaries: Dict[str, di
         for eta in ETA_SENSITIVITY:
             n = nominal_comparison(STEADY_COLUMNS[name], eta)
             lines.append(f"| {name} | {eta:.2f} | {n['L']:.4g} | {n['V']:.4g} | {n['L_diff_pct']:+.1f} % | {n['V_diff_pct']:+.1f} % |")
-    lines += ["", "The high-purity nominal point is reproduced within the difference of the thermodynamics. "
-              "The lab column's Table 3.1 L, V are not consistent with 75 % trays at x_D = 0.92, x_B = 0.025: "
-              "with ideal trays the design model gives them to 1–2 %, while at 75 % the *training range* of "
-              "L and V (the corners of the factorial design) matches Table 3.1's operating range (below). The "
-              "source's nominal lab L, V are most likely those of its dynamic simulator (80 %, where "
-              "0.132 / 0.243 give x_D ≈ 0.88, the worked-example base case), not of the CAD runs; see SPEC §13 "
-              "for the other inconsistencies of the lab column's row of Table 3.1."]
+    lines += ["", "The high-purity nominal point is reproduced within the difference of the thermodynamics; the lab "
+              "column's is not. `neurocosim calibrate lab` (docs/fidelity/calibration.md, last section) solves the lab "
+              "specification with every reading of the CAD column the source leaves open — liquid instead of vapour "
+              "Murphree, saturated reflux and feed, lower pressure, the condenser counted as a stage, more trays — "
+              "and finds Table 3.1's lab L, V only with ideal trays or a taller column, not with 7 stages at 75 %. "
+              "The data sets keep the source's stated CAD structure (7 stages, 75 %, the plant's feed stage)."]
     lines += ["", "## Data sets", "", "| column | set | points | converged | seconds | L range (lbmol/h) | V range (lbmol/h) |",
               "|---|---|---|---|---|---|---|"]
     for name, sets in data.items():

@@ -176,7 +176,12 @@ def gains_table(ch: Characterisation) -> Tuple[str, List[str]]:
             asym_ok = (abs(kp) > abs(km)) == (abs(pp) > abs(pm))
             dev = (ave - pa) / abs(pa)
             if abs(dev) > 0.30:
-                outside.append(f"K_{out},{name} average {ave:.3g} vs {pa:.3g} ({100 * dev:+.0f} %)")
+                note = ""
+                k43 = published.FOPDT[ch.column][name][out][0]
+                if abs(k43 - pa) > 0.30 * abs(pa):       # the source's two tables disagree on this gain
+                    note = (f"; the source's own FOPDT table gives {k43:g} for it, ours "
+                            f"{100 * (ave - k43) / abs(k43):+.0f} % from that")
+                outside.append(f"K_{out},{name} average {ave:.3g} vs {pa:.3g} ({100 * dev:+.0f} %{note})")
             lines.append(f"| {name} | {out} | {kp:.3g} | {pp:.3g} | {km:.3g} | {pm:.3g} | {ave:.3g} | {pa:.3g} | "
                          f"{100 * dev:+.0f} % | {'ok' if signs_ok else 'WRONG'} | {'same' if asym_ok else 'REVERSED'} |")
     return "\n".join(lines), outside
@@ -231,6 +236,17 @@ def report(ch: Characterisation) -> str:
              f"λ11 within ±30 % of {ref:g}: {'yes' if abs(lam - ref) <= 0.3 * abs(ref) else 'NO'}."]
     if ch.column == "LabColumn":
         parts += ["", "### Worked example, boilup steps (§4.4)", "", worked_example_table(ch)]
+        if ch.label == BASE_CASES["LabColumn"][0][0]:
+            from .design_reconciliation import table_3_1_comparison
+
+            parts += ["", "### Calibration and the design model", "",
+                      f"The lab column's feed stage ({col.NF}), weir height ({col.hw:g} ft), tray area ({col.AT:g} ft²) "
+                      f"and holdups (M_B {col.MB:g}, M_D {col.MD:.3g} lbmol) are NOT GIVEN in S1; they are the choice "
+                      "of `neurocosim calibrate lab` on the published open-loop data above (S1 Tables 4.1, 4.3, 4.5, "
+                      "§4.4): every candidate's score, the objective and the reason are in "
+                      "[calibration.md](calibration.md).", "", table_3_1_comparison(col.NF), "",
+                      "Why the lab column's Table 3.1 L, V cannot come from a 7-stage 75 % column (every reading of "
+                      "the CAD column measured): [calibration.md](calibration.md), last section."]
     return "\n".join(parts) + "\n"
 
 

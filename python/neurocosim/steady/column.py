@@ -49,14 +49,32 @@ class SteadyColumn:
     nominal_LV: Tuple[float, float]                        # Table 3.1 L, V (lbmol/h) at nominal
     ranges: Dict[str, Tuple[float, float]] = field(default_factory=dict)   # normal operating range
     enthalpy: str = "own"                    # enthalpy basis of the energy balances (enthalpy.py)
+    # Variants for the reconciliation with Table 3.1 (experiments/design_reconciliation.py); the CAD
+    # columns of the source use the defaults (vapour Murphree, reflux at 120 °F, Table 3.1 row 4).
+    murphree: str = "vapour"                 # "vapour": E_MV on y; "liquid": E_ML on x
+    reflux_subcooled: bool = True            # False: reflux returned at its bubble point
 
     @property
     def n_unknowns(self) -> int:
-        return 5 * self.N + 2
+        return 5 * self.N + 2 + self.n_extra
+
+    @property
+    def n_extra(self) -> int:
+        """Unknowns of the variants after the 5N + 2 base ones: the reflux's bubble temperature
+        (saturated reflux) and, per tray, the liquid x*, T* in equilibrium with the leaving vapour
+        (liquid Murphree efficiency)."""
+        return (0 if self.reflux_subcooled else 1) + (2 * (self.N - 1) if self.murphree == "liquid" else 0)
+
+    def _extra_index(self) -> Tuple[int, int]:
+        """(index of T_reflux or -1, index of the first tray's x* or -1)."""
+        k = 5 * self.N + 2
+        t_reflux = -1 if self.reflux_subcooled else k
+        first = -1 if self.murphree != "liquid" else k + (0 if self.reflux_subcooled else 1)
+        return t_reflux, first
 
 
 LAB = SteadyColumn(
-    name="LabColumn", N=7, NF=4, pressure_atm=1.0, feed_subcooled=True, eta=0.75,
+    name="LabColumn", N=7, NF=3, pressure_atm=1.0, feed_subcooled=True, eta=0.75,
     nominal=(0.35, 0.3, 0.92, 0.025), nominal_LV=(0.132, 0.243),
     ranges={"F": (0.164, 0.588), "z": (0.2, 0.4), "xD": (0.85, 0.95), "xB": (0.02, 0.07),
             "L": (0.0321, 2.243), "V": (0.0832, 2.166)})
@@ -86,7 +104,9 @@ def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX) -> ca.SX:
     T_feed = T_SCALE * w[5 * N + 1]
 
     H = BASES[col.enthalpy]
-    h_reflux = H.subcooled(xD)
+    k_reflux, k_liquid = col._extra_index()
+    T_reflux = T_SCALE * w[k_reflux] if k_reflux >= 0 else None
+    h_reflux = H.subcooled(xD) if T_reflux is None else H.liquid(xD, T_reflux)
     h_feed = H.subcooled(z) if col.feed_subcooled else H.liquid(z, T_feed)
     res: List[ca.SX] = []
     for i in range(N):
@@ -99,7 +119,13 @@ def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX) -> ca.SX:
         res.append(L_in * x_in + V_in * y_in + f_i * z - Lq[i] * x[i] - Vp[i] * y[i])  # methanol
         res.append(thermo.bubble_residual(x[i], T[i], P))                              # bubble T
         ystar = thermo.y_star(x[i], T[i], P)
-        res.append(y[i] - (ystar if i == 0 else y_in + eta * (ystar - y_in)))         # Murphree
+        if i == 0 or col.murphree == "vapour":
+            res.append(y[i] - (ystar if i == 0 else y_in + eta * (ystar - y_in)))     # Murphree (vapour)
+        else:                                                                          # Murphree (liquid)
+            xs_i, Ts_i = w[k_liquid + 2 * (i - 1)], T_SCALE * w[k_liquid + 2 * (i - 1) + 1]
+            res.append(x[i] - (x_in + eta * (xs_i - x_in)))
+            res.append(thermo.bubble_residual(xs_i, Ts_i, P))
+            res.append(y[i] - thermo.y_star(xs_i, Ts_i, P))
         if i > 0:                                                                      # energy
             res.append((L_in * h_in + V_in * H_in + f_i * h_feed - Lq[i] * H.liquid(x[i], T[i])
                         - Vp[i] * H.vapour(y[i], T[i])) / H_SCALE)
@@ -109,6 +135,8 @@ def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX) -> ca.SX:
         res.append(T_feed - SUBCOOLED_T_F)
     else:
         res.append(thermo.bubble_residual(z, T_feed, P))
+    if T_reflux is not None:
+        res.append(thermo.bubble_residual(xD, T_reflux, P))
     return ca.vertcat(*res)
 
 
@@ -116,17 +144,19 @@ def _functions(col: SteadyColumn) -> Dict[str, ca.Function]:
     return _structure_functions(_structure(col))
 
 
-Structure = Tuple[int, int, float, bool, str]
+Structure = Tuple[int, int, float, bool, str, str, bool]
 
 
 def _structure(col: SteadyColumn) -> Structure:
     """What the equations depend on (η is a parameter, not part of it): the cache key."""
-    return (col.N, col.NF, col.pressure_atm, col.feed_subcooled, col.enthalpy)
+    return (col.N, col.NF, col.pressure_atm, col.feed_subcooled, col.enthalpy, col.murphree,
+            col.reflux_subcooled)
 
 
 def _bare(structure: Structure) -> SteadyColumn:
-    N, NF, pressure_atm, feed_subcooled, enthalpy = structure
-    return SteadyColumn("", N, NF, pressure_atm, feed_subcooled, 0.0, (0, 0, 0, 0), (0, 0), enthalpy=enthalpy)
+    N, NF, pressure_atm, feed_subcooled, enthalpy, murphree, reflux_subcooled = structure
+    return SteadyColumn("", N, NF, pressure_atm, feed_subcooled, 0.0, (0, 0, 0, 0), (0, 0), enthalpy=enthalpy,
+                        murphree=murphree, reflux_subcooled=reflux_subcooled)
 
 
 @lru_cache(maxsize=8)
@@ -185,6 +215,13 @@ def initial_guess(col: SteadyColumn, spec: Sequence[float], LV: Optional[Tuple[f
         y_below = y
     w[5 * N] = L / F
     w[5 * N + 1] = (SUBCOOLED_T_F if col.feed_subcooled else thermo.bubble_point(z, col.pressure_atm)) / T_SCALE
+    k_reflux, k_liquid = col._extra_index()
+    if k_reflux >= 0:
+        w[k_reflux] = thermo.bubble_point(xD, col.pressure_atm) / T_SCALE
+    if k_liquid >= 0:                        # x*, T* start at the tray's own x, T
+        for i in range(1, N):
+            w[k_liquid + 2 * (i - 1)] = w[5 * i]
+            w[k_liquid + 2 * (i - 1) + 1] = w[5 * i + 1]
     return w
 
 
@@ -222,6 +259,10 @@ def _rootfinder(structure: Structure, tol: float, max_iter: int) -> ca.Function:
         for k in (0, 2, 3, 4):                          # x, y, L, V of every stage
             nonnegative[5 * i + k] = 1
     nonnegative[5 * N] = 1                              # reflux
+    _, k_liquid = col._extra_index()
+    if k_liquid >= 0:
+        for i in range(N - 1):
+            nonnegative[k_liquid + 2 * i] = 1           # x* of every tray
     return ca.rootfinder("design", "newton", g, {
         "abstol": tol, "max_iter": max_iter, "constraints": nonnegative, "line_search": True,
         "error_on_fail": False, "show_eval_warnings": False})

@@ -13,7 +13,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .column import STEADY_COLUMNS, DesignPoint, SteadyColumn, solve_design
+from .column import DesignPoint, SteadyColumn, solve_design
 
 COLUMNS_UNITS: List[Tuple[str, str]] = [
     ("F", "lbmol/h"), ("z", "mol/mol"), ("xD", "mol/mol"), ("xB", "mol/mol"),
@@ -26,10 +26,10 @@ HEADER = [f"{n} [{u}]" if u else n for n, u in COLUMNS_UNITS]
 RUN_LENGTH = 25
 
 
-def _solve_run(column: str, points: Sequence[Sequence[float]]) -> List[dict]:
+def _solve_run(col: SteadyColumn, points: Sequence[Sequence[float]]) -> List[dict]:
     """One worker: the points in order, each from its predecessor's solution; a failure is
-    retried from the nominal point before it is reported."""
-    col = STEADY_COLUMNS[column]
+    retried from the nominal point before it is reported. The column travels whole (a frozen
+    dataclass), so variants of the committed columns run too."""
     out: List[dict] = []
     previous: Optional[DesignPoint] = None
     for spec in points:
@@ -56,11 +56,11 @@ def generate(col: SteadyColumn, design: np.ndarray, workers: Optional[int] = Non
     if workers == 1:
         results = []
         for run in runs:
-            results.append(_solve_run(col.name, run))
+            results.append(_solve_run(col, run))
             progress(len(run))
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(_solve_run, col.name, run) for run in runs]
+            futures = [pool.submit(_solve_run, col, run) for run in runs]
             results = []
             for fut in futures:
                 results.append(fut.result())
