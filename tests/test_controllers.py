@@ -29,7 +29,7 @@ WIDE = {"Lmin": -1e30, "Lmax": 1e30, "Vmin": -1e30, "Vmax": 1e30, "dLmax": 1e30,
 def fmus(built_fmus):
     assert not built_fmus, built_fmus
     return {v: {n: fmu_path(n, v, DIST) for n in ("GMC_NN_LabColumn", "GMC_NN_HighPurityColumn", "PI_FF",
-                                                  "LabColumn", "HighPurityColumn")} for v in (2, 3)}
+                                                  "LabColumn", "HighPurityColumn", "Schedule")} for v in (2, 3)}
 
 
 def lab_net():
@@ -312,8 +312,7 @@ def test_pi_ff_anti_windup(fmus):
 def _closed_loop(fmus, controller, column, params, hours, sp):
     d = CONTROLLER_DEFAULTS[column]
     system = SystemSpec("loop", [
-        ComponentSpec("ctrl", fmus[2][controller], {**params, "auto": True, "xD_sp": sp[0], "xB_sp": sp[1],
-                                                   "spTrack": False}),
+        ComponentSpec("ctrl", fmus[2][controller], {**params, "auto": True, "xD_sp": sp[0], "xB_sp": sp[1]}),
         ComponentSpec("column", fmus[2][column], {"L": d["L_manual"], "V": d["V_manual"]}),
     ], [ConnectionSpec("ctrl", "L", "column", "L"), ConnectionSpec("ctrl", "V", "column", "V"),
         ConnectionSpec("column", "xD", "ctrl", "xD"), ConnectionSpec("column", "xB", "ctrl", "xB")])
@@ -333,17 +332,57 @@ def test_closed_loop_lab_settles_at_the_setpoints(fmus, controller):
     assert np.max(np.abs(r["column.xB"][last] - 0.025)) < 2e-3
 
 
-def test_setpoints_track_the_measurements_until_changed(fmus):
-    """spTrack (default): at switch-on the setpoints in effect are the measured compositions, and
-    a setpoint input acts only when it changes."""
-    with gmc_session(fmus[2]["PI_FF"], xD=0.88, xB=0.02, xD_sp=0.92, xB_sp=0.025, auto=True) as s:
+@pytest.mark.parametrize("controller", ["GMC_NN_LabColumn", "PI_FF"])
+def test_setpoint_inputs_rule_in_automatic(fmus, controller):
+    """In automatic the setpoints in effect are the inputs from the switch-on (no hidden PV hold);
+    the reference trajectory starts at the measurement and moves toward them; in manual the
+    setpoints in effect follow the measurements."""
+    with gmc_session(fmus[2][controller], xD=0.88, xB=0.02, xD_sp=0.92, xB_sp=0.025) as s:
         s.step(H)
-        assert s.get("xD_op", "xB_op") == [0.88, 0.02]
+        assert s.get("xD_op", "xB_op") == [0.88, 0.02]          # manual: tracking the measurements
+        s.set(auto=True)
         s.step(H)
-        assert s.get("xD_op", "xB_op") == [0.88, 0.02]          # unchanged input: still the latched values
+        assert s.get("xD_op", "xB_op") == [0.92, 0.025]
+        assert s.get("xD_ref", "xB_ref") == [0.88, 0.02]        # bumpless: the reference starts at the PV
+        s.step(H)
+        ref = s.get("xD_ref")[0]
+        assert 0.88 < ref < 0.92                               # and moves toward the input
         s.set(xD_sp=0.91)
         s.step(H)
-        assert s.get("xD_op", "xB_op") == [0.91, 0.02]
+        assert s.get("xD_op")[0] == 0.91
+
+
+def _constant_setpoint_wiring(fmus, controller, column, params, sp, t_on_h, hours):
+    """The wiring a user starts with: plant and controller, constant setpoint inputs from t = 0,
+    the controller switched to automatic at t_on_h by a Schedule (Boolean channel)."""
+    d = CONTROLLER_DEFAULTS[column]
+    switch = {"n[1]": 2, "mode[1]": 0, "t[1,1]": 0.0, "v[1,1]": 0.0, "t[1,2]": t_on_h * 3600.0, "v[1,2]": 1.0}
+    system = SystemSpec("wired", [
+        ComponentSpec("switch", fmus[2]["Schedule"], switch),
+        ComponentSpec("ctrl", fmus[2][controller], {**params, "xD_sp": sp[0], "xB_sp": sp[1]}),
+        ComponentSpec("column", fmus[2][column], {"L": d["L_manual"], "V": d["V_manual"]}),
+    ], [ConnectionSpec("switch", "b[1]", "ctrl", "auto"),
+        ConnectionSpec("ctrl", "L", "column", "L"), ConnectionSpec("ctrl", "V", "column", "V"),
+        ConnectionSpec("column", "xD", "ctrl", "xD"), ConnectionSpec("column", "xB", "ctrl", "xB")])
+    return simulate_system(system, stop_time=hours * 3600.0, step_size=H,
+                           output=["column.xD", "column.xB", "ctrl.L", "ctrl.V"])
+
+
+@pytest.mark.parametrize("controller, column, sp, tol", [
+    ("GMC_NN_LabColumn", "LabColumn", (0.92, 0.025), 2e-3), ("PI_FF", "LabColumn", (0.92, 0.025), 2e-3),
+    ("GMC_NN_HighPurityColumn", "HighPurityColumn", (0.999, 0.001), 2e-4),
+    ("PI_FF", "HighPurityColumn", (0.999, 0.001), 2e-4)])
+def test_a_constant_setpoint_is_reached_with_default_parameters(fmus, controller, column, sp, tol):
+    """Issue 15: wired as a user wires them (constant setpoints from t = 0, automatic at 10 h), every
+    controller FMU reaches its setpoints with its default parameters (PI_FF: the column's values)."""
+    params = pi_ff_parameters(column) if controller == "PI_FF" and column != "LabColumn" else {}
+    hours = 30.0 if column == "LabColumn" else 60.0
+    r = _constant_setpoint_wiring(fmus, controller, column, params, sp, 10.0, hours)
+    before = r["time"] <= 10 * 3600.0
+    assert max(abs(r["column.xD"][before][-1] - sp[0]), abs(r["column.xB"][before][-1] - sp[1])) > 2 * tol  # away
+    last = r["time"] > (hours - 3) * 3600.0
+    assert np.max(np.abs(r["column.xD"][last] - sp[0])) < tol, controller
+    assert np.max(np.abs(r["column.xB"][last] - sp[1])) < tol, controller
 
 
 def test_gmc_switch_on_is_bumpless_even_outside_the_nets_range(fmus):

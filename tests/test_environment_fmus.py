@@ -768,7 +768,7 @@ HOST_START = {
 }
 HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400, "Chemostat": 1 / 10,
                    "NARX_Chemostat": 1 / 10}
-HOST_BOOLEANS = {**{name: {"auto": True, "spTrack": False} for name in CTRL_FMU_NAMES},
+HOST_BOOLEANS = {**{name: {"auto": True} for name in CTRL_FMU_NAMES},
                  "NARX_Inverse": {"withPID": True}, "NARX_Chemostat": {"withIMC": True}}
 MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES
 

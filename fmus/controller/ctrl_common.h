@@ -25,7 +25,7 @@ enum {
     X_F_PREV, X_Z_PREV,
     X_GARBAGE,       /* 1 while the measurements are physically meaningless (logged once) */
     X_OP_D, X_OP_B,  /* operator setpoints in effect (mf) */
-    X_SPIN_D, X_SPIN_B, /* setpoint inputs as last seen */
+    X_SAT_L, X_SAT_V,/* 1 while the move sat at a bound over the last interval (MV limit or the net's output bound) */
     CTRL_NXS
 };
 
@@ -45,6 +45,13 @@ static inline double ctrl_lead_lag(double y_prev, double u, double u_prev, doubl
 static inline double ctrl_reference(double ref, double sp, double tau, double dt)
 {
     return ref + dt / (tau + dt) * (sp - ref);
+}
+
+/* Which bound holds a limited move: +1 an upper one (the move is below what was asked), -1 a
+ * lower one, 0 none. */
+static inline int ctrl_side(double applied, double asked)
+{
+    return applied < asked ? 1 : (applied > asked ? -1 : 0);
 }
 
 /* Rate limit (|u - u_prev| <= du_max) then range limit; *limited set when either acted. */
@@ -73,23 +80,16 @@ static inline void ctrl_filter_feed(ModelInstance *inst, double F, double z, dou
     x[X_Z_PREV] = z;
 }
 
-/* Operator setpoints with PV tracking (as a DCS does): at switch-on the setpoints in effect are
- * the measured values (SPEC 8: "the setpoints at switch-on equal the measured compositions");
- * afterwards a setpoint input takes effect when it changes. With spTrack false the inputs act
- * at once. */
-static inline void ctrl_setpoints(ModelInstance *inst, int switch_on, int track, double spD, double spB,
-                                  double xD, double xB)
+/* Operator setpoints: in automatic the setpoint inputs rule — the setpoints in effect are the
+ * inputs at every interval. Bumpless transfer does not come from holding them: at switch-on the
+ * reference trajectory starts at the measurements and moves toward the inputs (ctrl_reference).
+ * In manual the setpoints in effect track the measurements (ctrl_manual), so a switch-on with
+ * setpoint inputs equal to the measurements moves nothing. (Holding the measured compositions as
+ * setpoints, as S1's Chapter VI tests do, is the job of the setpoint schedule, not the controller.) */
+static inline void ctrl_setpoints(ModelInstance *inst, double spD, double spB)
 {
-    double *x = inst->xs;
-    if (switch_on) {
-        x[X_OP_D] = track ? xD : spD;
-        x[X_OP_B] = track ? xB : spB;
-    } else {
-        if (!track || spD != x[X_SPIN_D]) x[X_OP_D] = spD;
-        if (!track || spB != x[X_SPIN_B]) x[X_OP_B] = spB;
-    }
-    x[X_SPIN_D] = spD;
-    x[X_SPIN_B] = spB;
+    inst->xs[X_OP_D] = spD;
+    inst->xs[X_OP_B] = spB;
 }
 
 /* Manual operation (auto false): the moves are the manual values and the reference follows the
@@ -104,6 +104,7 @@ static inline int ctrl_manual(ModelInstance *inst, int is_auto, double L_manual,
     x[X_V] = V_manual;
     x[X_REF_D] = x[X_OP_D] = xD;
     x[X_REF_B] = x[X_OP_B] = xB;
+    x[X_SAT_L] = x[X_SAT_V] = 0.0;
     return 1;
 }
 

@@ -14,9 +14,15 @@
  *       (L, V) = NN(F_f, z_f, xD_ss, xB_ss)       (F_f, z_f: F, z through the optional lead-lag;
  *                                                 with F_ref > 0: (F_f / F_ref) NN(F_ref, z_f, ...))
  *       (+ constant MV offsets when no targets reproduce the moves at switch-on, see there)
- *       rate and range limits on L, V; while a limit acts on L (V), or the net has lost its gain
- *       where the integral pushes the target (below gainFloor of the gain at the centre of its
- *       training range), the xD (xB) integral is not advanced (conditional integration).
+ *       rate and range limits on L, V. Anti-windup (conditional integration): the xD (xB)
+ *       integral is not advanced while its step would push L (V) further into a bound — the MV's
+ *       range or rate limit, or the net's own output bound (a tanh net cannot give more than its
+ *       output range: a saturated net output is a saturated MV) — nor while it pushes the target
+ *       into a region where the net has lost its gain (below gainFloor of the gain at the centre
+ *       of its training range). Back toward the inside it integrates at once, so the targets come
+ *       back as soon as the upset lets them. L_atBound / V_atBound report the bounds.
+ *   setpoints: in automatic the inputs xD_sp, xB_sp rule; the reference trajectory starts at the
+ *       measurements at switch-on (bumpless) and moves toward them (ctrl_common.h).
  * Measurements are not clipped (the net's outputs are bounded, SPEC 4.2); meaningless ones are
  * logged once (ctrl_common.h).
  */
@@ -29,6 +35,12 @@
 #include "nn_resource.h"
 
 enum { X_INT_D = CTRL_NXS, X_INT_B, X_BIAS_D, X_BIAS_B, X_SS_D, X_SS_B, X_OFF_L, X_OFF_V, GMC_NXS };
+_Static_assert(GMC_NXS == MODEL_NSTATES, "state layout of gmc_nn.c and n_states of build/controller_fmus.py differ");
+
+/* the net's output bounds (lbmol/h; the training outputs' range of a tanh output layer; +-inf for
+ * a net without our metadata), and how close to one counts as at it (fraction of the range) */
+static const double NET_OUT_LO[2] = {GMC_L_LO, GMC_V_LO}, NET_OUT_HI[2] = {GMC_L_HI, GMC_V_HI};
+#define NET_BOUND_MARGIN 0.01
 
 #define P(name) (inst->v[VR_##name])
 
@@ -152,6 +164,8 @@ static void publish(ModelInstance *inst)
     inst->v[VR_intB] = x[X_INT_B];
     inst->v[VR_biasD] = x[X_BIAS_D];
     inst->v[VR_biasB] = x[X_BIAS_B];
+    inst->v[VR_L_atBound] = x[X_SAT_L] != 0.0;
+    inst->v[VR_V_atBound] = x[X_SAT_V] != 0.0;
     inst->outputsDirty = false;
 }
 
@@ -219,7 +233,6 @@ Status model_do_step(ModelInstance *inst, double h)
     const double xD = P(xD), xB = P(xB);
     Status s = ctrl_check_measurements(inst, xD, xB, P(F), P(z));
     double out[2], eD, eB, res;
-    int limL, limB;
 
     ctrl_filter_feed(inst, P(F), P(z), P(tauFFlead), P(tauFFlag), dt, 0);
     if (ctrl_manual(inst, P(auto) > 0.5, P(L_manual), P(V_manual), xD, xB)) {
@@ -246,13 +259,13 @@ Status model_do_step(ModelInstance *inst, double h)
         }
         x[X_BIAS_D] = x[X_SS_D] - xD;
         x[X_BIAS_B] = x[X_SS_B] - xB;
-        ctrl_setpoints(inst, 1, P(spTrack) > 0.5, P(xD_sp), P(xB_sp), xD, xB);
-        x[X_REF_D] = xD;
+        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
+        x[X_REF_D] = xD;                               /* bumpless: the reference starts at the PV */
         x[X_REF_B] = xB;
         x[X_INT_D] = x[X_INT_B] = 0.0;
         x[X_AUTO] = 1.0;
     } else {
-        ctrl_setpoints(inst, 0, P(spTrack) > 0.5, P(xD_sp), P(xB_sp), xD, xB);
+        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
         x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], P(tauRD), dt);
         x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], P(tauRB), dt);
     }
@@ -262,15 +275,31 @@ Status model_do_step(ModelInstance *inst, double h)
     x[X_INT_B] += eB * dt;
     x[X_SS_D] = x[X_BIAS_D] + xD + P(K1D) * eD + P(K2D) * x[X_INT_D];
     x[X_SS_B] = x[X_BIAS_B] + xB + P(K1B) * eB + P(K2B) * x[X_INT_B];
-    net(inst, x[X_FF_F], x[X_FF_Z], x[X_SS_D], x[X_SS_B], out);
-    x[X_L] = ctrl_limit(out[0] + x[X_OFF_L], x[X_L], P(dLmax), P(Lmin), P(Lmax), &limL);
-    x[X_V] = ctrl_limit(out[1] + x[X_OFF_V], x[X_V], P(dVmax), P(Vmin), P(Vmax), &limB);
-    /* conditional integration: no integration while a limit acts on the loop's MV, nor while it
-     * pushes a target further into a region where the net has lost its gain (stalled) */
     {
+        const double push[2] = {P(K2D) * eD, P(K2B) * eB};     /* where this step's integration moves the targets */
+        const double floor = P(gainFloor);
         const double ss[2] = {x[X_SS_D], x[X_SS_B]};
-        if (limL || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, 0, P(K2D) * eD, P(gainFloor))) x[X_INT_D] -= eD * dt;
-        if (limB || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, 1, P(K2B) * eB, P(gainFloor))) x[X_INT_B] -= eB * dt;
+        double want[2], mv[2];
+        int lim, k;
+        net(inst, x[X_FF_F], x[X_FF_Z], ss[0], ss[1], out);
+        want[0] = out[0] + x[X_OFF_L];
+        want[1] = out[1] + x[X_OFF_V];
+        mv[0] = ctrl_limit(want[0], x[X_L], P(dLmax), P(Lmin), P(Lmax), &lim);
+        mv[1] = ctrl_limit(want[1], x[X_V], P(dVmax), P(Vmin), P(Vmax), &lim);
+        for (k = 0; k < 2; k++) {
+            /* +1: held at an upper bound (MV limit below the net's move, or the net at its top),
+             * -1: at a lower one, 0: free */
+            const double span = NET_OUT_HI[k] - NET_OUT_LO[k];
+            int side = ctrl_side(mv[k], want[k]);
+            if (side == 0 && out[k] >= NET_OUT_HI[k] - NET_BOUND_MARGIN * span) side = 1;
+            if (side == 0 && out[k] <= NET_OUT_LO[k] + NET_BOUND_MARGIN * span) side = -1;
+            x[k == 0 ? X_SAT_L : X_SAT_V] = side;
+            if ((side != 0 && push[k] * diagonal_gain(inst, x[X_FF_F], x[X_FF_Z], ss, k) * side > 0)
+                || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, k, push[k], floor))
+                x[k == 0 ? X_INT_D : X_INT_B] -= (k == 0 ? eD : eB) * dt;       /* conditional integration */
+        }
+        x[X_L] = mv[0];
+        x[X_V] = mv[1];
     }
     publish(inst);
     return s;

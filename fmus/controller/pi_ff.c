@@ -11,7 +11,10 @@
  *   automatic: ref += dt/(tauR + dt) (sp - ref);  e = ref - x;
  *       u_fb += Kc ((e - e_prev) + dt/tauI e)    (velocity form; Kc of the xB-V loop < 0)
  *       u = FF + u_fb, rate and range limited; the feedback part is then set to u - FF, so that
- *       no integral winds up behind a limit (anti-windup of the velocity form).
+ *       no integral winds up behind a limit (anti-windup of the velocity form); L_atBound /
+ *       V_atBound report the limits.
+ *   setpoints: in automatic the inputs xD_sp, xB_sp rule; the reference trajectory starts at the
+ *       measurements at switch-on (bumpless) and moves toward them (ctrl_common.h).
  */
 #include <math.h>
 
@@ -19,6 +22,7 @@
 #include "ctrl_common.h"
 
 enum { X_FB_L = CTRL_NXS, X_FB_V, X_E_D, X_E_B, PI_NXS };
+_Static_assert(PI_NXS == MODEL_NSTATES, "state layout of pi_ff.c and n_states of build/controller_fmus.py differ");
 
 #define P(name) (inst->v[VR_##name])
 
@@ -42,6 +46,8 @@ static void publish(ModelInstance *inst)
     inst->v[VR_xB_ref] = x[X_REF_B];
     inst->v[VR_xD_op] = x[X_OP_D];
     inst->v[VR_xB_op] = x[X_OP_B];
+    inst->v[VR_L_atBound] = x[X_SAT_L] != 0.0;
+    inst->v[VR_V_atBound] = x[X_SAT_V] != 0.0;
     inst->outputsDirty = false;
 }
 
@@ -105,15 +111,15 @@ Status model_do_step(ModelInstance *inst, double h)
         return s;
     }
     if (x[X_AUTO] < 0.5) {                             /* switch-on: bumpless */
-        ctrl_setpoints(inst, 1, P(spTrack) > 0.5, P(xD_sp), P(xB_sp), xD, xB);
-        x[X_REF_D] = xD;
+        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
+        x[X_REF_D] = xD;                               /* bumpless: the reference starts at the PV */
         x[X_REF_B] = xB;
         x[X_FB_L] = x[X_L] - Lff;
         x[X_FB_V] = x[X_V] - Vff;
         x[X_E_D] = x[X_E_B] = 0.0;
         x[X_AUTO] = 1.0;
     } else {
-        ctrl_setpoints(inst, 0, P(spTrack) > 0.5, P(xD_sp), P(xB_sp), xD, xB);
+        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
         x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], P(tauRD), dt);
         x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], P(tauRB), dt);
     }
@@ -125,6 +131,8 @@ Status model_do_step(ModelInstance *inst, double h)
     x[X_E_B] = eB;
     L = ctrl_limit(Lff + x[X_FB_L], x[X_L], P(dLmax), P(Lmin), P(Lmax), &limL);
     V = ctrl_limit(Vff + x[X_FB_V], x[X_V], P(dVmax), P(Vmin), P(Vmax), &limV);
+    x[X_SAT_L] = ctrl_side(L, Lff + x[X_FB_L]);
+    x[X_SAT_V] = ctrl_side(V, Vff + x[X_FB_V]);
     if (limL) x[X_FB_L] = L - Lff;                     /* anti-windup */
     if (limV) x[X_FB_V] = V - Vff;
     x[X_L] = L;

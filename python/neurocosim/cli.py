@@ -233,6 +233,35 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
     run(test, controller, seeds, out, scheduler=scheduler, workers=workers, echo=typer.echo)
 
 
+@app.command()
+def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
+           controllers: str = typer.Option(",".join(("GMC_NN", "GMC_NN_ratio", "PI_FF")),
+                                           help="Comma-separated controllers (GMC_NN, GMC_NN_ratio, PI_FF), each "
+                                                "optionally with parameter overrides: GMC_NN[targetBox=0.5]"),
+           runs: int = typer.Option(50, help="Scenarios per column"),
+           seed: int = typer.Option(1, help="Seed of the scenario draws"),
+           out: Path = typer.Option(Path("results/stress"), help="Folder for report.md, scenarios, results, figures"),
+           scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
+           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
+    """The column controllers on seeded scenarios drawn across the operating range (F, z steps,
+    setpoint steps, stronger drifts and noise): share of runs in control, ISE and valve travel
+    percentiles, head-to-head against PI_FF, the worst runs' figures."""
+    import re
+
+    from .experiments.stress import parse_controller, stress as run
+
+    names = [c.strip() for c in re.split(r",(?![^\[]*\])", controllers) if c.strip()]
+    try:
+        for c in names:
+            parse_controller(c)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc))
+    if runs < 1:
+        raise typer.BadParameter("runs >= 1")
+    run(column or ["LabColumn", "HighPurityColumn"], names, runs, seed, out, scheduler=scheduler, workers=workers,
+        echo=typer.echo)
+
+
 @app.command("make-ssps")
 def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
               pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs")) -> None:

@@ -12,6 +12,7 @@ outputs L, V (lbmol/h); GMC_NN also xD_ss, xB_ss (the steady-state targets it gi
 from __future__ import annotations
 
 import hashlib
+import math
 import uuid
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
@@ -80,15 +81,17 @@ def common_variables(d: Dict[str, float]) -> List[Variable]:
         V("V", "output", "discrete", unit="lbmol/h", description="Boilup move, held over the controller interval"),
         V("xD_ref", "local", "discrete", unit="mol/mol", description="Reference trajectory of the xD setpoint"),
         V("xB_ref", "local", "discrete", unit="mol/mol", description="Reference trajectory of the xB setpoint"),
+        V("L_atBound", "output", "discrete", type="Boolean",
+          description="True while L sat at a bound over the last interval: its range or rate limit (GMC: or "
+                      "the net's output bound); its integral action is then held in that direction"),
+        V("V_atBound", "output", "discrete", type="Boolean", description="True while V sat at a bound"),
         V("xD_op", "local", "discrete", unit="mol/mol",
-          description="Operator setpoint of xD in effect (spTrack: the measurement until switch-on, then held "
-                      "until xD_sp changes); the performance metrics score against it"),
+          description="Operator setpoint of xD in effect: xD_sp in automatic, the measurement in manual; the "
+                      "performance metrics score against it"),
         V("xB_op", "local", "discrete", unit="mol/mol", description="Operator setpoint of xB in effect"),
-        V("spTrack", "parameter", "fixed", type="Boolean", start=1.0,
-          description="PV tracking: the setpoints in effect at switch-on are the measurements (SPEC 8), a "
-                      "setpoint input acts when it changes; false: the inputs act at once"),
         V("tauRD", "parameter", "fixed", start=d["tauRD"], unit="h", min=0.0,
-          description="Time constant of the xD setpoint reference filter (SPEC 5.2: the average open-loop T_D)"),
+          description="Time constant of the xD reference trajectory, which starts at the measurement at "
+                      "switch-on and moves toward xD_sp (S1 Ch. V: the average open-loop time constant)"),
         V("tauRB", "parameter", "fixed", start=d["tauRB"], unit="h", min=0.0,
           description="Time constant of the xB setpoint reference filter"),
         V("Lmin", "parameter", "fixed", start=d["Lmin"], unit="lbmol/h", description="Lower limit of L"),
@@ -181,10 +184,26 @@ def target_ranges(onnx_path: Path, column: str) -> Tuple[Tuple[float, float], Tu
     return (float(xd[0]), float(xd[1])), (float(xb[0]), float(xb[1])), named
 
 
+def output_bounds(onnx_path: Path) -> Tuple[Tuple[float, float], Tuple[float, float]]:
+    """The (L, V) bounds of the net's outputs: the training outputs' ranges our exporter writes (a
+    tanh output layer scaled on them cannot leave them); unbounded for a net from elsewhere."""
+    model = onnx.load_model(str(onnx_path), load_external_data=False)
+    if metadata_props(model).get("format") != FORMAT:
+        return (-math.inf, math.inf), (-math.inf, math.inf)
+    net, _ = from_onnx(model)
+    ranges = dict(zip(net.output_names, net.output_ranges))
+    return tuple(map(float, ranges["L"])), tuple(map(float, ranges["V"]))
+
+
+def _c_double(v: float) -> str:
+    return repr(float(v)) if math.isfinite(v) else ("(-INFINITY)" if v < 0 else "INFINITY")
+
+
 def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) -> FmuModel:
     d = CONTROLLER_DEFAULTS[column]
     ident = identifier or f"GMC_NN_{column}"
     (xd_lo, xd_hi), (xb_lo, xb_hi), named = target_ranges(onnx_path, column)
+    (l_lo, l_hi), (v_lo, v_hi) = output_bounds(onnx_path)
     variables = gmc_variables(d)
     blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
                                                                          CTRL_DIR / "nn_resource.h")]
@@ -194,7 +213,9 @@ def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) ->
                     guid=controller_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
                     step_size=CONTROL_INTERVAL, n_states=GMC_NXS, n_work=0,
                     c_defines={"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
-                               "GMC_XB_LO": repr(float(xb_lo)), "GMC_XB_HI": repr(float(xb_hi))},
+                               "GMC_XB_LO": repr(float(xb_lo)), "GMC_XB_HI": repr(float(xb_hi)),
+                               "GMC_L_LO": _c_double(l_lo), "GMC_L_HI": _c_double(l_hi),
+                               "GMC_V_LO": _c_double(v_lo), "GMC_V_HI": _c_double(v_hi)},
                     sources=["gmc_nn.c"])
 
 

@@ -15,8 +15,11 @@ from the previous point inside the loop). Written by `neurocosim make-ssps` into
 from __future__ import annotations
 
 import json
+from functools import lru_cache
 from pathlib import Path
-from typing import Dict, List, Tuple
+from typing import Dict, List, Mapping, Optional, Tuple
+
+import numpy as np
 
 from ..build.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
 from ..environment import TIMELINES, disturbance_start_values, instrument_start_values
@@ -89,16 +92,35 @@ def controller_values(controller: str, column: str, L: float, V: float) -> Dict[
     return values
 
 
-def closed_loop_system(table: str, controller: str) -> SystemDescription:
+def closed_loop_system(table: str, controller: str, hold_measurements: bool = True) -> SystemDescription:
+    """The test as an SSP system. The setpoint schedule holds, from the switch-on, the compositions
+    measured there (S1 Ch. VI: "the setpoints at switch-on equal the measured compositions"): the
+    values of an open-loop pre-run of the same system with the same seeds (switch_on_measurements).
+    hold_measurements False: the table's printed setpoints instead (what the pre-run itself uses)."""
     if table not in TIMELINES or (table, controller) not in set(all_tests()) | set(VARIANT_TESTS):
         raise ValueError(f"unknown test {table!r} / controller {controller!r}")
     tl = TIMELINES[table]()
     column = TABLE_COLUMN[table]
     seed = SEEDS[table]
     schedule_values = tl.start_values()
+    if hold_measurements:
+        schedule_values.update(held_setpoints(table))
+    name = system_name(table, controller)
+    description = (f"S1 Table {table}: {column} under {controller_text(controller)}, open loop from L = "
+                   f"{tl.initial['L']:g}, V = {tl.initial['V']:g} lbmol/h, controller on at {T_ON_H:g} h; drifts "
+                   f"and noise with seeds {seed}/{seed + 1} (same for both controllers)")
+    return loop_system(name, description, column, controller, tl, schedule_values, T_ON_H,
+                       disturbance_start_values(column, seed, eta=tl.initial["eta"]),
+                       instrument_start_values(column, seed + 1))
+
+
+def loop_system(name: str, description: str, column: str, controller: str, tl, schedule_values: Dict[str, float],
+                t_on_h: float, dist_values: Dict[str, float], instrument_values: Dict[str, float]) -> SystemDescription:
+    """The closed loop of the diagram above for one timeline (setpoints, F, z nominal), switch-on
+    time and disturbance/instrument settings: the Chapter VI tests and the stress scenarios."""
     switch_values = {"n[1]": 2, "mode[1]": 0, "t[1,1]": 0.0, "v[1,1]": 0.0,
-                     "t[1,2]": T_ON_H * HOUR, "v[1,2]": 1.0}
-    dist_values = disturbance_start_values(column, seed, eta=tl.initial["eta"])
+                     "t[1,2]": t_on_h * HOUR, "v[1,2]": 1.0}
+    dist_values = dict(dist_values)
     for i in (1, 2):                              # F and z nominal come from the schedule
         del dist_values[f"nominal[{i}]"]
     out = tl.outputs()                            # channel -> y[i]
@@ -113,7 +135,7 @@ def closed_loop_system(table: str, controller: str) -> SystemDescription:
                     "L": "output", "V": "output"}),
         _component("column", column, {}, {**{u: "input" for u in ("F", "z", "L", "V", "eta")},
                                           **{o: "output" for o in ("xD", "xB")}}),
-        _component("instruments", "Instruments", instrument_start_values(column, seed + 1),
+        _component("instruments", "Instruments", instrument_values,
                    {**{f"u[{i}]": "input" for i in range(1, 5)}, **{f"y[{i}]": "output" for i in range(1, 5)}}),
     ]
     connections: List[Connection] = [
@@ -131,14 +153,55 @@ def closed_loop_system(table: str, controller: str) -> SystemDescription:
         Connection("instruments", "y[1]", "controller", "xD"), Connection("instruments", "y[2]", "controller", "xB"),
         Connection("instruments", "y[3]", "controller", "F"), Connection("instruments", "y[4]", "controller", "z"),
     ]
-    name = system_name(table, controller)
-    system = System(name, elements=components, connections=connections,
-                    description=f"SPEC 8 / Table {table}: {column} under {controller_text(controller)}, open loop from L = "
-                                f"{tl.initial['L']:g}, V = {tl.initial['V']:g} lbmol/h, controller on at "
-                                f"{T_ON_H:g} h; drifts and noise with seeds {seed}/{seed + 1} (same for both "
-                                f"controllers)")
+    system = System(name, elements=components, connections=connections, description=description)
     return SystemDescription(name, system, default_experiment=DefaultExperiment(0.0, tl.stop_time),
                              meta={"generationTool": "neurocosim make-ssps"})
+
+
+def setpoint_breakpoints(table: str) -> Dict[str, str]:
+    """The Schedule start values that hold the setpoints in effect at the switch-on: measured
+    channel (instruments output) -> "v[i,k]" of the setpoint channel's breakpoint covering T_ON."""
+    tl = TIMELINES[table]()
+    out = {}
+    for name, measured in (("xD_SP", "instruments.y[1]"), ("xB_SP", "instruments.y[2]")):
+        index = list(tl.channels).index(name) + 1
+        times = tl.channels[name].times
+        k = max(j for j, t in enumerate(times) if t <= T_ON_H * HOUR) + 1
+        out[measured] = f"v[{index},{k}]"
+    return out
+
+
+def switch_on_measurements(ssp_path: Path, overrides: Optional[Mapping[str, float]] = None,
+                           table: str = "6.1") -> Dict[str, float]:
+    """Run the closed-loop SSP open loop (the switch held off) to the switch-on and return the schedule
+    overrides {"schedule.v[i,k]": measured value} that hold the compositions the controller reads
+    there as its setpoints. The controller is in manual up to T_ON, so the run is the test's own
+    start-up for these seeds; `overrides` are the run's other parameter overrides (seeds)."""
+    from ..master import simulate_ssp
+
+    points = setpoint_breakpoints(table)
+    params = {**(overrides or {}), "switch.v[1,2]": 0.0}
+    r = simulate_ssp(ssp_path, stop_time=T_ON_H * HOUR, step_size=60.0, parameters=params, output=list(points))
+    at = int(np.argmin(np.abs(r["time"] - T_ON_H * HOUR)))
+    return {f"schedule.{v}": float(r[measured][at]) for measured, v in points.items()}
+
+
+@lru_cache(maxsize=None)
+def _held(table: str) -> Tuple[Tuple[str, float], ...]:
+    import tempfile
+
+    from ..ssp import save_ssp
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = save_ssp(closed_loop_system(table, "PI_FF", hold_measurements=False), Path(tmp) / "pre.ssp",
+                        resources=fmus_of(table, "PI_FF"))
+        return tuple(switch_on_measurements(path, table=table).items())
+
+
+def held_setpoints(table: str) -> Dict[str, float]:
+    """Schedule start values {"v[i,k]": value} for the test's committed seeds (the start-up is the same
+    for every controller: identical seeds, manual moves from the table)."""
+    return {k.split(".", 1)[1]: v for k, v in _held(table)}
 
 
 def fmus_of(table: str, controller: str) -> Dict[str, str]:

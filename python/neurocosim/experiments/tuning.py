@@ -30,7 +30,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 
-from .closed_loop_ssp import TABLE_COLUMN, TUNING_DIR, closed_loop_system, fmus_of, system_name
+from .closed_loop_ssp import TABLE_COLUMN, TUNING_DIR, closed_loop_system, fmus_of, switch_on_measurements, system_name
 from .metrics import run_metrics, window_offsets
 from .published import WINDOWS
 
@@ -47,14 +47,16 @@ def pi_tuning(column: str, f: float, m: float) -> Dict[str, float]:
     return {"KcD": f * z["KcD"], "tauID": m * z["tauID"], "KcB": f * z["KcB"], "tauIB": m * z["tauIB"]}
 
 
-def _run(ssp_path: str, overrides: Dict[str, float], control_limit: float, column: str) -> dict:
-    """One closed-loop run; `overrides` as {"component.variable": value} (bare names: the controller's)."""
+def _run(ssp_path: str, overrides: Dict[str, float], control_limit: float, column: str, table: str) -> dict:
+    """One closed-loop run; `overrides` as {"component.variable": value} (bare names: the controller's).
+    The setpoints held from the switch-on are the measurements of this run's own start-up (its seeds)."""
     from ..master import SimulationError, simulate_ssp
     from .reproduce import RECORD, completed_windows
 
+    params = {k if "." in k else f"controller.{k}": v for k, v in overrides.items()}
+    params.update(switch_on_measurements(Path(ssp_path), params, table))
     try:
-        r = simulate_ssp(ssp_path, step_size=60.0, output=RECORD,
-                         parameters={k if "." in k else f"controller.{k}": v for k, v in overrides.items()})
+        r = simulate_ssp(ssp_path, step_size=60.0, output=RECORD, parameters=params)
     except SimulationError as exc:
         r = exc.result
     windows = completed_windows(column, r)
@@ -90,7 +92,7 @@ def _run_candidates(column: str, controller: str, candidates: Dict[tuple, Dict[s
     tables = list(tables or [t for t, c in TABLE_COLUMN.items() if c == column])
     paths = {t: str(save_ssp(closed_loop_system(t, controller), out_dir / "ssp" / f"{system_name(t, controller)}.ssp",
                              resources=fmus_of(t, controller))) for t in tables}
-    jobs = {(key, t): (paths[t], params, CONTROL_LIMIT[column], column)
+    jobs = {(key, t): (paths[t], params, CONTROL_LIMIT[column], column, t)
             for key, params in candidates.items() for t in tables}
     return tables, run_jobs(_run, jobs, desc, scheduler, workers)
 
