@@ -280,7 +280,8 @@ def run_scenario(ssp_path: str, scenario: dict, overrides: Dict[str, float]) -> 
 
 
 def _badness(sc: dict) -> Tuple[int, float]:
-    return (0 if sc["in_control"] else 1, sc["ISE_xD"] + sc["ISE_xB"] * 0)
+    """Runs out of control first, then by ISE of both compositions."""
+    return (0 if sc["in_control"] else 1, sc["ISE_xD"] + sc["ISE_xB"])
 
 
 # ----------------------------------------------------------------------------------- report
