@@ -14,53 +14,11 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 from fmpy import extract, fmi2, fmi3, read_model_description
 from fmpy.fmi1 import FMICallException
 
-STATUS = ["OK", "Warning", "Discard", "Error", "Fatal"]
+# the importer's callbacks live in a light module (the checker's child processes import them too)
+from ..fmi_callbacks import STATUS, LogRecord, _calloc, _free, fmi2_callbacks, fmi3_logger  # noqa: F401
+
 REAL_TYPES = ("Real", "Float64")
 INT_TYPES = ("Integer", "Int32")
-
-_libc = ctypes.CDLL(None)
-_calloc = _libc.calloc
-_calloc.restype = ctypes.c_void_p
-_calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_free = _libc.free
-_free.argtypes = [ctypes.c_void_p]
-
-
-@dataclass
-class LogRecord:
-    status: int
-    category: str
-    message: str
-
-    def __str__(self) -> str:
-        label = STATUS[self.status] if 0 <= self.status < len(STATUS) else str(self.status)
-        return f"[{label}|{self.category}] {self.message}"
-
-
-def _record(records: List[LogRecord], status, category, message, printf_escaped: bool) -> None:
-    # FMI 2 messages are printf formats: the FMU escapes '%' as '%%' and passes no arguments
-    text = message.decode("utf-8", "replace") if message else ""
-    if printf_escaped:
-        text = text.replace("%%", "%")
-    records.append(LogRecord(int(status), category.decode() if category else "", text))
-
-
-def fmi2_callbacks(records: List[LogRecord]) -> "fmi2.fmi2CallbackFunctions":
-    """The importer's FMI 2 callbacks: messages appended to `records`, libc memory functions.
-    Keep the returned object alive as long as the instance."""
-    cb = fmi2.fmi2CallbackFunctions()
-    cb.logger = fmi2.fmi2CallbackLoggerTYPE(
-        lambda env, name, status, category, message: _record(records, status, category, message, True))
-    cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(_calloc)
-    cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(_free)
-    cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
-    cb.componentEnvironment = None
-    return cb
-
-
-def fmi3_logger(records: List[LogRecord]):
-    """fmpy's FMI 3 logMessage callback, appending to `records`."""
-    return lambda env, status, category, message: _record(records, status, category, message, False)
 
 
 class ComponentError(RuntimeError):
