@@ -290,6 +290,12 @@ def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP fol
         raise typer.Exit(1)
 
 
+# `neurocosim check`: the compliance and misuse suite for any FMU (neurocosim/check/)
+from .check.command import check as _check  # noqa: E402
+
+app.command("check")(_check)
+
+
 def main() -> None:
     app()
 
