@@ -8,13 +8,12 @@
   directory, the model description and name -> value reference maps; `any_fmu` does the same over
   every FMU the project builds (columns and the environment blocks Disturbances, Instruments,
   Schedule), `env_fmu` over the environment blocks only.
-* `Plant`: a thin wrapper over fmpy's low-level FMU2Slave / FMU3Slave that returns the FMI status
-  of every call (instead of raising), captures the FMU's log messages per instance and hides the
-  FMI 2 / FMI 3 naming differences.
+* `Plant`: the checker's status-returning instance (neurocosim.check.instance: fmpy's low-level
+  FMI 2 / FMI 3 functions, the FMU's log messages captured per instance) with the tests' asserting
+  helpers.
 """
 from __future__ import annotations
 
-import ctypes
 import fcntl
 import math
 import shutil
@@ -27,7 +26,6 @@ import pytest
 
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy import fmi2, fmi3
 
 REPO = Path(__file__).resolve().parents[1]
 DIST = REPO / "fmus" / "dist"
@@ -227,82 +225,26 @@ def lab_fmu(request, built_fmus, fmu_cache, tmp_path_factory) -> BuiltFmu:
 # ----------------------------------------------------------------------------------------------
 # a status-returning wrapper around fmpy's low-level slaves
 
-# the importer's memory callbacks and the log record are the master's (one implementation)
-from neurocosim.master.component import LogRecord, fmi2_callbacks, fmi3_logger  # noqa: E402
+# the generic status-returning instance is the checker's (neurocosim check); Plant adds the
+# asserting helpers of the tests and the column plants' names
+from neurocosim.check.instance import Instance  # noqa: E402
 
 
-def _status_of(fn, *args) -> int:
-    try:
-        res = fn(*args)
-    except FMICallException as exc:
-        return int(exc.status)
-    return int(res) if res is not None else OK
-
-
-class Plant:
-    """One FMU instance (fmpy FMU2Slave / FMU3Slave) with FMI statuses and captured logs.
+class Plant(Instance):
+    """One FMU instance with FMI statuses and captured logs (neurocosim.check.instance.Instance).
 
     Methods return the FMI status (0 OK ... 4 Fatal) unless they return values; value getters
     raise AssertionError when the status is Error or worse (use `get_real_status` to inspect).
     """
 
     def __init__(self, fmu: BuiltFmu, instance_name: str = "plant", logging_on: bool = True):
+        # per-instance Python loggers: fmpy's formatting proxy is one per process (see fmi_callbacks)
+        super().__init__(fmu.md, fmu.unzipdir, instance_name, logging_on, formatted_logs=False)
         self.fmu = fmu
-        self.version = fmu.version
-        self.instance_name = instance_name
-        self.logging_on = logging_on
-        self.logs: List[LogRecord] = []
-        self.time = 0.0
-        self.component = None
-        self.freed = False
-        kwargs = dict(guid=fmu.md.guid, unzipDirectory=str(fmu.unzipdir),
-                      modelIdentifier=fmu.md.coSimulation.modelIdentifier,
-                      instanceName=instance_name)
-        self.slave = fmi2.FMU2Slave(**kwargs) if self.version == 2 else fmi3.FMU3Slave(**kwargs)
-        self._keep = []          # ctypes objects that must outlive the instance
 
-    # ---- logging
-    def messages(self, min_status: int = OK) -> List[str]:
-        return [r.message for r in self.logs if r.status >= min_status]
-
-    def clear_logs(self) -> None:
-        self.logs.clear()
-
-    # ---- life cycle
     def instantiate(self) -> "Plant":
-        if self.version == 2:
-            cb = fmi2_callbacks(self.logs)
-            self._keep.append(cb)
-            self.slave.instantiate(callbacks=cb, loggingOn=self.logging_on)
-        else:
-            logger = fmi3_logger(self.logs)
-            self._keep.append(logger)
-            self.slave.instantiate(loggingOn=self.logging_on, logMessage=logger)
-        self.component = self.slave.component
-        self.time = 0.0
+        super().instantiate()
         return self
-
-    def enter_initialization(self, start_time: float = 0.0) -> int:
-        """FMI 2: fmi2SetupExperiment + fmi2EnterInitializationMode; FMI 3: fmi3EnterInitializationMode."""
-        self.time = start_time
-        if self.version == 2:
-            s = _status_of(self.slave.fmi2SetupExperiment, self.component, fmi2.fmi2False, 0.0,
-                           start_time, fmi2.fmi2False, 0.0)
-            if s > WARNING:
-                return s
-        return self.enter_initialization_mode(start_time)
-
-    def enter_initialization_mode(self, start_time: float = 0.0) -> int:
-        """Only fmi2EnterInitializationMode / fmi3EnterInitializationMode."""
-        if self.version == 2:
-            return _status_of(self.slave.fmi2EnterInitializationMode, self.component)
-        return _status_of(self.slave.fmi3EnterInitializationMode, self.component,
-                          fmi3.fmi3False, 0.0, start_time, fmi3.fmi3False, 0.0)
-
-    def exit_initialization(self) -> int:
-        f = self.slave.fmi2ExitInitializationMode if self.version == 2 \
-            else self.slave.fmi3ExitInitializationMode
-        return _status_of(f, self.component)
 
     def setup(self, values: Optional[Dict[str, object]] = None, start_time: float = 0.0) -> "Plant":
         """instantiate, set start values/parameters, initialize; asserts every status <= Warning."""
@@ -320,138 +262,16 @@ class Plant:
         assert s <= WARNING, f"exit initialization: status {s}\n{self.log_text()}"
         return self
 
-    def terminate(self) -> int:
-        f = self.slave.fmi2Terminate if self.version == 2 else self.slave.fmi3Terminate
-        return _status_of(f, self.component)
-
-    def reset(self) -> int:
-        f = self.slave.fmi2Reset if self.version == 2 else self.slave.fmi3Reset
-        self.time = 0.0
-        return _status_of(f, self.component)
-
-    def free(self) -> None:
-        if self.freed or self.component is None:
-            return
-        self.slave.freeInstance()        # fmi?FreeInstance + unload the library
-        self.freed = True
-
-    def log_text(self) -> str:
-        return "\n".join(str(r) for r in self.logs[-20:])
-
-    # ---- values
-    def _vrs(self, names: Sequence[str]):
-        return [self.fmu.vr[n] for n in names]
-
-    def set(self, values: Dict[str, object]) -> int:
-        """Set values of any type by name; returns the worst status."""
-        worst = OK
-        for name, value in values.items():
-            t = self.fmu.type[name]
-            if t in ("Real", "Float64"):
-                s = self.set_real({name: value})
-            elif t in ("Integer", "Int32"):
-                s = self.set_integer({name: value})
-            elif t == "Boolean":
-                s = self.set_boolean({name: value})
-            else:
-                raise TypeError(f"{name}: type {t}")
-            worst = max(worst, s)
-        return worst
-
-    def set_real(self, values: Dict[str, float]) -> int:
-        n = len(values)
-        if self.version == 2:
-            vr = (fmi2.fmi2ValueReference * n)(*self._vrs(list(values)))
-            val = (fmi2.fmi2Real * n)(*[float(v) for v in values.values()])
-            return _status_of(self.slave.fmi2SetReal, self.component, vr, n, val)
-        vr = (fmi3.fmi3ValueReference * n)(*self._vrs(list(values)))
-        val = (fmi3.fmi3Float64 * n)(*[float(v) for v in values.values()])
-        return _status_of(self.slave.fmi3SetFloat64, self.component, vr, n, val, n)
-
-    def set_integer(self, values: Dict[str, int]) -> int:
-        n = len(values)
-        if self.version == 2:
-            vr = (fmi2.fmi2ValueReference * n)(*self._vrs(list(values)))
-            val = (fmi2.fmi2Integer * n)(*[int(v) for v in values.values()])
-            return _status_of(self.slave.fmi2SetInteger, self.component, vr, n, val)
-        vr = (fmi3.fmi3ValueReference * n)(*self._vrs(list(values)))
-        val = (fmi3.fmi3Int32 * n)(*[int(v) for v in values.values()])
-        return _status_of(self.slave.fmi3SetInt32, self.component, vr, n, val, n)
-
-    def set_boolean(self, values: Dict[str, bool]) -> int:
-        n = len(values)
-        if self.version == 2:
-            vr = (fmi2.fmi2ValueReference * n)(*self._vrs(list(values)))
-            val = (fmi2.fmi2Boolean * n)(*[fmi2.fmi2True if v else fmi2.fmi2False for v in values.values()])
-            return _status_of(self.slave.fmi2SetBoolean, self.component, vr, n, val)
-        vr = (fmi3.fmi3ValueReference * n)(*self._vrs(list(values)))
-        val = (fmi3.fmi3Boolean * n)(*[bool(v) for v in values.values()])
-        return _status_of(self.slave.fmi3SetBoolean, self.component, vr, n, val, n)
-
-    def get_real_status(self, names: Sequence[str]) -> Tuple[int, List[float]]:
-        n = len(names)
-        if self.version == 2:
-            vr = (fmi2.fmi2ValueReference * n)(*self._vrs(names))
-            val = (fmi2.fmi2Real * n)(*([math.nan] * n))
-            s = _status_of(self.slave.fmi2GetReal, self.component, vr, n, val)
-        else:
-            vr = (fmi3.fmi3ValueReference * n)(*self._vrs(names))
-            val = (fmi3.fmi3Float64 * n)(*([math.nan] * n))
-            s = _status_of(self.slave.fmi3GetFloat64, self.component, vr, n, val, n)
-        return s, list(val)
-
-    def get_real(self, names: Sequence[str]) -> List[float]:
-        s, values = self.get_real_status(names)
+    # ---- values (asserting)
+    def _get(self, names: Sequence[str]) -> List:
+        s, values = self.get_status(names)
         assert s <= WARNING, f"get {list(names)}: status {s}\n{self.log_text()}"
         return values
 
-    def get_boolean_status(self, names: Sequence[str]) -> Tuple[int, List[bool]]:
-        n = len(names)
-        if self.version == 2:
-            vr = (fmi2.fmi2ValueReference * n)(*self._vrs(names))
-            val = (fmi2.fmi2Boolean * n)()
-            s = _status_of(self.slave.fmi2GetBoolean, self.component, vr, n, val)
-        else:
-            vr = (fmi3.fmi3ValueReference * n)(*self._vrs(names))
-            val = (fmi3.fmi3Boolean * n)()
-            s = _status_of(self.slave.fmi3GetBoolean, self.component, vr, n, val, n)
-        return s, [bool(v) for v in val]
-
-    def get_boolean(self, names: Sequence[str]) -> List[bool]:
-        s, values = self.get_boolean_status(names)
-        assert s <= WARNING, f"get {list(names)}: status {s}\n{self.log_text()}"
-        return values
-
-    def get_integer(self, names: Sequence[str]) -> List[int]:
-        n = len(names)
-        if self.version == 2:
-            vr = (fmi2.fmi2ValueReference * n)(*self._vrs(names))
-            val = (fmi2.fmi2Integer * n)()
-            s = _status_of(self.slave.fmi2GetInteger, self.component, vr, n, val)
-        else:
-            vr = (fmi3.fmi3ValueReference * n)(*self._vrs(names))
-            val = (fmi3.fmi3Int32 * n)()
-            s = _status_of(self.slave.fmi3GetInt32, self.component, vr, n, val, n)
-        assert s <= WARNING, f"get {list(names)}: status {s}\n{self.log_text()}"
-        return list(val)
+    get_real = get_boolean = get_integer = _get
 
     def outputs(self) -> List[float]:
         return self.get_real(OUTPUTS)
-
-    # ---- stepping
-    def do_step(self, h: float, t: Optional[float] = None) -> int:
-        """doStep from t (default: the wrapper's time); advances the wrapper's time on <= Warning."""
-        t0 = self.time if t is None else t
-        if self.version == 2:
-            s = _status_of(self.slave.fmi2DoStep, self.component, t0, h, fmi2.fmi2True)
-        else:
-            ev, term, early, last = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Float64()
-            s = _status_of(self.slave.fmi3DoStep, self.component, t0, h, fmi3.fmi3True,
-                           ctypes.byref(ev), ctypes.byref(term), ctypes.byref(early),
-                           ctypes.byref(last))
-        if s <= WARNING:
-            self.time = t0 + h
-        return s
 
     def run(self, n_steps: int, h: float, names: Sequence[str] = ("xD", "xB"),
             allow_warning: bool = True) -> List[List[float]]:
@@ -466,26 +286,24 @@ class Plant:
 
     # ---- FMU state
     def get_state(self, state=None):
-        if state is None:
-            state = fmi2.fmi2FMUstate() if self.version == 2 else fmi3.fmi3FMUState()
-        f = self.slave.fmi2GetFMUstate if self.version == 2 else self.slave.fmi3GetFMUState
-        s = _status_of(f, self.component, ctypes.byref(state))
+        s, state = self.get_fmu_state(state)
         assert s == OK, f"getFMUstate: status {s}\n{self.log_text()}"
         return state
 
-    def set_state(self, state) -> int:
-        f = self.slave.fmi2SetFMUstate if self.version == 2 else self.slave.fmi3SetFMUState
-        return _status_of(f, self.component, state)
-
-    def free_state(self, state) -> int:
-        f = self.slave.fmi2FreeFMUstate if self.version == 2 else self.slave.fmi3FreeFMUState
-        return _status_of(f, self.component, ctypes.byref(state))
+    set_state = Instance.set_fmu_state
+    free_state = Instance.free_fmu_state
 
     def serialize(self, state) -> bytes:
-        return self.slave.serializeFMUState(state)
+        s, data = self.serialize_state(state)
+        if s > WARNING:
+            raise FMICallException(f"fmi{self.version}SerializeFMUstate", s)
+        return data
 
     def deserialize(self, data: bytes, state=None):
-        return self.slave.deserializeFMUState(data, state)
+        s, state = self.deserialize_state(data, state)
+        if s > WARNING:
+            raise FMICallException(f"fmi{self.version}DeSerializeFMUstate", s)
+        return state
 
 
 @pytest.fixture

@@ -44,6 +44,7 @@ import fmpy
 from fmpy import fmi2, fmi3
 from fmpy.validation import validate_fmu
 
+from neurocosim.check.static import FMI_FUNCTIONS, exported_symbols  # fmpy's function table, nm -D
 from neurocosim.master.component import _calloc, _free  # the importer memory callbacks
 from conftest import (ALL_FMU_NAMES, DISCARD, ERROR, FAILING_STEP, INPUTS,
                       NOMINAL_STEADY, OK, OUTPUTS, WARNING, BuiltFmu, Plant,
@@ -108,37 +109,12 @@ def test_model_description_matches_fmu(fmu):
     assert len(set(vrs)) == len(vrs), "duplicate value references"
 
 
-def _exported_symbols(so: Path):
-    out = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True,
-                         check=True).stdout
-    return {line.split()[-1] for line in out.splitlines() if line.split() and line.split()[-2] in "TWDBR"}
-
-
-FMI2_CS_FUNCTIONS = """GetTypesPlatform GetVersion SetDebugLogging Instantiate FreeInstance SetupExperiment
-EnterInitializationMode ExitInitializationMode Terminate Reset GetReal GetInteger GetBoolean GetString
-SetReal SetInteger SetBoolean SetString GetFMUstate SetFMUstate FreeFMUstate SerializedFMUstateSize
-SerializeFMUstate DeSerializeFMUstate GetDirectionalDerivative SetRealInputDerivatives
-GetRealOutputDerivatives DoStep CancelStep GetStatus GetRealStatus GetIntegerStatus GetBooleanStatus
-GetStringStatus""".split()
-FMI3_CS_FUNCTIONS = """GetVersion SetDebugLogging InstantiateModelExchange InstantiateCoSimulation
-InstantiateScheduledExecution FreeInstance EnterInitializationMode ExitInitializationMode EnterEventMode
-Terminate Reset GetFloat32 GetFloat64 GetInt8 GetUInt8 GetInt16 GetUInt16 GetInt32 GetUInt32 GetInt64
-GetUInt64 GetBoolean GetString GetBinary GetClock SetFloat32 SetFloat64 SetInt8 SetUInt8 SetInt16
-SetUInt16 SetInt32 SetUInt32 SetInt64 SetUInt64 SetBoolean SetString SetBinary SetClock
-GetNumberOfVariableDependencies GetVariableDependencies GetFMUState SetFMUState FreeFMUState
-SerializedFMUStateSize SerializeFMUState DeserializeFMUState GetDirectionalDerivative
-GetAdjointDerivative EnterConfigurationMode ExitConfigurationMode GetIntervalDecimal
-GetIntervalFraction GetShiftDecimal GetShiftFraction SetIntervalDecimal SetIntervalFraction
-SetShiftDecimal SetShiftFraction EvaluateDiscreteStates UpdateDiscreteStates EnterStepMode
-GetOutputDerivatives DoStep ActivateModelPartition""".split()
-
-
 def test_binary_exports_fmi_functions_only(any_fmu):
     fmu = any_fmu
     if shutil.which("nm") is None:
         pytest.skip("nm (binutils) not installed")
-    symbols = _exported_symbols(binary_path(fmu))
-    required = {f"fmi{fmu.version}{n}" for n in (FMI2_CS_FUNCTIONS if fmu.version == 2 else FMI3_CS_FUNCTIONS)}
+    symbols = exported_symbols(binary_path(fmu))
+    required = {f"fmi{fmu.version}{n}" for n in FMI_FUNCTIONS[fmu.version]}
     missing = sorted(required - symbols)
     assert not missing, f"FMI functions not exported: {missing}"
     others = sorted(s for s in symbols if not s.startswith(f"fmi{fmu.version}") and not s.startswith("_"))
