@@ -257,10 +257,9 @@ def test_command_usage_errors_are_one_line(toys, tmp_path):
 # ==============================================================================================
 # 3. every project FMU (what CI runs)
 
-KNOWN_DEFECTS = {
-    "stop-time": "issue 17 item 4: the FMUs accept doStep past the stopTime given at setup",
-    "state-nan-time": "issue 17 item 4: a deserialized FMU state with NaN time is accepted, and the next step",
-}
+# cases the project's FMUs are known to fail (reason), marked strict xfail; none since issue 17
+# item 4 (stopTime honoured, deserialized states checked for finite values)
+KNOWN_DEFECTS: dict = {}
 
 
 def project_fmus() -> List[Tuple[str, int]]:

@@ -452,6 +452,42 @@ def test_fmu_state_refusals(any_fmu, make_plant):
     assert p.free_state(null_state) == OK      # freeing NULL is a no-op
 
 
+def test_stop_time_is_honoured(any_fmu, make_plant):
+    """FMI 2.0 §4.2.2 / FMI 3.0 §4.2.1: a doStep that ends past the stopTime given at setup is an
+    error (message logged, the instance unharmed); steps that reach stopTime with accumulated
+    rounding (15 steps of 20 s to 300 s, or 0.1-s steps) are accepted."""
+    p = make_plant(any_fmu).instantiate()
+    assert p.initialize_with({}, 0.0, 300.0) <= WARNING, p.log_text()
+    for _ in range(15):
+        assert p.do_step(20.0) <= WARNING, p.log_text()
+    p.clear_logs()
+    assert p.do_step(20.0) == ERROR
+    assert any("stopTime" in m for m in p.messages(ERROR)), p.log_text()
+    assert p.reset() == OK                                   # reset forgets the experiment
+    assert p.initialize_with({}, 0.0, 1.0) <= WARNING
+    for _ in range(10):
+        assert p.do_step(0.1) <= WARNING, p.log_text()
+    assert p.do_step(0.1) == ERROR
+
+
+def test_deserialized_state_must_be_finite(any_fmu, make_plant):
+    """A serialized state whose time (bytes 32-39 of the project's format) is NaN or infinite is
+    refused at deserialization with a message."""
+    import struct
+
+    p = make_plant(any_fmu).setup()
+    data = bytearray(p.serialize(p.get_state()))
+    for bad in (float("nan"), float("inf")):
+        data[32:40] = struct.pack("<d", bad)
+        p.clear_logs()
+        try:
+            p.deserialize(bytes(data))
+            status = OK
+        except fmpy.fmi1.FMICallException as exc:
+            status = exc.status
+        assert status == ERROR and any("corrupt" in m for m in p.messages(ERROR)), p.log_text()
+
+
 # ==============================================================================================
 # 8. terminate / free orders
 

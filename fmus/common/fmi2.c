@@ -220,6 +220,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
         return fmi2Error;
     }
     instance_set_time(inst, startTime);
+    instance_set_stop_time(inst, stopTimeDefined != 0, stopTime);
     return fmi2OK;
 }
 
@@ -472,6 +473,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                    __func__, t, inst->time);
         return fmi2Error;
     }
+    if (instance_check_stop_time(inst, __func__, h) != OK) return fmi2Error;
     s = model_do_step(inst, h);
     if (s == OK || s == Warning) {
         instance_set_time(inst, t + h);

@@ -254,6 +254,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
         return fmi3Error;
     }
     instance_set_time(inst, startTime);
+    instance_set_stop_time(inst, stopTimeDefined != 0, stopTime);
     inst->state = InitializationMode;
     return fmi3OK;
 }
@@ -715,6 +716,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                    __func__, t, inst->time);
         return fmi3Error;
     }
+    if (instance_check_stop_time(inst, __func__, h) != OK) return fmi3Error;
     s = model_do_step(inst, h);
     if (s == OK || s == Warning) {
         instance_set_time(inst, t + h);

@@ -78,8 +78,25 @@ void instance_reset(ModelInstance *inst)
     inst->modelFlags = 0;
     inst->outputsDirty = true;          /* outputs are computed at the first get from initialization mode on */
     inst->state = Instantiated;
+    inst->stopTimeDefined = false;
+    inst->stopTime = 0.0;
     set_time(inst, 0.0);
     model_reset(inst);
+}
+
+void instance_set_stop_time(ModelInstance *inst, bool defined, double stopTime)
+{
+    inst->stopTimeDefined = defined;
+    inst->stopTime = defined ? stopTime : 0.0;
+}
+
+Status instance_check_stop_time(ModelInstance *inst, const char *function, double h)
+{
+    const double end = inst->time + h;
+    if (!inst->stopTimeDefined || end <= inst->stopTime + 1e-9 * fmax(1.0, fabs(inst->stopTime))) return OK;
+    logMessage(inst, Error, NULL, "%s: a step from t = %.17g by %.17g ends at %.17g, past the experiment's "
+               "stopTime = %.17g", function, inst->time, h, end, inst->stopTime);
+    return Error;
 }
 
 void instance_free(ModelInstance *inst)
@@ -624,6 +641,17 @@ Status instance_state_deserialize(ModelInstance *inst, const char *function,
     if (NSTATES_USED > 0)
         memcpy(tmp.xs, bytes + SERIAL_HEADER + sizeof(double) * (size_t)MODEL_NVARS,
                sizeof(double) * (size_t)NSTATES_USED);
+    {   /* a state this FMU made holds finite numbers only: anything else is corrupt */
+        size_t k, bad = 0;
+        if (!isfinite(tmp.time)) bad = 1;
+        for (k = 0; !bad && k < (size_t)MODEL_NVARS; k++) bad = !isfinite(tmp.v[k]);
+        for (k = 0; !bad && k < (size_t)NSTATES_USED; k++) bad = !isfinite(tmp.xs[k]);
+        if (bad) {
+            logMessage(inst, Error, NULL, "%s: serialized state is corrupt (a non-finite time, variable or "
+                       "state value)", function);
+            return Error;
+        }
+    }
 
     if (*state) {
         snap = as_snapshot(inst, function, *state);

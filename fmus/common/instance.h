@@ -27,6 +27,14 @@ void instance_reset(ModelInstance *inst);
 /* inst->time = t, and the same value into v[] of the independent variable(s). */
 void instance_set_time(ModelInstance *inst, double t);
 
+/* The experiment's stop time from setup (FMI 2 setupExperiment, FMI 3 enterInitializationMode). */
+void instance_set_stop_time(ModelInstance *inst, bool defined, double stopTime);
+
+/* OK when a step of h from the FMU time stays within the experiment's stopTime (with a rounding
+ * tolerance of 1e-9 relative); Error with a log message otherwise (FMI 2.0 4.2.2, FMI 3.0 4.2.1:
+ * stepping beyond a defined stopTime is an error). */
+Status instance_check_stop_time(ModelInstance *inst, const char *function, double h);
+
 /* Frees the owned strings and the instance block itself. NULL is ignored. */
 void instance_free(ModelInstance *inst);
 

@@ -55,6 +55,8 @@ typedef struct ModelInstance {
     bool loggingOn;
     ModelState state;
     double time;                   /* current communication point, s */
+    bool stopTimeDefined;          /* the experiment's stopTime (setup), not part of the FMU state */
+    double stopTime;
     double v[MODEL_NVARS];         /* all variable values by value reference */
     double xs[MODEL_NSTATES > 0 ? MODEL_NSTATES : 1];   /* continuous states of the model */
     double work[MODEL_NWORK > 0 ? MODEL_NWORK : 1];     /* model scratch space, not part of the FMU state */
