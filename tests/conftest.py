@@ -5,7 +5,9 @@
   (re)builds the stale ones once with `neurocosim.build.build_all`. A failed build is recorded
   per FMU, so the tests of that FMU fail with the compiler output while the others still run.
 * `fmu` (parametrized over the column plants x FMI version): a `BuiltFmu` with the unzipped
-  directory, the model description and name -> value reference maps; `any_fmu` does the same over
+  directory, the model description and name -> value reference maps; `fmu_m` the same for every
+  internal method (integrator 1 Euler, 2 RK4, 3 RODAS3: `Plant` sets it right after
+  instantiation); `any_fmu` does the same over
   every FMU the project builds (columns and the environment blocks Disturbances, Instruments,
   Schedule), `env_fmu` over the environment blocks only.
 * `Plant`: a thin wrapper over fmpy's low-level FMU2Slave / FMU3Slave that returns the FMI status
@@ -15,6 +17,7 @@
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import fcntl
 import math
 import shutil
@@ -39,6 +42,8 @@ BIO_FMU_NAMES = ("Chemostat", "NARX_Chemostat")
 ALL_FMU_NAMES = FMU_NAMES + ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES   # everything `neurocosim build` makes
 FMI_VERSIONS = (2, 3)
 ALL_FMUS = [(n, v) for n in FMU_NAMES for v in FMI_VERSIONS]
+METHODS = {1: "euler", 2: "rk4", 3: "rodas3"}     # the plants' `integrator` (fmus/common/ode_solvers.h)
+ALL_FMUS_METHODS = [(n, v, m) for n, v in ALL_FMUS for m in METHODS]
 FMU2_ONLY = [(n, 2) for n in FMU_NAMES]
 EVERY_FMU = [(n, v) for n in ALL_FMU_NAMES for v in FMI_VERSIONS]
 ENV_FMUS = [(n, v) for n in ENV_FMU_NAMES for v in FMI_VERSIONS]
@@ -57,8 +62,8 @@ OUTPUTS = ("xD", "xB", "D", "B")
 NOMINAL_STEADY = {"LabColumn": (0.887927, 0.042349), "HighPurityColumn": (0.999699, 0.001510)}
 
 
-def fmu_id(param: Tuple[str, int]) -> str:
-    return f"{param[0]}-fmi{param[1]}"
+def fmu_id(param: Tuple) -> str:
+    return f"{param[0]}-fmi{param[1]}" + (f"-{METHODS[param[2]]}" if len(param) > 2 else "")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -136,6 +141,7 @@ class BuiltFmu:
     type: Dict[str, str] = field(default_factory=dict)
     start: Dict[str, object] = field(default_factory=dict)
     variables: Dict[str, object] = field(default_factory=dict)
+    method: Optional[int] = None                 # integrator that Plant sets at instantiation
 
     @property
     def id(self) -> str:
@@ -198,6 +204,14 @@ def get_fmu(request, built_fmus, fmu_cache, tmp_path_factory, name: str, version
 def fmu(request, built_fmus, fmu_cache, tmp_path_factory) -> BuiltFmu:
     """Every FMU x FMI version."""
     return get_fmu(request, built_fmus, fmu_cache, tmp_path_factory, *request.param)
+
+
+@pytest.fixture(params=ALL_FMUS_METHODS, ids=fmu_id)
+def fmu_m(request, built_fmus, fmu_cache, tmp_path_factory) -> BuiltFmu:
+    """Every column plant x FMI version x internal method (Plant sets `integrator`)."""
+    name, version, method = request.param
+    return dataclasses.replace(get_fmu(request, built_fmus, fmu_cache, tmp_path_factory, name, version),
+                               method=method)
 
 
 @pytest.fixture(params=EVERY_FMU, ids=fmu_id)
@@ -280,6 +294,9 @@ class Plant:
             self.slave.instantiate(loggingOn=self.logging_on, logMessage=logger)
         self.component = self.slave.component
         self.time = 0.0
+        if self.fmu.method is not None:
+            s = self.set_integer({"integrator": self.fmu.method})
+            assert s == OK, f"integrator = {self.fmu.method}: status {s}\n{self.log_text()}"
         return self
 
     def enter_initialization(self, start_time: float = 0.0) -> int:

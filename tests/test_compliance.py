@@ -20,7 +20,10 @@ What is checked, per FMU x FMI version where it applies:
     L >= V drives the column into its hydraulic limit without NaN, huge values and steps).
 10. Illegal call sequences are refused with a log message.
 11. Memory checking: ASan+UBSan build of the lab FMU driven by a C host, and valgrind on the
-    plain FMUs (tests/c_host/).
+    plain FMUs (tests/c_host/), each with every internal method.
+
+The dynamic tests (fixture `fmu_m`) run with every internal method: integrator 1 Euler, 2 RK4,
+3 RODAS3 (fmus/common/ode_solvers.h).
 
 Helpers and fixtures: tests/conftest.py. Engines run in subprocesses so that a crash in an
 importer (or in the FMU inside it) fails one test instead of killing the session.
@@ -45,7 +48,7 @@ from fmpy import fmi2, fmi3
 from fmpy.validation import validate_fmu
 
 from neurocosim.master.component import _calloc, _free  # the importer memory callbacks
-from conftest import (ALL_FMU_NAMES, DISCARD, ERROR, FAILING_STEP, INPUTS,
+from conftest import (ALL_FMU_NAMES, DISCARD, ERROR, FAILING_STEP, INPUTS, METHODS,
                       NOMINAL_STEADY, OK, OUTPUTS, WARNING, BuiltFmu, Plant,
                       all_finite, build_fmus, load_fmu)
 
@@ -205,20 +208,19 @@ def test_simulate_fmu_steady_start(fmu):
     assert not res["hydraulicLimit"].any()
 
 
-def test_steady_start_in_fmpy_loop(fmu, make_plant):
-    """Same in a hand-written loop, with both internal integrators."""
-    for integrator in (1, 2):
-        p = make_plant(fmu, f"steady{integrator}").setup({"integrator": integrator})
-        first = p.get_real(["xD", "xB"])
-        rows = p.run(60, 60.0, allow_warning=False)
-        for k, name in enumerate(("xD", "xB")):
-            drift = max(abs(r[k] - first[k]) for r in rows)
-            assert drift <= 1e-9, f"integrator {integrator}: {name} drifts {drift:g}"
-        p.free()
+def test_steady_start_in_fmpy_loop(fmu_m, make_plant):
+    """Same in a hand-written loop, with every internal method."""
+    p = make_plant(fmu_m, "steady").setup()
+    first = p.get_real(["xD", "xB"])
+    rows = p.run(60, 60.0, allow_warning=False)
+    for k, name in enumerate(("xD", "xB")):
+        drift = max(abs(r[k] - first[k]) for r in rows)
+        assert drift <= 1e-9, f"integrator {fmu_m.method}: {name} drifts {drift:g}"
 
 
-def test_cold_start_from_x_start(fmu, make_plant):
+def test_cold_start_from_x_start(fmu_m, make_plant):
     """initSteady = false starts from x_start/M_start."""
+    fmu = fmu_m
     p = make_plant(fmu).setup({"initSteady": False})
     n = int(fmu.start["N"])
     xD, xB = p.get_real(["xD", "xB"])
@@ -348,7 +350,8 @@ def test_engine_matches_fmpy(fmu2, engine, when, make_plant):
 # 5. two instances
 
 
-def test_two_instances_are_independent(fmu, make_plant):
+def test_two_instances_are_independent(fmu_m, make_plant):
+    fmu = fmu_m
     nominal = fmu.nominal_inputs
     cases = {"A": {"V": nominal["V"] * 1.05}, "B": {"L": nominal["L"] * 0.95}}
     single = {}
@@ -380,13 +383,14 @@ def test_two_instances_are_independent(fmu, make_plant):
 # 6. reset
 
 
-def test_reset_and_reinitialize(fmu, make_plant):
+def test_reset_and_reinitialize(fmu_m, make_plant):
+    fmu, method = fmu_m, fmu_m.method
     p = make_plant(fmu)
     p.instantiate()
 
     def one_run():
-        p.initialize({"integrator": 2})
-        assert p.get_integer(["integrator"]) == [2]
+        p.initialize({"integrator": method})
+        assert p.get_integer(["integrator"]) == [method]
         assert p.set_real({"V": fmu.nominal_inputs["V"] * 1.02}) == OK
         return p.run(20, 60.0, OUTPUTS)
 
@@ -409,7 +413,9 @@ def test_reset_and_reinitialize(fmu, make_plant):
 # 7. FMU state
 
 
-def test_fmu_state_round_trip(fmu, make_plant):
+def test_fmu_state_round_trip(fmu_m, make_plant):
+    """Also for the stiff method, whose step-size proposal is part of the FMU state."""
+    fmu = fmu_m
     nominal = fmu.nominal_inputs
     p = make_plant(fmu).setup()
     p.set_real({"V": nominal["V"] * 1.05})
@@ -534,8 +540,8 @@ def test_terminate_free_orders(any_fmu, order, make_plant):
 
 
 @pytest.mark.parametrize("name", INPUTS)
-def test_non_finite_input_refused(fmu, name, make_plant):
-    p = make_plant(fmu)
+def test_non_finite_input_refused(fmu_m, name, make_plant):
+    p = make_plant(fmu_m)
     p.instantiate()
     p.enter_initialization()
     for bad in (math.nan, math.inf, -math.inf):             # in initialization mode
@@ -563,8 +569,8 @@ OUT_OF_RANGE_INPUTS = [("F", -1.0, 0.0), ("L", -1.0, 0.0), ("V", -1.0, 0.0), ("z
 
 @pytest.mark.parametrize("name,value,clamped", OUT_OF_RANGE_INPUTS,
                          ids=[f"{n}={v}" for n, v, _ in OUT_OF_RANGE_INPUTS])
-def test_out_of_range_input_clamped(fmu, name, value, clamped, make_plant):
-    p = make_plant(fmu).setup()
+def test_out_of_range_input_clamped(fmu_m, name, value, clamped, make_plant):
+    p = make_plant(fmu_m).setup()
     p.clear_logs()
     assert p.set_real({name: value}) == WARNING
     assert any(name in m and "clamp" in m for m in p.messages(WARNING)), p.logs
@@ -586,8 +592,9 @@ def test_out_of_range_input_clamped_in_initialization(fmu, make_plant):
     assert all_finite(p.outputs())
 
 
-def test_reflux_above_boilup_reaches_hydraulic_limit(fmu, make_plant):
+def test_reflux_above_boilup_reaches_hydraulic_limit(fmu_m, make_plant):
     """L = 2 V: no distillate possible; the limit flag turns on, nothing becomes NaN."""
+    fmu = fmu_m
     p = make_plant(fmu).setup()
     assert p.get_boolean(["hydraulicLimit"]) == [False]
     p.clear_logs()
@@ -611,7 +618,8 @@ def test_reflux_above_boilup_reaches_hydraulic_limit(fmu, make_plant):
     assert p.get_boolean(["hydraulicLimit"]) == [False]
 
 
-PARAMETER_CASES = [("AT", 0.0), ("dtInternal", -1.0), ("integrator", 3), ("integrator", 0),
+PARAMETER_CASES = [("AT", 0.0), ("dtInternal", -1.0), ("integrator", 4), ("integrator", 0), ("tolStiff", 0.0),
+                   ("tolStiff", 2.0), ("dtMaxStiff", -1.0), ("dtMaxStiff", math.nan),
                    ("MB", 0.0), ("MD", -1.0), ("hw", -0.1), ("lw", 0.0), ("dtInternal", 1e9),
                    ("x_start[1]", 1.5), ("M_start[2]", 0.0), ("AT", math.nan), ("dtInternal", math.inf)]
 
@@ -639,10 +647,10 @@ HUGE_INPUTS = [("F", 1e300), ("F", 1.7e308), ("L", 1.7e308), ("V", 1.7e308)]
 
 
 @pytest.mark.parametrize("name,value", HUGE_INPUTS, ids=[f"{n}={v:g}" for n, v in HUGE_INPUTS])
-def test_huge_finite_input_never_gives_non_finite_outputs(fmu, name, value, make_plant):
+def test_huge_finite_input_never_gives_non_finite_outputs(fmu_m, name, value, make_plant):
     """Inputs without a declared maximum: a huge value must be refused/clamped, or the FMU must
     report the failed step; an OK/Warning status with non-finite outputs is a bug."""
-    p = make_plant(fmu).setup()
+    p = make_plant(fmu_m).setup()
     s = p.set_real({name: value})
     if s <= WARNING:
         st, out = p.get_real_status(list(OUTPUTS))
@@ -659,17 +667,19 @@ HUGE_STEPS = [1e20, 1e300]
 
 
 @pytest.mark.parametrize("h", HUGE_STEPS, ids=[f"h={h:g}" for h in HUGE_STEPS])
-def test_huge_step_is_refused_not_done_in_one_substep(fmu, h):
-    """The FMU promises substeps <= dtInternal for any h. A step with more substeps than it can
-    count/afford must be refused (Error/Discard + message), not integrated in one giant substep.
-    Runs in a subprocess with a time limit, so a hang fails the test instead of the CI job."""
+def test_huge_step_is_refused_not_done_in_one_substep(fmu_m, h):
+    """The FMU promises substeps <= dtInternal (RODAS3: <= dtMaxStiff) for any h. A step with more
+    substeps than it can count/afford must be refused (Error/Discard + message), not integrated in
+    one giant substep. Runs in a subprocess with a time limit, so a hang fails the test instead of
+    the CI job."""
+    fmu = fmu_m
     script = textwrap.dedent(f"""
         import sys, json, math
         sys.path.insert(0, {str(Path(__file__).parent)!r})
         from conftest import load_fmu, Plant, OUTPUTS
         from pathlib import Path
         fmu = load_fmu(Path({str(fmu.path)!r}), Path(sys.argv[1]), {fmu.name!r}, {fmu.version})
-        p = Plant(fmu).setup()
+        p = Plant(fmu).setup({{"integrator": {fmu.method}}})
         s = p.do_step({h!r})
         st, out = p.get_real_status(list(OUTPUTS))
         print(json.dumps({{"status": s, "outputs": [repr(v) for v in out],
@@ -1052,8 +1062,9 @@ def sanitizer_build(built_fmus, tmp_path_factory):
     return {"fmus": fmus, "hosts": hosts, "errors": errors}
 
 
+@pytest.mark.parametrize("method", list(METHODS), ids=list(METHODS.values()))
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
-def test_sanitizers_c_host(sanitizer_build, version):
+def test_sanitizers_c_host(sanitizer_build, version, method):
     err = sanitizer_build["errors"].get(("LabColumn", version))
     assert err is None, f"sanitizer build failed:\n{err}"
     fmu = sanitizer_build["fmus"][version]
@@ -1062,7 +1073,7 @@ def test_sanitizers_c_host(sanitizer_build, version):
     env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:exitcode=97",
                UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=98")
     env.pop("LD_PRELOAD", None)
-    proc = subprocess.run([str(sanitizer_build["hosts"][version]), *host_args(fmu)],
+    proc = subprocess.run([str(sanitizer_build["hosts"][version]), *host_args(fmu), f"method={method}"],
                           capture_output=True, text=True, env=env, timeout=600)
     report = f"exit {proc.returncode}\n--- stdout (tail)\n{proc.stdout[-4000:]}\n--- stderr\n{proc.stderr[-6000:]}"
     assert "ERROR: AddressSanitizer" not in proc.stderr, report
@@ -1078,12 +1089,13 @@ def plain_hosts(tmp_path_factory):
     return {v: compile_host(v, root / f"host_fmi{v}", []) for v in (2, 3)}
 
 
-def test_valgrind_c_host(fmu, plain_hosts):
+def test_valgrind_c_host(fmu_m, plain_hosts):
+    fmu = fmu_m
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind not installed")
     cmd = ["valgrind", "-q", "--error-exitcode=99", "--leak-check=full",
            "--errors-for-leak-kinds=definite,indirect", "--show-leak-kinds=definite,indirect",
-           "--track-origins=yes", str(plain_hosts[fmu.version]), *host_args(fmu)]
+           "--track-origins=yes", str(plain_hosts[fmu.version]), *host_args(fmu), f"method={fmu.method}"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     report = f"exit {proc.returncode}\n--- stdout (tail)\n{proc.stdout[-3000:]}\n--- valgrind\n{proc.stderr[-8000:]}"
     assert proc.returncode == 0, report

@@ -1,8 +1,10 @@
 /* Column plant model file (LabColumn, HighPurityColumn) over the shared FMI glue.
  *
- * The physics is generated C (column_funcs.c, from python/neurocosim/plants/column.py by
- * `neurocosim build`); this file owns what the FMU adds around it: input checks, the
- * steady-state initialization, fixed-step substepping and the output mapping.
+ * The physics is generated C (column_funcs*.c, from python/neurocosim/plants/column.py by
+ * `neurocosim build`): the right-hand side with the values of its bottom-up recursions, the
+ * sparse Jacobian of the extended system and the outputs. The integrators are the shared ones of
+ * fmus/common/ode_solvers.c; this file owns what the FMU adds around them: input checks, the
+ * steady-state initialization and the output mapping.
  * Internal time is hours (flows in lbmol/h); FMI time is seconds.
  */
 #include <math.h>
@@ -10,22 +12,26 @@
 
 #include "model.h"
 #include "column_funcs.h"
+#include "column_funcs_band.h"
 
-#define NX MODEL_NSTATES
+#define NX COL_NX
 #define N1 (COL_N + 1)                 /* compositions x[1..N+1] come first in xs */
+#define XS_HINT NX                     /* xs[NX]: RODAS3's next step (h), part of the FMU state */
 #define SECONDS_PER_HOUR 3600.0
 #define M_MIN 1e-9
 #define FLAG_HYDRAULIC_LIMIT 1         /* modelFlags bit: limit was active after the last step */
-#define MAX_SUBSTEPS 100000000L        /* 1e8 internal steps per doStep: years of column time */
 
 /* scratch layout in inst->work */
 #define W_CASADI 0
-#define W_JAC    (W_CASADI + COL_CASADI_W)
-#define W_RES    (W_JAC + NX * NX)
+#define W_ODE    (W_CASADI + COL_CASADI_W)
+#define W_RES    (W_ODE + ODE_WORK_BAND(NX, COL_NE, COL_KL, COL_KU, COL_JAC_NNZ))
 #define W_DX     (W_RES + NX)
 #define W_TRIAL  (W_DX + NX)
-#define W_SAVE   (W_TRIAL + NX)
-#define W_OUT    (W_SAVE + NX)
+#define W_SCALE  (W_TRIAL + NX)
+#define W_CHAIN  (W_SCALE + NX)
+#define W_OUT    (W_CHAIN + COL_NA)
+#define W_END    (W_OUT + COL_NOUT)
+typedef char column_work_fits[MODEL_NWORK >= W_END && MODEL_NSTATES == NX + 1 ? 1 : -1];
 
 typedef int (*CasadiFn)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
 
@@ -40,15 +46,59 @@ static void gather_parameters(const ModelInstance *inst, double p[COL_NP]) {
     p[5] = inst->v[VR_faithfulVLE];
 }
 
-/* Evaluate one generated function: inputs xs, u, p (and optionally h), one output. */
-static void call(ModelInstance *inst, CasadiFn fn, const double *xs, double h, double *out) {
+/* Evaluate a generated function of (xs[, a], u, p) into up to three outputs (NULL: not needed).
+ * arg[] and res[] are as long as the generated code needs (its subfunction calls use the rest). */
+static void call(ModelInstance *inst, CasadiFn fn, const double *xs, const double *a, double *out0,
+                 double *out1, double *out2) {
     double u[COL_NU], p[COL_NP];
+    const casadi_real *arg[COL_CASADI_ARG > 4 ? COL_CASADI_ARG : 4] = {0};
+    casadi_real *res[COL_CASADI_RES > 3 ? COL_CASADI_RES : 3] = {0};
+    casadi_int iw[1];
+    int k = 0;
+    res[0] = out0;
+    res[1] = out1;
+    res[2] = out2;
     gather_inputs(inst, u);
     gather_parameters(inst, p);
-    const casadi_real *arg[8] = {xs, u, p, &h, 0, 0, 0, 0};
-    casadi_real *res[4] = {out, 0, 0, 0};
-    casadi_int iw[1];
+    arg[k++] = xs;
+    if (a) arg[k++] = a;
+    arg[k++] = u;
+    arg[k++] = p;
     fn(arg, res, iw, inst->work + W_CASADI, 0);
+}
+
+static void rhs(ModelInstance *inst, const double *x, double *dx) {
+    call(inst, col_ode, x, NULL, dx, NULL, NULL);
+}
+
+static void rhs_jac(ModelInstance *inst, const double *x, double *dx, double *jac) {
+    call(inst, col_fjac, x, NULL, dx, NULL, jac);
+}
+
+static void clip_states(ModelInstance *inst, double *xs) {
+    (void)inst;
+    for (int i = 0; i < N1; i++) xs[i] = xs[i] < 0.0 ? 0.0 : (xs[i] > 1.0 ? 1.0 : xs[i]);
+    for (int i = N1; i < NX; i++) if (xs[i] < M_MIN) xs[i] = M_MIN;
+}
+
+/* RODAS3's error scales: mole fractions absolute, holdups relative to the tray's start holdup */
+static void error_scales(const ModelInstance *inst, double *scale) {
+    for (int i = 0; i < N1; i++) scale[i] = 1.0;
+    for (int i = N1; i < NX; i++) scale[i] = inst->v[VR_M_start_2 + (i - N1)];
+}
+
+static OdeModel ode_model(ModelInstance *inst) {
+    OdeModel m;
+    m.inst = inst;
+    m.nx = NX;
+    m.rhs = rhs;
+    m.rhs_jac = rhs_jac;
+    m.project = clip_states;
+    m.band = &col_band;
+    m.scale = inst->work + W_SCALE;      /* filled by error_scales() before a RODAS3 run */
+    m.unit = "h";
+    m.work = inst->work + W_ODE;
+    return m;
 }
 
 static bool all_finite(const double *a, int n) {
@@ -65,6 +115,7 @@ Status model_instantiate(ModelInstance *inst)
 void model_reset(ModelInstance *inst) {
     for (int i = 0; i < COL_N + 1; i++) inst->xs[i] = inst->v[VR_x_start_1 + i];
     for (int i = 0; i < COL_N - 1; i++) inst->xs[N1 + i] = inst->v[VR_M_start_2 + i];
+    inst->xs[XS_HINT] = 0.0;
     inst->modelFlags = 0;
 }
 
@@ -74,8 +125,9 @@ Status model_check_value(ModelInstance *inst, unsigned vr, double *value) {
 
 /* Outputs and locals in v[] from the current states and inputs. */
 static void compute_outputs(ModelInstance *inst) {
-    double *out = inst->work + W_OUT;
-    call(inst, col_outputs, inst->xs, 0.0, out);
+    double *out = inst->work + W_OUT, *chain = inst->work + W_CHAIN;
+    call(inst, col_ode, inst->xs, NULL, inst->work + W_DX, chain, NULL);
+    call(inst, col_outputs, inst->xs, chain, out, NULL, NULL);
     if (!all_finite(out, COL_NOUT)) {   /* keep the last finite outputs; the step is refused too */
         logMessage(inst, Error, "logStatusError",
                    "t = %g s: non-finite outputs for F=%g z=%g L=%g V=%g eta=%g; outputs not updated",
@@ -100,71 +152,36 @@ static void compute_outputs(ModelInstance *inst) {
     inst->outputsDirty = false;
 }
 
-/* Solve A·dx = b in place (A column-major n×n, destroyed); partial pivoting. false if singular. */
-static bool lu_solve(double *A, double *b, int n) {
-    for (int k = 0; k < n; k++) {
-        int piv = k;
-        double best = fabs(A[k + k * n]);
-        for (int i = k + 1; i < n; i++)
-            if (fabs(A[i + k * n]) > best) { best = fabs(A[i + k * n]); piv = i; }
-        if (!(best > 0.0) || !isfinite(best)) return false;
-        if (piv != k) {
-            for (int j = 0; j < n; j++) { double t = A[k + j * n]; A[k + j * n] = A[piv + j * n]; A[piv + j * n] = t; }
-            double t = b[k]; b[k] = b[piv]; b[piv] = t;
-        }
-        for (int i = k + 1; i < n; i++) {
-            double f = A[i + k * n] / A[k + k * n];
-            if (f == 0.0) continue;
-            for (int j = k + 1; j < n; j++) A[i + j * n] -= f * A[k + j * n];
-            b[i] -= f * b[k];
-        }
-    }
-    for (int k = n - 1; k >= 0; k--) {
-        double s = b[k];
-        for (int j = k + 1; j < n; j++) s -= A[k + j * n] * b[j];
-        b[k] = s / A[k + k * n];
-    }
-    return true;
-}
-
 static double max_abs(const double *a, int n) {
     double m = 0.0;
     for (int i = 0; i < n; i++) if (fabs(a[i]) > m) m = fabs(a[i]);
     return m;
 }
 
-static void clip_states(double *xs) {
-    for (int i = 0; i < N1; i++) xs[i] = xs[i] < 0.0 ? 0.0 : (xs[i] > 1.0 ? 1.0 : xs[i]);
-    for (int i = N1; i < NX; i++) if (xs[i] < M_MIN) xs[i] = M_MIN;
-}
-
-/* Steady state by pseudo-transient continuation: implicit-Euler steps (I/dt − J)·Δ = f with a
+/* Steady state by pseudo-transient continuation: implicit-Euler steps (I/dt - J)*d = f with a
  * pseudo time step dt (h) that grows while the residual falls, ending in plain Newton steps. */
 static Status solve_steady_state(ModelInstance *inst) {
-    double *J = inst->work + W_JAC, *r = inst->work + W_RES, *d = inst->work + W_DX;
-    double *trial = inst->work + W_TRIAL;
+    const OdeModel m = ode_model(inst);
+    double *r = inst->work + W_RES, *d = inst->work + W_DX, *trial = inst->work + W_TRIAL;
     double dt = 0.01;
-    call(inst, col_ode, inst->xs, 0.0, r);
+    rhs(inst, inst->xs, r);
     double rnorm = max_abs(r, NX);
     for (int it = 0; it < 400; it++) {
         if (rnorm < 1e-11) {
             logMessage(inst, OK, "logEvents", "steady state found after %d iterations (|f| = %.3g per h)", it, rnorm);
             return OK;
         }
-        call(inst, col_jacobian, inst->xs, 0.0, J);
-        for (int k = 0; k < NX * NX; k++) J[k] = -J[k];
-        for (int k = 0; k < NX; k++) { J[k + k * NX] += 1.0 / dt; d[k] = r[k]; }
-        if (!lu_solve(J, d, NX)) { dt *= 0.25; continue; }
+        if (!ode_solve_linearized(&m, inst->xs, 1.0 / dt, r, d)) { dt *= 0.25; continue; }
         for (int k = 0; k < NX; k++) trial[k] = inst->xs[k] + d[k];
-        clip_states(trial);
-        call(inst, col_ode, trial, 0.0, r);
+        clip_states(inst, trial);
+        rhs(inst, trial, r);
         double tnorm = all_finite(r, NX) ? max_abs(r, NX) : INFINITY;
         if (tnorm < 1.5 * rnorm) {
             memcpy(inst->xs, trial, sizeof(double) * NX);
             rnorm = tnorm;
             if (dt < 1e8) dt *= 2.0;
         } else {
-            call(inst, col_ode, inst->xs, 0.0, r);    /* restore the residual of the kept state */
+            rhs(inst, inst->xs, r);    /* restore the residual of the kept state */
             dt *= 0.25;
             if (dt < 1e-9) break;
         }
@@ -207,31 +224,13 @@ Status model_exit_initialization(ModelInstance *inst) {
 }
 
 Status model_do_step(ModelInstance *inst, double h) {
-    double dt = inst->v[VR_dtInternal];
-    double substeps = ceil(h / dt - 1e-9);
-    if (!(substeps <= MAX_SUBSTEPS)) {      /* also catches h/dt overflowing to inf */
-        logMessage(inst, Error, "logStatusError",
-                   "communication step h = %g s needs %g internal steps of at most %g s (limit %g); "
-                   "use shorter communication steps", h, substeps, dt, (double)MAX_SUBSTEPS);
-        return Error;
-    }
-    long n = substeps < 1.0 ? 1 : (long)substeps;
-    double hs = h / (double)n / SECONDS_PER_HOUR;
-    CasadiFn step = inst->v[VR_integrator] > 1.5 ? col_step_rk4 : col_step_euler;
-    double *save = inst->work + W_SAVE, *next = inst->work + W_TRIAL;
-    memcpy(save, inst->xs, sizeof(double) * NX);
-    for (long k = 0; k < n; k++) {
-        call(inst, step, inst->xs, hs, next);
-        if (!all_finite(next, NX)) {
-            memcpy(inst->xs, save, sizeof(double) * NX);    /* keep the last good state */
-            logMessage(inst, Error, "logStatusError",
-                       "t = %g s: the integration produced non-finite states in substep %ld of %ld "
-                       "(internal step %g s); state restored to the start of the step",
-                       inst->time, k + 1, n, h / (double)n);
-            return Error;
-        }
-        memcpy(inst->xs, next, sizeof(double) * NX);
-    }
+    const OdeModel m = ode_model(inst);
+    const int method = (int)inst->v[VR_integrator];
+    const double dt = method == ODE_RODAS3 ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal];
+    if (method == ODE_RODAS3) error_scales(inst, inst->work + W_SCALE);
+    Status s = ode_integrate(&m, method, h / SECONDS_PER_HOUR, dt / SECONDS_PER_HOUR, inst->v[VR_tolStiff],
+                             &inst->xs[XS_HINT]);
+    if (s > Warning) return s;
     compute_outputs(inst);
     note_hydraulic_limit(inst);
     return OK;

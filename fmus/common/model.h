@@ -56,7 +56,9 @@ typedef struct ModelInstance {
     ModelState state;
     double time;                   /* current communication point, s */
     double v[MODEL_NVARS];         /* all variable values by value reference */
-    double xs[MODEL_NSTATES > 0 ? MODEL_NSTATES : 1];   /* continuous states of the model */
+    double xs[MODEL_NSTATES > 0 ? MODEL_NSTATES : 1];   /* continuous states of the model and
+                                   whatever else the next doStep depends on (the plants: RODAS3's
+                                   step-size proposal), so that FMU states carry it */
     double work[MODEL_NWORK > 0 ? MODEL_NWORK : 1];     /* model scratch space, not part of the FMU state */
     bool outputsDirty;             /* an input changed since outputs were last computed */
     int modelFlags;                /* model-private flags that ARE part of the FMU state */

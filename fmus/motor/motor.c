@@ -1,10 +1,11 @@
 /* Induction-motor drive model file (InductionMotorDrive) over the shared FMI glue.
  *
- * The physics is generated C (motor_funcs.c, from python/neurocosim/plants/motor.py by
- * `neurocosim build`): the dq machine, the V/f inverter and one classical RK4 step. This file
- * owns what the FMU adds around it: parameter checks, fixed-step substepping (the electrical
- * time constant sigma*Ls/Rs is about 1 ms: internal steps of dtInternal, default 100 us), the finite-value
- * guard with roll-back, and the output mapping. The drive starts at rest, unexcited (all states 0).
+ * The physics is generated C (motor_funcs*.c, from python/neurocosim/plants/motor.py by
+ * `neurocosim build`): the dq machine and the V/f inverter, and their Jacobian. The integrators
+ * are the shared ones of fmus/common/ode_solvers.c (the default RK4 in substeps of dtInternal,
+ * 100 us: the electrical time constant sigma*Ls/Rs is about 1 ms), with the finite-value guard
+ * and roll-back. This file owns parameter checks and the output mapping. The drive starts at
+ * rest, unexcited (all states 0).
  * Time in seconds, speed in rpm, torque in N.m, current in A rms.
  */
 #include <math.h>
@@ -12,15 +13,20 @@
 
 #include "model.h"
 #include "motor_funcs.h"
-#include "substeps.h"
+#include "motor_funcs_band.h"
 
 #define NX MOT_NX
+#define XS_HINT NX                     /* xs[NX]: RODAS3's next step (s), part of the FMU state */
 
 /* scratch layout in inst->work */
 #define W_CASADI 0
-#define W_SAVE   (W_CASADI + MOT_CASADI_W)
-#define W_NEXT   (W_SAVE + NX)
-#define W_OUT    (W_NEXT + NX)
+#define W_ODE    (W_CASADI + MOT_CASADI_W)
+#define W_OUT    (W_ODE + ODE_WORK_BAND(NX, MOT_NE, MOT_KL, MOT_KU, MOT_JAC_NNZ))
+#define W_END    (W_OUT + 4)
+typedef char motor_work_fits[MODEL_NWORK >= W_END && MODEL_NSTATES == NX + 1 ? 1 : -1];
+
+/* RODAS3's error scales: fluxes 1 Wb, speed 100 rad/s, frequency 50 Hz (the rated magnitudes) */
+static const double ERROR_SCALE[NX] = {1.0, 1.0, 1.0, 1.0, 100.0, 50.0};
 
 typedef int (*CasadiFn)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
 
@@ -32,14 +38,27 @@ static void gather(const ModelInstance *inst, double u[2], double p[MOT_NP]) {
     p[8] = inst->v[VR_V_n]; p[9] = inst->v[VR_f_n]; p[10] = inst->v[VR_boost]; p[11] = inst->v[VR_pole_pairs];
 }
 
-/* One generated function of (x, u, p[, h]) into out. */
-static void call(ModelInstance *inst, CasadiFn fn, const double *xs, double h, double *out) {
+/* One generated function of (x, u, p) into out0 (and out1). */
+static void call(ModelInstance *inst, CasadiFn fn, const double *xs, double *out0, double *out1) {
     double u[2], p[MOT_NP];
     gather(inst, u, p);
-    const casadi_real *arg[4] = {xs, u, p, &h};
-    casadi_real *res[1] = {out};
+    const casadi_real *arg[MOT_CASADI_ARG > 3 ? MOT_CASADI_ARG : 3] = {0};
+    casadi_real *res[MOT_CASADI_RES > 2 ? MOT_CASADI_RES : 2] = {0};
     casadi_int iw[1];
+    arg[0] = xs;
+    arg[1] = u;
+    arg[2] = p;
+    res[0] = out0;
+    res[1] = out1;
     fn(arg, res, iw, inst->work + W_CASADI, 0);
+}
+
+static void rhs(ModelInstance *inst, const double *x, double *dx) {
+    call(inst, mot_ode, x, dx, NULL);
+}
+
+static void rhs_jac(ModelInstance *inst, const double *x, double *dx, double *jac) {
+    call(inst, mot_fjac, x, dx, jac);
 }
 
 static bool all_finite(const double *a, int n) {
@@ -53,7 +72,7 @@ Status model_instantiate(ModelInstance *inst) {
 }
 
 void model_reset(ModelInstance *inst) {
-    memset(inst->xs, 0, sizeof(double) * NX);   /* at rest, unexcited */
+    memset(inst->xs, 0, sizeof(double) * (NX + 1));   /* at rest, unexcited; no RODAS3 step yet */
     inst->modelFlags = 0;
 }
 
@@ -63,7 +82,7 @@ Status model_check_value(ModelInstance *inst, unsigned vr, double *value) {
 
 static void compute_outputs(ModelInstance *inst) {
     double *out = inst->work + W_OUT;
-    call(inst, mot_outputs, inst->xs, 0.0, out);
+    call(inst, mot_outputs, inst->xs, out, NULL);
     if (!all_finite(out, 4)) {
         logMessage(inst, Error, "logStatusError", "t = %g s: non-finite outputs (u = %g V, tau_load = %g N.m); "
                    "outputs not updated", inst->time, inst->v[VR_u], inst->v[VR_tau_load]);
@@ -94,12 +113,20 @@ Status model_exit_initialization(ModelInstance *inst) {
     return OK;
 }
 
-static void rk4(ModelInstance *inst, const double *x, double h, double *next) {
-    call(inst, mot_step_rk4, x, h, next);
-}
-
 Status model_do_step(ModelInstance *inst, double h) {
-    const Status s = substeps(inst, rk4, NX, h, inst->v[VR_dtInternal], "s", inst->work + W_SAVE, inst->work + W_NEXT);
+    const int method = (int)inst->v[VR_integrator];
+    OdeModel m;
+    m.inst = inst;
+    m.nx = NX;
+    m.rhs = rhs;
+    m.rhs_jac = rhs_jac;
+    m.project = NULL;
+    m.band = &mot_band;
+    m.scale = ERROR_SCALE;
+    m.unit = "s";
+    m.work = inst->work + W_ODE;
+    const Status s = ode_integrate(&m, method, h, method == ODE_RODAS3 ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal],
+                                   inst->v[VR_tolStiff], &inst->xs[XS_HINT]);
     if (s != OK)
         logMessage(inst, Error, "logStatusError", "t = %g s: step refused at u = %g V, tau_load = %g N.m",
                    inst->time, inst->v[VR_u], inst->v[VR_tau_load]);

@@ -5,7 +5,8 @@
  * Usage of both hosts:
  *   host_fmiN <binary.so> <guid/instantiationToken> <resource location> name=vr ...
  * with the value references of F z L V eta xD xB D B hydraulicLimit AT integrator initSteady
- * (taken from the modelDescription.xml by the test). Exit code 0 = all checks passed;
+ * (taken from the modelDescription.xml by the test), and optionally method=<1|2|3>: the
+ * internal integrator every instance runs with (default 1). Exit code 0 = all checks passed;
  * otherwise the number of failed checks (each printed as "FAIL: ..." on stdout).
  */
 #ifndef HOST_COMMON_H
@@ -38,6 +39,7 @@ enum { V_F, V_z, V_L, V_V, V_eta, V_xD, V_xB, V_D, V_B, V_hydraulicLimit, V_AT, 
 static const char *VR_NAMES[V_COUNT] = {"F", "z", "L", "V", "eta", "xD", "xB", "D", "B",
                                         "hydraulicLimit", "AT", "integrator", "initSteady"};
 static unsigned VR[V_COUNT];
+static int g_method = 1;              /* integrator of every instance (method=<n>) */
 
 static int parse_vrs(int argc, char **argv, int first)
 {
@@ -45,6 +47,10 @@ static int parse_vrs(int argc, char **argv, int first)
     for (int i = first; i < argc; i++) {
         const char *eq = strchr(argv[i], '=');
         if (!eq) continue;
+        if (strncmp(argv[i], "method=", 7) == 0) {
+            g_method = atoi(eq + 1);
+            continue;
+        }
         for (int k = 0; k < V_COUNT; k++) {
             size_t n = strlen(VR_NAMES[k]);
             if ((size_t)(eq - argv[i]) == n && strncmp(argv[i], VR_NAMES[k], n) == 0) {

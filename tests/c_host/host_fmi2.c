@@ -62,11 +62,20 @@ static const char *g_guid, *g_resources;
 
 #define LOAD(field, name) api.field = (name##TYPE *)need_symbol(lib, #name)
 
+/* the internal method of the run (method=<n> on the command line) */
+static void set_method(fmi2Component c)
+{
+    fmi2ValueReference r = VR[V_integrator];
+    fmi2Integer m = g_method;
+    CHECK(api.setInteger(c, &r, 1, &m) == fmi2OK, "integrator = %d refused", g_method);
+}
+
 static fmi2Component make(const char *name)
 {
     fmi2Component c = api.instantiate(name, fmi2CoSimulation, g_guid, g_resources, &CALLBACKS,
                                       fmi2False, fmi2True);
     CHECK(c != NULL, "fmi2Instantiate(%s) returned NULL", name);
+    if (c) set_method(c);
     return c;
 }
 
@@ -213,10 +222,12 @@ int main(int argc, char **argv)
     REFUSED(set1(c, VR[V_xD], 0.5), "set an output");
     {
         fmi2ValueReference r = VR[V_integrator];
-        fmi2Integer three = 3, two = 2;
-        REFUSED(api.setInteger(c, &r, 1, &three), "integrator = 3");
+        fmi2Integer four = 4, three = 3, two = 2;
+        REFUSED(api.setInteger(c, &r, 1, &four), "integrator = 4");
+        CHECK(api.setInteger(c, &r, 1, &three) == fmi2OK, "integrator = 3 refused");
         CHECK(api.setInteger(c, &r, 1, &two) == fmi2OK, "integrator = 2 refused");
         CHECK(api.setInteger(c, &r, 1, (fmi2Integer[]){1}) == fmi2OK, "integrator = 1 refused");
+        set_method(c);
         fmi2ValueReference big = 1000000u;
         double d = 0;
         REFUSED(api.getReal(c, &big, 1, &d), "getReal of an unknown value reference");
@@ -322,7 +333,7 @@ int main(int argc, char **argv)
         CHECK(api.getBoolean(c, &r, 1, &hl) == fmi2OK && hl, "hydraulicLimit not set at L = 2V");
         fmi2ValueReference ri = VR[V_integrator];
         fmi2Integer integ = 0;
-        CHECK(api.getInteger(c, &ri, 1, &integ) == fmi2OK && integ == 1, "getInteger(integrator)");
+        CHECK(api.getInteger(c, &ri, 1, &integ) == fmi2OK && integ == g_method, "getInteger(integrator)");
     }
 
     /* ---- logging switches */
@@ -343,11 +354,13 @@ int main(int argc, char **argv)
     {
         double first[4], second[4];
         CHECK(api.reset(c) == fmi2OK, "reset");
+        set_method(c);
         if (init(c)) {
             t = 0.0;
             run(c, &t, 20, 60.0, first);
         }
         CHECK(api.reset(c) == fmi2OK, "reset 2");
+        set_method(c);
         if (init(c)) {
             t = 0.0;
             run(c, &t, 20, 60.0, second);

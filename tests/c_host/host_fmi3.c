@@ -54,10 +54,19 @@ static fmi3Instance make_ex(const char *name, const char *token, fmi3Boolean eve
                            fmi3False, NULL, 0, (fmi3InstanceEnvironment)name, logger, NULL);
 }
 
+/* the internal method of the run (method=<n> on the command line) */
+static void set_method(fmi3Instance c)
+{
+    fmi3ValueReference r = VR[V_integrator];
+    fmi3Int32 m = g_method;
+    CHECK(api.setInt32(c, &r, 1, &m, 1) == fmi3OK, "integrator = %d refused", g_method);
+}
+
 static fmi3Instance make(const char *name)
 {
     fmi3Instance c = make_ex(name, g_token, fmi3False);
     CHECK(c != NULL, "fmi3InstantiateCoSimulation(%s) returned NULL", name);
+    if (c) set_method(c);
     return c;
 }
 
@@ -214,10 +223,12 @@ int main(int argc, char **argv)
     REFUSED(set1(c, VR[V_xD], 0.5), "set an output");
     {
         fmi3ValueReference r = VR[V_integrator];
-        fmi3Int32 three = 3, two = 2, one = 1;
-        REFUSED(api.setInt32(c, &r, 1, &three, 1), "integrator = 3");
+        fmi3Int32 four = 4, three = 3, two = 2, one = 1;
+        REFUSED(api.setInt32(c, &r, 1, &four, 1), "integrator = 4");
+        CHECK(api.setInt32(c, &r, 1, &three, 1) == fmi3OK, "integrator = 3 refused");
         CHECK(api.setInt32(c, &r, 1, &two, 1) == fmi3OK, "integrator = 2 refused");
         CHECK(api.setInt32(c, &r, 1, &one, 1) == fmi3OK, "integrator = 1 refused");
+        set_method(c);
         fmi3ValueReference big = 1000000u;
         double d[2] = {0, 0};
         REFUSED(api.getFloat64(c, &big, 1, d, 1), "getFloat64 of an unknown value reference");
@@ -308,7 +319,7 @@ int main(int argc, char **argv)
         CHECK(api.getBoolean(c, &r, 1, &hl, 1) == fmi3OK && hl, "hydraulicLimit not set at L = 2V");
         fmi3ValueReference ri = VR[V_integrator];
         fmi3Int32 integ = 0;
-        CHECK(api.getInt32(c, &ri, 1, &integ, 1) == fmi3OK && integ == 1, "getInt32(integrator)");
+        CHECK(api.getInt32(c, &ri, 1, &integ, 1) == fmi3OK && integ == g_method, "getInt32(integrator)");
     }
 
     CHECK(api.setDebugLogging(c, fmi3False, 0, NULL) == fmi3OK, "setDebugLogging off");
@@ -327,11 +338,13 @@ int main(int argc, char **argv)
     {
         double first[4], second[4];
         CHECK(api.reset(c) == fmi3OK, "reset");
+        set_method(c);
         if (init(c)) {
             t = 0.0;
             run(c, &t, 20, 60.0, first);
         }
         CHECK(api.reset(c) == fmi3OK, "reset 2");
+        set_method(c);
         if (init(c)) {
             t = 0.0;
             run(c, &t, 20, 60.0, second);

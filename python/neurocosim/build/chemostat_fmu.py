@@ -4,13 +4,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, List
 
-from ..plants.chemostat import PARAMETER_NAMES, STATE_NAMES, ChemostatData, casadi_functions, steady_state
-from .plant_codegen import plant_guid, write_casadi_c
-from .variables import FmuModel, Variable
+from ..plants.chemostat import PARAMETER_NAMES, STATE_NAMES, ChemostatData, fmu_functions, steady_state
+from .plant_codegen import PlantCode, plant_guid, write_plant_c
+from .variables import FmuModel, Variable, integrator_variables
 
 CASADI_PREFIX = "chem_"
 D_MAX = 10.0          # 1/min accepted (a guard: 20x the washout rate)
 SF_MAX = 1000.0       # g/L accepted
+STIFF_DT_MAX = 1.0    # min, largest RODAS3 step
 
 PARAMETER_INFO = {
     "mu_max": ("1/min", "Maximum specific growth rate (Monod)"),
@@ -46,26 +47,26 @@ def chemostat_variables(data: ChemostatData) -> List[Variable]:
         V("X_start", "parameter", "fixed", start=x0, unit="g/L", min=0.0, description="Initial biomass (initSteady = false)"),
         V("S_start", "parameter", "fixed", start=s0, unit="g/L", min=0.0, description="Initial substrate (initSteady = false)"),
         V("P_start", "parameter", "fixed", start=p0, unit="g/L", min=0.0, description="Initial product (initSteady = false)"),
-        V("dtInternal", "parameter", "fixed", start=data.dt_internal, unit="min", min=1e-6, max=1.0,
-          description="Largest internal RK4 step; each communication step is split into equal substeps"),
     ]
+    vs += integrator_variables(default=2, explicit="1 explicit Euler, 2 classical RK4 (the default)",
+                               dt=data.dt_internal, dt_min=1e-6, dt_max=1.0, unit="min", stiff_dt=STIFF_DT_MAX)
     return vs
 
 
-def generate_casadi_c(out_dir: Path) -> Dict[str, int]:
-    """chemostat_funcs.c/.h (standalone C, libm only) and the work size."""
-    return {"casadi_w": write_casadi_c(casadi_functions(), ("outputs", "step_rk4"), "chemostat_funcs", CASADI_PREFIX,
-                                       out_dir)}
+def generate_c(out_dir: Path) -> PlantCode:
+    """chemostat_funcs*.c/.h (standalone C, libm only) and the band layout of the Jacobian."""
+    return write_plant_c(fmu_functions(), "chemostat_funcs", CASADI_PREFIX, out_dir)
 
 
 def chemostat_fmu_model(data: ChemostatData, gen_dir: Path) -> FmuModel:
-    sizes = generate_casadi_c(gen_dir)
+    code = generate_c(gen_dir)
     variables = chemostat_variables(data)
-    guid = plant_guid(gen_dir / "chemostat_funcs.c", variables)
     nx = len(STATE_NAMES)
     return FmuModel(identifier=data.name, description=(
         "Chemostat: Monod growth with substrate and growth-associated product balances (SPEC 12.3 "
         "defaults), dilution rate and feed substrate in, S, X, P out; time in the FMU in s, in the model in min"),
-        guid=guid, variables=variables, stop_time=6000.0, step_size=6.0,
-        c_defines={"CHEM_NX": str(nx), "CHEM_NP": str(len(PARAMETER_NAMES)), "CHEM_CASADI_W": str(sizes["casadi_w"])},
-        n_states=nx, n_work=sizes["casadi_w"] + 2 * nx + 4, sources=["chemostat.c", "chemostat_funcs.c"])
+        guid=plant_guid(code.files, variables), variables=variables, stop_time=6000.0, step_size=6.0,
+        c_defines={"CHEM_NX": str(nx), "CHEM_NP": str(len(PARAMETER_NAMES)), **code.c_defines("CHEM")},
+        # work (chemostat.c): casadi scratch, the integrators' work, outputs
+        n_states=nx + 1, n_work=code.casadi_w + code.ode_work + 4,
+        sources=["chemostat.c", "chemostat_funcs.c"])

@@ -4,13 +4,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, List
 
-from ..plants.column import (INPUT_NAMES, PARAMETER_NAMES, ColumnData, casadi_functions,
-                             output_layout)
-from .plant_codegen import plant_guid, write_casadi_c
-from .variables import FmuModel, Variable
+from ..plants.column import INPUT_NAMES, PARAMETER_NAMES, ColumnData, chain_size, fmu_functions, output_layout
+from .plant_codegen import PlantCode, plant_guid, write_plant_c
+from .variables import FmuModel, Variable, integrator_variables
 
 CASADI_PREFIX = "col_"
 FLOW_LIMIT = 100.0   # inputs F, L, V are clamped to 100 x their nominal value (a guard, not physics)
+STIFF_DT_MAX = 3600.0    # s, largest RODAS3 step
 
 
 def column_variables(col: ColumnData) -> List[Variable]:
@@ -45,14 +45,11 @@ def column_variables(col: ColumnData) -> List[Variable]:
     ]
     vs.append(V("faithfulVLE", "parameter", "fixed", type="Boolean", start=0.0,
                 description="Use the published VLE fit unpatched near x = 0 (C.1 below 0.02, C.9 below 1e-4: y*(0) > 0)"))
-    vs += [
-        V("initSteady", "parameter", "fixed", type="Boolean", start=1.0,
-          description="Start from the steady state of the inputs at initialization (else from x_start, M_start)"),
-        V("integrator", "parameter", "fixed", type="Integer", start=1.0, min=1, max=2,
-          description="Internal method: 1 explicit Euler (as the source), 2 classical RK4"),
-        V("dtInternal", "parameter", "fixed", start=col.dt_internal, unit="s", min=1e-6, max=3600.0,
-          description="Largest internal integration step; each communication step is split into equal substeps"),
-    ]
+    vs.append(V("initSteady", "parameter", "fixed", type="Boolean", start=1.0,
+                description="Start from the steady state of the inputs at initialization (else from x_start, M_start)"))
+    vs += integrator_variables(default=1, explicit="1 explicit Euler (as the source), 2 classical RK4",
+                               dt=col.dt_internal, dt_min=1e-6, dt_max=3600.0, unit="s",
+                               stiff_dt=STIFF_DT_MAX)
     vs += [V(f"x_start[{i}]", "parameter", "fixed", start=float(start[i - 1]), unit="mol/mol", min=0.0, max=1.0,
              description=f"Initial liquid composition of stage {i} (initSteady = false); also the solver's first guess")
            for i in range(1, N + 2)]
@@ -76,16 +73,13 @@ def column_variables(col: ColumnData) -> List[Variable]:
     return vs
 
 
-def generate_casadi_c(col: ColumnData, out_dir: Path) -> Dict[str, int]:
-    """Write column_funcs.c/.h (standalone C, libm only) and return the work sizes."""
-    sz_w = write_casadi_c(casadi_functions(col), ("ode", "jacobian", "outputs", "step_euler", "step_rk4"),
-                          "column_funcs", CASADI_PREFIX, out_dir)
-    n_out = sum(n for _, n in output_layout(col))
-    return {"casadi_w": sz_w, "n_out": n_out}
+def generate_c(col: ColumnData, out_dir: Path) -> PlantCode:
+    """column_funcs*.c/.h (standalone C, libm only) and the band layout of the Jacobian."""
+    return write_plant_c(fmu_functions(col), "column_funcs", CASADI_PREFIX, out_dir)
 
 
 def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
-    sizes = generate_casadi_c(col, gen_dir)
+    code = generate_c(col, gen_dir)
     nx = col.nx
     variables = column_variables(col)
     offsets, pos = {}, 0
@@ -93,14 +87,15 @@ def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
         offsets[name] = pos
         pos += n
     defines = {
-        "COL_N": str(col.N), "COL_NF": str(col.NF), "COL_NU": str(len(INPUT_NAMES)),
-        "COL_NP": str(len(PARAMETER_NAMES)), "COL_NOUT": str(sizes["n_out"]),
-        "COL_CASADI_W": str(sizes["casadi_w"]),
+        "COL_N": str(col.N), "COL_NF": str(col.NF), "COL_NX": str(nx), "COL_NA": str(chain_size(col)),
+        "COL_NU": str(len(INPUT_NAMES)), "COL_NP": str(len(PARAMETER_NAMES)), "COL_NOUT": str(pos),
+        **code.c_defines("COL"),
     }
     defines.update({f"COL_OUT_{name}": str(off) for name, off in offsets.items()})
-    # work: casadi scratch + Jacobian + residual, update, trial state, saved state + outputs
-    n_work = sizes["casadi_w"] + nx * nx + 4 * nx + sizes["n_out"]
-    return FmuModel(identifier=col.name, description=col.description, guid=plant_guid(gen_dir / "column_funcs.c", variables),
+    # work (column.c): casadi scratch, the integrators' work, then residual, update, trial state,
+    # error scales, the recursions' values and the outputs
+    n_work = code.casadi_w + code.ode_work + 4 * nx + chain_size(col) + pos
+    return FmuModel(identifier=col.name, description=col.description, guid=plant_guid(code.files, variables),
                     variables=variables, stop_time=36000.0, step_size=60.0, c_defines=defines,
-                    n_states=nx, n_work=n_work,
+                    n_states=nx + 1, n_work=n_work,
                     sources=["column.c", "column_funcs.c"])

@@ -26,7 +26,6 @@ FMUS_DIR = REPO_ROOT / "fmus"
 COMMON_DIR = FMUS_DIR / "common"
 DIST_DIR = FMUS_DIR / "dist"
 BUILD_DIR = REPO_ROOT / "build"
-OBJECT_CACHE = BUILD_DIR / "object-cache"
 FMI_HEADERS = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
@@ -85,8 +84,9 @@ def write_sources(src: FmuSources, fmi_version: int, sources_dir: Path) -> List[
 
 
 def compile_binary(sources_dir: Path, c_files: Iterable[str], generated: set[str], out: Path,
-                   extra_flags: List[str] | None = None) -> None:
-    """Compile each C file (own code warning-clean, generated code with its one exemption), link."""
+                   extra_flags: List[str] | None = None, cache_dir: Path | None = None) -> None:
+    """Compile each C file (own code warning-clean, generated code with its one exemption), link.
+    Objects are kept in cache_dir (default: none kept) by the hash of command and sources."""
     obj_dir = sources_dir.parent / "obj"
     obj_dir.mkdir(exist_ok=True)
     flags_extra = extra_flags or []
@@ -94,10 +94,11 @@ def compile_binary(sources_dir: Path, c_files: Iterable[str], generated: set[str
     def compile_one(name: str) -> Path:
         flags = GENERATED_CFLAGS if name in generated else OWN_CFLAGS
         cmd = ["gcc", *flags, *flags_extra, "-I", str(sources_dir), "-c", str(sources_dir / name)]
-        obj = cached_object(cmd, sources_dir, obj_dir / (Path(name).stem + ".o"))
-        if obj is None:
-            run(cmd + ["-o", str(obj_dir / (Path(name).stem + ".o"))])
-            obj = store_object(cmd, sources_dir, obj_dir / (Path(name).stem + ".o"))
+        obj = obj_dir / (Path(name).stem + ".o")
+        if cache_dir is None or not cached_object(cmd, sources_dir, obj, cache_dir):
+            run(cmd + ["-o", str(obj)])
+            if cache_dir is not None:
+                store_object(cmd, sources_dir, obj, cache_dir)
         return obj
 
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
@@ -129,20 +130,19 @@ def _object_key(cmd: List[str], sources_dir: Path) -> str:
     return h.hexdigest()[:32]
 
 
-def cached_object(cmd: List[str], sources_dir: Path, obj: Path) -> Path | None:
-    """The object compiled before by the same command from the same sources (the large generated
-    physics is identical in the FMI 2 and FMI 3 variants), or None."""
-    cached = OBJECT_CACHE / (_object_key(cmd, sources_dir) + ".o")
+def cached_object(cmd: List[str], sources_dir: Path, obj: Path, cache_dir: Path) -> bool:
+    """Copy the object compiled before by the same command from the same sources (the generated
+    physics is identical in the FMI 2 and FMI 3 variants) to obj; False when there is none."""
+    cached = cache_dir / (_object_key(cmd, sources_dir) + ".o")
     if cached.exists():
         shutil.copy2(cached, obj)
-        return obj
-    return None
+        return True
+    return False
 
 
-def store_object(cmd: List[str], sources_dir: Path, obj: Path) -> Path:
-    OBJECT_CACHE.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(obj, OBJECT_CACHE / (_object_key(cmd, sources_dir) + ".o"))
-    return obj
+def store_object(cmd: List[str], sources_dir: Path, obj: Path, cache_dir: Path) -> None:
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(obj, cache_dir / (_object_key(cmd, sources_dir) + ".o"))
 
 
 def run(cmd: List[str]) -> None:
@@ -174,7 +174,7 @@ def build_fmu(src: FmuSources, fmi_version: int, dist_dir: Path = DIST_DIR,
     c_files = write_sources(src, fmi_version, sources_dir)
     generated = {p.name for p in src.generated_dir.iterdir()}
     binary = fmu_dir / "binaries" / PLATFORM_DIR[fmi_version] / f"{ident}.so"
-    compile_binary(sources_dir, c_files, generated, binary, extra_flags)
+    compile_binary(sources_dir, c_files, generated, binary, extra_flags, work_dir / "object-cache")
     shutil.rmtree(sources_dir.parent / "obj", ignore_errors=True)
     if fmi_version == 2:
         (fmu_dir / "modelDescription.xml").write_bytes(fmi2_model_description(src.model, c_files))

@@ -4,12 +4,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, List
 
-from ..plants.motor import PARAMETER_NAMES, STATE_NAMES, MotorData, casadi_functions
-from .plant_codegen import plant_guid, write_casadi_c
-from .variables import FmuModel, Variable
+from ..plants.motor import PARAMETER_NAMES, STATE_NAMES, MotorData, fmu_functions
+from .plant_codegen import PlantCode, plant_guid, write_plant_c
+from .variables import FmuModel, Variable, integrator_variables
 
 CASADI_PREFIX = "mot_"
 MAX_LOAD = 100.0      # N·m, |tau_load| accepted (a guard: ~70x the breakdown torque)
+STIFF_DT_MAX = 0.025  # s, largest RODAS3 step (the identification's sampling time)
 
 PARAMETER_INFO = {    # unit, description (values: MotorData().parameters())
     "Rs": ("Ohm", "Stator resistance per phase (equivalent circuit derived from the nameplate)"),
@@ -46,8 +47,8 @@ def motor_variables(data: MotorData) -> List[Variable]:
         unit, desc = PARAMETER_INFO[name]
         vs.append(V(name, "parameter", "fixed", start=float(par[name]), unit=unit, description=desc,
                     min=1e-12 if name in positive else 0.0, max=1.0 if name == "boost" else None))
-    vs.append(V("dtInternal", "parameter", "fixed", start=data.dt_internal, unit="s", min=1e-7, max=1e-3,
-                description="Largest internal RK4 step; each communication step is split into equal substeps"))
+    vs += integrator_variables(default=2, explicit="1 explicit Euler, 2 classical RK4 (the default)",
+                               dt=data.dt_internal, dt_min=1e-7, dt_max=1e-3, unit="s", stiff_dt=STIFF_DT_MAX)
     vs += [V(f"x[{i + 1}]", "local", "continuous", unit=u, description=d)
            for i, (u, d) in enumerate((("Wb", "Stator flux, d axis (frame of the supply)"),
                                        ("Wb", "Stator flux, q axis"), ("Wb", "Rotor flux, d axis"),
@@ -56,20 +57,20 @@ def motor_variables(data: MotorData) -> List[Variable]:
     return vs
 
 
-def generate_casadi_c(out_dir: Path) -> Dict[str, int]:
-    """motor_funcs.c/.h (standalone C, libm only) and the work size."""
-    return {"casadi_w": write_casadi_c(casadi_functions(), ("outputs", "step_rk4"), "motor_funcs", CASADI_PREFIX,
-                                       out_dir)}
+def generate_c(out_dir: Path) -> PlantCode:
+    """motor_funcs*.c/.h (standalone C, libm only) and the band layout of the Jacobian."""
+    return write_plant_c(fmu_functions(), "motor_funcs", CASADI_PREFIX, out_dir)
 
 
 def motor_fmu_model(data: MotorData, gen_dir: Path) -> FmuModel:
-    sizes = generate_casadi_c(gen_dir)
+    code = generate_c(gen_dir)
     variables = motor_variables(data)
     nx = len(STATE_NAMES)
-    guid = plant_guid(gen_dir / "motor_funcs.c", variables)
     return FmuModel(identifier=data.name, description=(
         "Squirrel-cage induction motor (dq model, equivalent circuit derived from the nameplate 380 V, "
         "50 Hz, 4 poles, 0.1 kW, 1390 rpm, Y) fed by a V/f frequency inverter; tachometer in rpm (SPEC 11)"),
-        guid=guid, variables=variables, stop_time=10.0, step_size=0.025,
-        c_defines={"MOT_NX": str(nx), "MOT_NP": str(len(PARAMETER_NAMES)), "MOT_CASADI_W": str(sizes["casadi_w"])},
-        n_states=nx, n_work=sizes["casadi_w"] + 2 * nx + 4, sources=["motor.c", "motor_funcs.c"])
+        guid=plant_guid(code.files, variables), variables=variables, stop_time=10.0, step_size=0.025,
+        c_defines={"MOT_NX": str(nx), "MOT_NP": str(len(PARAMETER_NAMES)), **code.c_defines("MOT")},
+        # work (motor.c): casadi scratch, the integrators' work, outputs
+        n_states=nx + 1, n_work=code.casadi_w + code.ode_work + 4,
+        sources=["motor.c", "motor_funcs.c"])

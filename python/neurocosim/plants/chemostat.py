@@ -78,3 +78,16 @@ def casadi_functions() -> Dict[str, ca.Function]:
     step = ca.fmax(rk4_step(ode, x, u, p, h), 0.0)
     return {"ode": ode, "outputs": ca.Function("outputs", [x, u, p], [y]),
             "step_rk4": ca.Function("step_rk4", [x, u, p, h], [step])}
+
+
+def fmu_functions() -> Dict[str, ca.Function]:
+    """What the FMU's C is generated from: ode(x, u, p), fjac(x, u, p) -> (dx, Jacobian of -dx)
+    and outputs(x, u, p); the integrators are C over them (fmus/common/ode_solvers.c), the
+    clipping at 0 after each step in chemostat.c."""
+    x = ca.SX.sym("x", 3)
+    u = ca.SX.sym("u", 2)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    dx, y = _model(x, u, p)
+    return {"ode": ca.Function("ode", [x, u, p], [dx]),
+            "fjac": ca.Function("fjac", [x, u, p], [dx, ca.jacobian(-dx, x)]),
+            "outputs": ca.Function("outputs", [x, u, p], [y])}

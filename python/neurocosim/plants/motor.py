@@ -240,6 +240,16 @@ def casadi_functions() -> Dict[str, ca.Function]:
             "step_rk4": ca.Function("step_rk4", [x, u, p, h], [rk4_step(ode, x, u, p, h)])}
 
 
+def fmu_functions() -> Dict[str, ca.Function]:
+    """What the FMU's C is generated from: ode(x, u, p), fjac(x, u, p) -> (dx, Jacobian of -dx)
+    and outputs(x, u, p); the integrators are C over them (fmus/common/ode_solvers.c)."""
+    x, u, p = _symbols()
+    dx, y = _model(x, u, p)
+    return {"ode": ca.Function("ode", [x, u, p], [dx]),
+            "fjac": ca.Function("fjac", [x, u, p], [dx, ca.jacobian(-dx, x)]),
+            "outputs": ca.Function("outputs", [x, u, p], [y])}
+
+
 def simulate(data: MotorData, t_end: float, u, tau_load, x0=None, record_every: float = 1e-3,
              dt: float | None = None) -> Dict[str, np.ndarray]:
     """Reference simulation in Python (fixed-step RK4, inputs held over each recording interval):

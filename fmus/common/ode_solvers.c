@@ -1,0 +1,265 @@
+/* The plant FMUs' internal integrators and their band LU (see ode_solvers.h). Plain C99, libm. */
+#include <math.h>
+#include <string.h>
+
+#include "ode_solvers.h"
+
+/* work layout: 7 nx for every method, then RODAS3's stages and linear system */
+#define W_SAVE(m)  ((m)->work)
+#define W_NEXT(m)  ((m)->work + (m)->nx)
+#define W_K(m, i)  ((m)->work + (2 + (i)) * (m)->nx)      /* i = 0..3 */
+#define W_TMP(m)   ((m)->work + 6 * (m)->nx)
+#define W_U(m, i)  ((m)->work + (7 + (i)) * (m)->nx)      /* RODAS3 stages, i = 0..3 */
+#define W_JAC(m)   ((m)->work + 11 * (m)->nx)
+#define W_AB(m)    (W_JAC(m) + (m)->band->nnz)
+#define W_PIV(m)   (W_AB(m) + (2 * (m)->band->kl + (m)->band->ku + 1) * (m)->band->ne)
+#define W_RHS(m)   (W_PIV(m) + (m)->band->ne)
+
+static bool all_finite(const double *a, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!isfinite(a[i])) return false;
+    return true;
+}
+
+static Status refuse_step_count(const OdeModel *m, double span, double dt_max, double n)
+{
+    logMessage(m->inst, Error, "logStatusError",
+               "t = %g s: a communication step of %g %s needs %.3g internal steps of at most %g %s "
+               "(limit %ld): use a shorter communication step or a larger maximum step",
+               m->inst->time, span, m->unit, n, dt_max, m->unit, ODE_STEPS_MAX);
+    return Error;
+}
+
+/* ---- 1, 2: fixed substeps ------------------------------------------------------------------
+ * The arithmetic is the one of the generated steps before (plants/rk4.py): Euler x + h f(x),
+ * RK4 x + h/6 (k1 + 2 k2 + 2 k3 + k4) with stages at x + h/2 k1, x + h/2 k2, x + h k3; the
+ * projection after every substep only. */
+
+static void euler_step(const OdeModel *m, const double *x, double h, double *next)
+{
+    double *k1 = W_K(m, 0);
+    m->rhs(m->inst, x, k1);
+    for (int i = 0; i < m->nx; i++) next[i] = x[i] + h * k1[i];
+}
+
+static void rk4_step(const OdeModel *m, const double *x, double h, double *next)
+{
+    double *k1 = W_K(m, 0), *k2 = W_K(m, 1), *k3 = W_K(m, 2), *k4 = W_K(m, 3), *t = W_TMP(m);
+    const double h2 = h / 2, h6 = h / 6;
+    const int n = m->nx;
+    int i;
+    m->rhs(m->inst, x, k1);
+    for (i = 0; i < n; i++) t[i] = x[i] + h2 * k1[i];
+    m->rhs(m->inst, t, k2);
+    for (i = 0; i < n; i++) t[i] = x[i] + h2 * k2[i];
+    m->rhs(m->inst, t, k3);
+    for (i = 0; i < n; i++) t[i] = x[i] + h * k3[i];
+    m->rhs(m->inst, t, k4);
+    for (i = 0; i < n; i++) next[i] = x[i] + h6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+}
+
+static Status fixed_steps(const OdeModel *m, int method, double span, double dt_max)
+{
+    const double n_real = ceil(span / dt_max - 1e-9);
+    double *x = m->inst->xs, *save = W_SAVE(m), *next = W_NEXT(m);
+    const size_t bytes = sizeof(double) * (size_t)m->nx;
+    long n, k;
+    double h;
+    if (!(n_real <= (double)ODE_STEPS_MAX)) return refuse_step_count(m, span, dt_max, n_real);
+    n = n_real < 1.0 ? 1 : (long)n_real;
+    h = span / (double)n;
+    memcpy(save, x, bytes);
+    for (k = 0; k < n; k++) {
+        if (method == ODE_RK4) rk4_step(m, x, h, next);
+        else euler_step(m, x, h, next);
+        if (m->project) m->project(m->inst, next);
+        if (!all_finite(next, m->nx)) {
+            memcpy(x, save, bytes);
+            logMessage(m->inst, Error, "logStatusError",
+                       "t = %g s: the state became non-finite in internal step %ld of %ld (%g %s); "
+                       "state restored to the start of the step", m->inst->time, k + 1, n, h, m->unit);
+            return Error;
+        }
+        memcpy(x, next, bytes);
+    }
+    return OK;
+}
+
+/* ---- band LU ---------------------------------------------------------------------------------
+ * LAPACK's dgbtf2/dgbtrs in plain C: A(i, j) at ab[kl + ku + i - j + j*ld]; the multipliers
+ * below the diagonal, U with its kl extra rows of fill above; the diagonal of U is stored
+ * inverted. Pivot rows as doubles (the work space is a double array). */
+
+bool ode_band_factor(const OdeBand *b, int nx, const double *jac, double alpha, double *ab,
+                     double *piv)
+{
+    const int n = b->ne, kl = b->kl, ku = b->ku, ld = 2 * kl + ku + 1, kv = kl + ku;
+    int i, j, r, c, ju = 0;
+    memset(ab, 0, sizeof(double) * (size_t)(ld * n));
+    for (i = 0; i < b->nnz; i++) ab[b->pos[i]] = jac[i];
+    for (i = 0; i < nx; i++) ab[b->diag[i]] += alpha;
+    for (j = 0; j < n; j++) {
+        const int km = kl < n - 1 - j ? kl : n - 1 - j;
+        double *col = ab + kv + j * ld;             /* col[r] = A(j + r, j) */
+        double best = fabs(col[0]), inv;
+        int p = 0;
+        for (r = 1; r <= km; r++)
+            if (fabs(col[r]) > best) { best = fabs(col[r]); p = r; }
+        piv[j] = (double)(j + p);
+        if (!(best > 0.0) || !isfinite(best)) return false;
+        if (j + ku + p > ju) ju = j + ku + p < n - 1 ? j + ku + p : n - 1;
+        if (p != 0)
+            for (c = j; c <= ju; c++) {
+                double *a = ab + kv + j - c + c * ld, t = a[0];
+                a[0] = a[p];
+                a[p] = t;
+            }
+        inv = 1.0 / col[0];
+        col[0] = inv;
+        for (r = 1; r <= km; r++) col[r] *= inv;
+        for (c = j + 1; c <= ju; c++) {
+            double *a = ab + kv + j - c + c * ld;   /* a[r] = A(j + r, c) */
+            const double f = a[0];
+            if (f != 0.0)
+                for (r = 1; r <= km; r++) a[r] -= f * col[r];
+        }
+    }
+    return true;
+}
+
+void ode_band_solve(const OdeBand *b, int nx, const double *ab, const double *piv, const double *r,
+                    double *k, double *rhs)
+{
+    const int n = b->ne, kl = b->kl, ku = b->ku, ld = 2 * kl + ku + 1, kv = kl + ku;
+    int i, j;
+    memset(rhs, 0, sizeof(double) * (size_t)n);
+    for (i = 0; i < nx; i++) rhs[b->row[i]] = r[i];
+    for (j = 0; j < n; j++) {                       /* L */
+        const int km = kl < n - 1 - j ? kl : n - 1 - j, p = (int)piv[j];
+        const double *col = ab + kv + j * ld;
+        double bj;
+        if (p != j) { bj = rhs[j]; rhs[j] = rhs[p]; rhs[p] = bj; }
+        bj = rhs[j];
+        if (bj != 0.0)
+            for (i = 1; i <= km; i++) rhs[j + i] -= bj * col[i];
+    }
+    for (j = n - 1; j >= 0; j--) {                  /* U */
+        const double *col = ab + kv + j * ld;
+        const int lo = j - kv > 0 ? j - kv : 0;
+        const double bj = rhs[j] * col[0];
+        rhs[j] = bj;
+        if (bj != 0.0)
+            for (i = lo; i < j; i++) rhs[i] -= bj * col[i - j];
+    }
+    for (i = 0; i < nx; i++) k[i] = rhs[b->row[i]];
+}
+
+bool ode_solve_linearized(const OdeModel *m, const double *x, double alpha, const double *r, double *d)
+{
+    double *f = W_K(m, 0), *jac = W_JAC(m), *ab = W_AB(m), *piv = W_PIV(m);
+    m->rhs_jac(m->inst, x, f, jac);
+    if (!ode_band_factor(m->band, m->nx, jac, alpha, ab, piv)) return false;
+    ode_band_solve(m->band, m->nx, ab, piv, r, d, W_RHS(m));
+    return true;
+}
+
+/* ---- 3: RODAS3 --------------------------------------------------------------------------------
+ * In the transformed variables of Hairer & Wanner (IV.7.25) with gamma = 1/2, W = 2/h I - J:
+ *   W u1 = f(x)                      W u2 = f(x) + 4 u1/h
+ *   W u3 = f(x + 2 u1) + (u1 - u2)/h W u4 = f(x + 2 u1 + u3) + (u1 - u2 - 8/3 u3)/h
+ *   x_new = x + 2 u1 + u3 + u4; the embedded solution x + 2 u1 + u3 (both stiffly accurate),
+ * so u4 is the error estimate. */
+
+#define RODAS3_SAFETY 0.9
+#define RODAS3_FAC_MIN 0.2
+#define RODAS3_FAC_MAX 5.0
+#define RODAS3_MAX_REJECT 50          /* consecutive rejections before the step is refused */
+
+/* One RODAS3 step of h from x into next; returns the weighted error norm (<= 1: accept), or
+ * INFINITY when the linear system is singular or a value is not finite. */
+static double rodas3_step(const OdeModel *m, const double *x, double h, double tol, double *next)
+{
+    const int n = m->nx;
+    double *u1 = W_U(m, 0), *u2 = W_U(m, 1), *u3 = W_U(m, 2), *u4 = W_U(m, 3);
+    double *f = W_K(m, 0), *arg = W_TMP(m), *jac = W_JAC(m), *ab = W_AB(m), *piv = W_PIV(m),
+           *rhs = W_RHS(m);
+    const double hi = 1.0 / h;
+    double err = 0.0;
+    int i;
+    m->rhs_jac(m->inst, x, f, jac);
+    if (!all_finite(f, n) || !all_finite(jac, m->band->nnz)) return INFINITY;
+    if (!ode_band_factor(m->band, n, jac, 2.0 * hi, ab, piv)) return INFINITY;
+    ode_band_solve(m->band, n, ab, piv, f, u1, rhs);
+    for (i = 0; i < n; i++) u2[i] = f[i] + 4.0 * hi * u1[i];
+    ode_band_solve(m->band, n, ab, piv, u2, u2, rhs);
+    for (i = 0; i < n; i++) arg[i] = x[i] + 2.0 * u1[i];
+    m->rhs(m->inst, arg, f);
+    for (i = 0; i < n; i++) u3[i] = f[i] + hi * (u1[i] - u2[i]);
+    ode_band_solve(m->band, n, ab, piv, u3, u3, rhs);
+    for (i = 0; i < n; i++) arg[i] += u3[i];
+    m->rhs(m->inst, arg, f);
+    for (i = 0; i < n; i++) u4[i] = f[i] + hi * (u1[i] - u2[i] - (8.0 / 3.0) * u3[i]);
+    ode_band_solve(m->band, n, ab, piv, u4, u4, rhs);
+    for (i = 0; i < n; i++) {
+        const double scale = m->scale[i] + fmax(fabs(x[i]), fabs(arg[i] + u4[i]));
+        const double e = fabs(u4[i]) / (tol * scale);
+        next[i] = arg[i] + u4[i];
+        if (!(e <= err)) err = e;                   /* NaN propagates */
+    }
+    return isfinite(err) ? err : INFINITY;
+}
+
+static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double tol, double *h_hint)
+{
+    double *x = m->inst->xs, *save = W_SAVE(m), *next = W_NEXT(m);
+    const size_t bytes = sizeof(double) * (size_t)m->nx;
+    const double n_min = ceil(span / dt_max - 1e-9);
+    const double h_min = 1e-10 * (span > dt_max ? span : dt_max);
+    double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span, proposal = h;
+    long steps = 0;
+    int rejected = 0;
+    if (!(n_min <= (double)ODE_STEPS_MAX)) return refuse_step_count(m, span, dt_max, n_min);
+    memcpy(save, x, bytes);
+    while (span - t > 1e-12 * span) {
+        const double rest = span - t;
+        double err, fac;
+        if (h > dt_max) h = dt_max;
+        if (h >= rest * (1.0 - 1e-12)) h = rest;
+        else if (h > 0.5 * rest) h = 0.5 * rest;     /* no sliver at the end */
+        if (++steps > ODE_STEPS_MAX || !(h >= h_min)) {
+            memcpy(x, save, bytes);
+            logMessage(m->inst, Error, "logStatusError",
+                       "t = %g s: the stiff integrator (RODAS3) %s at %g of %g %s (step %g %s, tolerance %g); "
+                       "state restored to the start of the step", m->inst->time,
+                       steps > ODE_STEPS_MAX ? "exceeded the step limit" : "could not reduce its error",
+                       t, span, m->unit, h, m->unit, tol);
+            return Error;
+        }
+        err = rodas3_step(m, x, h, tol, next);
+        fac = isfinite(err) ? RODAS3_SAFETY * pow(err > 1e-10 ? err : 1e-10, -1.0 / 3.0) : 0.25;
+        if (fac > RODAS3_FAC_MAX) fac = RODAS3_FAC_MAX;
+        if (fac < RODAS3_FAC_MIN) fac = RODAS3_FAC_MIN;
+        if (err <= 1.0) {
+            if (m->project) m->project(m->inst, next);
+            memcpy(x, next, bytes);
+            t += h;
+            if (rejected && fac > 1.0) fac = 1.0;     /* no growth right after a rejection */
+            rejected = 0;
+            proposal = h * fac;
+            h = proposal;
+        } else {
+            if (++rejected > RODAS3_MAX_REJECT) h = 0.0;   /* refused at the top of the loop */
+            else h *= fac < 1.0 ? fac : 0.5;
+        }
+    }
+    *h_hint = proposal < dt_max ? proposal : dt_max;
+    return OK;
+}
+
+Status ode_integrate(const OdeModel *m, int method, double span, double dt_max, double tol,
+                     double *h_hint)
+{
+    if (method == ODE_RODAS3) return rodas3_steps(m, span, dt_max, tol, h_hint);
+    return fixed_steps(m, method, span, dt_max);
+}

@@ -1,0 +1,91 @@
+/* The internal integrators of the plant FMUs (column.c, motor.c, chemostat.c), shared over a
+ * model's generated right-hand side:
+ *
+ *  1 explicit Euler and 2 classical RK4 with fixed substeps: a communication step of `span`
+ *    (model time units) is split into the fewest equal substeps no longer than `dt_max`;
+ *  3 RODAS3, a linearly implicit (Rosenbrock) method for stiff systems: order 3, four stages,
+ *    stiffly accurate and L-stable, with an embedded order-2 solution for the step-size control
+ *    (Sandu, Verwer, Blom, Spee, Carmichael, Potra: "Benchmarking stiff ODE solvers for
+ *    atmospheric chemistry problems II: Rosenbrock solvers", Atmos. Environ. 31, 1997; in the
+ *    form of Hairer & Wanner, Solving ODEs II, Sect. IV.7). Its linear systems
+ *    (I/(h*gamma) - J) k = r are solved with the model's sparse Jacobian in a band LU.
+ *
+ * Every method refuses a step it cannot do (too many internal steps, non-finite states, a step
+ * size that collapses) with an Error log message and leaves the state as it was at the start
+ * of the communication step.
+ *
+ * The linear systems may be extended by algebraic unknowns a with residuals F(x, a) = 0 whose
+ * solution a(x) the right-hand side computes by recursion (the column's bottom-up vapour
+ * recursions): the Jacobian of [-f(x, a); F(x, a)] in (x, a) is then sparse and banded, and
+ *     [ alpha*I - f_x   -f_a ] [k]   [r]
+ *     [      F_x         F_a ] [w] = [0]
+ * gives k = (alpha*I - J)^-1 r for the ODE Jacobian J = f_x - f_a F_a^-1 F_x, which is dense.
+ * The generator (python/neurocosim/build/plant_codegen.py) orders the unknowns for a narrow
+ * band and writes the layout below into <stem>_band.h.
+ */
+#ifndef NEUROCOSIM_ODE_SOLVERS_H
+#define NEUROCOSIM_ODE_SOLVERS_H
+
+#include "model.h"
+
+enum { ODE_EULER = 1, ODE_RK4 = 2, ODE_RODAS3 = 3 };
+
+#define ODE_STEPS_MAX 100000000L       /* internal steps per doStep (any method) */
+
+/* Band storage of the extended matrix (LAPACK's dgbtrf layout, column-major, leading
+ * dimension 2*kl + ku + 1, kl rows of fill on top) and where each Jacobian nonzero goes. */
+typedef struct {
+    int ne;              /* unknowns: states + algebraic unknowns */
+    int kl, ku;          /* lower and upper bandwidth in the generator's ordering */
+    int nnz;             /* Jacobian nonzeros, in the order of the generated function's output */
+    const int *pos;      /* band storage index of each nonzero */
+    const int *diag;     /* band storage index of the diagonal entry of state i (i < nx) */
+    const int *row;      /* row of state i in the band ordering */
+} OdeBand;
+
+/* A model as the integrators see it. Time and the step are in the model's units. */
+typedef struct {
+    ModelInstance *inst;
+    int nx;
+    /* dx = f(x) at the current inputs */
+    void (*rhs)(ModelInstance *inst, const double *x, double *dx);
+    /* dx = f(x) and the nonzeros of the Jacobian of [-f; F] (see above), RODAS3 only */
+    void (*rhs_jac)(ModelInstance *inst, const double *x, double *dx, double *jac);
+    /* project an accepted state into the model's domain (e.g. clip mole fractions); may be NULL */
+    void (*project)(ModelInstance *inst, double *x);
+    const OdeBand *band;     /* RODAS3 only */
+    const double *scale;     /* RODAS3: absolute scale of each state in the error norm */
+    const char *unit;        /* time unit for messages, e.g. "h" */
+    double *work;            /* ODE_WORK(nx, band) doubles */
+} OdeModel;
+
+/* Work space of the integrators (doubles): explicit methods 7 nx; RODAS3 additionally the
+ * four stage vectors and the linear system (Jacobian values, band matrix, pivots, right-hand
+ * side). The Python builders compute the same number (plant_codegen.ode_work_size). */
+#define ODE_WORK_BAND(nx, ne, kl, ku, nnz) \
+    (7 * (nx) + 4 * (nx) + (nnz) + (2 * (kl) + (ku) + 1) * (ne) + 2 * (ne))
+#define ODE_WORK_EXPLICIT(nx) (7 * (nx))
+
+/* Integrate the state inst->xs[0..nx) over `span` model time units with `method`:
+ * explicit methods in ceil(span/dt_max - 1e-9) equal substeps; RODAS3 with the error
+ * tolerance `tol` and steps of at most dt_max, starting from the step size *h_hint (a value
+ * <= 0: none), which it updates with its proposal for the next step. On an Error the state is
+ * restored and *h_hint left unchanged. */
+Status ode_integrate(const OdeModel *m, int method, double span, double dt_max, double tol,
+                     double *h_hint);
+
+/* d = (alpha*I - J(x))^-1 r with the Jacobian at x (the implicit-Euler / Newton direction of a
+ * steady-state solve, alpha = 1/dt); false when the system is singular. Uses the
+ * work space of m; r and d must lie outside it. */
+bool ode_solve_linearized(const OdeModel *m, const double *x, double alpha, const double *r, double *d);
+
+/* alpha*I - J (J from the Jacobian values `jac`) into band storage and LU-factorized with
+ * partial pivoting; false when singular. */
+bool ode_band_factor(const OdeBand *b, int nx, const double *jac, double alpha, double *ab,
+                     double *piv);
+/* Solve (alpha*I - J) k = r with a factorization of ode_band_factor; rhs is ne doubles of
+ * scratch; r and k may be the same array. */
+void ode_band_solve(const OdeBand *b, int nx, const double *ab, const double *piv, const double *r,
+                    double *k, double *rhs);
+
+#endif
