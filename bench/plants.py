@@ -1,8 +1,11 @@
-"""Wall-time benchmark of the column plant FMUs (LabColumn, HighPurityColumn; FMI 2 and 3).
+"""Wall-time benchmark of the column plant FMUs (LabColumn, HighPurityColumn; FMI 2 and 3):
+throughput of the explicit methods, and cost and accuracy of every internal method on
+trajectories.
 
 Run from the repository root:   python bench/plants.py        (options: --help)
 
-For every column FMU found in fmus/dist/fmi2/ and fmus/dist/fmi3/ it times the plain master loop
+Part 1, throughput (--part throughput). For every column FMU found in fmus/dist/fmi2/ and
+fmus/dist/fmi3/ it times the plain master loop
 
     set the 5 inputs -> doStep(t, h) -> get 4 outputs (xD, xB, D, B)
 
@@ -20,6 +23,19 @@ Every measurement is a block of communication steps calibrated to take about --t
 (after a warm-up), repeated --repeats times, the blocks of the two hosts alternating so that both
 see the same machine load, and the whole set of configurations is run --passes times; the table
 shows the best block (median/best - 1 is shown as spread).
+
+Part 2, methods (--part methods). Every internal method -- Euler and RK4 at the default
+dtInternal, RODAS3 (integrator = 3) at the tolerances --tols -- on
+  * the closed-loop trajectory: the inputs F, z, L, V, eta the column received in the Table 6.1
+    (LabColumn) / Table 6.3 (HighPurityColumn) closed loop with PI_FF (our master over the SSP of
+    `neurocosim make-ssps`, default plant), replayed into the plant;
+  * the open-loop step tests of the fidelity study: +/- 10 % (lab) / 1 % (high purity) steps of
+    L, V, F, z from the nominal steady state, 6 h / 40 h;
+all with 60-s communication steps, against a reference run of RK4 at dtInternal/4 (the SPEC 1.6
+accuracy check). bench/replay.c (compiled here like chost.c) replays the input table in C and
+times the stepping loop; the methods' runs alternate over --rounds rounds and the best is shown:
+wall per simulated hour, max |xD - ref| and |xB - ref| over the communication points, and
+whether that is no larger than Euler's in every run of the group.
 Nothing is asserted: this only prints.
 """
 from __future__ import annotations
@@ -36,6 +52,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
+
+import numpy as np
 
 import fmpy
 from fmpy import extract, read_model_description
@@ -268,18 +286,234 @@ def fmt_table(header: List[str], rows: List[List[str]]) -> str:
     return "\n".join([line, sep, *body])
 
 
+def throughput(fmus: List[Fmu], exe: Path, opt, versions: List[int]) -> None:
+    """Part 1: the explicit methods at the steady state, fmpy and C side by side."""
+    configs = [(fmu, integ, method, h) for fmu in fmus for integ, method in METHODS
+               for h in COMM_STEPS]
+    results: Dict[Tuple, Tuple[Result, Result]] = {
+        (fmu.fmi, fmu.name, integ, h): (Result(), Result()) for fmu, integ, _, h in configs}
+    # several passes over all configurations: load from other processes that lasts longer
+    # than one configuration's blocks does not spoil its best value
+    for _ in range(opt.passes):
+        for fmu, integ, method, h in configs:
+            r_py, r_c = results[(fmu.fmi, fmu.name, integ, h)]
+            dt = fmu.dt_default
+            measure_side_by_side([FmpyHost(fmu, integ, dt, h), CHost(exe, fmu, integ, dt, h)],
+                                 [r_py, r_c], h, opt.target, opt.repeats)
+            if any(abs(a - b) > 1e-8 * (1 + abs(b)) for a, b in zip(r_py.final, r_c.final)):
+                print(f"WARNING {fmu.name} FMI {fmu.fmi} {method} h={h:g}: the hosts end in "
+                      f"different outputs {r_py.final} vs {r_c.final}")
+    rows = []
+    for fmu, integ, method, h in configs:
+        r_py, r_c = results[(fmu.fmi, fmu.name, integ, h)]
+        dt = fmu.dt_default
+        n_sub = substeps(h, dt)
+        rows.append([
+            f"{fmu.fmi}", fmu.name, str(fmu.n_states), method, f"{dt:g}", f"{h:g}",
+            str(n_sub), f"{n_sub * 3600.0 / h:.0f}",
+            f"{us_per_hour(r_py, h):,.0f}", f"{us_per_hour(r_c, h):,.0f}",
+            f"{r_py.best / r_c.best:.2f}",
+            f"{ns_per_internal_step(r_py, h, dt):,.0f}",
+            f"{ns_per_internal_step(r_c, h, dt):,.0f}",
+            fmt_hours(sum(r_py.sim_hours)), fmt_hours(sum(r_c.sim_hours)),
+            f"{100 * spread(r_py):.0f}/{100 * spread(r_c):.0f}",
+        ])
+    print("Wall time of the loop set inputs -> doStep(h) -> get outputs, per simulated hour "
+          "and per internal step")
+    print(fmt_table(
+        ["FMI", "FMU", "states", "method", "dt", "h", "sub", "steps/h",
+         "us/h fmpy", "us/h C", "fmpy/C", "ns/step fmpy", "ns/step C",
+         "sim-h fmpy", "sim-h C", "spread %"], rows))
+    print("  dt = dtInternal [s] (default); h = communication step [s]; sub = internal substeps "
+          "per doStep;\n"
+          "  steps/h = internal steps per simulated hour; us/h = microseconds of wall time per "
+          "simulated hour (best block);\n"
+          "  ns/step = the same per internal step (whole loop, incl. set/doStep/get and the "
+          "output evaluation per doStep);\n"
+          "  sim-h = simulated hours in all timed blocks together; spread = median/best - 1 of "
+          "the blocks (fmpy/C).")
+
+    # high purity vs lab
+    by = {(f.fmi, f.name): f for f in fmus}
+    rows2 = []
+    for v in versions:
+        lab, hp = by.get((v, "LabColumn")), by.get((v, "HighPurityColumn"))
+        if not (lab and hp):
+            continue
+        for integ, method in METHODS:
+            for h in RATIO_STEPS:
+                for host, k in (("fmpy", 0), ("C", 1)):
+                    rl = results[(v, lab.name, integ, h)][k]
+                    rh = results[(v, hp.name, integ, h)][k]
+                    per_step = ns_per_internal_step(rh, h, hp.dt_default) / \
+                        ns_per_internal_step(rl, h, lab.dt_default)
+                    per_hour = us_per_hour(rh, h) / us_per_hour(rl, h)
+                    expo = math.log(per_step) / math.log(hp.n_states / lab.n_states)
+                    rows2.append([f"{v}", method, f"{h:g}", host,
+                                  f"{lab.n_states} -> {hp.n_states}",
+                                  f"{hp.n_states / lab.n_states:.2f}", f"{per_step:.2f}",
+                                  f"{expo:.2f}", f"{lab.dt_default:g} -> {hp.dt_default:g}",
+                                  f"{per_hour:.2f}"])
+    if rows2:
+        print("\nHighPurityColumn / LabColumn (7 -> 45 stages, same FMI version, method, "
+              "communication step h and host)")
+        print(fmt_table(["FMI", "method", "h", "host", "states", "states ratio",
+                         "per int.step", "exponent", "dt [s]", "per sim-h"], rows2))
+        print("  exponent = log(per-step ratio) / log(states ratio): 1 = cost linear in the "
+              "number of states;\n  per sim-h includes the larger default internal step of "
+              "the high-purity column (half as many steps per hour).")
+
+
+# ---- part 2: every method on trajectories ---------------------------------------------------
+
+REPLAY_OUTPUTS = ("xD", "xB")
+STEP_INPUTS = ("L", "V", "F", "z")
+CLOSED_LOOP = {"LabColumn": "6.1", "HighPurityColumn": "6.3"}   # the closed-loop test of each column
+COMM = 60.0                                                     # s, the experiments' communication step
+
+
+@dataclass
+class Method:
+    label: str
+    params: Dict[str, float]           # start values set before initialization
+
+    def args(self, fmu: Fmu) -> List[str]:
+        out = [str(len(self.params))]
+        for name, value in self.params.items():
+            out += [str(fmu.vr[name]), "i" if name == "integrator" else "r", repr(float(value))]
+        return out
+
+
+def compile_replay(tmp: Path) -> Path:
+    headers = os.path.join(os.path.dirname(fmpy.__file__), "c-code")
+    exe = tmp / "replay"
+    subprocess.run(["gcc", "-O2", "-std=c99", "-I", headers, str(BENCH / "replay.c"), "-o", str(exe), "-ldl"],
+                   check=True)
+    return exe
+
+
+def replay(exe: Path, fmu: Fmu, method: Method, inputs: np.ndarray, tmp: Path) -> Tuple[np.ndarray, float]:
+    """The outputs at every communication point and the wall time of the stepping loop (s)."""
+    src, dst = tmp / "in.bin", tmp / "out.bin"
+    np.ascontiguousarray(inputs, dtype=np.float64).tofile(src)
+    resource = (fmu.unzip / "resources").as_uri() if fmu.fmi == 2 else str(fmu.unzip / "resources") + os.sep
+    args = [str(exe), str(fmu.fmi), str(fmu.so), fmu.md.guid, resource, repr(COMM), "1", str(src), str(dst),
+            *method.args(fmu), str(len(INPUTS)), *[str(fmu.vr[n]) for n in INPUTS],
+            str(len(REPLAY_OUTPUTS)), *[str(fmu.vr[n]) for n in REPLAY_OUTPUTS]]
+    proc = subprocess.run(args, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{fmu.name} {method.label}: {proc.stderr.strip()[-500:]}")
+    return np.fromfile(dst).reshape(len(inputs), len(REPLAY_OUTPUTS)), float(proc.stdout.split()[1])
+
+
+def closed_loop_inputs(column: str, dist: Path, tmp: Path, controller: str = "PI_FF") -> np.ndarray:
+    """The inputs the column received in its closed-loop test, one row per communication point."""
+    from neurocosim.experiments import closed_loop_ssp, open_loop_ssp
+    from neurocosim.master.from_ssp import simulate_ssp
+    from neurocosim.ssp import save_ssp
+
+    table = CLOSED_LOOP[column]
+    open_loop_ssp.DIST_DIR = dist        # the SSP's components read their interfaces from there
+    sd = closed_loop_ssp.closed_loop_system(table, controller)
+    names = ("Schedule", "Disturbances", closed_loop_ssp.controller_fmu(controller, column), column, "Instruments")
+    path = save_ssp(sd, tmp / f"{sd.name}.ssp", resources={f"resources/{n}.fmu": str(dist / "fmi2" / f"{n}.fmu")
+                                                            for n in names})
+    rec = simulate_ssp(str(path), step_size=COMM, output=[f"column.{n}" for n in INPUTS])
+    return np.stack([rec[f"column.{n}"] for n in INPUTS], axis=1)
+
+
+def step_test_inputs(fmu: Fmu) -> Dict[str, np.ndarray]:
+    """The fidelity study's open-loop step tests (experiments/open_loop.py): from the nominal
+    steady state (row 0 initializes), the step applied from the first communication step on."""
+    from neurocosim.experiments.open_loop import FIT_HORIZON_H
+    from neurocosim.plants.column import COLUMNS
+
+    col = COLUMNS[fmu.name]
+    u0 = np.array([fmu.start[n] for n in INPUTS])
+    n = int(round(FIT_HORIZON_H[fmu.name] * 3600.0 / COMM))
+    tests = {}
+    for name in STEP_INPUTS:
+        for sign in (1, -1):
+            u = np.tile(u0, (n + 1, 1))
+            u[:, INPUTS.index(name)] *= 1 + sign * col.step_fraction
+            u[0] = u0
+            tests[f"{name}{'+' if sign > 0 else '-'}"] = u
+    return tests
+
+
+def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
+    """Part 2: cost and accuracy of every method against RK4 at dtInternal/4."""
+    exe = compile_replay(tmp)
+    rows, verdicts = [], []
+    for fmu in fmus:
+        dt = fmu.dt_default
+        reference = Method("RK4 dt/4", {"integrator": 2, "dtInternal": dt / 4})
+        methods = [Method("Euler", {"integrator": 1}), Method("RK4", {"integrator": 2})] + \
+            [Method(f"RODAS3 tol {t:g}", {"integrator": 3, "tolStiff": t}) for t in opt.tols]
+        groups = {f"closed loop (Table {CLOSED_LOOP[fmu.name]})":
+                  {"closed loop": closed_loop_inputs(fmu.name, opt.dist, tmp)},
+                  "step tests (L, V, F, z +/-)": step_test_inputs(fmu)}
+        for group, runs in groups.items():
+            hours = sum((len(u) - 1) * COMM / 3600.0 for u in runs.values())
+            wall = {m.label: 0.0 for m in methods}
+            err = {m.label: np.zeros(2) for m in methods}
+            within = {m.label: True for m in methods}
+            for inputs in runs.values():
+                ref, _ = replay(exe, fmu, reference, inputs, tmp)
+                best: Dict[str, float] = {}
+                errs: Dict[str, np.ndarray] = {}
+                for _ in range(opt.rounds):           # the methods alternate: same machine load
+                    for m in methods:
+                        y, seconds = replay(exe, fmu, m, inputs, tmp)
+                        best[m.label] = min(best.get(m.label, math.inf), seconds)
+                        errs[m.label] = np.max(np.abs(y - ref), axis=0)
+                for m in methods:
+                    wall[m.label] += best[m.label]
+                    err[m.label] = np.maximum(err[m.label], errs[m.label])
+                    within[m.label] &= bool(np.all(errs[m.label] <= errs["Euler"]))
+            for m in methods:
+                us_h = wall[m.label] / hours * 1e6
+                ratio = wall["Euler"] / wall[m.label]
+                rows.append([fmu.name, group, m.label, f"{us_h:,.0f}", f"{ratio:.2f}",
+                             f"{err[m.label][0]:.2e}", f"{err[m.label][1]:.2e}",
+                             "yes" if within[m.label] else "no", fmt_hours(hours)])
+                if m.label.startswith("RODAS3"):
+                    goal = 10.0 if fmu.name == "HighPurityColumn" else 5.0
+                    verdicts.append((fmu.name, group, m.label, ratio, within[m.label], goal))
+    print("\nEvery internal method on trajectories (C host bench/replay.c, FMI "
+          f"{'/'.join(str(v) for v in sorted({f.fmi for f in fmus}))}, communication step {COMM:g} s; "
+          f"best of {opt.rounds} alternating runs)")
+    print(fmt_table(["FMU", "trajectory", "method", "us per sim-h", "x cheaper than Euler",
+                     "max|dxD|", "max|dxB|", "<= Euler in every run", "sim-h"], rows))
+    print("  reference: RK4 at dtInternal/4; max|dx| = max over the communication points of |x - x_ref| "
+          "(mole fraction),\n  over all runs of the group; us per sim-h = wall time of the stepping "
+          "loop per simulated hour.")
+    print("\nGoal of issue 16: RODAS3 at Euler's accuracy (every run) >= 10x cheaper (HighPurityColumn), "
+          ">= 5x (LabColumn)")
+    for name, group, label, ratio, ok, goal in verdicts:
+        met = ok and ratio >= goal
+        print(f"  {name:16s} {group:28s} {label:16s} x{ratio:5.2f}  "
+              f"{'at Euler accuracy' if ok else 'LESS accurate than Euler'}: {'met' if met else 'NOT met'}")
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--dist", type=Path, default=REPO / "fmus" / "dist",
                     help="folder with fmi2/ and fmi3/ (default: fmus/dist)")
+    ap.add_argument("--part", choices=("throughput", "methods", "all"), default="all",
+                    help="throughput of the explicit methods, every method on trajectories, or both (default)")
     ap.add_argument("--target", type=float, default=0.04,
-                    help="wall time of one timed block in s (default 0.04)")
+                    help="throughput: wall time of one timed block in s (default 0.04)")
     ap.add_argument("--repeats", type=int, default=8,
-                    help="timed blocks per host, configuration and pass (default 8)")
+                    help="throughput: timed blocks per host, configuration and pass (default 8)")
     ap.add_argument("--passes", type=int, default=3,
-                    help="passes over all configurations (default 3)")
+                    help="throughput: passes over all configurations (default 3)")
+    ap.add_argument("--tols", type=float, nargs="+", default=[1e-4, 1e-5, 1e-6],
+                    help="methods: RODAS3 tolerances tolStiff (default 1e-4 1e-5 1e-6)")
+    ap.add_argument("--rounds", type=int, default=3, help="methods: alternating timed runs (default 3)")
     ap.add_argument("--only", action="append", choices=COLUMNS, help="column(s) to run")
-    ap.add_argument("--fmi", action="append", type=int, choices=(2, 3), help="FMI version(s)")
+    ap.add_argument("--fmi", action="append", type=int, choices=(2, 3),
+                    help="FMI version(s) (default: throughput both, methods 2)")
     opt = ap.parse_args(argv)
 
     t_start = time.perf_counter()
@@ -301,85 +535,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         if not fmus:
             print("no FMU to benchmark; build them with `neurocosim build`")
             return 1
-        exe = compile_chost(tmp)
-        print(f"python {sys.version.split()[0]}, fmpy {fmpy.__version__}, "
-              f"{os.cpu_count()} CPU(s); best of {opt.passes} x {opt.repeats} blocks of "
-              f"~{opt.target:g} s per host and configuration\n")
-
-        configs = [(fmu, integ, method, h) for fmu in fmus for integ, method in METHODS
-                   for h in COMM_STEPS]
-        results: Dict[Tuple, Tuple[Result, Result]] = {
-            (fmu.fmi, fmu.name, integ, h): (Result(), Result()) for fmu, integ, _, h in configs}
-        # several passes over all configurations: load from other processes that lasts longer
-        # than one configuration's blocks does not spoil its best value
-        for _ in range(opt.passes):
-            for fmu, integ, method, h in configs:
-                r_py, r_c = results[(fmu.fmi, fmu.name, integ, h)]
-                dt = fmu.dt_default
-                measure_side_by_side([FmpyHost(fmu, integ, dt, h), CHost(exe, fmu, integ, dt, h)],
-                                     [r_py, r_c], h, opt.target, opt.repeats)
-                if any(abs(a - b) > 1e-8 * (1 + abs(b)) for a, b in zip(r_py.final, r_c.final)):
-                    print(f"WARNING {fmu.name} FMI {fmu.fmi} {method} h={h:g}: the hosts end in "
-                          f"different outputs {r_py.final} vs {r_c.final}")
-        rows = []
-        for fmu, integ, method, h in configs:
-            r_py, r_c = results[(fmu.fmi, fmu.name, integ, h)]
-            dt = fmu.dt_default
-            n_sub = substeps(h, dt)
-            rows.append([
-                f"{fmu.fmi}", fmu.name, str(fmu.n_states), method, f"{dt:g}", f"{h:g}",
-                str(n_sub), f"{n_sub * 3600.0 / h:.0f}",
-                f"{us_per_hour(r_py, h):,.0f}", f"{us_per_hour(r_c, h):,.0f}",
-                f"{r_py.best / r_c.best:.2f}",
-                f"{ns_per_internal_step(r_py, h, dt):,.0f}",
-                f"{ns_per_internal_step(r_c, h, dt):,.0f}",
-                fmt_hours(sum(r_py.sim_hours)), fmt_hours(sum(r_c.sim_hours)),
-                f"{100 * spread(r_py):.0f}/{100 * spread(r_c):.0f}",
-            ])
-        print("Wall time of the loop set inputs -> doStep(h) -> get outputs, per simulated hour "
-              "and per internal step")
-        print(fmt_table(
-            ["FMI", "FMU", "states", "method", "dt", "h", "sub", "steps/h",
-             "us/h fmpy", "us/h C", "fmpy/C", "ns/step fmpy", "ns/step C",
-             "sim-h fmpy", "sim-h C", "spread %"], rows))
-        print("  dt = dtInternal [s] (default); h = communication step [s]; sub = internal substeps "
-              "per doStep;\n"
-              "  steps/h = internal steps per simulated hour; us/h = microseconds of wall time per "
-              "simulated hour (best block);\n"
-              "  ns/step = the same per internal step (whole loop, incl. set/doStep/get and the "
-              "output evaluation per doStep);\n"
-              "  sim-h = simulated hours in all timed blocks together; spread = median/best - 1 of "
-              "the blocks (fmpy/C).")
-
-        # high purity vs lab
-        by = {(f.fmi, f.name): f for f in fmus}
-        rows2 = []
-        for v in versions:
-            lab, hp = by.get((v, "LabColumn")), by.get((v, "HighPurityColumn"))
-            if not (lab and hp):
-                continue
-            for integ, method in METHODS:
-                for h in RATIO_STEPS:
-                    for host, k in (("fmpy", 0), ("C", 1)):
-                        rl = results[(v, lab.name, integ, h)][k]
-                        rh = results[(v, hp.name, integ, h)][k]
-                        per_step = ns_per_internal_step(rh, h, hp.dt_default) / \
-                            ns_per_internal_step(rl, h, lab.dt_default)
-                        per_hour = us_per_hour(rh, h) / us_per_hour(rl, h)
-                        expo = math.log(per_step) / math.log(hp.n_states / lab.n_states)
-                        rows2.append([f"{v}", method, f"{h:g}", host,
-                                      f"{lab.n_states} -> {hp.n_states}",
-                                      f"{hp.n_states / lab.n_states:.2f}", f"{per_step:.2f}",
-                                      f"{expo:.2f}", f"{lab.dt_default:g} -> {hp.dt_default:g}",
-                                      f"{per_hour:.2f}"])
-        if rows2:
-            print("\nHighPurityColumn / LabColumn (7 -> 45 stages, same FMI version, method, "
-                  "communication step h and host)")
-            print(fmt_table(["FMI", "method", "h", "host", "states", "states ratio",
-                             "per int.step", "exponent", "dt [s]", "per sim-h"], rows2))
-            print("  exponent = log(per-step ratio) / log(states ratio): 1 = cost linear in the "
-                  "number of states;\n  per sim-h includes the larger default internal step of "
-                  "the high-purity column (half as many steps per hour).")
+        print(f"python {sys.version.split()[0]}, fmpy {fmpy.__version__}, {os.cpu_count()} CPU(s)\n")
+        if opt.part in ("throughput", "all"):
+            print(f"Part 1: best of {opt.passes} x {opt.repeats} blocks of ~{opt.target:g} s per host and "
+                  "configuration\n")
+            throughput(fmus, compile_chost(tmp), opt, versions)
+        if opt.part in ("methods", "all"):
+            methods_part([f for f in fmus if f.fmi in (opt.fmi or [2])], opt, tmp)
         print(f"\n(total {time.perf_counter() - t_start:.0f} s)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

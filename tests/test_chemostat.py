@@ -42,6 +42,20 @@ def test_fmu_starts_and_settles_at_the_steady_state(paths, version):
         assert r[name][-1] == pytest.approx(value, rel=1e-6), name
 
 
+@pytest.mark.parametrize("integrator,tol", [(1, 1e-2), (3, 1e-5)])
+def test_other_methods_follow_rk4(paths, integrator, tol):
+    """Euler (at the default step, first order: 2.5e-3 g/L) and RODAS3 (at its default tolerance:
+    6e-7 g/L) after a dilution step, against the RK4 run (the default)."""
+    sig = np.array([(0.0, 0.25, 10.0), (60.0, 0.25, 10.0), (60.0, 0.4, 10.0), (3600.0, 0.4, 10.0)],
+                   dtype=[("time", float), ("D", float), ("S_feed", float)])
+    kw = dict(stop_time=3600.0, output_interval=6.0, input=sig, output=["S", "X", "P"])
+    rk4 = fmpy.simulate_fmu(str(paths[2]), **kw)
+    other = fmpy.simulate_fmu(str(paths[2]), start_values={"integrator": integrator}, **kw)
+    for name in ("S", "X", "P"):
+        assert np.max(np.abs(other[name] - rk4[name])) < tol, name
+        assert np.max(np.abs(other[name] - rk4[name])) > 0.0, f"{name}: integrator {integrator} had no effect"
+
+
 def test_modelica_defaults_equal_fmu_start_values(paths):
     starts = {v.name: float(v.start) for v in read_model_description(str(paths[2])).modelVariables
               if v.start is not None and v.type == "Real"}

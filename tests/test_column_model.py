@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
 from neurocosim.fmu_session import FmuSession
-from neurocosim.plants.column import COLUMNS, HIGH_PURITY, LAB, casadi_functions
+from neurocosim.plants.column import COLUMNS, HIGH_PURITY, LAB, casadi_functions, fmu_functions
 from neurocosim.plants.media import MethanolWater1atm, MethanolWater2atm
 from neurocosim.plants.steady import solve_steady_state
 
@@ -192,3 +193,26 @@ def test_steady_initialization_over_the_operating_range(name, built_fmus):
             s.initialize(inputs)
             out = s.get("xD", "xB", "D", "B")
         assert all(math.isfinite(v) for v in out), inputs
+
+
+@pytest.mark.parametrize("col", [LAB, HIGH_PURITY], ids=lambda c: c.name)
+def test_fmu_functions_equal_the_equations(col):
+    """What the FMU's C is generated from (properties mapped over the stages, flat balances) computes
+    the right-hand side and the outputs of column_equations bit for bit (so the explicit methods
+    integrate exactly what they did when the steps were generated whole), and its sparse Jacobian
+    of the extended system has the dense ODE Jacobian as Schur complement."""
+    ref, fmu = casadi_functions(col), fmu_functions(col)
+    u, p = list(col.inputs.values()), list(col.parameters.values())
+    rng = np.random.default_rng(16)
+    start = col.start_profile()
+    for _ in range(5):
+        xs = start * (1 + 0.2 * rng.uniform(-1, 1, col.nx))
+        xs[:col.N + 1] = np.clip(xs[:col.N + 1], 0.0, 1.0)
+        dx, a = (np.array(v).ravel() for v in fmu["ode"](xs, u, p))
+        assert np.array_equal(dx, np.array(ref["ode"](xs, u, p)).ravel())
+        assert np.array_equal(np.array(fmu["outputs"](xs, a, u, p)).ravel(), np.array(ref["outputs"](xs, u, p)).ravel())
+        K = np.array(ca.densify(fmu["fjac"](xs, u, p)[2]))
+        n = col.nx
+        J = -(K[:n, :n] - K[:n, n:] @ np.linalg.solve(K[n:, n:], K[n:, :n]))
+        J_ref = np.array(ref["jacobian"](xs, u, p))
+        assert np.max(np.abs(J - J_ref)) <= 1e-11 * np.max(np.abs(J_ref))

@@ -7,7 +7,9 @@ Step test, for both columns (FMI 2.0 FMU, fmpy.simulate_fmu): start at the stead
 nominal inputs (initSteady, the default), step the boilup V by +10 % (lab) / +1 % (high purity)
 at t = 0+, simulate 5 h with a 60 s communication (= output) step,
   * once with the defaults: explicit Euler (integrator = 1) at the default dtInternal,
-  * once with RK4 (integrator = 2) at dtInternal = default / 4.
+  * once with RK4 (integrator = 2) at dtInternal = default / 4,
+  * once with RODAS3 (integrator = 3) at its default tolerance, which must be at least as
+    accurate as Euler against the RK4 run.
 Also checks that the result does not depend on the communication step.
 Deterministic (fixed-step integration inside the FMU), no timing. Run with -s to see the numbers.
 """
@@ -90,6 +92,7 @@ def column(request, fmu_files):
     runs = {
         "euler": run(path, step, OUTPUT_STEP),
         "rk4": run(path, step, OUTPUT_STEP, integrator=2, dtInternal=dt / 4),
+        "rodas3": run(path, step, OUTPUT_STEP, integrator=3),
     }
     for h in (600.0, 7.0, 7.2):
         runs[f"euler_h{h:g}"] = run(path, step, h)
@@ -130,6 +133,18 @@ def test_rk4_quarter_step_matches_euler(column):
         assert magnitude > 1e-4, f"{var}: no step response"
         assert diff[i] > 0.0, "integrator/dtInternal had no effect"
         assert diff[i] < TOL_SPEC * magnitude
+
+
+def test_stiff_method_is_as_accurate_as_euler(column):
+    """RODAS3 at its default tolerance: max |RODAS3 - RK4(dt/4)| <= max |Euler - RK4(dt/4)| for
+    xD and xB over the 5-h step test (bench/plants.py measures more tests and the cost)."""
+    name, dt, runs = column
+    for var in ("xD", "xB"):
+        euler = float(np.max(np.abs(runs["euler"][var] - runs["rk4"][var])))
+        stiff = float(np.max(np.abs(runs["rodas3"][var] - runs["rk4"][var])))
+        print(f"\n{name} {var}: max |Euler - RK4| = {euler:.3e}, max |RODAS3 - RK4| = {stiff:.3e}", end="")
+        assert 0.0 < stiff <= euler
+    print()
 
 
 def test_communication_step_independence(column):

@@ -172,7 +172,7 @@ bool ode_solve_linearized(const OdeModel *m, const double *x, double alpha, cons
  * so u4 is the error estimate. */
 
 #define RODAS3_SAFETY 0.9
-#define RODAS3_FAC_MIN 0.2
+#define RODAS3_FAC_MIN 0.2            /* limits of h_new / h */
 #define RODAS3_FAC_MAX 5.0
 #define RODAS3_MAX_REJECT 50          /* consecutive rejections before the step is refused */
 
@@ -210,13 +210,16 @@ static double rodas3_step(const OdeModel *m, const double *x, double h, double t
     return isfinite(err) ? err : INFINITY;
 }
 
+/* Step-size control of Hairer & Wanner's RODAS (Solving ODEs II, IV.8): h_new = h / fac with
+ * fac = err^(1/3) / 0.9 limited to [1/5, 5], on acceptance at least Gustafsson's predictive
+ * factor (h_prev/h) (err^2 / err_prev)^(1/3) / 0.9, no growth right after a rejection. */
 static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double tol, double *h_hint)
 {
     double *x = m->inst->xs, *save = W_SAVE(m), *next = W_NEXT(m);
     const size_t bytes = sizeof(double) * (size_t)m->nx;
     const double n_min = ceil(span / dt_max - 1e-9);
     const double h_min = 1e-10 * (span > dt_max ? span : dt_max);
-    double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span, proposal = h;
+    double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span, first = 0.0, h_acc = 0.0, err_acc = 0.0;
     long steps = 0;
     int rejected = 0;
     if (!(n_min <= (double)ODE_STEPS_MAX)) return refuse_step_count(m, span, dt_max, n_min);
@@ -227,7 +230,7 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
         if (h > dt_max) h = dt_max;
         if (h >= rest * (1.0 - 1e-12)) h = rest;
         else if (h > 0.5 * rest) h = 0.5 * rest;     /* no sliver at the end */
-        if (++steps > ODE_STEPS_MAX || !(h >= h_min)) {
+        if (++steps > ODE_STEPS_MAX || !(h >= h_min) || rejected > RODAS3_MAX_REJECT) {
             memcpy(x, save, bytes);
             logMessage(m->inst, Error, "logStatusError",
                        "t = %g s: the stiff integrator (RODAS3) %s at %g of %g %s (step %g %s, tolerance %g); "
@@ -237,23 +240,33 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
             return Error;
         }
         err = rodas3_step(m, x, h, tol, next);
-        fac = isfinite(err) ? RODAS3_SAFETY * pow(err > 1e-10 ? err : 1e-10, -1.0 / 3.0) : 0.25;
-        if (fac > RODAS3_FAC_MAX) fac = RODAS3_FAC_MAX;
-        if (fac < RODAS3_FAC_MIN) fac = RODAS3_FAC_MIN;
+        fac = isfinite(err) ? pow(err, 1.0 / 3.0) / RODAS3_SAFETY : 4.0;
+        if (fac < 1.0 / RODAS3_FAC_MAX) fac = 1.0 / RODAS3_FAC_MAX;
+        if (fac > 1.0 / RODAS3_FAC_MIN) fac = 1.0 / RODAS3_FAC_MIN;
         if (err <= 1.0) {
+            if (h_acc > 0.0) {
+                double gus = h_acc / h * pow(err * err / err_acc, 1.0 / 3.0) / RODAS3_SAFETY;
+                if (gus < 1.0 / RODAS3_FAC_MAX) gus = 1.0 / RODAS3_FAC_MAX;
+                if (gus > 1.0 / RODAS3_FAC_MIN) gus = 1.0 / RODAS3_FAC_MIN;
+                if (gus > fac) fac = gus;
+            }
+            h_acc = h;
+            err_acc = err > 1e-2 ? err : 1e-2;
+            if (rejected && fac < 1.0) fac = 1.0;     /* no growth right after a rejection */
+            rejected = 0;
             if (m->project) m->project(m->inst, next);
             memcpy(x, next, bytes);
             t += h;
-            if (rejected && fac > 1.0) fac = 1.0;     /* no growth right after a rejection */
-            rejected = 0;
-            proposal = h * fac;
-            h = proposal;
+            h /= fac;
+            if (first == 0.0) first = h;
         } else {
-            if (++rejected > RODAS3_MAX_REJECT) h = 0.0;   /* refused at the top of the loop */
-            else h *= fac < 1.0 ? fac : 0.5;
+            rejected++;
+            h /= fac > 2.0 ? fac : 2.0;
         }
     }
-    *h_hint = proposal < dt_max ? proposal : dt_max;
+    /* the next doStep starts where this one did after its first step: the inputs change at
+     * communication points, so its first steps see the same kind of transient */
+    *h_hint = first < dt_max ? first : dt_max;
     return OK;
 }
 

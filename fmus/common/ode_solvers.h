@@ -68,8 +68,10 @@ typedef struct {
 
 /* Integrate the state inst->xs[0..nx) over `span` model time units with `method`:
  * explicit methods in ceil(span/dt_max - 1e-9) equal substeps; RODAS3 with the error
- * tolerance `tol` and steps of at most dt_max, starting from the step size *h_hint (a value
- * <= 0: none), which it updates with its proposal for the next step. On an Error the state is
+ * tolerance `tol` (the largest error of a step over the states, each relative to tol times
+ * its scale + |x|) and steps of at most dt_max, starting with the step size *h_hint (a value
+ * <= 0: the whole span), which it sets to the step size proposed after its first step (what the
+ * next call, after the next change of the inputs, starts with). On an Error the state is
  * restored and *h_hint left unchanged. */
 Status ode_integrate(const OdeModel *m, int method, double span, double dt_max, double tol,
                      double *h_hint);

@@ -146,7 +146,7 @@ def c_model_config(model: FmuModel) -> str:
     return "\n".join(lines) + "\n"
 
 
-STIFF_TOLERANCE = 1e-5      # default tolStiff of every plant (bench/plants.py measures it)
+STIFF_TOLERANCE = 1e-6      # default tolStiff: as accurate as Euler on every trajectory of bench/plants.py
 
 
 def integrator_variables(default: int, explicit: str, dt: float, dt_min: float, dt_max: float, unit: str,
