@@ -31,6 +31,8 @@ import zipfile
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
+from plants import fmt_table      # bench/plants.py, the same folder
+
 REPO = Path(__file__).resolve().parents[1]
 GOALS = {"build_s": 90.0, "build_rss_mb": 1536.0, "sources_kb": 600.0, "compile_s": 30.0}
 HIGH_PURITY = "HighPurityColumn"
@@ -94,13 +96,6 @@ def measured_run(cmd: Sequence[str], env: Optional[dict] = None, cwd: Optional[P
 def sources_kb(fmu: Path) -> float:
     with zipfile.ZipFile(fmu) as zf:
         return sum(i.file_size for i in zf.infolist() if i.filename.startswith("sources/")) / 1000.0
-
-
-def fmt_table(header: List[str], rows: List[List[str]]) -> str:
-    widths = [max(len(header[i]), *(len(r[i]) for r in rows)) for i in range(len(header))]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths)), "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
-    return "\n".join(lines)
 
 
 def verdict(value: float, goal: float) -> str:

@@ -33,10 +33,12 @@
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
 
+#define HOST_NAME "chost"
+#include "fmi_host.h"
+
 #define MAXV 64
 
 static int fmi;                       /* 2 or 3 */
-static void *lib;
 static void *comp;                    /* fmi2Component or fmi3Instance */
 static double t_now;                  /* current communication point */
 static double h_step;
@@ -51,8 +53,6 @@ static fmi2EnterInitializationModeTYPE *f2EnterInit;
 static fmi2ExitInitializationModeTYPE *f2ExitInit;
 static fmi2SetRealTYPE *f2SetReal;
 static fmi2SetIntegerTYPE *f2SetInteger;
-static fmi2GetRealTYPE *f2GetReal;
-static fmi2DoStepTYPE *f2DoStep;
 static fmi2TerminateTYPE *f2Terminate;
 static fmi2FreeInstanceTYPE *f2FreeInstance;
 /* FMI 3 */
@@ -61,77 +61,17 @@ static fmi3EnterInitializationModeTYPE *f3EnterInit;
 static fmi3ExitInitializationModeTYPE *f3ExitInit;
 static fmi3SetFloat64TYPE *f3SetFloat64;
 static fmi3SetInt32TYPE *f3SetInt32;
-static fmi3GetFloat64TYPE *f3GetFloat64;
-static fmi3DoStepTYPE *f3DoStep;
 static fmi3TerminateTYPE *f3Terminate;
 static fmi3FreeInstanceTYPE *f3FreeInstance;
 
-static void die(const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    fprintf(stderr, "chost: ");
-    vfprintf(stderr, fmt, ap);
-    fprintf(stderr, "\n");
-    va_end(ap);
-    exit(2);
-}
-
-static void *sym(const char *name)
-{
-    void *p = dlsym(lib, name);
-    if (!p) die("symbol %s not found: %s", name, dlerror());
-    return p;
-}
-
-static void check(int status, const char *what)
-{
-    if (status > 1) die("%s returned status %d", what, status);   /* > Warning (same in 2 and 3) */
-}
-
-static void logger2(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                    fmi2String category, fmi2String message, ...)
-{
-    (void)env;
-    /* the message is a printf format in FMI 2; our FMUs escape '%', so print it verbatim */
-    fprintf(stderr, "[%s] %d %s: %s\n", name ? name : "?", (int)status, category ? category : "",
-            message ? message : "");
-}
-
-static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
-                    fmi3String message)
-{
-    (void)env;
-    fprintf(stderr, "[fmi3] %d %s: %s\n", (int)status, category ? category : "",
-            message ? message : "");
-}
-
-static fmi2CallbackFunctions callbacks2 = {logger2, calloc, free, NULL, NULL};
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* n communication steps of the master loop; returns the wall time */
 static double run_block(long n)
 {
+    const Stepper st = stepper(fmi, comp);
     double t0 = now();
     for (long k = 0; k < n; k++) {
-        if (fmi == 2) {
-            check(f2SetReal(comp, vr_in, nin, val_in), "fmi2SetReal");
-            check(f2DoStep(comp, t_now, h_step, fmi2True), "fmi2DoStep");
-            check(f2GetReal(comp, vr_out, nout, val_out), "fmi2GetReal");
-        } else {
-            fmi3Boolean event, term, early;
-            fmi3Float64 last;
-            check(f3SetFloat64(comp, vr_in, nin, val_in, nin), "fmi3SetFloat64");
-            check(f3DoStep(comp, t_now, h_step, fmi3True, &event, &term, &early, &last),
-                  "fmi3DoStep");
-            check(f3GetFloat64(comp, vr_out, nout, val_out, nout), "fmi3GetFloat64");
-        }
+        master_step(&st, t_now, h_step, vr_in, nin, val_in, vr_out, nout, val_out);
         t_now += h_step;
     }
     return now() - t0;
@@ -170,8 +110,6 @@ int main(int argc, char **argv)
         f2ExitInit = (fmi2ExitInitializationModeTYPE *)sym("fmi2ExitInitializationMode");
         f2SetReal = (fmi2SetRealTYPE *)sym("fmi2SetReal");
         f2SetInteger = (fmi2SetIntegerTYPE *)sym("fmi2SetInteger");
-        f2GetReal = (fmi2GetRealTYPE *)sym("fmi2GetReal");
-        f2DoStep = (fmi2DoStepTYPE *)sym("fmi2DoStep");
         f2Terminate = (fmi2TerminateTYPE *)sym("fmi2Terminate");
         f2FreeInstance = (fmi2FreeInstanceTYPE *)sym("fmi2FreeInstance");
 
@@ -193,8 +131,6 @@ int main(int argc, char **argv)
         f3ExitInit = (fmi3ExitInitializationModeTYPE *)sym("fmi3ExitInitializationMode");
         f3SetFloat64 = (fmi3SetFloat64TYPE *)sym("fmi3SetFloat64");
         f3SetInt32 = (fmi3SetInt32TYPE *)sym("fmi3SetInt32");
-        f3GetFloat64 = (fmi3GetFloat64TYPE *)sym("fmi3GetFloat64");
-        f3DoStep = (fmi3DoStepTYPE *)sym("fmi3DoStep");
         f3Terminate = (fmi3TerminateTYPE *)sym("fmi3Terminate");
         f3FreeInstance = (fmi3FreeInstanceTYPE *)sym("fmi3FreeInstance");
 

@@ -29,59 +29,13 @@
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
 
+#define HOST_NAME "replay"
+#include "fmi_host.h"
+
 #define MAXV 64
 
 static int fmi;
-static void *lib;
 
-static void die(const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    fprintf(stderr, "replay: ");
-    vfprintf(stderr, fmt, ap);
-    fprintf(stderr, "\n");
-    va_end(ap);
-    exit(2);
-}
-
-static void *sym(const char *name)
-{
-    void *p = dlsym(lib, name);
-    if (!p) die("symbol %s not found: %s", name, dlerror());
-    return p;
-}
-
-static void check(int status, const char *what)
-{
-    if (status > 1) die("%s returned status %d", what, status);
-}
-
-static void logger2(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                    fmi2String category, fmi2String message, ...)
-{
-    (void)env;
-    if (status > fmi2Warning)
-        fprintf(stderr, "[%s] %d %s: %s\n", name ? name : "?", (int)status, category ? category : "",
-                message ? message : "");
-}
-
-static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
-                    fmi3String message)
-{
-    (void)env;
-    if (status > fmi3Warning)
-        fprintf(stderr, "[fmi3] %d %s: %s\n", (int)status, category ? category : "", message ? message : "");
-}
-
-static fmi2CallbackFunctions callbacks2 = {logger2, calloc, free, NULL, NULL};
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -142,11 +96,10 @@ int main(int argc, char **argv)
     fmi2SetRealTYPE *f2SetReal = fmi == 2 ? (fmi2SetRealTYPE *)sym("fmi2SetReal") : NULL;
     fmi2SetIntegerTYPE *f2SetInteger = fmi == 2 ? (fmi2SetIntegerTYPE *)sym("fmi2SetInteger") : NULL;
     fmi2GetRealTYPE *f2GetReal = fmi == 2 ? (fmi2GetRealTYPE *)sym("fmi2GetReal") : NULL;
-    fmi2DoStepTYPE *f2DoStep = fmi == 2 ? (fmi2DoStepTYPE *)sym("fmi2DoStep") : NULL;
     fmi3SetFloat64TYPE *f3SetFloat64 = fmi == 3 ? (fmi3SetFloat64TYPE *)sym("fmi3SetFloat64") : NULL;
     fmi3SetInt32TYPE *f3SetInt32 = fmi == 3 ? (fmi3SetInt32TYPE *)sym("fmi3SetInt32") : NULL;
     fmi3GetFloat64TYPE *f3GetFloat64 = fmi == 3 ? (fmi3GetFloat64TYPE *)sym("fmi3GetFloat64") : NULL;
-    fmi3DoStepTYPE *f3DoStep = fmi == 3 ? (fmi3DoStepTYPE *)sym("fmi3DoStep") : NULL;
+    const Stepper st = stepper(fmi, comp);
 
     for (int r = 0; r < repeats; r++) {
         if (r > 0) check(fmi == 2 ? ((fmi2ResetTYPE *)sym("fmi2Reset"))(comp)
@@ -179,18 +132,7 @@ int main(int argc, char **argv)
         double t = 0.0;
         const double t0 = now();
         for (long k = 0; k + 1 < rows; k++) {
-            double *u = in + (size_t)k * nin, *y = out + (size_t)(k + 1) * nout;
-            if (fmi == 2) {
-                check(f2SetReal(comp, vr_in, nin, u), "fmi2SetReal");
-                check(f2DoStep(comp, t, h, fmi2True), "fmi2DoStep");
-                check(f2GetReal(comp, vr_out, nout, y), "fmi2GetReal");
-            } else {
-                fmi3Boolean event, term, early;
-                fmi3Float64 last;
-                check(f3SetFloat64(comp, vr_in, nin, u, nin), "fmi3SetFloat64");
-                check(f3DoStep(comp, t, h, fmi3True, &event, &term, &early, &last), "fmi3DoStep");
-                check(f3GetFloat64(comp, vr_out, nout, y, nout), "fmi3GetFloat64");
-            }
+            master_step(&st, t, h, vr_in, nin, in + (size_t)k * nin, vr_out, nout, out + (size_t)(k + 1) * nout);
             t += h;
         }
         times[r] = now() - t0;

@@ -12,6 +12,7 @@
 
 #include "model.h"
 #include "chemostat_funcs.h"
+#include "chemostat_funcs_jac.h"
 #include "chemostat_funcs_band.h"
 
 #define NX CHEM_NX
@@ -132,16 +133,7 @@ Status model_exit_initialization(ModelInstance *inst) {
 
 Status model_do_step(ModelInstance *inst, double h) {
     const int method = (int)inst->v[VR_integrator];
-    OdeModel m;
-    m.inst = inst;
-    m.nx = NX;
-    m.rhs = rhs;
-    m.rhs_jac = rhs_jac;
-    m.project = clip_at_zero;
-    m.band = &chem_band;
-    m.scale = ERROR_SCALE;
-    m.unit = "min";
-    m.work = inst->work + W_ODE;
+    const OdeModel m = ode_model(inst, NX, rhs, rhs_jac, clip_at_zero, &chem_band, ERROR_SCALE, "min", inst->work + W_ODE);
     const Status s = ode_integrate(&m, method, h / SECONDS_PER_MINUTE,
                                    method == ODE_RODAS3 ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal],
                                    inst->v[VR_tolStiff], &inst->xs[XS_HINT]);

@@ -12,6 +12,7 @@
 
 #include "model.h"
 #include "column_funcs.h"
+#include "column_funcs_jac.h"
 #include "column_funcs_band.h"
 
 #define NX COL_NX
@@ -87,18 +88,9 @@ static void error_scales(const ModelInstance *inst, double *scale) {
     for (int i = N1; i < NX; i++) scale[i] = inst->v[VR_M_start_2 + (i - N1)];
 }
 
-static OdeModel ode_model(ModelInstance *inst) {
-    OdeModel m;
-    m.inst = inst;
-    m.nx = NX;
-    m.rhs = rhs;
-    m.rhs_jac = rhs_jac;
-    m.project = clip_states;
-    m.band = &col_band;
-    m.scale = inst->work + W_SCALE;      /* filled by error_scales() before a RODAS3 run */
-    m.unit = "h";
-    m.work = inst->work + W_ODE;
-    return m;
+/* the integrators' view of this model; the error scales are filled before a RODAS3 run */
+static OdeModel column_ode(ModelInstance *inst) {
+    return ode_model(inst, NX, rhs, rhs_jac, clip_states, &col_band, inst->work + W_SCALE, "h", inst->work + W_ODE);
 }
 
 static bool all_finite(const double *a, int n) {
@@ -161,7 +153,7 @@ static double max_abs(const double *a, int n) {
 /* Steady state by pseudo-transient continuation: implicit-Euler steps (I/dt - J)*d = f with a
  * pseudo time step dt (h) that grows while the residual falls, ending in plain Newton steps. */
 static Status solve_steady_state(ModelInstance *inst) {
-    const OdeModel m = ode_model(inst);
+    const OdeModel m = column_ode(inst);
     double *r = inst->work + W_RES, *d = inst->work + W_DX, *trial = inst->work + W_TRIAL;
     double dt = 0.01;
     rhs(inst, inst->xs, r);
@@ -224,7 +216,7 @@ Status model_exit_initialization(ModelInstance *inst) {
 }
 
 Status model_do_step(ModelInstance *inst, double h) {
-    const OdeModel m = ode_model(inst);
+    const OdeModel m = column_ode(inst);
     const int method = (int)inst->v[VR_integrator];
     const double dt = method == ODE_RODAS3 ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal];
     if (method == ODE_RODAS3) error_scales(inst, inst->work + W_SCALE);

@@ -15,6 +15,24 @@
 #define W_PIV(m)   (W_AB(m) + (2 * (m)->band->kl + (m)->band->ku + 1) * (m)->band->ne)
 #define W_RHS(m)   (W_PIV(m) + (m)->band->ne)
 
+OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, const double *, double *),
+                   void (*rhs_jac)(ModelInstance *, const double *, double *, double *),
+                   void (*project)(ModelInstance *, double *), const OdeBand *band, const double *scale,
+                   const char *unit, double *work)
+{
+    OdeModel m;
+    m.inst = inst;
+    m.nx = nx;
+    m.rhs = rhs;
+    m.rhs_jac = rhs_jac;
+    m.project = project;
+    m.band = band;
+    m.scale = scale;
+    m.unit = unit;
+    m.work = work;
+    return m;
+}
+
 static bool all_finite(const double *a, int n)
 {
     for (int i = 0; i < n; i++)

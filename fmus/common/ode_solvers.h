@@ -59,6 +59,12 @@ typedef struct {
     double *work;            /* ODE_WORK(nx, band) doubles */
 } OdeModel;
 
+/* The OdeModel of a model file (rhs_jac, band, scale: NULL for the explicit methods only). */
+OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, const double *, double *),
+                   void (*rhs_jac)(ModelInstance *, const double *, double *, double *),
+                   void (*project)(ModelInstance *, double *), const OdeBand *band, const double *scale,
+                   const char *unit, double *work);
+
 /* Work space of the integrators (doubles): explicit methods 7 nx; RODAS3 additionally the
  * four stage vectors and the linear system (Jacobian values, band matrix, pivots, right-hand
  * side). The Python builders compute the same number (plant_codegen.ode_work_size). */

@@ -13,6 +13,7 @@
 
 #include "model.h"
 #include "motor_funcs.h"
+#include "motor_funcs_jac.h"
 #include "motor_funcs_band.h"
 
 #define NX MOT_NX
@@ -115,16 +116,7 @@ Status model_exit_initialization(ModelInstance *inst) {
 
 Status model_do_step(ModelInstance *inst, double h) {
     const int method = (int)inst->v[VR_integrator];
-    OdeModel m;
-    m.inst = inst;
-    m.nx = NX;
-    m.rhs = rhs;
-    m.rhs_jac = rhs_jac;
-    m.project = NULL;
-    m.band = &mot_band;
-    m.scale = ERROR_SCALE;
-    m.unit = "s";
-    m.work = inst->work + W_ODE;
+    const OdeModel m = ode_model(inst, NX, rhs, rhs_jac, NULL, &mot_band, ERROR_SCALE, "s", inst->work + W_ODE);
     const Status s = ode_integrate(&m, method, h, method == ODE_RODAS3 ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal],
                                    inst->v[VR_tolStiff], &inst->xs[XS_HINT]);
     if (s != OK)

@@ -69,4 +69,4 @@ def chemostat_fmu_model(data: ChemostatData, gen_dir: Path) -> FmuModel:
         c_defines={"CHEM_NX": str(nx), "CHEM_NP": str(len(PARAMETER_NAMES)), **code.c_defines("CHEM")},
         # work (chemostat.c): casadi scratch, the integrators' work, outputs
         n_states=nx + 1, n_work=code.casadi_w + code.ode_work + 4,
-        sources=["chemostat.c", "chemostat_funcs.c"])
+        sources=["chemostat.c", "chemostat_funcs.c", "chemostat_funcs_jac.c"])

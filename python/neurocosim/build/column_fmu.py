@@ -98,4 +98,4 @@ def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
     return FmuModel(identifier=col.name, description=col.description, guid=plant_guid(code.files, variables),
                     variables=variables, stop_time=36000.0, step_size=60.0, c_defines=defines,
                     n_states=nx + 1, n_work=n_work,
-                    sources=["column.c", "column_funcs.c"])
+                    sources=["column.c", "column_funcs.c", "column_funcs_jac.c"])

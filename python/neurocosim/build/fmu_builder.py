@@ -34,6 +34,10 @@ PLATFORM_DIR = {2: "linux64", 3: "x86_64-linux"}
 OWN_CFLAGS = ["-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror"]
 # Generated code (CasADi) keeps unused parameters in its calling convention; nothing else is relaxed.
 GENERATED_CFLAGS = OWN_CFLAGS + ["-Wno-unused-parameter"]
+# Generated files named *_jac.c (the plants' Jacobians: large straight-line code that gcc -O2
+# takes long over, whose speed hardly differs at -O1) are compiled at -O1.
+LIGHT_OPT_SUFFIX = "_jac.c"
+LIGHT_OPT_FLAGS = ["-O1"]
 ZIP_DATE = (2026, 1, 1, 0, 0, 0)   # fixed timestamps: same inputs give the same archive
 
 
@@ -93,6 +97,8 @@ def compile_binary(sources_dir: Path, c_files: Iterable[str], generated: set[str
 
     def compile_one(name: str) -> Path:
         flags = GENERATED_CFLAGS if name in generated else OWN_CFLAGS
+        if name in generated and name.endswith(LIGHT_OPT_SUFFIX):
+            flags = flags + LIGHT_OPT_FLAGS
         cmd = ["gcc", *flags, *flags_extra, "-I", str(sources_dir), "-c", str(sources_dir / name)]
         obj = obj_dir / (Path(name).stem + ".o")
         if cache_dir is None or not cached_object(cmd, sources_dir, obj, cache_dir):

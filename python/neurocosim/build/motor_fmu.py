@@ -73,4 +73,4 @@ def motor_fmu_model(data: MotorData, gen_dir: Path) -> FmuModel:
         c_defines={"MOT_NX": str(nx), "MOT_NP": str(len(PARAMETER_NAMES)), **code.c_defines("MOT")},
         # work (motor.c): casadi scratch, the integrators' work, outputs
         n_states=nx + 1, n_work=code.casadi_w + code.ode_work + 4,
-        sources=["motor.c", "motor_funcs.c"])
+        sources=["motor.c", "motor_funcs.c", "motor_funcs_jac.c"])

@@ -3,8 +3,9 @@ plant written as standalone C (libm only), the band layout of its Jacobian for t
 integrators (fmus/common/ode_solvers.h), their work size, and a GUID that changes with the C and
 the interface.
 
-Per plant: <stem>.c/.h with the right-hand side, the right-hand side with its sparse Jacobian
-and the outputs, and <stem>_band.h with where each Jacobian nonzero goes in the band matrix."""
+Per plant: <stem>.c/.h with the right-hand side and the outputs, <stem>_jac.c/.h with the
+right-hand side and its sparse Jacobian, and <stem>_band.h with where each Jacobian nonzero goes
+in the band matrix."""
 from __future__ import annotations
 
 import hashlib
@@ -18,6 +19,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from .fmu_builder import LIGHT_OPT_SUFFIX
 from .variables import Variable
 
 # CasADi's C, without indentation. (Its common-subexpression elimination shortens the C, but the
@@ -124,15 +126,19 @@ def write_band_header(band: Band, stem: str, prefix: str, out_dir: Path) -> Path
 
 
 def write_plant_c(funcs: Dict[str, ca.Function], stem: str, prefix: str, out_dir: Path) -> PlantCode:
-    """<stem>.c/.h with funcs "ode", "fjac" (whose last output is the Jacobian of [-f; F],
-    ode_solvers.h) and "outputs", and <stem>_band.h. Function names get `prefix`."""
+    """<stem>.c/.h with funcs "ode" and "outputs", <stem>_jac.c/.h with "fjac" (whose last output
+    is the Jacobian of [-f; F], ode_solvers.h; compiled apart, at -O1: fmu_builder) and
+    <stem>_band.h. Function names get `prefix`."""
     out_dir.mkdir(parents=True, exist_ok=True)
     fjac = funcs["fjac"]
     nx = fjac.size1_in(0)
-    sz_w, sz_arg, sz_res = _generate([funcs["ode"], fjac, funcs["outputs"]], stem, prefix, out_dir)
+    jac_stem = stem + LIGHT_OPT_SUFFIX[:-2]
+    sizes = [_generate([funcs["ode"], funcs["outputs"]], stem, prefix, out_dir),
+             _generate([fjac], jac_stem, prefix, out_dir)]
     band = band_layout(fjac.sparsity_out(fjac.n_out() - 1), nx)
     write_band_header(band, stem, prefix, out_dir)
-    return PlantCode(sz_w, sz_arg, sz_res, nx, band, [out_dir / f"{stem}{ext}" for ext in (".c", ".h", "_band.h")])
+    files = [out_dir / f"{s}{ext}" for s in (stem, jac_stem) for ext in (".c", ".h")]
+    return PlantCode(*(max(v) for v in zip(*sizes)), nx, band, files + [out_dir / f"{stem}_band.h"])
 
 
 def plant_guid(generated: Iterable[Path], variables: List[Variable]) -> str:
