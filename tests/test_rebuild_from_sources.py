@@ -1,9 +1,9 @@
 """Every FMU carries the C sources to rebuild it on another platform: fmpy's CMake build of the
 unzipped FMU without its binary gives a binary that simulates like the shipped one.
 
-The CMake (Release) rebuild of the 45-stage column compiles 2.3 MB of generated C for minutes, so
-the full rebuild runs for the lab column (same glue, model file and build description as the
-high-purity one); for every FMU the listed sources are checked to be complete."""
+The full rebuild runs for the lab column (FMI 2 and 3) and the high-purity column (FMI 3, its
+0.5 MB of sources: about 15 s of CMake Release on a free core); for every FMU the listed sources
+are checked to be complete."""
 from __future__ import annotations
 
 import shutil
@@ -32,7 +32,8 @@ def test_sources_are_listed_and_complete(pair, built_fmus):
     assert listed == shipped and {"column.c", "column_funcs.c", "instance.c", "model_vars.c"} <= listed
 
 
-@pytest.mark.parametrize("pair", [p for p in ALL_FMUS if p[0] == "LabColumn"], ids=fmu_id)
+@pytest.mark.parametrize("pair", [p for p in ALL_FMUS if p[0] == "LabColumn"] + [("HighPurityColumn", 3)],
+                         ids=fmu_id)
 def test_rebuild_from_sources(pair, built_fmus, tmp_path):
     name, version = pair
     assert pair not in built_fmus, built_fmus.get(pair)

@@ -147,15 +147,7 @@ def fmi3_model_description(model: FmuModel) -> bytes:
 def fmi3_build_description(model: FmuModel, source_files: list[str]) -> bytes:
     root = etree.Element("fmiBuildDescription", fmiVersion="3.0")
     cfg = etree.SubElement(root, "BuildConfiguration", modelIdentifier=model.identifier)
-    from .fmu_builder import LIGHT_OPT_FLAGS, LIGHT_OPT_SUFFIX
-
-    light = [n for n in source_files if n.endswith(LIGHT_OPT_SUFFIX)]
     fs = etree.SubElement(cfg, "SourceFileSet", language="C99")
     for name in source_files:
-        if name not in light:
-            etree.SubElement(fs, "SourceFile", name=name)
-    if light:
-        fs = etree.SubElement(cfg, "SourceFileSet", language="C99", compilerOptions=" ".join(LIGHT_OPT_FLAGS))
-        for name in light:
-            etree.SubElement(fs, "SourceFile", name=name)
+        etree.SubElement(fs, "SourceFile", name=name)
     return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
