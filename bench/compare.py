@@ -8,7 +8,7 @@ For every plant FMU (LabColumn, HighPurityColumn, InductionMotorDrive, Chemostat
 all inputs at their start values, the first input x 1.05 from t = 0, the last one x 0.97 from
 a third of the run, the first x 0.98 from two thirds, with output (= communication) step --step
 over --hours; once with the defaults and, where the --ref FMU has the parameter, with
-integrator = 1 and 2 and (columns) from x_start (initSteady = false). Compared: every Real
+integrator = 1 and 2 and (columns) from x_start (initSteady = false) with Euler and RK4. Compared: every Real
 output and continuous local; printed: whether the two agree bit for bit and the largest
 difference, absolute and relative to the largest |value| of the variable in --ref.
 Nothing is asserted: this only prints.
@@ -53,6 +53,8 @@ def compare(new: Path, ref: Path, stop: float, step: float) -> List[List[str]]:
         cases += [{"integrator": 1}, {"integrator": 2}]
     if "initSteady" in ref_names:
         cases.append({"initSteady": False})
+        if "integrator" in ref_names:
+            cases.append({"initSteady": False, "integrator": 2})
     rows = []
     table = input_table(md, stop)
     for values in cases:
