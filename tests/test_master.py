@@ -101,7 +101,7 @@ def test_results_are_streamed(lab, tmp_path):
 
 @pytest.mark.parametrize("loop", ["native", "python"])
 def test_failure_keeps_what_was_recorded(lab, tmp_path, loop):
-    """b's step is far too long (more internal steps than the FMU allows): the run stops at its
+    """b's step is far too long (it would end past the experiment's stopTime): the run stops at its
     first step, the report names component, function, status and time, and the rows recorded
     until then are in the exception, in results.csv and in results.npz."""
     system = SystemSpec("fail", [ComponentSpec("a", lab[2]),
@@ -112,7 +112,7 @@ def test_failure_keeps_what_was_recorded(lab, tmp_path, loop):
     err = info.value
     assert err.report["failed_component"] == "b" and err.report["function"] == "fmi2DoStep"
     assert err.report["fmi_status"] == 3 and err.report["time"] == 0.0
-    assert any("internal steps" in m for m in err.report["messages"])
+    assert any("stopTime" in m for m in err.report["messages"])      # refused before any internal step
     assert len(err.result) == 1 and err.result["time"][0] == 0.0
     rows = list(csv.reader(open(tmp_path / "results.csv")))
     assert rows[0] == ["time", "a.xD", "b.xD"] and len(rows) == 2

@@ -642,10 +642,9 @@ Status instance_state_deserialize(ModelInstance *inst, const char *function,
         memcpy(tmp.xs, bytes + SERIAL_HEADER + sizeof(double) * (size_t)MODEL_NVARS,
                sizeof(double) * (size_t)NSTATES_USED);
     {   /* a state this FMU made holds finite numbers only: anything else is corrupt */
-        size_t k, bad = 0;
-        if (!isfinite(tmp.time)) bad = 1;
-        for (k = 0; !bad && k < (size_t)MODEL_NVARS; k++) bad = !isfinite(tmp.v[k]);
-        for (k = 0; !bad && k < (size_t)NSTATES_USED; k++) bad = !isfinite(tmp.xs[k]);
+        int k, bad = !isfinite(tmp.time);
+        for (k = 0; !bad && k < (int)MODEL_NVARS; k++) bad = !isfinite(tmp.v[k]);
+        for (k = 0; !bad && k < (int)NSTATES_USED; k++) bad = !isfinite(tmp.xs[k]);
         if (bad) {
             logMessage(inst, Error, NULL, "%s: serialized state is corrupt (a non-finite time, variable or "
                        "state value)", function);

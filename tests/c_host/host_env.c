@@ -380,7 +380,8 @@ int main(int argc, char **argv)
         CHECK(s == ST_OK, "setFMUstate (deserialized): %d", s);
         run(b, NSTEPS * H_SHORT, H_SHORT, rows2);
         CHECK(same(rows, rows2, n * g_nout), "deserialized state in the other instance differs");
-        /* a state with a valid header and garbage values: accepted, must not crash */
+        /* a state with a valid header and garbage values: finite garbage (0x41..., 0xC1...) is
+         * accepted and must not crash; NaN garbage (0xFF...) is refused as corrupt */
         {
             const unsigned char patterns[3] = {0xFF, 0x41, 0xC1};
             int k;
@@ -389,7 +390,7 @@ int main(int argc, char **argv)
                 double t = 0.0;
                 memset(bytes + 40, patterns[k], size - 40);
                 s = state_deserialize(b, bytes, size, &g);
-                CHECK(s == ST_OK, "deserializing a garbage body: %d", s);
+                CHECK(k == 0 ? s == ST_ERROR : s == ST_OK, "deserializing garbage body %d: %d", k, s);
                 if (s == ST_OK && state_set(b, g) == ST_OK) {
                     memcpy(&t, bytes + 32, sizeof t);
                     s = step(b, t, H_SHORT);

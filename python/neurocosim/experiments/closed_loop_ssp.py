@@ -183,7 +183,9 @@ def switch_on_measurements(ssp_path: Path, overrides: Optional[Mapping[str, floa
     params = {**(overrides or {}), "switch.v[1,2]": 0.0}
     r = simulate_ssp(ssp_path, stop_time=T_ON_H * HOUR, step_size=60.0, parameters=params, output=list(points))
     at = int(np.argmin(np.abs(r["time"] - T_ON_H * HOUR)))
-    return {f"schedule.{v}": float(r[measured][at]) for measured, v in points.items()}
+    # 10 significant digits: far below the measurement noise, and the committed SSDs do not depend
+    # on the last bits of a simulation
+    return {f"schedule.{v}": float(f"{float(r[measured][at]):.10g}") for measured, v in points.items()}
 
 
 @lru_cache(maxsize=None)
