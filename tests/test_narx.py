@@ -129,3 +129,22 @@ def test_statistics_see_structure():
     assert correlation_tests(ar, u, 20)["auto_inside"] <= 0.5     # 0.8^k stays outside for k ≤ 10
     with pytest.raises(ValueError):
         residual_statistics(eps[:5], u[:5], lags=10)
+
+
+def test_weight_decay_shrinks_the_weights_and_the_score_picks_the_restart():
+    """weight_decay δ minimises mean square + δ |w|² (smaller weights than the plain fit from the
+    same starts); `score` keeps the restart it ranks lowest and records every score."""
+    y, u = toy_system()
+    X, T = forward_regressors(y, u)
+    plain, _ = train_marquardt(toy_net(), X, T, seed=4, restarts=2, max_iterations=40)
+    decayed, res = train_marquardt(toy_net(), X, T, seed=4, restarts=2, max_iterations=40, weight_decay=1e-3)
+    assert float(np.sum(decayed.weights ** 2)) < 0.8 * float(np.sum(plain.weights ** 2))
+    assert res.net.info["weight_decay"] == 1e-3
+    # score: the largest weight norm wins when the score is its negative
+    picked, res = train_marquardt(toy_net(), X, T, seed=4, restarts=3, max_iterations=10,
+                                  score=lambda net: -float(np.sum(net.weights ** 2)))
+    scores = res.extra["restart_scores"]
+    assert len(scores) == 3 and res.best_restart == int(np.argmin(scores))
+    assert -float(np.sum(picked.weights ** 2)) == min(scores)
+    with pytest.raises(ValueError):
+        train_marquardt(toy_net(), X, T, weight_decay=-1.0)

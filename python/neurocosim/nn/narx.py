@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -130,14 +130,18 @@ def train_backprop(template: InverseNet, X: np.ndarray, Y: np.ndarray, alpha: fl
 
 
 def train_marquardt(template: InverseNet, X: np.ndarray, Y: np.ndarray, restarts: int = 5, seed: int = 0,
-                    max_iterations: int = 100, init_range: float = 0.5) -> Tuple[InverseNet, Any]:
-    """Batch Levenberg–Marquardt on the same net (the column nets' routine, best of `restarts`)."""
+                    max_iterations: int = 100, init_range: float = 0.5, weight_decay: float = 0.0,
+                    score: Optional[Callable[[InverseNet], Any]] = None) -> Tuple[InverseNet, Any]:
+    """Batch Levenberg–Marquardt on the same net (the column nets' routine): `restarts` starts,
+    the one with the lowest `score` kept (default: the lowest training SSE), optionally with
+    weight decay (`nn.train.train_inverse_net`)."""
     res = train_inverse_net(np.asarray(X, float), np.asarray(Y, float).reshape(-1, 1), n_hidden=template.n_hidden,
                             input_ranges=template.input_ranges, output_ranges=template.output_ranges,
                             restarts=restarts, seed=seed, max_iterations=max_iterations, validation_fraction=0.0,
                             init_range=init_range, input_names=template.input_names,
                             input_units=template.input_units, output_names=template.output_names,
-                            output_units=template.output_units, output_activation="linear")
+                            output_units=template.output_units, output_activation="linear",
+                            weight_decay=weight_decay, score=score)
     return res.net, res
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -97,15 +97,21 @@ def _split(n: int, fraction: float, rng: np.random.Generator) -> Tuple[np.ndarra
 
 def _fit_one(template: InverseNet, w0: np.ndarray, Xs: np.ndarray, Ys: np.ndarray,
              Xv_s: Optional[np.ndarray], Yv: Optional[np.ndarray], method: str, max_iterations: int,
-             early_stopping: bool, patience: int, weight_bound: Optional[float]) -> Dict[str, Any]:
-    """One training run from w0; returns the final (or best-validation) weights and counters."""
-    target = Ys.reshape(-1)
+             early_stopping: bool, patience: int, weight_bound: Optional[float],
+             weight_decay: float = 0.0) -> Dict[str, Any]:
+    """One training run from w0; returns the final (or best-validation) weights and counters.
+    weight_decay δ > 0 minimises (1/N) Σ e² + δ |w|² (N equations, scaled units): the weights
+    enter as δN-weighted extra residuals, so LM is unchanged."""
+    decay = np.sqrt(weight_decay * Ys.size)
+    target = np.concatenate([Ys.reshape(-1), np.zeros(w0.size if decay > 0 else 0)])
 
     def fun(w: np.ndarray) -> np.ndarray:
-        return template.forward_scaled(Xs, w).reshape(-1)
+        f = template.forward_scaled(Xs, w).reshape(-1)
+        return np.concatenate([f, decay * w]) if decay > 0 else f
 
     def jac(w: np.ndarray) -> np.ndarray:
-        return template.weight_jacobian(Xs, w)
+        J = template.weight_jacobian(Xs, w)
+        return np.vstack([J, decay * np.eye(w.size)]) if decay > 0 else J
 
     def val_nrmse(w: np.ndarray) -> float:
         return nrmse(template.unscale_outputs(template.forward_scaled(Xv_s, w)), Yv)[1]
@@ -161,7 +167,8 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
                       input_names: Sequence[str] | None = None, input_units: Sequence[str] | None = None,
                       output_names: Sequence[str] | None = None, output_units: Sequence[str] | None = None,
                       selection: Tuple[Any, Any] | None = None,
-                      gain_signs: Sequence[Tuple[int, int, int]] = ()) -> TrainResult:
+                      gain_signs: Sequence[Tuple[int, int, int]] = (), weight_decay: float = 0.0,
+                      score: Callable[[InverseNet], Any] | None = None) -> TrainResult:
     """Train an n_in-n_hidden-n_out inverse net on (X, Y) in engineering units (SPEC §4.3–4.4).
 
     Default ranges: the column min/max of the full data set (the factorial design spans the
@@ -172,7 +179,12 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
     the lowest validation NRMSE, and its best-validation weights are returned. `gain_signs`
     (output, input, ±1), e.g. ((0, 2, +1), (1, 3, -1)) for ∂L/∂x_D > 0 and ∂V/∂x_B < 0, makes
     the selection first prefer the restart whose gains have those signs at the most selection
-    points (a controller that inverts the net needs the gain's direction right, SPEC §10.3). `restarts` independent ±`init_range` starts.
+    points (a controller that inverts the net needs the gain's direction right, SPEC §10.3).
+    `score` (net → comparable, lower is better) overrides all of these: the restart with the
+    lowest score is kept (the scores are in extra["restart_scores"]). `restarts` independent ±`init_range` starts.
+    `weight_decay` δ (marquardt only) adds δ |w|² to the mean-square criterion in scaled units
+    (regularisation by weight decay, Nørgaard et al. 2000, §2.4: W_N = 1/(2N) Σ ε² + 1/(2N) θᵀDθ
+    with D = 2Nδ I); 0 is the plain least-squares fit.
     `weight_bound` (marquardt only) optionally boxes every weight in ±weight_bound (not in the
     source; the faithful default is unbounded). `output_scale` 0.9 is the SPEC §4.2 variant.
     """
@@ -187,6 +199,8 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
         raise ValueError("restarts must be >= 1")
     if weight_bound is not None and method != "marquardt":
         raise ValueError("weight_bound needs method='marquardt' (MINPACK LM has no bounds)")
+    if weight_decay < 0 or (weight_decay > 0 and method != "marquardt"):
+        raise ValueError("weight_decay must be >= 0 and needs method='marquardt'")
     if early_stopping and validation_fraction <= 0:
         raise ValueError("early stopping needs validation_fraction > 0")
     n_in, n_out = X.shape[1], Y.shape[1]
@@ -211,7 +225,7 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
     for r in range(restarts):
         w0 = rng.uniform(-init_range, init_range, template.n_weights)
         run = _fit_one(template, w0, Xs, Ys, Xv_s, Yv, method, max_iterations, early_stopping, patience,
-                       weight_bound)
+                       weight_bound, weight_decay)
         net = template.copy(run["w"])
         e = net.forward_scaled(Xs) - Ys
         run["sse"] = float(np.sum(e * e))
@@ -223,7 +237,11 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
                                         None if run["nrmse_val"] is None else run["nrmse_val"][1],
                                         run["iterations"], run["nfev"], run["status"], run["message"]))
 
-    if early_stopping:
+    extra: Dict[str, Any] = {}
+    if score is not None:
+        extra["restart_scores"] = [score(run["net"]) for run in runs]
+        best_r = min(range(len(runs)), key=lambda k: extra["restart_scores"][k])
+    elif early_stopping:
         best_r = int(np.argmin([s.nrmse_validation for s in summaries]))
     elif selection is not None:
         Xsel, Ysel = (np.asarray(a, float) for a in selection)
@@ -236,7 +254,8 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
     net = b["net"]
     net.info.update({"method": method, "seed": seed, "restarts": restarts, "best_restart": best_r,
                      "n_train": int(tr.size), "n_validation": int(va.size),
-                     "weights_init": f"uniform +-{init_range}", "early_stopping": early_stopping})
+                     "weights_init": f"uniform +-{init_range}", "early_stopping": early_stopping,
+                     **({"weight_decay": weight_decay} if weight_decay > 0 else {})})
     return TrainResult(
         net=net, sse=b["sse"], nrmse_train=b["nrmse_train"][1], nrmse_train_per_output=b["nrmse_train"][0],
         nrmse_validation=None if b["nrmse_val"] is None else b["nrmse_val"][1],
@@ -244,7 +263,7 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
         iterations=b["iterations"], nfev=b["nfev"], njev=b["njev"], seconds=time.perf_counter() - t0,
         best_restart=best_r, restarts=summaries, validation_history=b["history"], method=method,
         status=b["status"], message=b["message"], train_index=tr, validation_index=va,
-        early_stopping=early_stopping, best_iteration=b["best_iteration"],
+        early_stopping=early_stopping, best_iteration=b["best_iteration"], extra=extra,
     )
 
 
