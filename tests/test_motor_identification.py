@@ -10,6 +10,7 @@ import pytest
 
 from conftest import DIST, fmu_path
 from neurocosim.experiments import motor_identification as mi
+from neurocosim.experiments.motor_excitation import dwell_statistics, excitation
 from neurocosim.nn import OnnxPredictor, load_onnx
 from neurocosim.nn.narx import forward_regressors, inverse_regressors
 
@@ -26,17 +27,82 @@ def test_settling_time_gives_the_sampling_time(built):
     assert round(t / 40, 3) == 0.025                      # SPEC §11.2: 25 ms
 
 
-def test_prbs_is_random_in_amplitude_and_hold_time():
+def test_excitation_is_random_in_amplitude_and_hold_time():
+    """Seeded; switches on samples; every hold at least the longest inverse horizon (the command is
+    held over any horizon the inverse looks across), short and long holds both present; levels
+    inside 0–10 V; each half has levels across the whole range; fits the 256-level schedule."""
     Ts, settle = 0.025, 1.0
-    t, v = mi.prbs(6000, Ts, settle, seed=5)
-    again = mi.prbs(6000, Ts, settle, seed=5)
-    np.testing.assert_array_equal(t, again[0])
-    assert t[0] == 0.0 and t[-1] < 6002 * Ts
-    holds = np.diff(t)
-    assert holds.min() >= 1.0 * settle - Ts / 2 and holds.max() <= 4.0 * settle + Ts / 2
-    np.testing.assert_allclose(t / Ts, np.round(t / Ts), atol=1e-9)      # switches on samples
-    assert v.min() >= 0.5 and v.max() <= 10.0 and v.std() > 2.0
-    assert len(t) <= 256
+    longest = max(mi.INVERSE_HORIZONS)
+    for seed in range(1100, 1110):
+        ex = excitation(6000, Ts, settle, longest, seed)
+        again = excitation(6000, Ts, settle, longest, seed)
+        np.testing.assert_array_equal(ex.levels, again.levels)
+        t = ex.times
+        assert t[0] == 0.0 and len(t) <= 256
+        np.testing.assert_allclose(t / Ts, np.round(t / Ts), atol=1e-9)
+        holds = np.round(np.diff(t) / Ts).astype(int)
+        assert holds.min() >= longest and holds.max() <= 3 * settle / Ts + 1
+        assert 0.3 < ex.short.mean() < 0.7
+        assert ex.levels.min() >= 0.0 and ex.levels.max() <= 10.0
+        for half in (t < 75.0, t >= 75.0):
+            # one level in each volt of the range per half (the balance fills every bin)
+            assert set(np.floor(ex.levels[half]).astype(int)) >= set(range(10))
+
+
+def test_committed_data_cover_the_speed_range():
+    """The dwell statistics of the committed record: every 150-rpm speed bin holds at least 3 %
+    of each half's samples (an even cover: 10 %), no bin more than 20 %."""
+    data = np.loadtxt(mi.MODEL_DIR / "identification.csv", delimiter=",", skiprows=1)
+    for half in (slice(0, mi.N_TRAIN), slice(mi.N_TRAIN, None)):
+        st = dwell_statistics(data[half, 3], data[half, 1], mi.SPEED_FULL_SCALE, 0.025, 1.0)
+        assert 0.03 <= st["speed_share_min"] and st["speed_share_max"] <= 0.2, st["speed_share"]
+        assert sum(st["speed_share"]) == pytest.approx(1.0)
+        assert st["hold_min_s"] > 0 and st["holds"] > 40
+    summary = json.loads((mi.MODEL_DIR / "training.json").read_text())
+    assert summary["dwell"]["training"]["speed_share_min"] == pytest.approx(
+        dwell_statistics(data[:mi.N_TRAIN, 3], data[:mi.N_TRAIN, 1], mi.SPEED_FULL_SCALE, 0.025,
+                         summary["settling_time_s"])["speed_share_min"])
+
+
+def test_validation_score_counts_failed_tests():
+    st = {"accepted": {"max_residual": True, "xi": False}, "auto_inside": 0.95, "cross_inside": 0.5}
+    assert mi.failed_tests(st) == 2
+    st = {"accepted": {"max_residual": False, "xi": False}, "auto_inside": 0.9, "cross_inside": 1.0}
+    assert mi.failed_tests(st) == 3
+
+
+def test_seed_report_shows_every_seed_and_the_spread(tmp_path):
+    """identification_seeds.md: one row per seed with its horizon and validation statistics, and
+    the median (min … max) of them."""
+    from neurocosim.experiments.motor_report import write_seed_report
+
+    base = json.loads((mi.MODEL_DIR / "training.json").read_text())
+    summaries = {}
+    for k, seed in enumerate((7, 8, 9)):
+        sm = json.loads(json.dumps(base))
+        sm["seed"] = seed
+        sm["inverse"]["horizon_samples"] = 4 + k
+        sm["inverse"]["stats"]["marquardt"]["validation"]["S"] = 0.001 * (k + 1)
+        summaries[seed] = sm
+    text = write_seed_report(summaries, tmp_path).read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| 7 |") or line.startswith("| 8 |")
+            or line.startswith("| 9 |")]
+    assert len(rows) == 3 and rows[1].split("|")[2].strip() == "5"
+    assert "horizon d 5 (4 … 6)" in text and "inverse S_N 0.002 (0.001 … 0.003)" in text
+
+
+def test_identify_seeds_option_is_checked():
+    from typer.testing import CliRunner
+
+    from neurocosim.cli import app
+
+    r = CliRunner().invoke(app, ["identify", "chemostat", "--seeds", "3"])
+    assert r.exit_code != 0 and "--seeds" in r.output
+    r = CliRunner().invoke(app, ["identify", "--seeds", "0"])
+    assert r.exit_code != 0
+    assert mi.seed_list(1100, 3) == [1100, 1101, 1102]
+    with pytest.raises(ValueError):
+        mi.seed_list(1100, 0)
 
 
 def test_acquisition_follows_the_daq_convention(built):

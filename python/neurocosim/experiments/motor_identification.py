@@ -2,17 +2,22 @@
 
 1. The settling time of the drive FMU (2 % band of a 5 → 7.5 V step, no load) fixes the sampling
    time T_s = t_settle / 40 (the paper's rule; 25 ms here).
-2. A PRBS random in amplitude (u uniform in 0.5–10 V) and in hold time (uniform 1–4 settling
-   times), seeded, drives InductionMotorDrive in co-simulation (our master, Gauss–Seidel): a
-   `Schedule` variant carries the levels, an `Instruments` block adds the tachometer noise
-   (σ = 0.3 % of 1500 rpm, white, sampled at T_s). 6000 samples: the first half trains, the
-   second validates.
+2. A multilevel random-step signal, random in amplitude and in hold time (`motor_excitation`:
+   levels balanced over the speed range, long and short holds), seeded, drives
+   InductionMotorDrive in co-simulation (our master, Gauss–Seidel): a `Schedule` variant carries
+   the levels, an `Instruments` block adds the tachometer noise (σ = 0.3 % of 1500 rpm, white,
+   sampled at T_s). 6000 samples: the first half trains, the second validates; the dwell
+   statistics of both halves (`motor_excitation.dwell_statistics`) are recorded.
 3. Forward (4-5-1) and inverse (4-6-1) NARX nets (`nn.narx`), each trained by the paper's
    back-propagation with momentum and by Levenberg–Marquardt; validation statistics Eqs. 15–22,
-   residual auto- and input cross-correlations with 99 % limits, for both sets.
+   residual auto- and input cross-correlations with 99 % limits, for both sets. LM runs several
+   restarts and keeps the one the validation half prefers (`validation_score`: fewest failed
+   tests, then the lowest S_N); the inverse net is fitted for every horizon d and the horizon
+   with the lowest validation S_N is kept. The inverse fit carries weight decay (`INVERSE_DECAY`).
 4. The chosen nets (LM: the better validation mean square) go to fmus/models/InductionMotorDrive/
    {forward,inverse}.onnx with the data (identification.csv) and training.json; the report to
-   docs/motor/identification.md with figures.
+   docs/motor/identification.md with figures. `identify_seeds` repeats 1–3 for several seeds
+   and reports the spread (`neurocosim identify --seeds N`).
 
 Sampling convention (a DAQ card's): u[k] is the command written at t_k and held over
 (t_k, t_k+1], y[k] the speed read at t_k. In the Gauss–Seidel master a schedule's value at the end
@@ -25,7 +30,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -35,6 +40,7 @@ from ..nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inver
                        train_backprop, train_marquardt)
 from ..nn.onnx_export import OnnxPredictor, save_onnx
 from ..nn.validation import validation_summary
+from .motor_excitation import dwell_statistics, excitation
 
 MODEL_DIR = REPO_ROOT / "fmus" / "models" / "InductionMotorDrive"
 REPORT_DIR = REPO_ROOT / "docs" / "motor"
@@ -44,8 +50,6 @@ SEED = 1100
 SPEED_FULL_SCALE = 1500.0                   # rpm: the normalisation of SPEC §11.1 (n / 1500 rpm)
 U_FULL_SCALE = 10.0                         # V
 NOISE_RPM = 0.003 * SPEED_FULL_SCALE        # tachometer noise σ, SPEC §11.1
-U_LEVELS = (0.05 * U_FULL_SCALE, U_FULL_SCALE)
-HOLD_SETTLING_TIMES = (1.0, 4.0)
 Y_RANGE = (0.0, SPEED_FULL_SCALE)
 U_RANGE = (0.0, U_FULL_SCALE)
 HIDDEN = {"forward": 5, "inverse": 6}        # SPEC §11.3
@@ -54,6 +58,18 @@ BACKPROP = dict(alpha=0.01, beta=0.9, max_epochs=400, init_range=0.5, patience=2
 # where the same residuals have 4× the SSE
 INVERSE_SSE_GOAL = 4.0 * 1.0
 LM = dict(restarts=5, max_iterations=100, init_range=0.5)
+# Weight decay of the inverse fit (δ |w|² added to the mean square in scaled units, nn.train). The
+# regressors y(t+d), y(t), y(t−1) carry the tachometer noise: least squares then leans on the one
+# noise-free regressor, u(t−1) (u(t) = u(t−1) between switches), and the unregularised fits of
+# different seeds put very different weight on it (∂u/∂u(t−1) from 0.5 to 1.8 at the same data
+# size): the direct inverse's closed loop, which runs on exactly that balance, differed from seed
+# to seed (R1 errors 0.04–24 %). In a development sweep over δ = 1e-5 … 1e-3 on seeds 1100–1107
+# (closed loop with the drive FMU), δ = 1e-4 gave nets of one shape on every seed (∂u/∂u(t−1)
+# 0.24–0.45 at d = 5, 6); 1e-5 did not (0.48–0.93, R1 errors up to 39 %), 1e-3 over-smoothed
+# (sluggish nets around which the integral correction oscillated). Seeds 1108, 1109 were not in
+# that sweep.
+# Validation S_N does not choose δ: it prefers the least decay.
+INVERSE_DECAY = 1e-4
 # Horizons d (samples) of the inverse model u(t) = NN(y(t+d), y(t), y(t-1), u(t-1)) that are tried;
 # the one with the lowest validation mean square of u is kept. SPEC §11.3's one-step inverse (d = 1)
 # is in the set, but at 25 ms one sample moves the speed by 0.67 rpm per volt under 4.5 rpm of
@@ -78,17 +94,10 @@ def settling_time(fmu: Path, u0: float = 5.0, u1: float = 7.5, band: float = 0.0
 
 
 def prbs(n_samples: int, Ts: float, t_settle: float, seed: int = SEED) -> Tuple[np.ndarray, np.ndarray]:
-    """Breakpoint times (multiples of Ts) and levels of the random-amplitude, random-hold signal."""
-    rng = np.random.default_rng(seed)
-    times, levels, t = [0.0], [float(rng.uniform(*U_LEVELS))], 0.0
-    horizon = (n_samples + 2) * Ts
-    while True:
-        t += max(Ts, round(rng.uniform(*HOLD_SETTLING_TIMES) * t_settle / Ts) * Ts)
-        if t >= horizon:
-            break
-        times.append(t)
-        levels.append(float(rng.uniform(*U_LEVELS)))
-    return np.array(times), np.array(levels)
+    """Breakpoint times (multiples of Ts) and levels of the identification input
+    (`motor_excitation.excitation`: levels balanced over the speed range, long and short holds)."""
+    ex = excitation(n_samples, Ts, t_settle, max(INVERSE_HORIZONS), seed)
+    return ex.times, ex.levels
 
 
 def identification_system(times: np.ndarray, levels: np.ndarray, Ts: float, seed: int, dist: Path = DIST_DIR):
@@ -137,20 +146,54 @@ def _statistics(net, X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, f
     return validation_summary(eps, u_aligned / U_FULL_SCALE, **VALIDATION)
 
 
+# a residual correlation test passes when at most 5 % of its lags fall outside the 99 % limits
+CORRELATION_PASS = 0.95
+
+
+def failed_tests(st: dict) -> int:
+    """How many of the validation tests a fit fails: Eq. 21, Eq. 22, the autocorrelation and the
+    input cross-correlation of the residuals (each passed with at most 5 % of the lags outside)."""
+    return (int(not st["accepted"]["max_residual"]) + int(not st["accepted"]["xi"])
+            + int(st["auto_inside"] < CORRELATION_PASS) + int(st["cross_inside"] < CORRELATION_PASS))
+
+
+def validation_score(X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, full_scale: float):
+    """The restart choice on the validation half: (failed tests, S_N), lower is better."""
+    def score(net) -> Tuple[int, float]:
+        st = _statistics(net, X, target, u_aligned, full_scale)
+        return failed_tests(st), float(st["S"])
+    return score
+
+
+def _lm(template, sets: Dict[str, Tuple[np.ndarray, np.ndarray]], aligned: Dict[str, np.ndarray],
+        full: float, seed: int, decay: float):
+    """LM restarts on the training half, the one the validation half scores best kept."""
+    started = time.perf_counter()
+    net, res = train_marquardt(template, *sets["training"], seed=seed, weight_decay=decay,
+                               score=validation_score(*sets["validation"], aligned["validation"], full), **LM)
+    return net, res, time.perf_counter() - started
+
+
+def _inverse_sets(y: np.ndarray, u: np.ndarray, halves: Dict[str, slice], d: int):
+    sets = {k: inverse_regressors(y[s], u[s], d) for k, s in halves.items()}
+    aligned = {k: u[s][:len(sets[k][1])] for k, s in halves.items()}     # u(t-1) beside the target u(t)
+    return sets, aligned
+
+
 def select_horizon(y: np.ndarray, u: np.ndarray, n: int, horizons=INVERSE_HORIZONS, seed: int = SEED,
                    echo: Callable[[str], None] = print) -> Tuple[int, Dict[int, float], Dict[int, Tuple[object, object, float]]]:
-    """LM inverse nets for every horizon on the first n samples; (the horizon with the lowest
-    validation S_N of u (÷ 10 V), {d: validation S_N}, {d: (net, LM result, training seconds)})."""
+    """LM inverse nets for every horizon on the first n samples (restarts chosen on the rest);
+    (the horizon with the lowest validation S_N of u (÷ 10 V), {d: validation S_N}, {d: (net, LM
+    result, training seconds)})."""
     template = _inverse_template()
+    halves = {"training": slice(0, n), "validation": slice(n, len(y))}
     scan: Dict[int, float] = {}
     fits: Dict[int, Tuple[object, object, float]] = {}
     for d in horizons:
-        X, T = inverse_regressors(y[:n], u[:n], d)
-        Xv, Tv = inverse_regressors(y[n:], u[n:], d)
-        started = time.perf_counter()
-        net, res = train_marquardt(template, X, T, seed=seed, **LM)
-        fits[d] = (net, res, time.perf_counter() - started)
-        scan[d] = float(np.mean(((Tv - net.forward(Xv)[:, 0]) / U_FULL_SCALE) ** 2))
+        sets, aligned = _inverse_sets(y, u, halves, d)
+        fits[d] = _lm(template, sets, aligned, U_FULL_SCALE, seed, INVERSE_DECAY)
+        Xv, Tv = sets["validation"]
+        scan[d] = float(np.mean(((Tv - fits[d][0].forward(Xv)[:, 0]) / U_FULL_SCALE) ** 2))
     best = min(scan, key=scan.get)
     echo("  inverse horizon d (samples): validation S_N " + ", ".join(f"{d}: {v:.3g}" for d, v in scan.items())
          + f" -> d = {best}")
@@ -163,9 +206,10 @@ def _inverse_template():
 
 
 def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,
-               echo: Callable[[str], None] = print, horizons=INVERSE_HORIZONS) -> Dict[str, dict]:
-    """Forward and inverse nets by back-propagation and by LM (the inverse at the horizon the
-    validation picks); statistics on both halves."""
+               echo: Callable[[str], None] = print, horizons=INVERSE_HORIZONS,
+               backprop: bool = True) -> Dict[str, dict]:
+    """Forward and inverse nets by LM (the inverse at the horizon the validation picks) and, with
+    `backprop`, by back-propagation; statistics on both halves."""
     n = N_TRAIN if len(data["y"]) >= N_TRAIN + N_VALIDATION else len(data["y"]) // 2
     y, u = data["y"], data["u"]
     halves = {"training": slice(0, n), "validation": slice(n, len(y))}
@@ -179,27 +223,24 @@ def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: O
             template = narx_net(FORWARD_INPUTS, ("rpm", "rpm", "V", "V"), [Y_RANGE, Y_RANGE, U_RANGE, U_RANGE],
                                 "speed", "rpm", Y_RANGE, HIDDEN[kind])
             full, goal = SPEED_FULL_SCALE, None
+            lm_net, lm, lm_seconds = _lm(template, sets, aligned, full, seed, 0.0)
         else:
-            sets = {k: inverse_regressors(y[s], u[s], horizon) for k, s in halves.items()}
-            aligned = {k: u[s][:len(sets[k][1])] for k, s in halves.items()}     # u(t-1) beside the target u(t)
+            sets, aligned = _inverse_sets(y, u, halves, horizon)
             template = _inverse_template()
             full, goal = U_FULL_SCALE, INVERSE_SSE_GOAL
-        X, T = sets["training"]
-        bp_opts = dict(BACKPROP, **({"max_epochs": backprop_epochs} if backprop_epochs else {}))
-        bp = train_backprop(template, X, T, seed=seed, sse_goal=goal, validation=sets["validation"], **bp_opts)
-        if kind == "inverse":
             lm_net, lm, lm_seconds = lm_fits[horizon]
-        else:
-            started = time.perf_counter()
-            lm_net, lm = train_marquardt(template, X, T, seed=seed, **LM)
-            lm_seconds = time.perf_counter() - started
-        fits = {"backprop": FittedNet(kind, "backprop-momentum", bp.net, bp.seconds, bp.epochs, bp.stopped,
-                                      bp.sse_history),
-                "marquardt": FittedNet(kind, "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
+        fits = {"marquardt": FittedNet(kind, "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
                                        str(lm.message), [])}
+        if backprop:
+            X, T = sets["training"]
+            bp_opts = dict(BACKPROP, **({"max_epochs": backprop_epochs} if backprop_epochs else {}))
+            bp = train_backprop(template, X, T, seed=seed, sse_goal=goal, validation=sets["validation"], **bp_opts)
+            fits = {"backprop": FittedNet(kind, "backprop-momentum", bp.net, bp.seconds, bp.epochs, bp.stopped,
+                                          bp.sse_history), **fits}
         stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], full) for k in halves} for m, f in fits.items()}
         chosen = min(fits, key=lambda m: stats[m]["validation"]["S"])
-        out[kind] = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets}
+        out[kind] = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
+                     "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart)}
         if kind == "inverse":
             out[kind].update({"horizon": horizon, "horizon_scan": scan})
         for m, f in fits.items():
@@ -213,9 +254,10 @@ def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: O
 PUBLISHED = {"S": (2.869e-4, 2.936e-4), "M_percent": (2.9692, 3.0286)}   # [S3] Table 1: training, validation
 
 
-def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR, dist: Path = DIST_DIR,
-             seed: int = SEED, backprop_epochs: Optional[int] = None,
-             echo: Callable[[str], None] = print) -> Dict[str, object]:
+def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool = True,
+                       backprop_epochs: Optional[int] = None,
+                       echo: Callable[[str], None] = print) -> Tuple[Dict[str, np.ndarray], Dict[str, dict], Dict[str, object]]:
+    """Steps 1–3 for one seed: (data, fitted models, summary without file names)."""
     fmu = dist / "fmi2" / "InductionMotorDrive.fmu"
     t_settle = settling_time(fmu)
     Ts = round(t_settle / 40, 3)
@@ -223,18 +265,30 @@ def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR,
     data = acquire(Ts, t_settle, seed=seed, dist=dist)
     echo(f"{len(data['y'])} samples: u {data['u'].min():.2f}-{data['u'].max():.2f} V, speed "
          f"{data['y'].min():.0f}-{data['y'].max():.0f} rpm, noise sigma {NOISE_RPM:g} rpm")
-    models = fit_models(data, seed, backprop_epochs, echo)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    csv = out_dir / "identification.csv"
-    np.savetxt(csv, np.column_stack([data["time"], data["u"], data["y"], data["y_true"]]), delimiter=",",
-               header="time [s],u [V],speed_measured [rpm],speed_true [rpm]", comments="", fmt="%.17g")
+    n = len(data["y"]) // 2
+    dwell = {k: dwell_statistics(data["y_true"][s], data["u"][s], SPEED_FULL_SCALE, Ts, t_settle)
+             for k, s in (("training", slice(0, n)), ("validation", slice(n, None)))}
+    echo("  dwell: share of samples per 150-rpm speed bin " + "; ".join(
+        f"{k} {v['speed_share_min']:.3f}-{v['speed_share_max']:.3f}" for k, v in dwell.items()))
+    models = fit_models(data, seed, backprop_epochs, echo, backprop=backprop)
     summary: Dict[str, object] = {"sampling_time_s": Ts, "settling_time_s": t_settle, "seed": seed,
                                   "noise_rpm": NOISE_RPM, "n_train": N_TRAIN, "n_validation": N_VALIDATION,
-                                  "backprop": BACKPROP, "lm": LM, "validation_defaults": VALIDATION}
+                                  "backprop": BACKPROP if backprop else None, "lm": LM, "inverse_decay": INVERSE_DECAY,
+                                  "validation_defaults": VALIDATION, "dwell": dwell}
+    return data, models, summary
+
+
+def export(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: Dict[str, object], out_dir: Path) -> Dict[str, object]:
+    """Step 4: the data, the chosen nets as ONNX and training.json into out_dir; the summary."""
+    Ts = summary["sampling_time_s"]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    np.savetxt(out_dir / "identification.csv", np.column_stack([data["time"], data["u"], data["y"], data["y_true"]]),
+               delimiter=",", header="time [s],u [V],speed_measured [rpm],speed_true [rpm]", comments="", fmt="%.17g")
+    summary = dict(summary)
     for kind, m in models.items():
         f = m["fits"][m["chosen"]]
         meta = {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (SPEC 11.3)", "method": f.method, "sampling_time_s": Ts,
-                "data": "identification.csv"}
+                "data": "identification.csv", "seed": summary["seed"]}
         if kind == "inverse":
             meta["horizon_samples"] = m["horizon"]
         path = save_onnx(f.net, out_dir / f"{kind}.onnx", meta)
@@ -245,12 +299,44 @@ def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR,
                          "stats": {meth: {k: {a: b for a, b in v.items() if not a.startswith("_")}
                                           for k, v in st.items()} for meth, st in m["stats"].items()},
                          "training": {meth: {"epochs_or_iterations": ff.epochs_or_iterations, "stopped": ff.stopped}
-                                      for meth, ff in m["fits"].items()}}
+                                      for meth, ff in m["fits"].items()},
+                         "lm_best_restart": m["best_restart"], "lm_restart_scores": m["restart_scores"]}
         if kind == "inverse":
             summary[kind].update({"horizon_samples": m["horizon"], "horizon_scan": m["horizon_scan"]})
     (out_dir / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    return summary
+
+
+def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR, dist: Path = DIST_DIR,
+             seed: int = SEED, backprop_epochs: Optional[int] = None,
+             echo: Callable[[str], None] = print) -> Dict[str, object]:
+    data, models, summary = run_identification(seed, dist, True, backprop_epochs, echo)
+    summary = export(data, models, summary, out_dir)
     if report_dir is not None:
         from .motor_report import write_report
         write_report(data, models, summary, report_dir)
         echo(f"report: {report_dir / 'identification.md'}")
     return {"data": data, "models": models, "summary": summary}
+
+
+def seed_list(first: int, count: int) -> List[int]:
+    """The identification seeds of a spread: first, first + 1, …"""
+    if count < 1:
+        raise ValueError(f"the number of seeds must be >= 1, got {count}")
+    return [first + k for k in range(count)]
+
+
+def identify_seeds(seeds: Sequence[int], out_root: Path, report_dir: Optional[Path] = REPORT_DIR,
+                   dist: Path = DIST_DIR, echo: Callable[[str], None] = print) -> Dict[int, Dict[str, object]]:
+    """Steps 1–4 for every seed (LM only: back-propagation is never the chosen fit) into
+    out_root/<seed>/; the spread of the statistics to report_dir/identification_seeds.md."""
+    summaries: Dict[int, Dict[str, object]] = {}
+    for seed in seeds:
+        echo(f"identification seed {seed}")
+        data, models, summary = run_identification(seed, dist, False, None, echo)
+        summaries[seed] = export(data, models, summary, out_root / str(seed))
+    if report_dir is not None:
+        from .motor_report import write_seed_report
+        path = write_seed_report(summaries, report_dir)
+        echo(f"report: {path}")
+    return summaries
