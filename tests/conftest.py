@@ -518,3 +518,16 @@ def assert_tuning_reproduced(tuning_file: Path, fresh: dict) -> None:
     assert fresh["ultimate_gain"] == pytest.approx(recorded["ultimate_gain"], rel=1e-12)
     assert fresh["ultimate_period_s"] == pytest.approx(recorded["ultimate_period_s"], rel=1e-12)
     assert fresh["pid"] == pytest.approx(recorded["pid"], rel=1e-12)
+
+
+def assert_initialization_refused(path: Path, settings: Dict[str, float]) -> None:
+    """Initializing the FMU with `settings` fails (and the instance is freed)."""
+    from neurocosim.fmu_session import FmuSession
+
+    s = FmuSession(path)
+    try:
+        with pytest.raises(Exception):
+            s.initialize(settings)
+    finally:
+        s.fmu.freeInstance()
+        s._closed = True

@@ -17,7 +17,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from conftest import DIST, assert_tuning_reproduced, fmu_path
+from conftest import DIST, assert_initialization_refused, assert_tuning_reproduced, fmu_path
 from neurocosim.experiments import chemostat_control as cc
 from neurocosim.experiments.chemostat_identification import D_RANGE, MODEL_DIR
 from neurocosim.experiments.ziegler_nichols import sustained
@@ -132,13 +132,7 @@ def test_pid_samples_and_conditional_integration(paths):
 @pytest.mark.parametrize("settings", [{"D_min": 0.3, "D_max": 0.2}, {"withPID": True, "withIMC": True},
                                       {"withPID": True, "Ti": 0.0}])
 def test_bad_settings_refused(paths, settings):
-    s = FmuSession(paths[2])
-    try:
-        with pytest.raises(Exception):
-            s.initialize(settings)
-    finally:
-        s.fmu.freeInstance()
-        s._closed = True
+    assert_initialization_refused(paths[2], settings)
 
 
 @pytest.mark.parametrize("resource", ["forward.onnx", "inverse.onnx"])

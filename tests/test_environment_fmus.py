@@ -759,8 +759,9 @@ HOST_START = {
               "tauFFlag": 0.2},
     # the motor drive accelerating under load (its scenario at 1/2400 of the time: steps of 25 ms)
     "InductionMotorDrive": {"u": 7.5, "tau_load": 0.3},
-    # the inverse controller with its PID, far from the reference (saturates, integral held)
-    "NARX_Inverse": {"speed_ref": 1390.0, "speed": 300.0, "uStart": 2.0},
+    # the inverse controller with its integral correction 10 rpm below the reference: the
+    # correction integrates to its bound, the command saturates, the integration stops
+    "NARX_Inverse": {"speed_ref": 1000.0, "speed": 990.0, "uStart": 2.0},
     # the chemostat moved off its steady state, toward washout
     "Chemostat": {"D": 0.42},
     # the chemostat's IMC controller far from its reference (the inverse saturates, the model runs)
@@ -769,7 +770,7 @@ HOST_START = {
 HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400, "Chemostat": 1 / 10,
                    "NARX_Chemostat": 1 / 10}
 HOST_BOOLEANS = {**{name: {"auto": True, "spTrack": False} for name in CTRL_FMU_NAMES},
-                 "NARX_Inverse": {"withPID": True}, "NARX_Chemostat": {"withIMC": True}}
+                 "NARX_Inverse": {"withIntegral": True}, "NARX_Chemostat": {"withIMC": True}}
 MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES
 
 

@@ -17,10 +17,22 @@
  *                    model's world: u_nn = NN_inv(r*, ym_k, ym_k-1, u_k-1). Noise reaches u only
  *                    through the filtered d_f.
  *
+ *   integral correction (withIntegral; beyond the sources [S2], [S3]) — the direct inverse with an
+ *                    integral of the tracking error added to the net's reference input (as GMC adds
+ *                    K2 I to the target, [S1] Eq. 5.14), so that the net's static error cannot
+ *                    remain: r_now = the reference input of d samples ago (= r(t_k), the output the
+ *                    net was asked for at t_k; d = NARX_HORIZON, the net's horizon),
+ *                      z += h / tauCorrection (r_now - y_k)  while |r_now - y_k| <= correctionMax,
+ *                      |z| <= correctionMax,  u_nn = NN_inv(r + z, y_k, y_k-1, u_k-1).
+ *                    Integrating r_now - y_k (not r - y_k) keeps the preview out of the integral:
+ *                    on a ramp r(t+d) - y(t) is the ramp's advance, not an error.
+ *
  * u_k = clamp(u_nn + u_pid, uMin, uMax) (the nets' training range) is the output held over
- * (t_k, t_k+1]. While u_k is clamped the PID integral is not advanced in the direction that pushes it
- * further (conditional integration). Before the first sample y_k-1 = ym_k-1 = ym_k-2 = yStart and
- * u_k-1 = u_k-2 = uStart.
+ * (t_k, t_k+1]. While u_k is clamped the PID integral and the correction z are not advanced in the
+ * direction that pushes it further (conditional integration: no integration into a saturated
+ * command, as in the column controllers; the plant's gain is taken positive, as the PID's Kp >= 0
+ * does). Before the first sample
+ * y_k-1 = ym_k-1 = ym_k-2 = yStart, u_k-1 = u_k-2 = uStart and the past references are yStart.
  */
 #include <math.h>
 
@@ -31,8 +43,9 @@
 #include "fwd_net.h"
 #endif
 
+/* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first */
 enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID, X_E, X_YM, X_YM_PREV, X_D_HAT,
-       NARX_NXS };
+       X_Z, X_R_HIST, NARX_NXS = X_R_HIST + NARX_HORIZON };
 
 #define P(name) (inst->v[VR_##name])
 
@@ -44,6 +57,7 @@ static void publish(ModelInstance *inst)
     inst->v[VR_U_PID] = x[X_U_PID];
     inst->v[VR_error] = x[X_E];
     inst->v[VR_integral] = x[X_INT];
+    inst->v[VR_correction] = x[X_Z];
 #if NARX_HAS_FORWARD
     inst->v[VR_Y_MODEL] = x[X_YM];
     inst->v[VR_d_hat] = x[X_D_HAT];
@@ -65,7 +79,8 @@ void model_reset(ModelInstance *inst)
     double *x = inst->xs;
     x[X_Y_PREV] = x[X_YM] = x[X_YM_PREV] = inst->v[VR_Y_START];
     x[X_U_PREV] = x[X_U_PREV2] = x[X_U] = inst->v[VR_U_START];
-    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = 0.0;
+    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_Z] = 0.0;
+    for (int k = 0; k < NARX_HORIZON; k++) x[X_R_HIST + k] = inst->v[VR_Y_START];
     publish(inst);
 }
 
@@ -91,7 +106,21 @@ Status model_exit_initialization(ModelInstance *inst)
         logMessage(inst, Error, "logStatusError", "withPID needs Ti > 0 s, got %g", P(Ti));
         return Error;
     }
+    if (P(withIntegral) > 0.5 && !(P(tauCorrection) > 0.0)) {
+        logMessage(inst, Error, "logStatusError", "withIntegral needs tauCorrection > 0 s, got %g", P(tauCorrection));
+        return Error;
+    }
+    if (P(withIntegral) > 0.5 && P(withPID) > 0.5) {
+        logMessage(inst, Error, "logStatusError", "withIntegral and withPID exclude each other (both remove the "
+                   "offset with an integral: switch one off)");
+        return Error;
+    }
 #if NARX_HAS_FORWARD
+    if (P(withIntegral) > 0.5 && P(withIMC) > 0.5) {
+        logMessage(inst, Error, "logStatusError", "withIntegral and withIMC exclude each other (IMC feeds the "
+                   "model-plant difference back itself: switch one off)");
+        return Error;
+    }
     if (P(withIMC) > 0.5 && P(withPID) > 0.5) {
         logMessage(inst, Error, "logStatusError", "withIMC and withPID exclude each other (SPEC 12.1 has the "
                    "inverse + PID and the IMC structure, not both)");
@@ -133,16 +162,37 @@ Status model_do_step(ModelInstance *inst, double h)
         in[2] = x[X_YM];
     }
 #endif
+    const double lo = inst->v[VR_U_MIN], hi = inst->v[VR_U_MAX];
+    const int corrected = P(withIntegral) > 0.5;
+    const double e_now = x[X_R_HIST + NARX_HORIZON - 1] - y;      /* r(t_k) - y_k */
+    double z = x[X_Z];
+    if (corrected) {
+        const double zmax = P(correctionMax);
+        /* an error beyond the correction's range is a transient the inverse is still handling,
+         * not a static error: the correction integrates inside that range only */
+        if (fabs(e_now) <= zmax) z = fmin(fmax(z + h / P(tauCorrection) * e_now, -zmax), zmax);
+        in[0] += z;
+    }
     nn_forward(in, out);
     if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
+    if (corrected && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) && z != x[X_Z]) {
+        /* conditional integration: no correction into a saturated command; u with the last z */
+        z = x[X_Z];
+        in[0] = r + z;
+        nn_forward(in, out);
+        if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
+    }
     if (P(withPID) > 0.5) {
         integral += e * h;
         upid = P(Kp) * (e + integral / P(Ti) + P(Td) * (e - x[X_E_PREV]) / h);
     }
-    u = fmin(fmax(out[0] + upid, inst->v[VR_U_MIN]), inst->v[VR_U_MAX]);
+    u = fmin(fmax(out[0] + upid, lo), hi);
     /* conditional integration: at a limit, the integral keeps only changes back into range */
     if (P(withPID) > 0.5 && u != out[0] + upid && (u - (out[0] + upid)) * e < 0.0) integral = x[X_INT];
     x[X_INT] = integral;
+    x[X_Z] = z;
+    for (int k = NARX_HORIZON - 1; k > 0; k--) x[X_R_HIST + k] = x[X_R_HIST + k - 1];
+    x[X_R_HIST] = r;
     x[X_U_NN] = out[0];
     x[X_U_PID] = upid;
     x[X_E] = x[X_E_PREV] = e;

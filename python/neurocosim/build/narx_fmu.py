@@ -2,7 +2,8 @@
 
 * `NARX_Inverse` — direct inverse control of the motor drive (SPEC 11.6) with the inverse net of
   fmus/models/InductionMotorDrive/inverse.onnx, optionally with a parallel PID (SPEC 12.1,
-  structure 2);
+  structure 2); by default with the integral correction of the net's reference (`withIntegral`,
+  beyond the source: the static error of the fit cannot remain);
 * `NARX_Chemostat` — the chemostat's three structures of SPEC 12.1: direct inverse, inverse + PID
   (`withPID`) and IMC (`withIMC`: the forward net of fmus/models/Chemostat/forward.onnx in
   parallel with the plant, the filtered model–plant difference fed back to the reference).
@@ -22,7 +23,9 @@ from .fmu_builder import BUILD_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
 
-NARX_NXS = 12                                  # narx_inverse.c
+NARX_NXS = 13                                  # narx_inverse.c, before the d-sample reference history
+TAU_CORRECTION_HORIZONS = 2.0                  # default tauCorrection = 2 d T_s (see narx_variables)
+CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of the net's reference range
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
 MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
@@ -49,6 +52,7 @@ class NarxController:
     integral_unit: str                         # unit of the error's integral
     sampling_time: float                       # s
     stop_time: float                           # s
+    with_integral: bool = False                # default of withIntegral (the integral correction)
     with_forward: bool = False                 # IMC: forward net inside
     tau_filter: float = 0.0                    # s, IMC filter time constant default
     y_model: str = ""                          # IMC: the forward net's output variable
@@ -69,7 +73,9 @@ MOTOR = NarxController(
     ref="speed_ref", y="speed", u="u", y_unit="rpm", u_unit="V", y_what="speed (tachometer)",
     u_what="inverter command", y_start=("speedStart", 0.0), u_start=("uStart", 0.0), u_limits=("uMin", "uMax"),
     # a slow trim that removes the direct inverse's offset (V per rpm, s)
-    pid={"Kp": 0.002, "Ti": 0.5, "Td": 0.0}, kp_unit="V/rpm", integral_unit="rpm.s", sampling_time=0.025, stop_time=12.0)
+    pid={"Kp": 0.002, "Ti": 0.5, "Td": 0.0}, kp_unit="V/rpm", integral_unit="rpm.s", sampling_time=0.025, stop_time=12.0,
+    # a naively wired speed controller should hold the speed it is given: the correction is on
+    with_integral=True)
 
 CHEMOSTAT = NarxController(
     identifier="NARX_Chemostat", plant="Chemostat",
@@ -84,9 +90,15 @@ CHEMOSTAT = NarxController(
 CONTROLLERS = {c.identifier: c for c in (MOTOR, CHEMOSTAT)}
 
 
-def narx_variables(c: NarxController, u_range, horizon: int = 1) -> List[Variable]:
+def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0, 1.0)) -> List[Variable]:
+    """The interface; `ref_range` is the net's training range of its reference input (the default
+    bound of the integral correction). The correction's default time constant is 2 d T_s: the
+    inverse brings the output to its reference input in about d samples, so the integral around
+    that delay has 90° − 1/2 rad ≈ 61° of phase margin."""
     V = Variable
     lo, hi = (float(a) for a in u_range)
+    tau_corr = TAU_CORRECTION_HORIZONS * horizon * c.sampling_time
+    corr_max = CORRECTION_SHARE * (float(ref_range[1]) - float(ref_range[0]))
     yu, uu = c.y_unit, c.u_unit
     ahead = "the next sample r(t+1)" if horizon == 1 else f"{horizon} samples ahead r(t+{horizon})"
     vs = [
@@ -107,6 +119,17 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1) -> List[Variabl
           description=f"PID gain ({uu} per {yu})"),
         V("Ti", "parameter", "fixed", start=c.pid["Ti"], unit="s", min=0.0, description="PID integral time"),
         V("Td", "parameter", "fixed", start=c.pid["Td"], unit="s", min=0.0, description="PID derivative time"),
+        V("withIntegral", "parameter", "fixed", type="Boolean", start=float(c.with_integral),
+          description="Integral correction (beyond the sources): z += h/tauCorrection (r(t) - y(t)) is added to the "
+                      "net's reference input, r(t) being the reference input of d samples ago; no integration into "
+                      "a saturated command"),
+        V("tauCorrection", "parameter", "fixed", start=tau_corr, unit="s", min=0.0,
+          description="Time constant of the integral correction (default 2 d T_s)"),
+        V("correctionMax", "parameter", "fixed", start=corr_max, unit=yu, min=0.0,
+          description="Bound on |correction|, and the error beyond which it is not integrated (a transient, not "
+                      "a static error; default 5 % of the net's reference range)"),
+        V("correction", "local", "discrete", unit=yu,
+          description="Integral correction z added to the net's reference input (withIntegral)"),
         V(c.u_limits[0], "parameter", "fixed", start=lo, unit=uu, description="Lower command limit (the net's training range)"),
         V(c.u_limits[1], "parameter", "fixed", start=hi, unit=uu, description="Upper command limit (the net's training range)"),
         V(c.u_start[0], "parameter", "fixed", start=c.u_start[1], unit=uu, description="u(t-1) before the first sample"),
@@ -155,14 +178,15 @@ def narx_model(c: NarxController, inverse: Path, forward: Optional[Path] = None)
             raise ValueError(f"{forward}: a forward NARX net has inputs (y_1, y_2, u_1, u_2) and one output, "
                              f"got {fnet.input_names} -> {fnet.output_names}")
         blobs.append(Path(forward).read_bytes())
-    variables = narx_variables(c, net.output_ranges[0], int(meta.get("horizon_samples", 1)))
+    horizon = int(meta.get("horizon_samples", 1))
+    variables = narx_variables(c, net.output_ranges[0], horizon, net.input_ranges[0])
     blobs += [p.read_bytes() for p in MODEL_FILES]
     return FmuModel(identifier=c.identifier,
                     description=f"{c.summary}, with {Path(inverse).name} ({meta.get('model', 'inverse NARX net')})"
                                 + (f" and {Path(forward).name}" if c.with_forward else ""),
                     guid=controller_guid(c.identifier, variables, blobs), variables=variables, stop_time=c.stop_time,
-                    step_size=c.sampling_time, n_states=NARX_NXS, n_work=0, sources=["narx_inverse.c"],
-                    c_defines=_role_defines(c))
+                    step_size=c.sampling_time, n_states=NARX_NXS + horizon, n_work=0, sources=["narx_inverse.c"],
+                    c_defines={**_role_defines(c), "NARX_HORIZON": str(horizon)})
 
 
 def narx_sources(work_dir: Path = BUILD_DIR, onnx: Optional[Path] = None, forward: Optional[Path] = None,
