@@ -10,7 +10,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from conftest import DIST, assert_tuning_reproduced, fmu_path
+from conftest import DIST, assert_initialization_refused, assert_tuning_reproduced, fmu_path
 from neurocosim.experiments import motor_control as mc
 from neurocosim.experiments.motor_identification import MODEL_DIR
 from neurocosim.fmu_session import FmuSession
@@ -29,12 +29,20 @@ def inverse_net():
     return load_onnx(MODEL_DIR / "inverse.onnx")[0]
 
 
+def horizon():
+    return int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
+
+
+def start_value(path, name):
+    return float(next(v.start for v in read_model_description(str(path)).modelVariables if v.name == name))
+
+
 @pytest.mark.parametrize("version", [2, 3])
 def test_direct_inverse_samples(paths, version):
     """u_k = clamp(NN(r, y_k, y_k-1, u_k-1)), starting from speedStart and uStart."""
     net = inverse_net()
     with FmuSession(paths[version]) as s:
-        s.initialize({"speedStart": 10.0, "uStart": 1.0})
+        s.initialize({"speedStart": 10.0, "uStart": 1.0, "withIntegral": False})
         assert s.get("u") == [1.0]
         u = 1.0
         y_prev = 10.0
@@ -53,7 +61,8 @@ def test_parallel_pid_samples(paths):
     net = inverse_net()
     Kp, Ti, Td = 0.003, 0.4, 0.01
     with FmuSession(paths[2]) as s:
-        s.initialize({"withPID": True, "Kp": Kp, "Ti": Ti, "Td": Td, "uStart": 5.0, "speedStart": 700.0})
+        s.initialize({"withPID": True, "withIntegral": False, "Kp": Kp, "Ti": Ti, "Td": Td, "uStart": 5.0,
+                      "speedStart": 700.0})
         u, y_prev, integral, e_prev = 5.0, 700.0, 0.0, 0.0
         for r, y in ((760.0, 700.0), (760.0, 720.0)):
             s.set(speed_ref=r, speed=y)
@@ -75,14 +84,143 @@ def test_parallel_pid_samples(paths):
         assert s.get("integral")[0] == held
 
 
-def test_bad_settings_refused(paths):
-    s = FmuSession(paths[2])
-    try:
-        with pytest.raises(Exception):
-            s.initialize({"uMin": 5.0, "uMax": 2.0})
-    finally:
-        s.fmu.freeInstance()
-        s._closed = True
+def test_integral_correction_samples(paths):
+    """withIntegral (the default): z += h/tauCorrection (r(t_k) - y_k), r(t_k) the reference input of
+    d samples earlier (speedStart before the first sample), and u = clamp(NN(r + z, y, y_1, u_1))."""
+    net, d = inverse_net(), horizon()
+    tau = start_value(paths[2], "tauCorrection")
+    assert tau == pytest.approx(2 * d * H)
+    assert next(v.start for v in read_model_description(str(paths[2])).modelVariables if v.name == "withIntegral") == "true"
+    refs = [1000.0 + 3.0 * k for k in range(d + 6)]
+    with FmuSession(paths[2]) as s:
+        s.initialize({"speedStart": 990.0, "uStart": 6.6})
+        z, u, y_prev, history = 0.0, 6.6, 990.0, [990.0] * d
+        for k, r in enumerate(refs):
+            y = 990.0 + 0.5 * k
+            s.set(speed_ref=r, speed=y)
+            s.step(H)
+            z += H / tau * (history[-1] - y)
+            expected = float(np.clip(net.forward([[r + z, y, y_prev, u]])[0, 0], 0.0, 10.0))
+            assert s.get("correction")[0] == pytest.approx(z, rel=1e-12, abs=1e-12)
+            assert s.get("u")[0] == pytest.approx(expected, rel=1e-12)
+            history = [r] + history[:-1]
+            u, y_prev = expected, y
+        assert z > 0.0                        # the delayed reference is above the speed
+
+
+@pytest.mark.parametrize("limit", ["upper", "lower"])
+def test_correction_does_not_integrate_into_a_saturated_command(paths, limit):
+    """At a command limit the correction is held when the error pushes further into it, and
+    moves as soon as the error turns back; inside the limits the same error integrates."""
+    d = horizon()
+    up = limit == "upper"
+    limits = {"uMax": 2.0} if up else {"uMin": 9.0}
+    r, y = (1010.0, 1000.0) if up else (990.0, 1000.0)       # |e| = 10 rpm, inside correctionMax
+    with FmuSession(paths[2]) as s:
+        s.initialize({"speedStart": 1000.0, "uStart": 2.0 if up else 9.0, **limits})
+        for _ in range(d + 5):
+            s.set(speed_ref=r, speed=y)
+            s.step(H)
+            assert (s.get("u_nn")[0] > 2.0) if up else (s.get("u_nn")[0] < 9.0)    # the net asks beyond
+            assert s.get("u") == [2.0 if up else 9.0]
+            assert s.get("correction") == [0.0]
+        # the error turns back into range: the correction moves at once
+        s.set(speed_ref=y - 10.0 if up else y + 10.0, speed=y)
+        for _ in range(d + 1):
+            s.step(H)
+        assert (s.get("correction")[0] < 0.0) if up else (s.get("correction")[0] > 0.0)
+    with FmuSession(paths[2]) as s:
+        s.initialize({"speedStart": 1000.0, "uStart": 6.7})
+        for _ in range(d + 5):
+            s.set(speed_ref=r, speed=y)
+            s.step(H)
+        assert 0.0 < s.get("u")[0] < 10.0
+        # the first d samples compare speedStart with the speed (0); then 5 samples of r - y
+        assert s.get("correction")[0] == pytest.approx(5 * H / start_value(paths[2], "tauCorrection") * (r - y),
+                                                       rel=1e-12)
+
+
+def _closed_loop(path, with_integral, load, stop=8.0, speed=1000.0):
+    """The controller FMU on the motor FMU (noise-free), constant reference; the last speed."""
+    d = horizon()
+    motor = fmu_path("InductionMotorDrive", 2, DIST)
+    with FmuSession(path) as c, FmuSession(motor) as m:
+        c.initialize({"withIntegral": with_integral})
+        m.initialize({})
+        y = m.get("speed")[0]
+        for _ in range(int(round(stop / H))):
+            c.set(speed_ref=speed, speed=y)
+            c.step(H)
+            m.set(u=c.get("u")[0], tau_load=load)
+            m.step(H)
+            y = m.get("speed")[0]
+        assert d >= 1
+        return y, c.get("correction")[0]
+
+
+def test_correction_removes_a_constant_model_offset(paths):
+    """A constant load the net was not identified with shifts the plant off the net's static
+    inverse: the direct inverse keeps an offset of several rpm, the correction removes it."""
+    load = 0.3                                                   # N·m, 44 % of the rated torque
+    y_direct, _ = _closed_loop(paths[2], False, load)
+    y_corrected, z = _closed_loop(paths[2], True, load)
+    assert abs(y_direct - 1000.0) > 5.0
+    assert abs(y_corrected - 1000.0) < 0.05 and z > 5.0
+
+
+@pytest.mark.parametrize("settings", [{"uMin": 5.0, "uMax": 2.0}, {"withIntegral": True, "tauCorrection": 0.0},
+                                      {"withIntegral": True, "withPID": True}])
+def test_bad_settings_refused(paths, settings):
+    assert_initialization_refused(paths[2], settings)
+
+
+def test_non_finite_measurement_refused_with_a_message(paths):
+    from neurocosim.master.component import fmi2_callbacks
+
+    md = read_model_description(str(paths[2]))
+    records = []
+    with FmuSession(paths[2]) as s:
+        s.initialize({})
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=s.unzip_dir, modelIdentifier=md.coSimulation.modelIdentifier)
+        slave.instantiate(callbacks=fmi2_callbacks(records))
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        vr = next(v.valueReference for v in md.modelVariables if v.name == "speed")
+        for bad in (float("nan"), float("inf")):
+            with pytest.raises(Exception):
+                slave.setReal([vr], [bad])
+        assert sum("speed" in r.message for r in records) >= 2
+        slave.doStep(0.0, H)                                    # still usable
+        slave.terminate()
+        slave.freeInstance()
+
+
+def test_state_round_trip_covers_the_correction(paths):
+    """FMU state get/set restores the correction and the reference history: after the restore
+    the same inputs give the same commands and corrections."""
+    d = horizon()
+    with FmuSession(paths[2]) as s:
+        s.initialize({"speedStart": 1000.0, "uStart": 6.7})
+        for k in range(d // 2 + 1):
+            s.set(speed_ref=1020.0 + k, speed=1000.0 + k)
+            s.step(H)
+        state = s.fmu.getFMUstate()
+
+        def continue_run():
+            out = []
+            for k in range(d + 3):
+                s.set(speed_ref=1040.0, speed=1002.0 + k)
+                s.step(H)
+                out.append((s.get("u")[0], s.get("correction")[0]))
+            return out
+
+        first = continue_run()
+        s.fmu.setFMUstate(state)
+        s.time -= (d + 3) * H
+        again = continue_run()
+        s.fmu.freeFMUstate(state)
+    assert again == first and first[-1][1] != 0.0
 
 
 def test_foreign_network_refused(paths, tmp_path):
@@ -131,21 +269,24 @@ def test_recorded_tuning_is_what_the_procedure_gives(built_fmus, tmp_path):
 
 
 def test_r1_and_r5_run_and_are_scored(built_fmus, tmp_path):
-    """The step test with both variants and the load test run through the SSPs to the end; the
-    direct inverse holds 1390 rpm within 0.29 % (the paper's figure, measured 0.04 %) with less
-    than 13 % overshoot, the load pulls the speed down and the PID brings it back within 1 %."""
+    """The step test and the load test run through the SSPs to the end; the direct inverse holds
+    1390 rpm within the paper's 0.29 % with less than 13 % overshoot, but keeps an offset under the
+    load; the integral correction brings the speed back inside ±1 % within 1 s of the load step
+    and of its removal, and ends offset-free."""
     assert not built_fmus, built_fmus
     from neurocosim.ssp import save_ssp
 
-    fmus = {f"resources/{n}.fmu": str(DIST / "fmi2" / f"{n}.fmu") for n in mc.FMU_NAMES}
+    fmus = mc.motor_fmus()
     m = {}
-    for test, variant in (("R1", "NARX"), ("R1", "NARX_PID"), ("R5", "NARX_PID")):
+    for test, variant in (("R1", "NARX"), ("R1", "NARX_I"), ("R5", "NARX"), ("R5", "NARX_I"), ("R5", "NARX_PID")):
         ssp = save_ssp(mc.motor_system(test, variant), tmp_path / f"{test}_{variant}.ssp", resources=fmus)
         r = mc.run_motor_test(ssp)
         m[(test, variant)] = mc.metrics(test, r)
         assert m[(test, variant)]["complete"] == 1.0
         assert np.all(np.isfinite(r["motor.speed"]))
-    assert m[("R1", "NARX")]["steady_state_error"] < 0.29 and m[("R1", "NARX")]["overshoot"] < 13.0
-    assert m[("R1", "NARX_PID")]["steady_state_error"] < 1.0
-    assert m[("R5", "NARX_PID")]["load_dip"] < -1.0            # the load pulls the speed down
-    assert m[("R5", "NARX_PID")]["recovery_s"] < 2.0           # and the speed comes back inside ±1 %
+    for variant in ("NARX", "NARX_I"):
+        assert m[("R1", variant)]["steady_state_error"] < 0.29 and m[("R1", variant)]["overshoot"] < 13.0
+    assert m[("R5", "NARX")]["load_dip"] < -1.0 and not m[("R5", "NARX")]["recovery_s"] < 1.0
+    assert m[("R5", "NARX_I")]["recovery_s"] < 1.0 and m[("R5", "NARX_I")]["recovery_off_s"] < 1.0
+    assert abs(m[("R5", "NARX_I")]["steady_state_error"]) < 0.29
+    assert m[("R5", "NARX_PID")]["load_dip"] < -1.0

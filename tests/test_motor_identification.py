@@ -100,6 +100,9 @@ def test_identify_seeds_option_is_checked():
     assert r.exit_code != 0 and "--seeds" in r.output
     r = CliRunner().invoke(app, ["identify", "--seeds", "0"])
     assert r.exit_code != 0
+    for args in (["reproduce", "chemostat", "--seeds", "2"], ["reproduce", "motor", "--seeds", "0"]):
+        r = CliRunner().invoke(app, args)
+        assert r.exit_code != 0 and "--seeds" in r.output
     assert mi.seed_list(1100, 3) == [1100, 1101, 1102]
     with pytest.raises(ValueError):
         mi.seed_list(1100, 0)

@@ -90,19 +90,30 @@ def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or che
              out: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models/<plant FMU>)"),
              report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/motor, docs/chemostat)"),
              seed: Optional[int] = typer.Option(None, help="Seed of the PRBS (the noise uses seed + 1; default: "
-                                                           "motor 1100, chemostat 1300)")) -> None:
-    """NARX identification. motor (SPEC §11.2-11.5): PRBS through the drive FMU with tachometer
-    noise, forward and inverse nets by back-propagation with momentum and by LM, validation
-    statistics beside the paper's Table 1. chemostat (SPEC §12.2): 1000 samples at 0.1 min, nets
-    from noise-free and 7.5 %-noise data by LM, residual whiteness tests. Both export ONNX."""
+                                                           "motor 1100, chemostat 1300)"),
+             seeds: Optional[int] = typer.Option(None, "--seeds", help="motor: identify with this many seeds (seed, "
+                                                 "seed + 1, ...) into --out (default results/motor/seeds) and report "
+                                                 "the spread (docs/motor/identification_seeds.md); the committed nets "
+                                                 "are not touched")) -> None:
+    """NARX identification. motor (SPEC §11.2-11.5): a random-level, random-hold excitation through
+    the drive FMU with tachometer noise, forward and inverse nets by back-propagation with momentum
+    and by LM (restarts chosen on the validation half), validation statistics beside the paper's
+    Table 1. chemostat (SPEC §12.2): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
+    data by LM, residual whiteness tests. Both export ONNX."""
     if plant == "motor":
         from .experiments import motor_identification as ident
     elif plant == "chemostat":
         from .experiments import chemostat_identification as ident
     else:
         raise typer.BadParameter("plant must be 'motor' or 'chemostat'")
-    ident.identify(out or ident.MODEL_DIR, report_dir or ident.REPORT_DIR, seed=ident.SEED if seed is None else seed,
-                   echo=typer.echo)
+    first = ident.SEED if seed is None else seed
+    if seeds is not None:
+        if plant != "motor" or seeds < 1:
+            raise typer.BadParameter("--seeds N (N >= 1) is for the motor")
+        ident.identify_seeds(ident.seed_list(first, seeds), out or Path("results/motor/seeds"),
+                             report_dir or ident.REPORT_DIR, echo=typer.echo)
+        return
+    ident.identify(out or ident.MODEL_DIR, report_dir or ident.REPORT_DIR, seed=first, echo=typer.echo)
 
 
 @app.command()
@@ -133,14 +144,21 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
               workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
               reuse_nets: bool = typer.Option(False, "--reuse-nets", help="motor, chemostat: keep the committed "
                                                                           "NARX nets (and tuning) instead of identifying "
-                                                                          "them again")) -> None:
+                                                                          "them again (motor --seeds: also the nets "
+                                                                          "found under --out)"),
+              seeds: Optional[int] = typer.Option(None, "--seeds", help="motor: also run the whole pipeline for this "
+                                                                        "many identification seeds (1100, 1101, ...) and "
+                                                                        "report per seed")) -> None:
     """columns: Tables 6.1-6.4 with GMC_NN and PI_FF (and the GMC variants: dynamic compensation, Fig. 6.3;
     ratio feedforward around the net) on dask; Tables 6.5-6.7 side by side, figures, SPEC 9.5 verdicts 1-8. motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
-    around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse and with its parallel PID):
+    around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse, with its parallel PID,
+    with the integral correction; with --seeds N all of it again per identification seed):
     steady-state error, overshoot and the Table 2 error bands beside the paper's. chemostat: the
     identification (as `neurocosim identify chemostat`), NARX_Chemostat rebuilt around the new nets,
     the Ziegler-Nichols tuning of its PID, then the sine, pulse, feed-step, noise and mismatch tests
     with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios."""
+    if seeds is not None and what != "motor":
+        raise typer.BadParameter("--seeds is for `reproduce motor`")
     if what == "chemostat":
         from .build import build_all
         from .experiments.chemostat_control import reproduce_chemostat, tune_chemostat
@@ -155,14 +173,17 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
     if what == "motor":
         from .build import build_all
         from .experiments.motor_control import reproduce_motor, tune_motor, write_motor_ssps
-        from .experiments.motor_identification import identify as run_identification
+        from .experiments.motor_identification import SEED, identify as run_identification, seed_list
 
+        if seeds is not None and seeds < 1:
+            raise typer.BadParameter("--seeds must be >= 1")
         if not reuse_nets:
             run_identification(echo=typer.echo)
             build_all(["NARX_Inverse"], progress=typer.echo)
             tune_motor(echo=typer.echo)
             write_motor_ssps()
-        reproduce_motor(out or Path("results/motor"), echo=typer.echo)
+        reproduce_motor(out or Path("results/motor"), echo=typer.echo, seeds=seed_list(SEED, seeds) if seeds else None,
+                        reuse_nets=reuse_nets)
         return
     if what != "columns":
         raise typer.BadParameter("what must be 'columns', 'motor' or 'chemostat'")

@@ -29,7 +29,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import REPO_ROOT
+from ..build.fmu_builder import DIST_DIR, REPO_ROOT
 from ..build.narx_fmu import MOTOR
 from ..environment import Channel
 from ..plants.motor import RATED_TORQUE
@@ -39,9 +39,12 @@ from .narx_loop import narx_loop
 from .open_loop_ssp import SSP_DIR, dist_fmus, write_systems
 
 SAMPLE = 0.025                  # s, the controller's sampling time (the identification's)
-SETTLE = 1.0                    # s, the drive's settling time (experiments.motor_identification)
+LOAD_WINDOW = (4.0, 8.0)        # s, R5's load
 SEED = 1200
-VARIANTS = {"NARX": {"withPID": False}, "NARX_PID": {"withPID": True}}
+# NARX: [S3]'s direct inverse; NARX_PID: with the parallel PID ([S2]'s structure 2); NARX_I: with the
+# integral correction of the net's reference (beyond the sources, narx_inverse.c)
+VARIANTS = {"NARX": {"withPID": False, "withIntegral": False}, "NARX_PID": {"withPID": True, "withIntegral": False},
+            "NARX_I": {"withPID": False, "withIntegral": True}}
 LOW, HIGH = 700.0, 1390.0
 
 
@@ -84,7 +87,7 @@ TESTS: Dict[str, MotorTest] = {
                               16.0, 161), True, 8.0),
     "R4": MotorTest("R4", "saw-tooth 700 -> 1390 rpm, period 6 s", 18.0, *_saw(), True, 6.0),
     "R5": MotorTest("R5", f"step to 1390 rpm, rated load {RATED_TORQUE:.3f} N.m from 4 to 8 s", 12.0, (0.0,),
-                    (HIGH,), False, 0.0, ((0.0, 0.0), (4.0, RATED_TORQUE), (8.0, 0.0))),
+                    (HIGH,), False, 0.0, ((0.0, 0.0), (LOAD_WINDOW[0], RATED_TORQUE), (LOAD_WINDOW[1], 0.0))),
 }
 
 # [S3] (SPEC §11.6): R1 steady-state error and overshoot; Table 2 error bands (min, max) in %
@@ -166,8 +169,16 @@ def all_motor_tests() -> List[Tuple[str, str]]:
 FMU_NAMES = (SCHEDULE_VARIANT, "Schedule", "NARX_Inverse", "InductionMotorDrive", "Instruments")
 
 
-def write_motor_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+def motor_fmus(controller: Optional[Path] = None) -> Dict[str, str]:
+    """{archive path: FMU file} of the tests' FMUs (fmus/dist), optionally another NARX_Inverse build."""
     fmus = dist_fmus(FMU_NAMES)
+    if controller is not None:
+        fmus["resources/NARX_Inverse.fmu"] = str(controller)
+    return fmus
+
+
+def write_motor_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+    fmus = motor_fmus()
     d, tuning = inverse_horizon(), load_tuning()
     return write_systems([(motor_system(t, v, d, tuning), fmus) for t, v in all_motor_tests()], out_dir, pack)
 
@@ -176,41 +187,47 @@ def write_motor_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
 ZN_SPEED, ZN_STEP_AT, ZN_STOP = 1000.0, 5.0, 15.0
 
 
-def _p_only_run(work_dir: Path, kp: float) -> np.ndarray:
+def _p_only_run(work_dir: Path, kp: float, fmus: Dict[str, str], horizon: int) -> np.ndarray:
     """Speed (rpm) after the 1 % reference step of the inverse + P loop (Ti → ∞), tachometer noise off."""
     from ..master import simulate_ssp
     from ..ssp import save_ssp
 
     tt = MotorTest("ZN", "working point", ZN_STOP, (0.0, ZN_STEP_AT), (ZN_SPEED, 1.01 * ZN_SPEED), False, 0.0)
-    sd = motor_system("ZN", "NARX_PID", tuning={"Kp": kp, "Ti": 1e12, "Td": 0.0}, definition=tt, noise=False)
-    fmus = dist_fmus(FMU_NAMES)
+    sd = motor_system("ZN", "NARX_PID", horizon, tuning={"Kp": kp, "Ti": 1e12, "Td": 0.0}, definition=tt, noise=False)
     r = simulate_ssp(str(save_ssp(sd, work_dir / f"zn_{kp:.6g}.ssp", resources=fmus)), step_size=SAMPLE,
                      output=["motor.speed"])
     return np.asarray(r["motor.speed"])[np.asarray(r["time"]) > ZN_STEP_AT]
 
 
-def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print) -> Dict[str, object]:
+def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
+                    horizon: Optional[int] = None) -> Dict[str, object]:
+    """The PID's tuning on the committed build, or on `controller` (a NARX_Inverse FMU of horizon d)."""
     from . import ziegler_nichols as zn
 
     work_dir.mkdir(parents=True, exist_ok=True)
-    return zn.tune(lambda kp: _p_only_run(work_dir, kp), SAMPLE, 1e-4, "V/rpm", echo)
+    fmus, d = motor_fmus(controller), inverse_horizon() if horizon is None else horizon
+    return zn.tune(lambda kp: _p_only_run(work_dir, kp, fmus, d), SAMPLE, 1e-4, "V/rpm", echo)
 
 
-def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print) -> Path:
+ZN_PROCEDURE = ("Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at the working point "
+                f"{ZN_SPEED:g} -> {1.01 * ZN_SPEED:g} rpm, no load, tachometer noise off, Kp raised by 1.25x until "
+                "the oscillation no longer decays, then bisection; classic PID rule Kp = 0.6 Ku, Ti = Pu/2, "
+                "Td = Pu/8 (experiments/ziegler_nichols.py)")
+
+
+def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
+               horizon: Optional[int] = None, nets: str = "fmus/models/InductionMotorDrive/inverse.onnx") -> Path:
     import tempfile
 
     from . import ziegler_nichols as zn
 
     with tempfile.TemporaryDirectory() as tmp:
-        result = ziegler_nichols(Path(tmp), echo)
-    return zn.record(out, "NARX_Inverse", "Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at "
-                     f"the working point {ZN_SPEED:g} -> {1.01 * ZN_SPEED:g} rpm, no load, tachometer noise off, "
-                     "Kp raised by 1.25x until the oscillation no longer decays, then bisection; classic PID rule Kp = 0.6 Ku, "
-                     "Ti = Pu/2, Td = Pu/8 (experiments/ziegler_nichols.py)",
-                     "fmus/models/InductionMotorDrive/inverse.onnx", result, echo)
+        result = ziegler_nichols(Path(tmp), echo, controller, horizon)
+    return zn.record(out, "NARX_Inverse", ZN_PROCEDURE, nets, result, echo)
 
 
-RECORD = ["reference.y[1]", "motor.speed", "tacho.y[1]", "controller.u", "controller.u_nn", "load.y[1]"]
+RECORD = ["reference.y[1]", "motor.speed", "tacho.y[1]", "controller.u", "controller.u_nn", "controller.correction",
+          "load.y[1]"]
 
 
 def run_motor_test(ssp: Path) -> np.ndarray:
@@ -223,109 +240,62 @@ def run_motor_test(ssp: Path) -> np.ndarray:
 
 
 def metrics(test: str, r: np.ndarray, horizon: Optional[int] = None) -> Dict[str, float]:
+    """experiments.motor_metrics.score of one run."""
+    from .motor_metrics import jumps, score
+
     tt = TESTS[test]
     # with the horizon-d preview the controller starts on a jump d samples early: leave that out too
     lead = (inverse_horizon() if horizon is None else horizon) * SAMPLE
     t = np.asarray(r["time"])
-    y = np.asarray(r["motor.speed"])
-    # the controller asked at t_k-1 for the speed at t_k (horizon 1) or later: y(t_k) against r(t_k)
-    ref = reference_at(tt, t)
-    e = 100.0 * (y[1:] - ref[1:]) / ref[1:]
-    te = t[1:]
-    out: Dict[str, float] = {}
-    if test in ("R1", "R5"):
-        last = te >= tt.stop - 2.0
-        out["steady_state_error"] = float(np.mean(np.abs(e[last]))) if test == "R1" else float(np.mean(e[last]))
-        out["overshoot"] = float(max(0.0, 100.0 * (y.max() - HIGH) / HIGH))
-    if test == "R5":
-        on = (te >= 4.0) & (te < 8.0)
-        out["load_dip"] = float(e[on].min())
-        back = np.nonzero(on & (np.abs(e) <= 1.0))[0]
-        inside_after = [k for k in back if np.all(np.abs(e[k:np.searchsorted(te, 8.0)]) <= 1.0)]
-        out["recovery_s"] = float(te[inside_after[0]] - 4.0) if inside_after else float("nan")
-    if test in ("R2", "R3", "R4"):
-        jumps = [tt.times[k] for k in range(1, len(tt.times)) if abs(tt.values[k] - tt.values[k - 1]) > 50 and
-                 (not tt.ramp or tt.times[k] - tt.times[k - 1] < 2 * SAMPLE)]
-        keep = te >= tt.period
-        for j in jumps:
-            keep &= ~((te >= j - lead) & (te < j + SETTLE))
-        out["band_min"], out["band_max"] = float(e[keep].min()), float(e[keep].max())
-    out["complete"] = float(t[-1] >= tt.stop - 1e-9)
-    return out
+    return score(test, t, np.asarray(r["motor.speed"]), reference_at(tt, t), tt.stop, tt.period,
+                 jumps(tt.times, tt.values, tt.ramp, SAMPLE), lead, load=LOAD_WINDOW, high=HIGH)
 
 
-def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", ssp_dir: Path = SSP_DIR,
-                    echo: Callable[[str], None] = print,
-                    docs_dir: Optional[Path] = REPO_ROOT / "docs" / "motor") -> Dict[Tuple[str, str], Dict[str, float]]:
-    """Pack the R1–R5 SSPs into out_dir, run them, print the metrics beside the paper's; the report
-    and figure also go to docs_dir/control.md (None: not)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_motor_ssps(out_dir / "ssp", pack=True)
-    results: Dict[Tuple[str, str], Dict[str, float]] = {}
-    runs: Dict[Tuple[str, str], np.ndarray] = {}
-    d = inverse_horizon()
+Results = Dict[Tuple[str, str], Dict[str, float]]
+Runs = Dict[Tuple[str, str], np.ndarray]
+
+
+def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
+              tuning: Optional[Dict[str, float]] = None) -> Tuple[Runs, Results]:
+    """Pack every test × variant into ssp_dir (the committed NARX_Inverse build and tuning, or
+    `controller` and `tuning`), run them; (runs, metrics)."""
+    from ..ssp import save_ssp
+
+    fmus = motor_fmus(controller)
+    tuning = load_tuning() if tuning is None else tuning
+    ssp_dir.mkdir(parents=True, exist_ok=True)
+    runs: Runs = {}
+    results: Results = {}
     for test, variant in all_motor_tests():
-        r = run_motor_test(out_dir / "ssp" / f"{system_name(test, variant)}.ssp")
+        sd = motor_system(test, variant, horizon, tuning)
+        r = run_motor_test(save_ssp(sd, ssp_dir / f"{sd.name}.ssp", resources=fmus))
         runs[(test, variant)] = r
-        results[(test, variant)] = metrics(test, r, d)
-    lines = report_lines(results, d)
-    for line in lines:
-        echo(line)
-    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
-    fig = figure(runs, out_dir / "motor_tests.png")
-    if docs_dir is not None:
-        import shutil
+        results[(test, variant)] = metrics(test, r, horizon)
+    return runs, results
 
-        docs_dir.mkdir(parents=True, exist_ok=True)
-        shutil.copy(fig, docs_dir / fig.name)
-        (docs_dir / "control.md").write_text("\n".join(lines + ["", f"![motor tests]({fig.name})"]) + "\n")
-        echo(f"report: {docs_dir / 'control.md'}")
+
+def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Callable[[str], None] = print,
+                    docs_dir: Optional[Path] = REPO_ROOT / "docs" / "motor", seeds: Optional[List[int]] = None,
+                    reuse_nets: bool = False) -> Results:
+    """Run the R1–R5 tests of the committed nets (packed into out_dir/ssp), print the metrics
+    beside the paper's; with `seeds`, the whole pipeline again for every identification seed
+    (experiments.motor_seeds, into out_dir/seeds; `reuse_nets`: keep nets found there). The
+    report and figure go to out_dir and docs_dir/control.md (None: not)."""
+    from .motor_control_report import write_control_report
+    from .motor_limits import drive_limits
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    limits = drive_limits(DIST_DIR / "fmi2" / "InductionMotorDrive.fmu")
+    d = inverse_horizon()
+    runs, results = run_tests(out_dir / "ssp", d)
+    per_seed = None
+    if seeds:
+        from .motor_seeds import run_seeds
+
+        per_seed = run_seeds(seeds, out_dir / "seeds", reuse_nets, echo)
+        if docs_dir is not None:
+            from .motor_report import write_seed_report
+
+            echo(f"report: {write_seed_report({run.seed: run.summary for run in per_seed}, docs_dir)}")
+    write_control_report(results, runs, d, load_tuning(), limits, per_seed, out_dir, docs_dir, echo)
     return results
-
-
-def report_lines(results: Dict[Tuple[str, str], Dict[str, float]], horizon: int) -> List[str]:
-    tuning = load_tuning()
-    lines = ["# Motor tests R1–R5 (generated by `neurocosim reproduce motor`)", "",
-             "Errors in % of the reference, on the true speed; bands after the first period without one "
-             "settling time after each jump (see experiments/motor_control.py). Inverse net horizon "
-             f"d = {horizon} samples; NARX_PID: Ziegler–Nichols Kp {tuning['Kp']:.3g} V/rpm, Ti "
-             f"{tuning['Ti']:.3g} s, Td {tuning['Td']:.3g} s ({TUNING_FILE.relative_to(REPO_ROOT)}).", "",
-             "| test | variant | ours | published | verdict |", "|---|---|---|---|---|"]
-    for (test, variant), m in results.items():
-        if test == "R1":
-            ok = m["steady_state_error"] <= 0.29 and m["overshoot"] < 13.0
-            lines.append(f"| R1 step 1390 rpm | {variant} | steady-state error {m['steady_state_error']:.3f} %, "
-                         f"overshoot {m['overshoot']:.2f} % | 0.2878 %, < 13 % | {'met' if ok else 'not met'} |")
-        elif test in PUBLISHED:
-            lo, hi = PUBLISHED[test]
-            ok = m["band_min"] >= lo and m["band_max"] <= hi
-            lines.append(f"| {test} {TESTS[test].description} | {variant} | {m['band_min']:+.2f} % … "
-                         f"{m['band_max']:+.2f} % | {lo:+.2f} % … {hi:+.2f} % | {'met' if ok else 'not met'} |")
-        else:
-            lines.append(f"| R5 {TESTS[test].description} | {variant} | dip {m['load_dip']:+.2f} %, back in ±1 % "
-                         f"after {m['recovery_s']:.2f} s, final error {m['steady_state_error']:+.3f} % | "
-                         "\"recovered in a short time\" | - |")
-    return lines
-
-
-def figure(runs: Dict[Tuple[str, str], np.ndarray], path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(TESTS), 1, figsize=(10, 2.6 * len(TESTS)))
-    for ax, test in zip(axes, TESTS):
-        for variant in VARIANTS:
-            r = runs[(test, variant)]
-            ax.plot(r["time"], r["motor.speed"], lw=0.9, label=variant)
-        r = runs[(test, "NARX")]
-        ax.plot(r["time"], reference_at(TESTS[test], r["time"]), "k--", lw=0.8, label="reference")
-        ax.set_title(f"{test}: {TESTS[test].description}")
-        ax.set_ylabel("speed (rpm)")
-        ax.legend(loc="lower right", fontsize=8)
-    axes[-1].set_xlabel("time (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path

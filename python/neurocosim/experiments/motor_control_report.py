@@ -1,0 +1,240 @@
+"""docs/motor/control.md, written by `neurocosim reproduce motor [--seeds N]`: tests R1–R5 of the
+committed nets beside [S3]'s results, the drive's physical limits behind them, and — with seeds —
+the same for every identification seed, with the counts the pipeline is judged by."""
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from ..build.fmu_builder import REPO_ROOT
+from ..build.narx_fmu import CORRECTION_SHARE, TAU_CORRECTION_HORIZONS
+from ..plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
+from .motor_control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
+                            reference_at)
+from .motor_identification import NOISE_RPM
+from .motor_limits import DriveLimits
+from .motor_metrics import LOAD_BAND, SETTLED_BAND, SETTLING_BAND
+
+R1_ERROR, R1_OVERSHOOT = 0.29, 13.0          # [S3]: 0.2878 %, < 13 %
+R5_WITHIN = 1.0                              # s: the issue's "back within ±1 % within 1 s"
+LABEL = {"NARX": "[S3] direct inverse", "NARX_PID": "+ PID ([S2] structure 2, Ziegler–Nichols)",
+         "NARX_I": "+ integral correction (ours, beyond the sources)"}
+
+
+def r1_met(m: Dict[str, float]) -> bool:
+    return m["steady_state_error"] <= R1_ERROR and m["overshoot"] < R1_OVERSHOOT
+
+
+def band_met(test: str, m: Dict[str, float]) -> bool:
+    lo, hi = PUBLISHED[test]
+    return bool(m["band_min"] >= lo and m["band_max"] <= hi)       # False for a band that never settled
+
+
+def r5_met(m: Dict[str, float]) -> bool:
+    return all(math.isfinite(m[k]) and m[k] <= R5_WITHIN for k in ("recovery_s", "recovery_off_s"))
+
+
+def _s(v: float) -> str:
+    return "never" if not math.isfinite(v) else f"{v:.2f} s"
+
+
+def _band(m: Dict[str, float]) -> str:
+    if not math.isfinite(m["band_min"]):
+        return "never settled"
+    return f"{m['band_min']:+.2f} … {m['band_max']:+.2f} %"
+
+
+def _after(v: float) -> str:
+    return "away from jumps" if not math.isfinite(v) else f"{v:.2f} s after a jump"
+
+
+def findings(results: Results, limits: DriveLimits) -> List[str]:
+    """What sets the bands, in the measured numbers of the committed nets."""
+    d2, i2 = results[("R2", "NARX")], results[("R2", "NARX_I")]
+    r5d, r5i = results[("R5", "NARX")], results[("R5", "NARX_I")]
+    return [
+        "## What sets the numbers", "",
+        f"* The Table 2 bands are set by the second after each jump, not by the steady state. After a "
+        f"{LOW:g} → {HIGH:g} rpm jump the direct inverse holds the command at 10 V and lets go too late: the speed "
+        f"passes the reference and the band's maximum, {d2['band_max']:+.2f} %, lies "
+        f"{_after(d2['band_max_after_s'])}; the downward jump leaves {d2['band_min']:+.2f} % "
+        f"{_after(d2['band_min_after_s'])}. The net answers 'which held command reaches r(t+d) in d samples' and "
+        "does not know the limit it has been held at; the drive itself could be inside ±0.3 % "
+        f"{limits.up['0.3 %']:.2f} s after the jump without passing the reference (above). This is the "
+        "controller's, not a physical limit.",
+        f"* The integral correction does not shorten that transient: it integrates the transient's errors that lie "
+        f"inside its ±{100 * CORRECTION_SHARE:g} % range and returns them later with the other sign, so its bands "
+        f"are wider — R2 {_band(i2)} (min {_after(i2['band_min_after_s'])}, max {_after(i2['band_max_after_s'])}). "
+        "What it buys is the static accuracy whatever the fit — R1 "
+        f"{results[('R1', 'NARX_I')]['steady_state_error']:.3f} % — and the load: under the rated load the direct "
+        f"inverse dips {r5d['load_dip']:+.2f} % and stays {r5d['load_offset']:+.2f} % off (inside ±1 %: "
+        f"{_s(r5d['recovery_s'])}), the correction brings it back inside "
+        f"{_s(r5i['recovery_s'])} after the step ({limits.load_on['1 %']:.2f} s at best, the command at its "
+        f"limit) and {_s(r5i['recovery_off_s'])} after the removal.", ""]
+
+
+def main_table(results: Results) -> List[str]:
+    lines = ["| test | variant | ours | published | verdict |", "|---|---|---|---|---|"]
+    for (test, variant), m in results.items():
+        name = f"{test} {TESTS[test].description}"
+        if test == "R1":
+            lines.append(f"| {name} | {variant} | steady-state error {m['steady_state_error']:.3f} %, overshoot "
+                         f"{m['overshoot']:.2f} %, settling (±2 %) {_s(m['settling_s'])} | 0.2878 %, < 13 % | "
+                         f"{'met' if r1_met(m) else 'not met'} |")
+        elif test in PUBLISHED:
+            lo, hi = PUBLISHED[test]
+            settle = (f", inside ±2 % after {_s(m['settling_s'])}, inside ±{SETTLED_BAND:g} % after "
+                      f"{_s(m['settled_s'])}" if "settling_s" in m else "")
+            where = (f" (min {_after(m['band_min_after_s'])}, max {_after(m['band_max_after_s'])})"
+                     if math.isfinite(m["band_min"]) and "settling_s" in m else "")
+            lines.append(f"| {name} | {variant} | {_band(m)}{where}{settle} | {lo:+.2f} … {hi:+.2f} % | "
+                         f"{'met' if band_met(test, m) else 'not met'} |")
+        else:
+            lines.append(f"| {name} | {variant} | dip {m['load_dip']:+.2f} %, {m['load_offset']:+.2f} % in the last second "
+                         f"under load, inside ±1 % {_s(m['recovery_s'])} after "
+                         f"the step and {_s(m['recovery_off_s'])} after the removal, final error "
+                         f"{m['steady_state_error']:+.3f} % | \"recovered in a short time\" | "
+                         f"{'within 1 s' if r5_met(m) else 'not within 1 s'} |")
+    return lines
+
+
+def limits_lines(limits: DriveLimits, results: Results) -> List[str]:
+    """The drive's own speed of response, measured on the plant FMU (experiments.motor_limits)."""
+    headroom = 100 * (10.0 - limits.u_steady_high) / limits.u_steady_high
+    floor = {v: results[("R1", v)] for v in VARIANTS}
+    return [
+        "## What the drive allows (measured on InductionMotorDrive, experiments/motor_limits.py)", "",
+        f"* Nameplate and model: rotor + coupling J = {limits.inertia:g} kg·m², inverter frequency response "
+        f"τ = {limits.tau_inverter:g} s, command limit 10 V = 50 Hz, breakdown torque {limits.breakdown_torque:.2f} N·m "
+        f"at 50 Hz. {HIGH:g} rpm needs {limits.u_steady_high:.2f} V held without load: {headroom:.1f} % of "
+        f"headroom to the limit; {LOW:g} rpm needs {limits.u_steady_low:.2f} V.",
+        f"* No torque the machine has can take the rotor from {LOW:g} to {HIGH:g} rpm in less than J Δω / T_b = "
+        f"{limits.acceleration_bound_s:.2f} s. The fastest command (limit, then the new steady value, switched at "
+        f"the best sample) settles a {LOW:g} → {HIGH:g} rpm step inside ±2 % after {limits.up['2 %']:.2f} s and "
+        f"inside ±0.3 % after {limits.up['0.3 %']:.2f} s; {HIGH:g} → {LOW:g} rpm: {limits.down['2 %']:.2f} s and "
+        f"{limits.down['0.3 %']:.2f} s. A 2-s half period of R2 leaves at least "
+        f"{2.0 - max(limits.up['0.3 %'], limits.down['0.3 %']):.2f} s of settled operation: the drive's speed does "
+        "not rule the Table 2 bands out; the settling times above and below are the controllers' (they start "
+        "on a jump d samples early, so theirs can be shorter by up to d T_s).",
+        f"* Rated load at {HIGH:g} rpm needs {limits.u_steady_high_loaded:.2f} V — the command limit itself (at "
+        f"10 V and {RATED_TORQUE:.3f} N·m the drive runs at {limits.speed_at_limit_loaded:.1f} rpm: the nameplate's "
+        "rated point). R5 therefore recovers at the limit: even the command stepping to 10 V at the instant of the "
+        f"load step returns inside ±1 % only after {limits.load_on['1 %']:.2f} s (removal: "
+        f"{limits.load_off['1 %']:.2f} s). [S3]'s {PAPER_LOAD_TORQUE:g} N·m is beyond the breakdown torque "
+        "and would stall this 0.1-kW machine (plants/motor.py).",
+        f"* Noise floor: the tachometer's σ = {NOISE_RPM:g} rpm is {100 * NOISE_RPM / HIGH:.2f} % of {HIGH:g} rpm and "
+        f"{100 * NOISE_RPM / LOW:.2f} % of {LOW:g} rpm; every variant feeds it back. R1's mean |error| over its last "
+        "2 s, the floor it leaves on the true speed: "
+        + ", ".join(f"{v} {m['steady_state_error']:.3f} %" for v, m in floor.items()) + ".",
+    ]
+
+
+def _excess(run, variant: str) -> float:
+    from .motor_seeds import band_excess
+
+    return band_excess(run, variant)
+
+
+def seed_lines(per_seed: Sequence, variant: str) -> List[str]:
+    """The per-seed table of one variant and its counts."""
+    from .motor_seeds import median_seed
+
+    rows = ["| seed | d | R1 error | R1 overshoot | R2 band | R3 band | R4 band | R2 inside ±2 % / "
+            f"±{SETTLED_BAND:g} % after | R5 dip | R5 inside ±1 % after step / removal |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for run in per_seed:
+        m = {t: run.results[(t, variant)] for t in TESTS}
+        rows.append(f"| {run.seed} | {run.horizon} | {m['R1']['steady_state_error']:.3f} % | "
+                    f"{m['R1']['overshoot']:.2f} % | {_band(m['R2'])} | {_band(m['R3'])} | {_band(m['R4'])} | "
+                    f"{_s(m['R2']['settling_s'])} / {_s(m['R2']['settled_s'])} | {m['R5']['load_dip']:+.2f} % | "
+                    f"{_s(m['R5']['recovery_s'])} / "
+                    f"{_s(m['R5']['recovery_off_s'])} |")
+    r1 = [run.results[("R1", variant)] for run in per_seed]
+    n_r1 = sum(r1_met(m) for m in r1)
+    n_r5 = sum(r5_met(run.results[("R5", variant)]) for run in per_seed)
+    med = median_seed(per_seed, variant)
+    bands = ", ".join(f"{t} {_band(med.results[(t, variant)])} ({'met' if band_met(t, med.results[(t, variant)]) else 'not met'})"
+                      for t in ("R2", "R3", "R4"))
+    errors = np.array([m["steady_state_error"] for m in r1])
+    return [f"### {variant}: {LABEL[variant]}", "", *rows, "",
+            f"* R1 met (error ≤ {R1_ERROR} %, overshoot < {R1_OVERSHOOT:g} %) by {n_r1} of {len(per_seed)} seeds; "
+            f"R1 error median {np.median(errors):.3f} % (range {errors.min():.3f} … {errors.max():.3f} %).",
+            f"* R5 back inside ±{LOAD_BAND:g} % within {R5_WITHIN:g} s of the load step and of its removal: "
+            f"{n_r5} of {len(per_seed)} seeds.",
+            f"* Median seed by the worst band excursion beyond Table 2 ({med.seed}, excursion "
+            f"{_excess(med, variant):.2f} points): {bands}.", ""]
+
+
+def figure(runs: Runs, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(TESTS), 1, figsize=(10, 2.6 * len(TESTS)))
+    for ax, test in zip(axes, TESTS):
+        for variant in VARIANTS:
+            r = runs[(test, variant)]
+            ax.plot(r["time"], r["motor.speed"], lw=0.9, label=variant)
+        r = runs[(test, "NARX")]
+        ax.plot(r["time"], reference_at(TESTS[test], r["time"]), "k--", lw=0.8, label="reference")
+        ax.set_title(f"{test}: {TESTS[test].description}")
+        ax.set_ylabel("speed (rpm)")
+        ax.legend(loc="lower right", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dict[str, float], limits: DriveLimits,
+                         per_seed: Optional[Sequence], out_dir: Path, docs_dir: Optional[Path],
+                         echo: Callable[[str], None] = print) -> Path:
+    command = "neurocosim reproduce motor" + (f" --seeds {len(per_seed)}" if per_seed else "")
+    lines = [f"# Motor tests R1–R5 (generated by `{command}`)", "",
+             "Errors in % of the reference, on the true speed (the tachometer noise is the measurement, not the "
+             "error). R1: mean |error| over the last 2 s and the overshoot. R2–R4, Table 2's steady-state error "
+             "band: min and max of the error after the first period and after the transient of every jump of the "
+             "reference, which runs from the instant the controller starts on the jump (d samples early: the net's "
+             f"preview) to the first sample inside ±{SETTLED_BAND:g} % ([S3]'s own steady-state accuracy, R1); every "
+             "sample after it counts, an overshoot still to come included. Entering ±2 % would not do: on a rising "
+             "response the first sample inside lies between −2 % and 0, so the band would hold that edge. The "
+             f"settling times are given apart: the first entries into ±{SETTLING_BAND:g} % and into "
+             f"±{SETTLED_BAND:g} % after the jump (the largest over the jumps). R5: the largest dip, and the times "
+             f"after which the speed stays inside ±{LOAD_BAND:g} % after the load step and after its removal "
+             "(experiments/motor_metrics.py).", "",
+             f"Variants of NARX_Inverse, all around the same net (horizon d = {horizon} samples of {SAMPLE * 1e3:g} ms): "
+             "NARX — [S3]'s direct inverse; NARX_PID — with the parallel PID of [S2] (structure 2), Ziegler–Nichols "
+             f"Kp {tuning['Kp']:.3g} V/rpm, Ti {tuning['Ti']:.3g} s, Td {tuning['Td']:.3g} s "
+             f"({TUNING_FILE.relative_to(REPO_ROOT)}); NARX_I — beyond the sources: the integral of the error "
+             f"r(t) − y(t) added to the net's reference input, time constant {TAU_CORRECTION_HORIZONS:g} d T_s = "
+             f"{TAU_CORRECTION_HORIZONS * horizon * SAMPLE:.2f} s, bounded and integrated only inside "
+             f"±{100 * CORRECTION_SHARE:g} % of the net's reference range, no integration into a saturated command "
+             "(fmus/controller/narx_inverse.c).", "",
+             "## The committed nets (fmus/models/InductionMotorDrive)", "", *main_table(results), "",
+             *limits_lines(limits, results), "", *findings(results, limits)]
+    if per_seed:
+        lines += ["## Over identification seeds", "",
+                  f"{len(per_seed)} seeds ({', '.join(str(r.seed) for r in per_seed)}), each with its own excitation, "
+                  "noise and LM starts (identification_seeds.md), its own NARX_Inverse build and Ziegler–Nichols "
+                  "tuning (experiments/motor_seeds.py; results/motor/seeds/<seed>/).", ""]
+        for variant in ("NARX_I", "NARX", "NARX_PID"):
+            lines += seed_lines(per_seed, variant)
+    for line in lines:
+        echo(line)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
+    fig = figure(runs, out_dir / "motor_tests.png")
+    if docs_dir is None:
+        return out_dir / "report.md"
+    docs_dir.mkdir(parents=True, exist_ok=True)
+    shutil.copy(fig, docs_dir / fig.name)
+    path = docs_dir / "control.md"
+    path.write_text("\n".join(lines + ["", f"![motor tests]({fig.name})"]) + "\n")
+    echo(f"report: {path}")
+    return path

@@ -1,0 +1,84 @@
+"""The motor pipeline over identification seeds (`neurocosim reproduce motor --seeds N`): for every
+seed its own identification (experiments.motor_identification, LM), NARX_Inverse built around that
+inverse net (FMI 2), the Ziegler–Nichols tuning of its PID, and tests R1–R5 with every variant —
+so the report shows what a user who reruns the pipeline with another seed gets.
+
+Layout under the root folder: <seed>/{inverse,forward}.onnx, identification.csv, training.json
+(as fmus/models/InductionMotorDrive), tuning.json, dist/fmi2/NARX_Inverse.fmu, ssp/*.ssp."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Dict, List, Sequence
+
+import numpy as np
+
+from .motor_control import Results, inverse_horizon, load_tuning, run_tests, tune_motor
+
+
+@dataclass
+class SeedRun:
+    seed: int
+    horizon: int
+    summary: Dict[str, object]            # training.json of the seed's identification
+    tuning: Dict[str, float]              # the seed's Ziegler–Nichols PID
+    results: Results                      # (test, variant) -> metrics
+
+
+def build_controller(onnx: Path, folder: Path) -> Path:
+    """NARX_Inverse (FMI 2) around `onnx`, built in folder/build into folder/dist."""
+    from ..build.fmu_builder import build_fmu
+    from ..build.narx_fmu import narx_sources
+
+    return build_fmu(narx_sources(folder / "build", onnx=onnx), 2, folder / "dist", folder / "build")
+
+
+def seed_run(seed: int, root: Path, reuse_nets: bool = False,
+             echo: Callable[[str], None] = print) -> SeedRun:
+    from .motor_identification import identify_seeds
+
+    folder = root / str(seed)
+    onnx = folder / "inverse.onnx"
+    if reuse_nets and onnx.exists() and (folder / "training.json").exists():
+        summary = json.loads((folder / "training.json").read_text())
+    else:
+        summary = identify_seeds([seed], root, report_dir=None, echo=echo)[seed]
+    controller = build_controller(onnx, folder)
+    d = inverse_horizon(onnx)
+    tuning_file = folder / "tuning.json"
+    if not (reuse_nets and tuning_file.exists()):
+        tune_motor(tuning_file, echo, controller, d, nets=str(onnx))
+    tuning = load_tuning(tuning_file)
+    _, results = run_tests(folder / "ssp", d, controller, tuning)
+    echo(f"seed {seed}: d = {d}, " + ", ".join(
+        f"{test}/{variant} " + " ".join(f"{k} {v:.3g}" for k, v in m.items() if k != "complete")
+        for (test, variant), m in results.items() if variant == "NARX_I"))
+    return SeedRun(seed, d, summary, tuning, results)
+
+
+def run_seeds(seeds: Sequence[int], root: Path, reuse_nets: bool = False,
+              echo: Callable[[str], None] = print) -> List[SeedRun]:
+    return [seed_run(seed, root, reuse_nets, echo) for seed in seeds]
+
+
+def band_excess(run: SeedRun, variant: str, tests: Sequence[str] = ("R2", "R3", "R4")) -> float:
+    """The worst excursion of the run's error bands beyond Table 2's (percentage points; inf for a
+    band that never settled, 0 or less when all are inside)."""
+    from .motor_control import PUBLISHED
+
+    worst = -np.inf
+    for t in tests:
+        m = run.results[(t, variant)]
+        lo, hi = PUBLISHED[t]
+        if not np.isfinite(m["band_min"]):
+            return float("inf")
+        worst = max(worst, lo - m["band_min"], m["band_max"] - hi)
+    return float(worst)
+
+
+def median_seed(runs: Sequence[SeedRun], variant: str) -> SeedRun:
+    """The seed in the middle of the ranking by `band_excess` (of an even count the worse of the
+    two middle ones)."""
+    ranked = sorted(runs, key=lambda run: band_excess(run, variant))
+    return ranked[len(ranked) // 2]
