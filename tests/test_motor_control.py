@@ -168,10 +168,36 @@ def test_correction_removes_a_constant_model_offset(paths):
     assert abs(y_corrected - 1000.0) < 0.05 and z > 5.0
 
 
-@pytest.mark.parametrize("settings", [{"uMin": 5.0, "uMax": 2.0}, {"withIntegral": True, "tauCorrection": 0.0},
-                                      {"withIntegral": True, "withPID": True}])
+@pytest.mark.parametrize("settings", [{"uMin": 5.0, "uMax": 2.0}, {"withIntegral": True, "tauCorrection": 0.0}])
 def test_bad_settings_refused(paths, settings):
     assert_initialization_refused(paths[2], settings)
+
+
+def test_pid_switches_the_default_correction_off(paths):
+    """withPID with the correction left at its default: a warning at initialization, and the
+    controller is exactly the inverse + PID (the correction stays 0)."""
+    from neurocosim.master.component import fmi2_callbacks
+
+    md = read_model_description(str(paths[2]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    records = []
+    with FmuSession(paths[2]) as s:
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=s.unzip_dir, modelIdentifier=md.coSimulation.modelIdentifier)
+        slave.instantiate(callbacks=fmi2_callbacks(records), loggingOn=True)
+        slave.setupExperiment(startTime=0.0)
+        slave.setBoolean([vr["withPID"]], [True])
+        slave.enterInitializationMode()
+        assert slave.exitInitializationMode() == 1                    # fmi2Warning
+        assert any("correction is off" in r.message for r in records)
+        s.initialize({"withPID": True, "withIntegral": False})
+        for k in range(horizon() + 3):
+            s.set(speed_ref=1010.0, speed=1000.0)
+            s.step(H)
+            slave.setReal([vr["speed_ref"], vr["speed"]], [1010.0, 1000.0])
+            slave.doStep(k * H, H)
+            assert slave.getReal([vr["u"], vr["correction"]]) == [s.get("u")[0], 0.0]
+        slave.terminate()
+        slave.freeInstance()
 
 
 def test_non_finite_measurement_refused_with_a_message(paths):

@@ -17,7 +17,8 @@
  *                    model's world: u_nn = NN_inv(r*, ym_k, ym_k-1, u_k-1). Noise reaches u only
  *                    through the filtered d_f.
  *
- *   integral correction (withIntegral; beyond the sources [S2], [S3]) — the direct inverse with an
+ *   integral correction (withIntegral; beyond the sources [S2], [S3]; the direct inverse only: with
+ *                    withPID or withIMC it is off, with a warning at initialization) — the direct inverse with an
  *                    integral of the tracking error added to the net's reference input (as GMC adds
  *                    K2 I to the target, [S1] Eq. 5.14), so that the net's static error cannot
  *                    remain: r_now = the reference input of d samples ago (= r(t_k), the output the
@@ -48,6 +49,17 @@ enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID,
        X_Z, X_R_HIST, NARX_NXS = X_R_HIST + NARX_HORIZON };
 
 #define P(name) (inst->v[VR_##name])
+
+/* The integral correction acts on the direct inverse only: the PID and IMC structures remove the
+ * offset themselves, and a default-on correction must not make their settings invalid. */
+static int corrected(const ModelInstance *inst)
+{
+    return P(withIntegral) > 0.5 && P(withPID) < 0.5
+#if NARX_HAS_FORWARD
+           && P(withIMC) < 0.5
+#endif
+        ;
+}
 
 static void publish(ModelInstance *inst)
 {
@@ -106,21 +118,17 @@ Status model_exit_initialization(ModelInstance *inst)
         logMessage(inst, Error, "logStatusError", "withPID needs Ti > 0 s, got %g", P(Ti));
         return Error;
     }
-    if (P(withIntegral) > 0.5 && !(P(tauCorrection) > 0.0)) {
+    if (corrected(inst) && !(P(tauCorrection) > 0.0)) {
         logMessage(inst, Error, "logStatusError", "withIntegral needs tauCorrection > 0 s, got %g", P(tauCorrection));
         return Error;
     }
-    if (P(withIntegral) > 0.5 && P(withPID) > 0.5) {
-        logMessage(inst, Error, "logStatusError", "withIntegral and withPID exclude each other (both remove the "
-                   "offset with an integral: switch one off)");
-        return Error;
+    Status s = OK;
+    if (P(withIntegral) > 0.5 && !corrected(inst)) {
+        logMessage(inst, Warning, "logStatusWarning", "withIntegral is set but %s removes the offset itself: the "
+                   "integral correction is off", P(withPID) > 0.5 ? "withPID" : "withIMC");
+        s = Warning;
     }
 #if NARX_HAS_FORWARD
-    if (P(withIntegral) > 0.5 && P(withIMC) > 0.5) {
-        logMessage(inst, Error, "logStatusError", "withIntegral and withIMC exclude each other (IMC feeds the "
-                   "model-plant difference back itself: switch one off)");
-        return Error;
-    }
     if (P(withIMC) > 0.5 && P(withPID) > 0.5) {
         logMessage(inst, Error, "logStatusError", "withIMC and withPID exclude each other (SPEC 12.1 has the "
                    "inverse + PID and the IMC structure, not both)");
@@ -130,7 +138,7 @@ Status model_exit_initialization(ModelInstance *inst)
     model_reset(inst);
     inst->xs[X_U] = inst->xs[X_U_PREV] = inst->xs[X_U_PREV2] = fmin(fmax(inst->v[VR_U_START], lo), hi);
     publish(inst);
-    return OK;
+    return s;
 }
 
 static Status net_failed(ModelInstance *inst, const char *which, double value, double r, double y)
@@ -163,10 +171,10 @@ Status model_do_step(ModelInstance *inst, double h)
     }
 #endif
     const double lo = inst->v[VR_U_MIN], hi = inst->v[VR_U_MAX];
-    const int corrected = P(withIntegral) > 0.5;
+    const int with_correction = corrected(inst);
     const double e_now = x[X_R_HIST + NARX_HORIZON - 1] - y;      /* r(t_k) - y_k */
     double z = x[X_Z];
-    if (corrected) {
+    if (with_correction) {
         const double zmax = P(correctionMax);
         /* an error beyond the correction's range is a transient the inverse is still handling,
          * not a static error: the correction integrates inside that range only */
@@ -175,7 +183,7 @@ Status model_do_step(ModelInstance *inst, double h)
     }
     nn_forward(in, out);
     if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
-    if (corrected && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) && z != x[X_Z]) {
+    if (with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) && z != x[X_Z]) {
         /* conditional integration: no correction into a saturated command; u with the last z */
         z = x[X_Z];
         in[0] = r + z;

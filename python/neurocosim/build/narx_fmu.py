@@ -120,9 +120,10 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
         V("Ti", "parameter", "fixed", start=c.pid["Ti"], unit="s", min=0.0, description="PID integral time"),
         V("Td", "parameter", "fixed", start=c.pid["Td"], unit="s", min=0.0, description="PID derivative time"),
         V("withIntegral", "parameter", "fixed", type="Boolean", start=float(c.with_integral),
-          description="Integral correction (beyond the sources): z += h/tauCorrection (r(t) - y(t)) is added to the "
-                      "net's reference input, r(t) being the reference input of d samples ago; no integration into "
-                      "a saturated command"),
+          description="Integral correction of the direct inverse (beyond the sources): z += h/tauCorrection "
+                      "(r(t) - y(t)) is added to the net's reference input, r(t) being the reference input of d "
+                      "samples ago; no integration into a saturated command; off while withPID"
+                      + (" or withIMC" if c.with_forward else "") + " is set"),
         V("tauCorrection", "parameter", "fixed", start=tau_corr, unit="s", min=0.0,
           description="Time constant of the integral correction (default 2 d T_s)"),
         V("correctionMax", "parameter", "fixed", start=corr_max, unit=yu, min=0.0,
