@@ -1,4 +1,4 @@
-"""Cost of the InductionMotorDrive FMU (SPEC §11): its electrical dynamics (σ·Ls/Rs ≈ 1 ms) need
+"""Cost of the InductionMotorDrive FMU (S3 §5; docs/sources.md D12): its electrical dynamics (σ·Ls/Rs ≈ 1 ms) need
 internal RK4 steps of ~0.1 ms, so its cost per simulated second is what the identification and
 control runs pay.
 
@@ -6,7 +6,7 @@ control runs pay.
     python bench/motor.py [--repeats 3]
 
 Printed, for dtInternal 10 / 100 / 500 µs and communication steps 1 ms / 25 ms (the sampling time
-of SPEC §11.2), from fmpy's low-level FMI 2 loop: ms of wall time per simulated second, ns per
+of S3 §5.1), from fmpy's low-level FMI 2 loop: ms of wall time per simulated second, ns per
 internal RK4 step, real-time factor, and the error of the speed after 2 s of start-up against the
 10-µs run (accuracy bought by the cost). Best of --repeats, all in one run. Asserts nothing.
 """

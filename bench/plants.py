@@ -31,7 +31,7 @@ dtInternal, RODAS3 (integrator = 3) at the tolerances --tols -- on
     `neurocosim make-ssps`, default plant), replayed into the plant;
   * the open-loop step tests of the fidelity study: +/- 10 % (lab) / 1 % (high purity) steps of
     L, V, F, z from the nominal steady state, 6 h / 40 h;
-all with 60-s communication steps, against a reference run of RK4 at dtInternal/4 (the SPEC 1.6
+all with 60-s communication steps, against a reference run of RK4 at dtInternal/4 (the docs/sources.md D2
 accuracy check). bench/replay.c (compiled here like chost.c) replays the input table in C and
 times the stepping loop; the methods' runs alternate over --rounds rounds and the best is shown:
 wall per simulated hour, max |xD - ref| and |xB - ref| over the communication points, and

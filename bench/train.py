@@ -1,4 +1,4 @@
-"""Benchmark of the data/training side (SPEC §4): data generation, LM training, inference.
+"""Benchmark of the data/training side (S1 Ch. II–III): data generation, LM training, inference.
 
 Run from the repository root:   python bench/train.py        (options: --help; ~1 min)
 

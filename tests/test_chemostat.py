@@ -1,4 +1,4 @@
-"""The Chemostat plant (SPEC §12.3; issue 7, part 1): steady states in closed form, the FMU ≡ its
+"""The Chemostat plant (docs/sources.md D13; issue 7, part 1): steady states in closed form, the FMU ≡ its
 Modelica source (rumoca), washout detected and logged, bad values handled (the generic FMI
 checks are in test_compliance.py)."""
 from __future__ import annotations
@@ -24,7 +24,7 @@ def paths(built_fmus):
 
 
 def test_steady_states():
-    assert steady_state(DATA, 0.25, 10.0) == pytest.approx((4.5, 1.0, 1.35))        # SPEC §12.3
+    assert steady_state(DATA, 0.25, 10.0) == pytest.approx((4.5, 1.0, 1.35))        # docs/sources.md D13
     assert DATA.washout_D == pytest.approx(0.4545, abs=1e-4)
     assert steady_state(DATA, 0.46, 10.0) == (0.0, 10.0, 0.0)                          # washout
     assert steady_state(DATA, 0.0, 10.0) == (0.0, 10.0, 0.0)

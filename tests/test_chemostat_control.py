@@ -1,5 +1,5 @@
-"""The NARX_Chemostat controller FMU against hand-computed samples of its three structures (SPEC
-§12.1: direct inverse, inverse + PID, IMC), its resource checks and rebuild around other nets, the
+"""The NARX_Chemostat controller FMU against hand-computed samples of its three structures (S2
+Figs. 14-16: direct inverse, inverse + PID, IMC), its resource checks and rebuild around other nets, the
 Ziegler–Nichols procedure, and the chemostat tests as SSPs in our master and in libcosim / Ecos
 (experiments.chemostat_control)."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""NNARX identification of the chemostat (SPEC §12.2, experiments.chemostat_identification): the
+"""NNARX identification of the chemostat (S2 chemostat example, experiments.chemostat_identification): the
 excitation, the data through the FMUs, and that the committed nets and data are what `neurocosim
 identify chemostat` produces."""
 from __future__ import annotations
@@ -56,7 +56,7 @@ def test_committed_nets_are_what_identify_trains(committed, tmp_path):
 
 
 def test_validation_statistics(committed):
-    """Noise-free nets are 'almost ideal' (SPEC §12.2); the noisy forward net's residual is the
+    """Noise-free nets are 'almost ideal' (S2); the noisy forward net's residual is the
     measurement noise; the ONNX files give what the numpy nets give; training.json is current."""
     summary = json.loads((ci.MODEL_DIR / "training.json").read_text())
     n = len(committed["S"]) // 2

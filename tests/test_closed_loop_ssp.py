@@ -1,4 +1,4 @@
-"""The SPEC §8 closed-loop SSPs (Tables 6.1–6.4 × GMC_NN, PI_FF): up to date with their generator,
+"""The S1 Chapter VI closed-loop SSPs (Tables 6.1–6.4 × GMC_NN, PI_FF): up to date with their generator,
 runnable, open loop until the 10-h switch-on, identical disturbance and noise sequences for both
 controllers."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The CasADi column model itself: the Appendix C correlations against the SPEC §3 check values,
+"""The CasADi column model itself: the Appendix C correlations against check values of S1 App. C,
 the generated FMU against its Python source, and guards that must not hide a failure."""
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def f(v) -> float:
     return float(v)
 
 
-# SPEC §3.2 "Unit tests for the property module" (±0.5 % of the tabulated value unless stated)
+# The S1 App. C polynomials at check points and their fit to S1 Tables C.1–C.4 (±0.5 % of the tabulated value unless stated)
 @pytest.mark.parametrize("x,expected", [(0.02, 0.1259), (0.10, 0.4177), (0.30, 0.6699), (0.50, 0.7699),
                                         (0.70, 0.8794), (0.90, 0.9510)])
 def test_c1_vle_lab(x, expected):
@@ -97,7 +97,7 @@ def test_feed_and_reflux_thermal_conditions():
 # ---------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("name", list(COLUMNS))
 def test_spec_reference_steady_states(name):
-    """The independent implementation's reference steady states of the specification's authors (lab with
+    """An independent implementation's reference steady states (lab with
     feed stage 4: xD 0.888, xB 0.042; high purity: 0.999699 / 0.001510, D 94.96), and the calibrated
     lab column's (feed stage 3; docs/fidelity/calibration.md)."""
     col = COLUMNS[name]

@@ -716,7 +716,7 @@ def test_huge_step_is_refused_not_done_in_one_substep(fmu_m, h):
 
 
 # Steady-state initialization near the nominal point, at the open-loop step sizes of the
-# fidelity study (SPEC 7.1: +-10 % lab, +-1 % high purity) and half of them: must succeed and
+# fidelity study (S1 §4.3: +-10 % lab, +-1 % high purity) and half of them: must succeed and
 # start stationary.
 STEADY_FACTORS = {"LabColumn": (0.9, 0.95, 1.05, 1.1), "HighPurityColumn": (0.99, 0.995, 1.005, 1.01)}
 

@@ -1,4 +1,4 @@
-"""The controller FMUs GMC_NN and PI_FF against hand-computed steps of their laws (SPEC §5.2, §6),
+"""The controller FMUs GMC_NN and PI_FF against hand-computed steps of their laws (S1 §5.2, §6.1),
 the embedded net against onnxruntime, the resource check, and closed-loop smoke tests."""
 from __future__ import annotations
 

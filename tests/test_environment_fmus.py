@@ -10,7 +10,7 @@ Here, per block:
  * Instruments: bit-identical to the Python reference; dead time exact at sample resolution;
    filter step response; filtered noise std sigma*sqrt(alpha/(2 - alpha)); relative noise;
    long step = short steps; FMU-state round trip; no start-up transient; refused dead times.
- * Schedule: the SPEC 7.1 open-loop timeline and Tables 6.1-6.4 exactly; step vs ramp;
+ * Schedule: the S1 §4.3 open-loop timeline (docs/sources.md D9) and Tables 6.1-6.4 exactly; step vs ramp;
    malformed tables refused with a message.
  * libcosim and Ecos (FMI 2.0) give the same outputs as fmpy for the same seed.
 All runs use fixed seeds: the tests are deterministic.
@@ -233,7 +233,7 @@ def test_drift_updates_at_multiples_of_the_interval(dist_fmu, make_plant):
 
 
 def test_nominal_upset_is_instantaneous(dist_fmu, make_plant):
-    """SPEC 8: an upset replaces the nominal value, the drift continues on top."""
+    """S1 Ch. VI: an upset replaces the nominal value, the drift continues on top."""
     p = make_plant(dist_fmu).setup({"seed": 8})
     p.run(30, H, Y3)
     d = p.get_real(["d[1]"])[0]
@@ -345,7 +345,7 @@ def test_filter_step_response(instr_fmu, make_plant):
 
 
 def test_noise_std_after_filter(instr_fmu, make_plant):
-    """2e4 samples of white noise sigma: filtered std sigma*sqrt(alpha/(2 - alpha)) (SPEC 1.7)."""
+    """2e4 samples of white noise sigma: filtered std sigma*sqrt(alpha/(2 - alpha)) (docs/sources.md D3)."""
     n, sigma = 20000, 0.01
     alphas = [0.5, 1.0, 0.2, 0.5]
     cfg = {"seed": 2024, **{f"alpha[{i}]": a for i, a in enumerate(alphas, 1)},
@@ -497,7 +497,7 @@ def sched_series(p, stop, h=H, names=Y4):
 
 
 def test_open_loop_step_timeline(sched_fmu, make_plant):
-    """SPEC 7.1: base 0-10 h, +step 10-20 h, base 20-30 h, -step 30-40 h, base 40-50 h (lab V +-10 %)."""
+    """docs/sources.md D9: base 0-10 h, +step 10-20 h, base 20-30 h, -step 30-40 h, base 40-50 h (lab V +-10 %)."""
     tl = env.open_loop_step_test(0.243, 0.0243, "V")
     p = make_plant(sched_fmu).setup(tl.start_values())
     got = sched_series(p, tl.stop_time, names=["y[1]"])[:, 0]
@@ -855,11 +855,11 @@ def test_env_rebuild_from_sources(name, version, built_fmus, tmp_path):
 
 
 # =============================================================================================
-# the three blocks around the lab column (fmpy loop): the SPEC 1.7 presets and the wiring
+# the three blocks around the lab column (fmpy loop): the docs/sources.md D3 presets and the wiring
 
 
 def test_open_loop_chain_around_the_lab_column(request, built_fmus, fmu_cache, tmp_path_factory, make_plant):
-    """Schedule (SPEC 7.1 V steps) -> column; Schedule-free drifts F, z, eta -> column;
+    """Schedule (S1 §4.3 V steps) -> column; Schedule-free drifts F, z, eta -> column;
     column xD, xB, F, z -> Instruments. 20 h in 60-s Jacobi steps."""
     fmus = {n: get_fmu(request, built_fmus, fmu_cache, tmp_path_factory, n, 2)
             for n in ("Schedule", "Disturbances", "Instruments", "LabColumn")}

@@ -1,4 +1,4 @@
-"""Integration accuracy of the column FMUs (SPEC §1.6 acceptance; docs/column-model.md).
+"""Integration accuracy of the column FMUs (docs/sources.md D2 acceptance; docs/column-model.md).
 
 "Repeat the Euler run with RK4 at Δt/4. Over a 5-h step test, the difference in x_D and x_B must
 stay below 1 % of the step-response magnitude."
@@ -116,7 +116,7 @@ def test_step_is_applied_at_t0(column):
 
 
 def test_rk4_quarter_step_matches_euler(column):
-    """SPEC §1.6: max |Euler − RK4(Δt/4)| < 1 % of |x(5 h) − x(0)| for xD and xB."""
+    """docs/sources.md D2: max |Euler − RK4(Δt/4)| < 1 % of |x(5 h) − x(0)| for xD and xB."""
     name, dt, runs = column
     euler, rk4 = runs["euler"], runs["rk4"]
     assert np.array_equal(euler["time"], rk4["time"])

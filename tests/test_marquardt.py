@@ -1,4 +1,4 @@
-"""Acceptance tests LM-1, LM-2, LM-3 of the bounded Levenberg–Marquardt routine (SPEC §4.4)."""
+"""Acceptance tests LM-1, LM-2, LM-3 of the bounded Levenberg–Marquardt routine (S1 App. B)."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,7 +11,7 @@ from neurocosim.nn.marquardt import (STATUS_CALLBACK_STOP, STATUS_CONVERGED, STA
 # ---------------------------------------------------------------- LM-1: chemical equilibrium
 # CH4 + H2O = CO + 3 H2 (I); CO + H2O = CO2 + H2 (II); order (CH4, H2O, CO, H2, CO2)
 STOICH = np.array([[-1, -1, 1, 3, 0], [0, -1, -1, 1, 1]], dtype=float)
-K_EQ = np.array([0.54, 2.49])          # K_I = 0.54 as coded in the source (SPEC §13 item 24)
+K_EQ = np.array([0.54, 2.49])          # K_I = 0.54 as coded in the source (S1 App. B, example 1; the text says 0.59)
 
 
 def lm1_moles(e: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""SPEC §10.2–10.3 machinery on the committed nets and the plant FMUs (a few points; the full
+"""S1 §7.2–7.3 machinery on the committed nets and the plant FMUs (a few points; the full
 25-point study is `neurocosim mismatch`, docs/training/mismatch.md)."""
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def lab_net():
 
 
 def test_settled_open_loop_state_is_the_fmu_steady_state(fmus):
-    """Running open loop until the SPEC's near-steady criterion lands on the steady state the FMU
+    """Running open loop until the near-steady (docs/sources.md D11) criterion lands on the steady state the FMU
     computes at initialization for the same inputs."""
     xD, xB, hours = settle_open_loop(fmus["LabColumn"], 0.30, 0.32, 0.15, 0.26, "LabColumn")
     assert np.isfinite(hours) and hours < 20

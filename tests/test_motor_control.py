@@ -1,5 +1,5 @@
-"""The NARX_Inverse controller FMU against hand-computed samples of its law (SPEC §11.6, §12.1
-structure 2), its resource check, and the R1–R5 motor tests as SSPs (experiments.motor_control)."""
+"""The NARX_Inverse controller FMU against hand-computed samples of its law (S3 §4, S2 Fig. 15,
+the parallel PID), its resource check, and the R1–R5 motor tests as SSPs (experiments.motor_control)."""
 from __future__ import annotations
 
 import shutil

@@ -1,4 +1,4 @@
-"""The motor identification experiment (experiments.motor_identification, SPEC §11.2–11.5): the
+"""The motor identification experiment (experiments.motor_identification, S3 §3, §5.1): the
 sampling rule, the PRBS, the co-simulated acquisition and its DAQ timing convention, the fits on a
 short record, and the committed nets and data of `neurocosim identify`."""
 from __future__ import annotations
@@ -24,7 +24,7 @@ def built(built_fmus):
 def test_settling_time_gives_the_sampling_time(built):
     t = mi.settling_time(fmu_path("InductionMotorDrive", 2, built))
     assert 0.8 < t < 1.3                                  # inverter 0.2 s + mechanics ~0.17 s
-    assert round(t / 40, 3) == 0.025                      # SPEC §11.2: 25 ms
+    assert round(t / 40, 3) == 0.025                      # S3 §5.1: settling time / 40 = 25 ms
 
 
 def test_excitation_is_random_in_amplitude_and_hold_time():

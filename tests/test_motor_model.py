@@ -1,6 +1,6 @@
-"""The induction-motor drive of SPEC §11 (neurocosim.plants.motor): the equivalent circuit derived
+"""The induction-motor drive of S3 §5 (neurocosim.plants.motor): the equivalent circuit derived
 from the nameplate meets it, the dq model reproduces the nameplate operating point dynamically,
-the V/f inverter, and the paper's 2 N·m "full load" stalls this machine (SPEC §13, item 30)."""
+the V/f inverter, and the paper's 2 N·m "full load" stalls this machine (S3 §5.2; docs/sources.md D12)."""
 from __future__ import annotations
 
 import math
@@ -67,7 +67,7 @@ def test_vf_inverter_sets_frequency_and_speed():
 
 
 def test_the_papers_full_load_stalls_this_machine(circuit):
-    """SPEC §13 item 30: 2 N·m exceeds the breakdown torque (≈ 1.5 N·m), so the load test uses the
+    """S3 §5.2: 2 N·m exceeds the breakdown torque (≈ 1.5 N·m), so the load test uses the
     rated torque 0.687 N·m; applied at rated speed, 2 N·m pulls the machine out of its stable
     branch and the speed collapses."""
     assert PAPER_LOAD_TORQUE > breakdown(circuit, PLATE)[1] > RATED_TORQUE
@@ -79,7 +79,7 @@ def test_the_papers_full_load_stalls_this_machine(circuit):
 
 def test_internal_step_is_converged():
     """RK4 at the default 100 µs: a 10× smaller step moves the start-up speed trace by < 1e-6 rpm
-    (the tachometer noise of SPEC §11.1 is 4.5 rpm)."""
+    (the tachometer noise of docs/sources.md D12 is 4.5 rpm)."""
     a = simulate(MotorData(), 1.0, 10.0, 0.0, record_every=0.01)
     b = simulate(MotorData(), 1.0, 10.0, 0.0, record_every=0.01, dt=1e-5)
     assert np.max(np.abs(a["speed"] - b["speed"])) < 1e-6

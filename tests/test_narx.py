@@ -1,4 +1,4 @@
-"""NARX nets (nn.narx) and the validation statistics (nn.validation) of SPEC §11.3–11.5: regressor
+"""NARX nets (nn.narx) and the validation statistics (nn.validation) of S3 §3.1–3.3: regressor
 alignment, the back-propagation-with-momentum update by hand, both trainers on a known system,
 the linear-output net's derivatives and ONNX export, and the statistics on known residuals."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Tests of the inverse network, its training and its ONNX export (SPEC §4.2–4.4)."""
+"""Tests of the inverse network, its training and its ONNX export (S1 §2.2, §2.6.4–2.7, §3.3)."""
 from __future__ import annotations
 
 import itertools
@@ -11,7 +11,7 @@ import pytest
 from neurocosim.nn import (InverseNet, OnnxPredictor, hidden_size_study, load_onnx, nrmse, save_onnx,
                            to_onnx, train_inverse_net, weight_count, weight_labels)
 
-# Lab-column levels of SPEC §4.3 (3^4 = 81 training points)
+# Lab-column levels of S1 §3.3 (3^4 = 81 training points)
 LEVELS = [[0.164, 0.376, 0.588], [0.2, 0.3, 0.4], [0.85, 0.90, 0.95], [0.02, 0.045, 0.07]]
 LO = np.array([lv[0] for lv in LEVELS])
 HI = np.array([lv[-1] for lv in LEVELS])

@@ -1,4 +1,4 @@
-"""The SPEC §7.1 open-loop SSPs in ssp/: up to date with their generator, runnable by our master,
+"""The S1 §4.3 open-loop SSPs in ssp/: up to date with their generator, runnable by our master,
 and the same trajectories in libcosim and Ecos (noise and drifts included, same seeds)."""
 from __future__ import annotations
 

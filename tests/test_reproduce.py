@@ -1,4 +1,4 @@
-"""SPEC §9.1 metrics by hand, and `neurocosim reproduce` end to end on one test (dask local cluster)."""
+"""S1 §6.1 metrics (docs/sources.md D10) by hand, and `neurocosim reproduce` end to end on one test (dask local cluster)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""The SPEC §4.3 data designs and the data-set CSV format."""
+"""The S1 §3.3 data designs and the data-set CSV format."""
 from __future__ import annotations
 
 import numpy as np

@@ -4,7 +4,7 @@ Run with `python -m pytest -q tests/test_steady_thermo.py -s` to see the side-by
 against the dynamic plant's Appendix C polynomials (`plants/media.py`).
 
 Reference data and tolerances (all fixed, the tests are deterministic):
-* 1-atm VLE: Henley & Seader (1981) as tabulated in SPEC.md Table C.1 — |dy| <= 0.02,
+* 1-atm VLE: Henley & Seader (1981) as tabulated in S1 Table C.1 — |dy| <= 0.02,
   |dT| <= 1 °C. The four points quoted in the task brief (attributed there to Perry's Handbook /
   Gmehling data, not re-checked against the handbook here) — same tolerances.
 * Pure boiling points: CRC Handbook (methanol 64.7 °C, water 100 °C at 1 atm); water at
@@ -132,7 +132,7 @@ def test_casadi_symbolic() -> None:
 
 
 # --------------------------------------------------------------------- experimental VLE, 1 atm
-# Henley & Seader (1981) via SPEC Table C.1: (x, y, T °C); 67.60 °C at x = 0.8 is the SPEC's
+# Henley & Seader (1981) via S1 Table C.1: (x, y, T °C); 67.60 °C at x = 0.8 is the docs/sources.md D4
 # reconstruction of an OCR error.
 HS81_TABLE_C1: List[Tuple[float, float, float]] = [
     (0.02, 0.13, 96.40), (0.04, 0.23, 93.50), (0.06, 0.30, 91.20), (0.08, 0.37, 89.30),

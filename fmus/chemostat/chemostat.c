@@ -1,4 +1,4 @@
-/* Chemostat plant model file over the shared FMI glue (SPEC 12.3).
+/* Chemostat plant model file over the shared FMI glue (docs/sources.md D13).
  *
  * The physics is generated C (chemostat_funcs*.c, from python/neurocosim/plants/chemostat.py by
  * `neurocosim build`): Monod growth, substrate and product balances and their Jacobian; the

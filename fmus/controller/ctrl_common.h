@@ -41,7 +41,7 @@ static inline double ctrl_lead_lag(double y_prev, double u, double u_prev, doubl
     return (T_lag * y_prev + (T_lead + dt) * u - T_lead * u_prev) / (T_lag + dt);
 }
 
-/* First-order reference trajectory toward the operator setpoint (SPEC 5.2). */
+/* First-order reference trajectory toward the operator setpoint (S1 §6.1; docs/sources.md D7). */
 static inline double ctrl_reference(double ref, double sp, double tau, double dt)
 {
     return ref + dt / (tau + dt) * (sp - ref);
@@ -118,7 +118,7 @@ static inline Status ctrl_check_ranges(ModelInstance *inst, double Lmin, double 
 }
 
 /* Measured values outside their physical domain (compositions outside [0, 1], negative feed)
- * are used as they are — the net's outputs are bounded (SPEC 4.2), the PI's limited — but logged
+ * are used as they are — the net's outputs are bounded (S1 §2.2, tanh), the PI's limited — but logged
  * as a warning when they first appear. Returns Warning on that step. */
 static inline Status ctrl_check_measurements(ModelInstance *inst, double xD, double xB, double F,
                                              double z)

@@ -1,5 +1,5 @@
 /* GMC_NN: Generic Model Control of a distillation column with a steady-state inverse neural net
- * (SPEC 5.2, Eqs. 5.10-5.15), xD-L and xB-V; model file over the shared FMI glue, interface
+ * (S1 §5.2, Eqs. 5.10-5.15), xD-L and xB-V; model file over the shared FMI glue, interface
  * generated from python/neurocosim/build/controller_fmus.py, the net's C generated from the
  * ONNX file that travels in resources/inverse.onnx (checked by SHA-256 at instantiation).
  *
@@ -23,7 +23,7 @@
  *       back as soon as the upset lets them. L_atBound / V_atBound report the bounds.
  *   setpoints: in automatic the inputs xD_sp, xB_sp rule; the reference trajectory starts at the
  *       measurements at switch-on (bumpless) and moves toward them (ctrl_common.h).
- * Measurements are not clipped (the net's outputs are bounded, SPEC 4.2); meaningless ones are
+ * Measurements are not clipped (the net's outputs are bounded, tanh: S1 §2.2); meaningless ones are
  * logged once (ctrl_common.h).
  */
 #include <math.h>
@@ -46,7 +46,7 @@ static const double NET_OUT_LO[2] = {GMC_L_LO, GMC_V_LO}, NET_OUT_HI[2] = {GMC_L
 
 /* The moves the net asks for at feed F, z and targets xD, xB. With F_ref > 0 the net is taken at
  * F_ref and its moves scaled by F / F_ref: ratio feedforward around the net, exact wherever the
- * tray efficiency does not depend on the loading (L/F, V/F depend on z, xD, xB only; SPEC 10.5,
+ * tray efficiency does not depend on the loading (L/F, V/F depend on z, xD, xB only; S1 §8.4.7,
  * the source's 8.4.7), also where the targets lie outside the training range and the net's own
  * F-dependence has no data behind it. F_ref = 0: the net takes F itself (the source's form). */
 static void net(const ModelInstance *inst, double F, double z, double xD, double xB, double out[2])
@@ -76,7 +76,7 @@ static double diagonal_gain(const ModelInstance *inst, double F, double z, const
  * target s[k] away from the centre of the training range into a region where the net has lost
  * its gain — below `floor` times (or of the other sign than) the diagonal gain at the centre, for
  * the same F, z. There the saturated tanh net no longer answers and integrating only winds up;
- * back toward the centre, and wherever the net still answers (SPEC 4.2: the targets are not
+ * back toward the centre, and wherever the net still answers (S1 §5.2.1: the targets are not
  * clipped), integration goes on. */
 static int stalled(const ModelInstance *inst, double F, double z, const double s[2], int k, double dv, double floor)
 {

@@ -1,4 +1,4 @@
-/* Inverse NARX control (SPEC 11.6, 12.1): one model file over the shared FMI glue for the motor's
+/* Inverse NARX control (S3 §4, S2 Figs. 14-16): one model file over the shared FMI glue for the motor's
  * NARX_Inverse and the chemostat's NARX_Chemostat. The nets' C is generated from the ONNX files
  * that travel in resources/ (inverse.onnx, and forward.onnx where NARX_HAS_FORWARD; each checked
  * by SHA-256 at instantiation). The builder names the signals per plant (model_config.h maps the
@@ -6,7 +6,7 @@
  *
  * One controller sample per doStep (the sampling time is the communication step), at its start
  * t_k, with the inputs as they are at t_k: y_k measured, r = r(t_k+1), the output wanted at the next
- * sample. The three structures of SPEC 12.1:
+ * sample. The three structures of S2 Figs. 14-16:
  *
  *   direct inverse   u_nn = NN_inv(r, y_k, y_k-1, u_k-1)
  *   inverse + PID    the same, plus u_pid = Kp (e + I / Ti + Td (e - e_prev) / h), e = r - y_k, I += e h
@@ -130,7 +130,7 @@ Status model_exit_initialization(ModelInstance *inst)
     }
 #if NARX_HAS_FORWARD
     if (P(withIMC) > 0.5 && P(withPID) > 0.5) {
-        logMessage(inst, Error, "logStatusError", "withIMC and withPID exclude each other (SPEC 12.1 has the "
+        logMessage(inst, Error, "logStatusError", "withIMC and withPID exclude each other (S2 Figs. 15-16 have the "
                    "inverse + PID and the IMC structure, not both)");
         return Error;
     }

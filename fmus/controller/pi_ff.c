@@ -1,9 +1,9 @@
 /* PI_FF: two PI loops (xD-L, xB-V) in velocity form with static feedforward from the measured F
- * and z, no decouplers (SPEC 6, the source's conventional benchmark); model file over the shared
+ * and z, no decouplers (S1 §6.1, the source's conventional benchmark); model file over the shared
  * FMI glue, interface generated from python/neurocosim/build/controller_fmus.py.
  *
  * Every controller interval dt (= the communication step, in h):
- *   feedforward (SPEC 6 item 4, with F_f, z_f through the optional lead-lag):
+ *   feedforward (docs/sources.md D8, with F_f, z_f through the optional lead-lag):
  *       L_FF = F_f/F0 (L0 + kLz (z_f - z0)),  V_FF = F_f/F0 (V0 + kVz (z_f - z0))
  *   manual (auto false): L, V = L_manual, V_manual;
  *   switch-on (auto false -> true): reference := measured, feedback parts u_fb := (L, V) - FF, so

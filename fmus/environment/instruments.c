@@ -6,7 +6,7 @@
  *                     --> + Gaussian noise, std s = sqrt(sigma[i]^2 + (sigmaRel[i] * delayed)^2)
  *                     --> first-order filter  yf_k = yf_{k-1} + alpha[i] * (noisy_k - yf_{k-1})
  *                     --> y[i] = yf, held until the next sample
- * (SPEC 1.7 order). One N(0, 1) variate per sample and channel, drawn even when s = 0, so the
+ * (the order of docs/sources.md D3). One N(0, 1) variate per sample and channel, drawn even when s = 0, so the
  * noise sequence of a seed does not depend on the sigmas.
  *
  * Co-simulation timing: a doStep from t to t + h takes every sample instant k * D in (t, t + h]

@@ -80,8 +80,8 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
           workers: Optional[int] = typer.Option(None, help="Processes for the data generation (default: all cores)"),
           models: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models)"),
           report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/training)")) -> None:
-    """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (SPEC §4);
-    with --report also the report and, when the plant FMUs are built, the SPEC §10 mismatch study."""
+    """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (S1 Ch. II-III);
+    with --report also the report and, when the plant FMUs are built, the S1 Ch. VII mismatch study."""
     from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
 
     train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,
@@ -101,7 +101,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
 
 
 @app.command()
-def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or chemostat (SPEC §12)"),
+def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat (S2)"),
              out: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models/<plant FMU>)"),
              report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/motor, docs/chemostat)"),
              seed: Optional[int] = typer.Option(None, help="Seed of the PRBS (the noise uses seed + 1; default: "
@@ -110,10 +110,10 @@ def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or che
                                                  "seed + 1, ...) into --out (default results/motor/seeds) and report "
                                                  "the spread (docs/motor/identification_seeds.md); the committed nets "
                                                  "are not touched")) -> None:
-    """NARX identification. motor (SPEC §11.2-11.5): a random-level, random-hold excitation through
+    """NARX identification. motor (S3 §3-5.1): a random-level, random-hold excitation through
     the drive FMU with tachometer noise, forward and inverse nets by back-propagation with momentum
     and by LM (restarts chosen on the validation half), validation statistics beside the paper's
-    Table 1. chemostat (SPEC §12.2): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
+    Table 1. chemostat (S2, chemostat example): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
     data by LM, residual whiteness tests. Both export ONNX."""
     if plant == "motor":
         from .experiments import motor_identification as ident
@@ -133,10 +133,10 @@ def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or che
 
 @app.command()
 def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
-             points: int = typer.Option(25, help="Test points per column (SPEC §10.2: 25)"),
+             points: int = typer.Option(25, help="Test points per column (S1 §7.2: 25)"),
              full: bool = typer.Option(True, help="Also run the plant with drifts and noise"),
              out: Path = typer.Option(None, help="Report folder (default: docs/training)")) -> None:
-    """The nets' L, V on the plant FMUs (SPEC §10.2) and their gain prediction (§10.3), printed and plotted."""
+    """The nets' L, V on the plant FMUs (S1 §7.2) and their gain prediction (S1 §7.3), printed and plotted."""
     from .build import DIST_DIR
     from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR
     from .experiments.mismatch import run_mismatch
@@ -165,7 +165,7 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
                                                                         "many identification seeds (1100, 1101, ...) and "
                                                                         "report per seed")) -> None:
     """columns: Tables 6.1-6.4 with GMC_NN and PI_FF (and the GMC variants: dynamic compensation, Fig. 6.3;
-    ratio feedforward around the net) on dask; Tables 6.5-6.7 side by side, figures, SPEC 9.5 verdicts 1-8. motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
+    ratio feedforward around the net) on dask; Tables 6.5-6.7 side by side, figures, verdicts on findings 1-8 (docs/sources.md D10). motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
     around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse, with its parallel PID,
     with the integral correction; with --seeds N all of it again per identification seed):
     steady-state error, overshoot and the Table 2 error bands beside the paper's. chemostat: the
@@ -209,9 +209,9 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
 
 @app.command()
 def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
-         controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, SPEC 6), GMC_NN "
-                                                      "(raise K1 to oscillation, back off; raise K2, SPEC 5.2) or "
-                                                      "NARX_Inverse / NARX_Chemostat (Ziegler-Nichols of the parallel PID, SPEC 12.1)"),
+         controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, S1 §6.1), GMC_NN "
+                                                      "(raise K1 to oscillation, back off; raise K2, S1 §5.2.1) or "
+                                                      "NARX_Inverse / NARX_Chemostat (Ziegler-Nichols of the parallel PID, S2 Fig. 15)"),
          out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs"),
          scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
          workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
@@ -286,9 +286,9 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
 @app.command("make-ssps")
 def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
               pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs")) -> None:
-    """Write the SPEC §7.1 open-loop SSPs (both columns, steps in L, V, F, z), the SPEC §8
-    closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (SPEC §11.6 x
-    NARX, NARX_PID) and the chemostat tests (SPEC §12.2 x direct, PID, IMC) into ssp/."""
+    """Write the S1 §4.3 open-loop SSPs (both columns, steps in L, V, F, z), the S1
+    closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (S3 §5.2 x
+    NARX, NARX_PID) and the chemostat tests (S2 Figs. 18-20 x direct, PID, IMC) into ssp/."""
     from .experiments.chemostat_control import write_chemostat_ssps
     from .experiments.closed_loop_ssp import write_closed_loop_ssps
     from .experiments.motor_control import write_motor_ssps

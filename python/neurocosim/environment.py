@@ -1,5 +1,5 @@
-"""The environment of the column experiments: SPEC 1.7 drift and measurement defaults as start
-values of the Disturbances / Instruments FMUs, the SPEC 7.1 and Tables 6.1-6.4 timelines as start
+"""The environment of the column experiments: S1 §4.2 drift and measurement defaults (docs/sources.md D3) as start
+values of the Disturbances / Instruments FMUs, the S1 §4.3 and Tables 6.1-6.4 timelines as start
 values of the Schedule FMU, and pure-Python references of all three blocks.
 
 The references repeat the C arithmetic operation by operation (xoshiro256** seeded by
@@ -211,15 +211,15 @@ class Timeline:
 
 
 # =============================================================================================
-# SPEC 7.1 and Tables 6.1-6.4 (SPEC 8)
+# S1 §4.3 (docs/sources.md D9) and Tables 6.1-6.4
 
 
 def open_loop_step_test(base: float, step: float, name: str = "u", period_h: float = 10.0) -> Timeline:
-    """SPEC 7.1: base 0-10 h, base + step 10-20 h, base 20-30 h, base - step 30-40 h, base 40-50 h."""
+    """docs/sources.md D9: base 0-10 h, base + step 10-20 h, base 20-30 h, base - step 30-40 h, base 40-50 h."""
     p = period_h
     ch = steps_h((0.0, base), (p, base + step), (2 * p, base), (3 * p, base - step), (4 * p, base))
     return Timeline(f"open-loop step test of {name}", {name: ch}, 5 * p * HOUR,
-                    notes="SPEC 7.1 default step timing")
+                    notes="default step timing (docs/sources.md D9)")
 
 
 def table_6_1() -> Timeline:
@@ -237,7 +237,7 @@ HP_OPEN_LOOP = {"L": 180.0, "V": 258.0, "eta": 0.80}
 
 
 def table_6_2(variant: bool = False) -> Timeline:
-    """High-purity servo test; run to 60 h (SPEC 8.2 default). variant: the 40-h change at 45 h,
+    """High-purity servo test; run to 60 h (docs/sources.md D9). variant: the 40-h change at 45 h,
     end at 55 h."""
     last = 45 if variant else 40
     return Timeline("Table 6.2" + (" (variant)" if variant else ""), {
@@ -272,7 +272,7 @@ TIMELINES = {"6.1": table_6_1, "6.2": table_6_2, "6.3": table_6_3, "6.4": table_
 
 
 # =============================================================================================
-# SPEC 1.7 defaults as FMU start values
+# docs/sources.md D3 defaults as FMU start values
 
 
 @dataclass(frozen=True)
@@ -283,7 +283,7 @@ class DriftDefaults:
     upper: float
 
 
-# column -> channel (F, z, eta) -> SPEC 1.7 drift (efficiency: the Chapter VI value 0.80 for the
+# column -> channel (F, z, eta) -> docs/sources.md D3 drift (efficiency: the Chapter VI value 0.80 for the
 # scenarios; the open-loop characterisation of the high-purity column uses 0.85)
 DRIFTS = {
     "LabColumn": {"F": DriftDefaults(0.35, 0.007, 0.0, NO_CLIP), "z": DriftDefaults(0.3, 0.007, 0.0, 1.0),
@@ -314,7 +314,7 @@ class NoiseDefaults:
     dead_time: float = 0.0
 
 
-# SPEC 1.7 noise table; the 5-min analyzer delay on z, xD, xB of the high-purity column only
+# docs/sources.md D3 noise table; the 5-min analyzer delay on z, xD, xB of the high-purity column only
 NOISE = {
     "LabColumn": {"F": NoiseDefaults(0.00175), "z": NoiseDefaults(0.002), "xD": NoiseDefaults(1e-3),
                   "xB": NoiseDefaults(1e-3), **{n: NoiseDefaults(sigma_rel=0.005) for n in ("L", "V", "D", "B")}},

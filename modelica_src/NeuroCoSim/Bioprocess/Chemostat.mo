@@ -40,7 +40,7 @@ equation
 <p>&mu;(s) = &mu;<sub>M</sub> s/(K<sub>s</sub> + s); dx/dt = (&mu; &minus; D) x; ds/dt = D (s<sub>F</sub> &minus; s)
 &minus; &mu; x / Y<sub>xs</sub>; dp/dt = Y<sub>px</sub> &mu; x &minus; D p, rates per minute, time in seconds
 (as the FMU). [S2] names &mu;<sub>M</sub>, K<sub>s</sub>, Y, D and V but prints the balances as
-images; these are the standard chemostat with the SPEC 12.3 defaults: nominal D = 0.25 1/min gives
+images; these are the standard chemostat with the defaults of docs/sources.md D13: nominal D = 0.25 1/min gives
 s = 1.0, x = 4.5, p = 1.35 g/L; washout at D &ge; &mu;<sub>M</sub> s<sub>F</sub>/(K<sub>s</sub> + s<sub>F</sub>)
 = 0.4545 1/min.</p>
 </html>"));

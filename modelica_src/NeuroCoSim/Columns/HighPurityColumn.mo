@@ -1,6 +1,6 @@
 within NeuroCoSim.Columns;
 model HighPurityColumn
-  "45-stage high-purity methanol-water column at 2 atm (Ramchandran 1994, Ch. IV; geometry SPEC 1.8)"
+  "45-stage high-purity methanol-water column at 2 atm (Ramchandran 1994, Ch. IV; geometry docs/sources.md D1)"
   extends PartialTrayColumn(
     redeclare package Medium = NeuroCoSim.Media.MethanolWater2atm,
     N = 45,
@@ -20,7 +20,7 @@ model HighPurityColumn
   annotation (Documentation(info = "<html>
 <p>High-purity column of Table 3.1: 45 stages including the reboiler, feed on stage 19,
 saturated-liquid feed, reflux subcooled to 120 degF, 2 atm correlations C.9&ndash;C.18.
-Geometry: hw = 2 in and lw = 1 ft as in SPEC &sect;1.8; the holdups of &sect;1.8 (AT = 3 ft2,
+Geometry: hw = 2 in and lw = 1 ft as in docs/sources.md D1; the holdups of D1 (AT = 3 ft2,
 MB = 10, MD = 4 lbmol) scaled by one common factor 0.6 (AT = 1.8 ft2, MB = 6, MD = 2.4 lbmol) so
 that the FOPDT time constants at the xD = 0.999 / xB = 0.001 base match Table 4.4 in the
 geometric mean (docs/fidelity/report.md). The steady state does not depend on the holdups. Nominal inputs F = 800, z = 0.12, L = 180, V = 258 lbmol/h, eta = 0.85

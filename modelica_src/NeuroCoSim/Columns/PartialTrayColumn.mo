@@ -9,7 +9,7 @@ partial model PartialTrayColumn
   parameter Integer N(min = 3) "Number of stages including the reboiler (stage 1 = reboiler, N = top tray)";
   parameter Integer NF(min = 2) "Feed stage, counted from the reboiler (2 <= NF <= N)";
 
-  // ---- geometry and holdups (SPEC 1.8)
+  // ---- geometry and holdups (docs/sources.md D1)
   parameter Real AT(unit = "ft2") "Tray liquid area";
   parameter Real hw(unit = "ft") "Weir height";
   parameter Real lw(unit = "ft") "Weir length";
@@ -142,7 +142,7 @@ equation
   xB = x[1];
 
   annotation (Documentation(info = "<html>
-<p>The equations of <code>docs/column-model.md</code> (SPEC &sect;1): stage 1 is the ideal
+<p>The equations of <code>docs/column-model.md</code> (S1 &sect;4.1): stage 1 is the ideal
 reboiler (holdup MB), stages 2..N are trays with one Murphree vapour efficiency
 <code>eta</code>, Francis-weir hydraulics and an algebraic energy balance, stage N+1 is the total
 condenser/reflux drum (holdup MD). Perfect level control makes B and D absorb all imbalances.

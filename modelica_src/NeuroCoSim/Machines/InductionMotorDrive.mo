@@ -71,7 +71,7 @@ conditions, four unknowns; the approach of Lee, Frank, Sen et al., Estimation of
 equivalent circuit parameters from nameplate data, NAPS 2012): R1 = 140.0 &Omega;, R2' = 64.3 &Omega;,
 Xl = 23.0 &Omega;, Xm = 558.7 &Omega; at 50 Hz. The machine then starts with 1.86 &times; rated torque
 and 2.8 &times; rated current and breaks down at 1.51 N.m (slip 0.45). Friction takes 2 % of the
-rated power at rated speed; J = 0.01 kg.m2 is rotor plus load coupling (SPEC 11.1).</p>
+rated power at rated speed; J = 0.01 kg.m2 is rotor plus load coupling (docs/sources.md D12).</p>
 <p><b>The paper's 2 N.m &ldquo;full load&rdquo;</b> exceeds this machine's breakdown torque and would
 stall it; the load tests use the rated torque 0.687 N.m.</p>
 <p>Starts at rest, unexcited. Units: SI, speed in rpm, time in s.</p>

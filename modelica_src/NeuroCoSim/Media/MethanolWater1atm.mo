@@ -1,6 +1,6 @@
 within NeuroCoSim.Media;
 package MethanolWater1atm
-  "Methanol-water at 1 atm, lab column: C.1-C.8 (Henley & Seader 1981; HYSIM/NRTL), hL120 by SPEC 3.1 default"
+  "Methanol-water at 1 atm, lab column: C.1-C.8 (Henley & Seader 1981; HYSIM/NRTL), hL120 by docs/sources.md D4"
   extends PartialMethanolWater(pressure = 1);
 
   redeclare function extends yStar
@@ -32,7 +32,7 @@ package MethanolWater1atm
   end HV;
 
   redeclare function extends hL120
-    "Liquid at 120 degF: 1584 + 123 x (SPEC 3.1 default, 88 degF x cp above a 32 degF liquid reference)"
+    "Liquid at 120 degF: 1584 + 123 x (docs/sources.md D4, 88 degF x cp above a 32 degF liquid reference)"
   algorithm
     h := 1584 + x*123;
   end hL120;
@@ -47,6 +47,6 @@ package MethanolWater1atm
 molecular weight from HYSIM/NRTL at 1 atma. C.1 has a non-zero intercept (y*(0) = 0.0207);
 by default it is replaced below x = 0.02 by y* = 6.2955 x, which passes through the origin and
 meets C.1 at x = 0.02 (<code>faithful = true</code> keeps C.1 unpatched). The enthalpy of the
-liquid at 120 degF is not given by the source; the SPEC default 1584 + 123 x BTU/lbmol is used.</p>
+liquid at 120 degF is not given by the source; the default of docs/sources.md D4, 1584 + 123 x BTU/lbmol is used.</p>
 </html>"));
 end MethanolWater1atm;

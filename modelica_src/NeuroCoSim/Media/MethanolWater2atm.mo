@@ -62,7 +62,7 @@ package MethanolWater2atm
 pieces jump at their breaks (0.40042 &rarr; 0.40192 at x = 0.1, 0.99091 &rarr; 0.99053 at
 x = 0.98), and a tray sitting on a jump has no steady state; they are therefore blended linearly,
 <code>(1 - w) left + w right</code> with <code>w = (x - (b - 0.002))/0.004</code> clipped to
-[0, 1], on the &plusmn;0.002 bands around the breaks b (the SPEC &sect;3.2 option). The sign of the last C.10 coefficient is + (figure caption, Table C.4), and the
+[0, 1], on the &plusmn;0.002 bands around the breaks b (the option of docs/sources.md D4). The sign of the last C.10 coefficient is + (figure caption, Table C.4), and the
 molecular weight is C.8 (no separate 2-atm fit is given). C.9 has y*(0) = 1.42e-4 &gt; 0: below
 x = 1e-4 (a fifth of the lowest bottoms composition of Table 3.1) it is replaced by the line
 through the origin that meets it there, unless <code>faithful</code>.</p>

@@ -1,4 +1,4 @@
-"""Interface and generated C of the Chemostat plant FMU (SPEC §12.3)."""
+"""Interface and generated C of the Chemostat plant FMU (S2 chemostat example; docs/sources.md D13)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -63,7 +63,7 @@ def chemostat_fmu_model(data: ChemostatData, gen_dir: Path) -> FmuModel:
     variables = chemostat_variables(data)
     nx = len(STATE_NAMES)
     return FmuModel(identifier=data.name, description=(
-        "Chemostat: Monod growth with substrate and growth-associated product balances (SPEC 12.3 "
+        "Chemostat: Monod growth with substrate and growth-associated product balances (docs/sources.md D13 "
         "defaults), dilution rate and feed substrate in, S, X, P out; time in the FMU in s, in the model in min"),
         guid=plant_guid(code.files, variables), variables=variables, stop_time=6000.0, step_size=6.0,
         c_defines={"CHEM_NX": str(nx), "CHEM_NP": str(len(PARAMETER_NAMES)), **code.c_defines("CHEM")},

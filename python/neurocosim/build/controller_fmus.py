@@ -1,5 +1,5 @@
 """Interfaces of the column controller FMUs: GMC_NN (Generic Model Control with the steady-state
-inverse net, SPEC §5) and PI_FF (two PI loops with static feedforward, SPEC §6). Model files in
+inverse net, S1 Ch. V) and PI_FF (two PI loops with static feedforward, S1 §6.1). Model files in
 fmus/controller; the net's C is generated from the ONNX file, which also travels in
 resources/inverse.onnx (checked by SHA-256 at instantiation).
 
@@ -29,10 +29,10 @@ MODELS_DIR = FMUS_DIR / "models"
 CTRL_NXS = 14                  # ctrl_common.h
 GMC_NXS = CTRL_NXS + 8         # gmc_nn.c
 PI_NXS = CTRL_NXS + 4          # pi_ff.c
-CONTROL_INTERVAL = 60.0        # s, SPEC §5.2 DEFAULT (the controllers' communication step)
+CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communication step)
 
-# SPEC §5.2 (GMC starting tuning, reference filters = the average open-loop time constants T,
-# start-up target guesses = Table 3.1 compositions), §6 (Ziegler-Nichols PI detuned by the
+# docs/sources.md D7 (GMC starting tuning, reference filters = the average open-loop time constants T,
+# start-up target guesses = Table 3.1 compositions), D8 (Ziegler-Nichols PI detuned by the
 # starting factor f = 0.5, static feedforward constants), Table 3.1 MV ranges, Tables 6.1/6.2
 # open-loop start (manual) moves.
 CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
@@ -109,7 +109,7 @@ def common_variables(d: Dict[str, float]) -> List[Variable]:
         V("tauFFlead", "parameter", "fixed", start=0.0, unit="h", min=0.0,
           description="Lead of the optional dynamic compensation of F and z (Fig. 6.3; 0: off)"),
         V("tauFFlag", "parameter", "fixed", start=0.0, unit="h", min=0.0,
-          description="Lag of the optional dynamic compensation of F and z (0: off; SPEC 5.2 lab: 0.283 h)"),
+          description="Lag of the optional dynamic compensation of F and z (0: off; S1 Fig. 6.3, lab: 0.283 h)"),
     ]
 
 
@@ -140,7 +140,7 @@ def gmc_variables(d: Dict[str, float]) -> List[Variable]:
                       "is below this fraction of its gain at the centre (the saturated net no longer answers)"),
         V("F_ref", "parameter", "fixed", start=0.0, unit="lbmol/h", min=0.0,
           description="Ratio feedforward around the net: > 0 evaluates the net at F = F_ref and scales its L, V "
-                      "by F_f/F_ref (exact at constant tray efficiency, SPEC 10.5); 0: the net takes F (the source)"),
+                      "by F_f/F_ref (exact at constant tray efficiency, S1 §8.4.7); 0: the net takes F (the source)"),
     ]
 
 
@@ -150,7 +150,7 @@ def pi_ff_variables(d: Dict[str, float]) -> List[Variable]:
         V("L_ff", "local", "discrete", unit="lbmol/h", description="Static feedforward part of L"),
         V("V_ff", "local", "discrete", unit="lbmol/h", description="Static feedforward part of V"),
         V("KcD", "parameter", "fixed", start=d["KcD"], unit="lbmol/h",
-          description="Proportional gain of the xD-L loop, (lbmol/h) per mf (SPEC 6: ZN x 0.5)"),
+          description="Proportional gain of the xD-L loop, (lbmol/h) per mf (ZN x 0.5, docs/sources.md D8)"),
         V("tauID", "parameter", "fixed", start=d["tauID"], unit="h", min=1e-9, description="Integral time, xD-L loop"),
         V("KcB", "parameter", "fixed", start=d["KcB"], unit="lbmol/h",
           description="Proportional gain of the xB-V loop, (lbmol/h) per mf (negative: reverse acting)"),
@@ -160,7 +160,7 @@ def pi_ff_variables(d: Dict[str, float]) -> List[Variable]:
         V("L0", "parameter", "fixed", start=d["L0"], unit="lbmol/h", description="Feedforward base reflux"),
         V("V0", "parameter", "fixed", start=d["V0"], unit="lbmol/h", description="Feedforward base boilup"),
         V("kLz", "parameter", "fixed", start=d["kLz"], unit="lbmol/h",
-          description="Reflux feedforward gain on z, (lbmol/h) per mf (SPEC 6 item 4)"),
+          description="Reflux feedforward gain on z, (lbmol/h) per mf (docs/sources.md D8)"),
         V("kVz", "parameter", "fixed", start=d["kVz"], unit="lbmol/h",
           description="Boilup feedforward gain on z, (lbmol/h) per mf"),
     ]
@@ -209,7 +209,7 @@ def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) ->
                                                                          CTRL_DIR / "nn_resource.h")]
     return FmuModel(identifier=ident,
                     description=f"Generic Model Control with the steady-state inverse net {Path(onnx_path).name} "
-                                f"({named}), xD-L / xB-V (SPEC 5.2)",
+                                f"({named}), xD-L / xB-V (S1 §5.2)",
                     guid=controller_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
                     step_size=CONTROL_INTERVAL, n_states=GMC_NXS, n_work=0,
                     c_defines={"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
@@ -236,7 +236,7 @@ def pi_ff_model(identifier: str = "PI_FF") -> FmuModel:
     blobs = [p.read_bytes() for p in (CTRL_DIR / "pi_ff.c", CTRL_DIR / "ctrl_common.h")]
     return FmuModel(identifier=identifier,
                     description="Two PI loops (xD-L, xB-V, velocity form, anti-windup, bumpless) with static "
-                                "feedforward from F and z, no decouplers (SPEC 6); lab-column defaults",
+                                "feedforward from F and z, no decouplers (S1 §6.1); lab-column defaults",
                     guid=controller_guid(identifier, variables, blobs), variables=variables, stop_time=216000.0,
                     step_size=CONTROL_INTERVAL, n_states=PI_NXS, n_work=0, sources=["pi_ff.c"])
 

@@ -30,16 +30,16 @@ DEFAULT_SCHEDULE_CHANNELS = 4
 DEFAULT_MAX_DELAY_SAMPLES = 128   # 2 h of dead time at 1-min samples
 DEFAULT_MAX_BREAKPOINTS = 16
 
-# Default drift channels of the default build (n = 3): SPEC 1.7, lab column
+# Default drift channels of the default build (n = 3): docs/sources.md D3, lab column
 # (nominal, sigma, lower, upper, label)
 LAB_DRIFT_DEFAULTS = [
     (0.35, 0.007, 0.0, NO_CLIP, "feed rate F (lbmol/h)"),
     (0.3, 0.007, 0.0, 1.0, "feed composition z (mol/mol)"),
     (0.8, 0.03, 0.3, 1.0, "Murphree efficiency eta"),
 ]
-DRIFT_TAU = 7200.0                # SPEC 1.7: tau_d = 2 h
-SAMPLE_INTERVAL = 60.0            # SPEC 1.7: 1-min drift updates and measurement samples
-FILTER_ALPHA = 0.5                # SPEC 1.7: alpha = 0.5 at the 1-min sample
+DRIFT_TAU = 7200.0                # docs/sources.md D3: tau_d = 2 h
+SAMPLE_INTERVAL = 60.0            # docs/sources.md D3: 1-min drift updates and measurement samples
+FILTER_ALPHA = 0.5                # docs/sources.md D3: alpha = 0.5 at the 1-min sample
 
 
 def _channel(name: str, i: int) -> str:
@@ -118,7 +118,7 @@ def disturbances_model(n_channels: int = DEFAULT_DISTURBANCE_CHANNELS,
     c_file = ENV_DIR / "disturbances.c"
     return FmuModel(identifier=ident,
                     description=f"Seeded AR(1) drifts around nominal values, {n_channels} channels "
-                                f"(SPEC 1.7 process-input and efficiency drifts)",
+                                f"(S1 §4.2 process-input and efficiency drifts)",
                     guid=_guid(ident, variables, defines, [c_file, COMMON_HEADER]),
                     variables=variables, stop_time=36000.0, step_size=SAMPLE_INTERVAL,
                     c_defines=defines, n_states=n_states, n_work=n_states,
@@ -178,7 +178,7 @@ def instruments_model(n_channels: int = DEFAULT_INSTRUMENT_CHANNELS,
     c_file = ENV_DIR / "instruments.c"
     return FmuModel(identifier=ident,
                     description=f"Measurement chain (dead time, Gaussian noise, first-order filter, "
-                                f"sampling), {n_channels} channels (SPEC 1.7)",
+                                f"sampling), {n_channels} channels (S1 §4.2)",
                     guid=_guid(ident, variables, defines, [c_file, COMMON_HEADER]),
                     variables=variables, stop_time=36000.0, step_size=SAMPLE_INTERVAL,
                     c_defines=defines, n_states=n_states, n_work=n_states + len(variables),
@@ -228,7 +228,7 @@ def schedule_model(n_channels: int = DEFAULT_SCHEDULE_CHANNELS,
     c_file = ENV_DIR / "schedule.c"
     return FmuModel(identifier=ident,
                     description=f"Piecewise-constant or ramp signals from time tables, {n_channels} "
-                                f"channels of at most {max_breakpoints} breakpoints (SPEC 7.1, 8)",
+                                f"channels of at most {max_breakpoints} breakpoints (S1 §4.3, Tables 6.1-6.4)",
                     guid=_guid(ident, variables, defines, [c_file, COMMON_HEADER]),
                     variables=variables, stop_time=36000.0, step_size=SAMPLE_INTERVAL,
                     c_defines=defines, n_states=0, n_work=0, sources=["schedule.c"])
@@ -259,6 +259,6 @@ ENVIRONMENT_SOURCES = {
     "Disturbances": disturbances_sources,
     "Instruments": instruments_sources,
     "Schedule": schedule_sources,
-    # one channel of up to 256 levels: the PRBS of the motor identification (SPEC 11.2)
+    # one channel of up to 256 levels: the PRBS of the motor identification (S3 §5.1)
     "Schedule1x256": lambda work_dir=BUILD_DIR: schedule_sources(work_dir, n_channels=1, max_breakpoints=256),
 }

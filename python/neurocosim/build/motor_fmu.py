@@ -1,4 +1,4 @@
-"""Interface and generated C of the induction-motor drive FMU (InductionMotorDrive, SPEC §11)."""
+"""Interface and generated C of the induction-motor drive FMU (InductionMotorDrive, S3 §5; docs/sources.md D12)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -68,7 +68,7 @@ def motor_fmu_model(data: MotorData, gen_dir: Path) -> FmuModel:
     nx = len(STATE_NAMES)
     return FmuModel(identifier=data.name, description=(
         "Squirrel-cage induction motor (dq model, equivalent circuit derived from the nameplate 380 V, "
-        "50 Hz, 4 poles, 0.1 kW, 1390 rpm, Y) fed by a V/f frequency inverter; tachometer in rpm (SPEC 11)"),
+        "50 Hz, 4 poles, 0.1 kW, 1390 rpm, Y) fed by a V/f frequency inverter; tachometer in rpm (S3 §5)"),
         guid=plant_guid(code.files, variables), variables=variables, stop_time=10.0, step_size=0.025,
         c_defines={"MOT_NX": str(nx), "MOT_NP": str(len(PARAMETER_NAMES)), **code.c_defines("MOT")},
         # work (motor.c): casadi scratch, the integrators' work, outputs

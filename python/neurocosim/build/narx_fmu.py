@@ -1,10 +1,10 @@
 """Interfaces of the inverse NARX controller FMUs (one model file, fmus/controller/narx_inverse.c):
 
-* `NARX_Inverse` — direct inverse control of the motor drive (SPEC 11.6) with the inverse net of
-  fmus/models/InductionMotorDrive/inverse.onnx, optionally with a parallel PID (SPEC 12.1,
+* `NARX_Inverse` — direct inverse control of the motor drive (S3 §4) with the inverse net of
+  fmus/models/InductionMotorDrive/inverse.onnx, optionally with a parallel PID (S2 Fig. 15,
   structure 2); by default with the integral correction of the net's reference (`withIntegral`,
   beyond the source: the static error of the fit cannot remain);
-* `NARX_Chemostat` — the chemostat's three structures of SPEC 12.1: direct inverse, inverse + PID
+* `NARX_Chemostat` — the chemostat's three structures of S2 Figs. 14-16: direct inverse, inverse + PID
   (`withPID`) and IMC (`withIMC`: the forward net of fmus/models/Chemostat/forward.onnx in
   parallel with the plant, the filtered model–plant difference fed back to the reference).
 
@@ -69,7 +69,7 @@ class NarxController:
 
 MOTOR = NarxController(
     identifier="NARX_Inverse", plant="InductionMotorDrive",
-    summary="Direct inverse NARX control of the motor drive, optional parallel PID (SPEC 11.6, 12.1)",
+    summary="Direct inverse NARX control of the motor drive, optional parallel PID (S3 §4, S2 Fig. 15)",
     ref="speed_ref", y="speed", u="u", y_unit="rpm", u_unit="V", y_what="speed (tachometer)",
     u_what="inverter command", y_start=("speedStart", 0.0), u_start=("uStart", 0.0), u_limits=("uMin", "uMax"),
     # a slow trim that removes the direct inverse's offset (V per rpm, s)
@@ -80,7 +80,7 @@ MOTOR = NarxController(
 CHEMOSTAT = NarxController(
     identifier="NARX_Chemostat", plant="Chemostat",
     summary="Inverse NNARX control of the chemostat: direct inverse, inverse + PID or IMC with the forward net "
-            "(SPEC 12.1, 12.2)",
+            "(S2 Figs. 14-16, chemostat example)",
     ref="S_ref", y="S", u="D", y_unit="g/L", u_unit="1/min", y_what="substrate concentration S (measured)",
     u_what="dilution rate", y_start=("S_start", 1.0), u_start=("D_start", 0.25), u_limits=("D_min", "D_max"),
     # Ziegler-Nichols (experiments.chemostat_control.ziegler_nichols, recorded in ssp/tuning/)
@@ -114,7 +114,7 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
         V("error", "local", "discrete", unit=yu, description="r - y at the last sample"),
         V("integral", "local", "discrete", unit=c.integral_unit, description="PID integral of the error"),
         V("withPID", "parameter", "fixed", type="Boolean", start=0.0,
-          description="Add the parallel PID to the inverse net (SPEC 12.1, structure 2)"),
+          description="Add the parallel PID to the inverse net (S2 Fig. 15)"),
         V("Kp", "parameter", "fixed", start=c.pid["Kp"], unit=c.kp_unit, min=0.0,
           description=f"PID gain ({uu} per {yu})"),
         V("Ti", "parameter", "fixed", start=c.pid["Ti"], unit="s", min=0.0, description="PID integral time"),
@@ -146,7 +146,7 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
               description="Forward net's output in parallel with the plant, NN_fwd(ym(t-1), ym(t-2), u(t-1), u(t-2))"),
             V("d_hat", "local", "discrete", unit=yu, description="Filtered model-plant difference fed back (IMC)"),
             V("withIMC", "parameter", "fixed", type="Boolean", start=0.0,
-              description="Internal model control with the forward net (SPEC 12.1, structure 3)"),
+              description="Internal model control with the forward net (S2 Fig. 16)"),
             V("tauFilter", "parameter", "fixed", start=c.tau_filter, unit="s", min=0.0,
               description="Time constant of the IMC filter on the model-plant difference (0: none)"),
         ]

@@ -1,14 +1,14 @@
-"""The bioprocess chapter's control experiments (SPEC.md §12.1–12.2, Figs 18–20) as SSP systems, the
+"""The bioprocess chapter's control experiments (S2, chemostat example, Figs 18–20) as SSP systems, the
 Ziegler–Nichols tuning of the parallel PID, and `neurocosim reproduce chemostat`.
 
     reference (Schedule1x256: steps or ramps) ──▶ controller.S_ref            (r(t+1))
     feed (Schedule, channel 1) ─────────────────▶ chemostat.S_feed             (the step disturbance)
     controller.D ──▶ chemostat ──▶ analyzer (Instruments, 0.1-min samples) ──▶ controller.S   (y(t))
 
-The controller is `NARX_Chemostat` in one of three structures (SPEC §12.1): `direct` inverse,
+The controller is `NARX_Chemostat` in one of three structures (S2 Figs. 14–16): `direct` inverse,
 `PID` (inverse + parallel PID, Ziegler–Nichols), `IMC` (forward net in parallel, filtered
 model–plant difference fed back to the reference). Every test starts at the plant's steady state for
-S = s̄ = 1 g/L (D 0.25 min⁻¹; 0.2 min⁻¹ for the Mismatch plant), the controller from D 0.25 min⁻¹. Timelines (SPEC §12.2 DEFAULTs; minutes, the FMUs count seconds):
+S = s̄ = 1 g/L (D 0.25 min⁻¹; 0.2 min⁻¹ for the Mismatch plant), the controller from D 0.25 min⁻¹. Timelines (docs/sources.md D13; minutes, the FMUs count seconds):
 
 * SineA–SineD (Fig 18): r = s̄ + 0.2 s̄ sin(2π f t), f = 0.0125, 0.025, 0.2, 0.1 min⁻¹ (the printed
   order, C 0.2 and D 0.1), over two periods and at least 40 min;
@@ -45,7 +45,7 @@ from .chemostat_identification import NOISE_REL, REPORT_DIR, SAMPLE_MIN, SAMPLE_
 from .narx_loop import narx_loop
 from .open_loop_ssp import SSP_DIR, dist_fmus, write_systems
 
-S_BAR = 1.0                         # g/L, nominal substrate (SPEC §12.3)
+S_BAR = 1.0                         # g/L, nominal substrate (docs/sources.md D13)
 SEED = 1400
 CONTROLLER = CHEMOSTAT.identifier
 STRUCTURES = ("direct", "PID", "IMC")
@@ -130,7 +130,7 @@ def chemostat_system(test: str, structure: str, tuning: Optional[Dict[str, float
     name = system_name(test, structure)
     noise = f"{100 * tt.noise_rel:g} % relative noise (seed {seed})" if tt.noise_rel else "no measurement noise"
     system = System(name, elements=components, connections=connections,
-                    description=f"SPEC 12.2 test {test} ({tt.description}) with the {structure} structure; from the "
+                    description=f"S2 chemostat test {test} ({tt.description}) with the {structure} structure; from the "
                                 f"nominal steady state, {noise}, sampling {SAMPLE_MIN:g} min")
     return SystemDescription(name, system, default_experiment=DefaultExperiment(0.0, 60.0 * tt.stop_min),
                              meta={"generationTool": "neurocosim make-ssps"})
@@ -179,7 +179,7 @@ def metrics(r: np.ndarray) -> Dict[str, float]:
 
 
 # ---------------------------------------------------------------------------------------------
-# Ziegler–Nichols tuning of the parallel PID (SPEC §12.1: "tuned by Ziegler–Nichols around a working point")
+# Ziegler–Nichols tuning of the parallel PID (S2 Fig. 15: "tuned by Ziegler–Nichols around a working point")
 
 def _p_only_run(ssp_dir: Path, kp: float, minutes: float = 30.0) -> np.ndarray:
     """The inverse + P loop (Ti → ∞) at the working point after a small reference step."""
@@ -267,7 +267,7 @@ def report_lines(results: Dict[Tuple[str, str], Dict[str, float]], tuning: Dict[
                      f"{m['direct']['travel']:.3g} / {m['PID']['travel']:.3g} / {m['IMC']['travel']:.3g} | "
                      f"{m['direct']['final_offset']:.2g} / {m['PID']['final_offset']:.2g} / "
                      f"{m['IMC']['final_offset']:.2g} |")
-    lines += ["", "Claim of the chapter (SPEC §12.1–12.2): IMC rejects disturbances and noise that direct inverse "
+    lines += ["", "Claim of the chapter (S2 Figs. 16, 20): IMC rejects disturbances and noise that direct inverse "
               "control cannot."]
     for test in ("FeedStep", "Noise", "Mismatch"):
         d, i = results[(test, "direct")], results[(test, "IMC")]

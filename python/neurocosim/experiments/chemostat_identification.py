@@ -1,19 +1,19 @@
-"""`neurocosim identify chemostat`: NNARX identification of the chemostat (SPEC.md §12.2, §12.4).
+"""`neurocosim identify chemostat`: NNARX identification of the chemostat (S2 chemostat example, Eqs. 40–41; docs/sources.md D13).
 
-1. A pseudo-random dilution rate, random in amplitude (uniform in 0.15–0.35 min⁻¹, the SPEC §12.3
-   range, below washout at 0.4545) and in hold time (uniform 1–8 min, whole samples; SPEC's
+1. A pseudo-random dilution rate, random in amplitude (uniform in 0.15–0.35 min⁻¹, the D13
+   range, below washout at 0.4545) and in hold time (uniform 1–8 min, whole samples; the
    minimum hold 1 min), seeded, drives the `Chemostat` FMU in co-simulation (our master,
    Gauss–Seidel): a `Schedule1x256` carries the levels, an `Instruments` block samples S every
    0.1 min twice — channel 1 noise-free, channel 2 with 7.5 % relative Gaussian noise (σ = 0.075·S,
    the noise level of the chapter's control test). 1000 samples: the first 500 train, the last 500
    validate.
 
-   Deviation from the SPEC §12.3 DEFAULT (binary levels 0.15 / 0.35): with two levels the inverse
+   Deviation from the default of docs/sources.md D13 (binary levels 0.15 / 0.35): with two levels the inverse
    net's target D(k) takes only two values, and the steady dilution rates of the control tests
    (0.21–0.28 min⁻¹) would be extrapolations between them. An amplitude-modulated PRBS is the
    usual excitation for a nonlinear NARX model (Nørgaard et al. 2000, §2.2).
 2. Forward NNARX ŝ(k) = NN[s(k−1), s(k−2), D(k−1), D(k−2)] and inverse D(k) = NN⁻¹[s(k+1), s(k),
-   s(k−1), D(k−1)] (SPEC §12.2 DEFAULT), 6 tanh hidden neurons and a linear output each, trained
+   s(k−1), D(k−1)] (docs/sources.md D13), 6 tanh hidden neurons and a linear output each, trained
    by Levenberg–Marquardt (`nn.narx.train_marquardt`), once on the noise-free and once on the
    noisy data; validation statistics Eqs. 15–22 with the residual whiteness tests (the motor
    paper's, `nn.validation`) on both halves.
@@ -41,17 +41,17 @@ from .motor_identification import SCHEDULE_VARIANT
 
 MODEL_DIR = REPO_ROOT / "fmus" / "models" / "Chemostat"
 REPORT_DIR = REPO_ROOT / "docs" / "chemostat"
-SAMPLE_MIN = 0.1                     # min, SPEC §12.2
+SAMPLE_MIN = 0.1                     # min, S2 chemostat example
 SAMPLE_S = 60.0 * SAMPLE_MIN         # the FMUs' communication step (s)
-N_TRAIN = N_VALIDATION = 500         # SPEC §12.2
+N_TRAIN = N_VALIDATION = 500         # S2 chemostat example
 SEED = 1300
-D_RANGE = (0.15, 0.35)               # 1/min, SPEC §12.3 PRBS range (the nets' and controllers' D range)
+D_RANGE = (0.15, 0.35)               # 1/min, docs/sources.md D13 PRBS range (the nets' and controllers' D range)
 HOLD_MIN = (1.0, 8.0)                # min
 S_RANGE = (0.0, 3.0)                 # g/L: scaling range of the nets (s at D = 0.35 is 2.33 g/L)
-NOISE_REL = 0.075                    # relative σ of the noisy channel (SPEC §12.2 control test)
-HIDDEN = 6                           # SPEC §12.2 DEFAULT, both nets
+NOISE_REL = 0.075                    # relative σ of the noisy channel (S2 Fig. 20 control test)
+HIDDEN = 6                           # docs/sources.md D13, both nets
 LM = dict(restarts=10, max_iterations=200, init_range=0.5)
-# SPEC §11.5 DEFAULTs; residuals in units of the nominal s̄ = 1 g/L, μ at 5 % of it — the noisy
+# docs/sources.md D12 defaults; residuals in units of the nominal s̄ = 1 g/L, μ at 5 % of it — the noisy
 # data's own noise (σ 7.5 %) exceeds that, so Eq. 21 is expected to fail there
 VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)
 S_NOMINAL = 1.0                      # g/L
@@ -164,7 +164,7 @@ def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR,
     for ds, models in nets.items():
         for kind, m in models.items():
             path = save_onnx(m["net"], out_dir / net_file(kind, ds),
-                             {"model": f"NNARX {kind} 4-{HIDDEN}-1 of the chemostat (SPEC 12.2)",
+                             {"model": f"NNARX {kind} 4-{HIDDEN}-1 of the chemostat (S2 Eqs. 40-41)",
                               "method": "levenberg-marquardt", "sampling_time_min": SAMPLE_MIN,
                               "data": f"identification.csv ({ds.replace('_', '-')})"})
             X = m["sets"]["validation"][0]

@@ -72,8 +72,8 @@ def write_identification_report(data: Dict[str, np.ndarray], nets: Dict[str, Dic
              f"{len(data['S'])} samples at {SAMPLE_MIN:g} min (first {N_TRAIN} train, the rest validate), "
              f"amplitude-modulated PRBS on D (experiments/chemostat_identification.py); nets 4-{HIDDEN}-1, tanh "
              "hidden layer, linear output, Levenberg–Marquardt. Residuals in units of s̄ = 1 g/L (forward) and "
-             "of the D range 0.2 1/min (inverse); SPEC §11.5 acceptance μ = 0.05, γ = 0.1.", "",
-             "The source gives no numbers, only that the models came out \"almost ideal\" (SPEC §12.2).", "",
+             "of the D range 0.2 1/min (inverse); docs/sources.md D12 acceptance μ = 0.05, γ = 0.1.", "",
+             "The source gives no numbers, only that the models came out \"almost ideal\" (S2, chemostat example).", "",
              "| net | data | set | M_N % | m_N | S_N | ξ | Eq. 21 | Eq. 22 | autocorr. inside 99 % | cross-corr. inside 99 % |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for ds, models in nets.items():

@@ -1,4 +1,4 @@
-"""The Chapter VI closed-loop tests (SPEC §8, Tables 6.1–6.4) as SSP systems, one per table and
+"""The Chapter VI closed-loop tests (S1 Tables 6.1–6.4) as SSP systems, one per table and
 controller (GMC_NN, PI_FF) and the GMC variants (VARIANTS: the Fig. 6.3 dynamic compensation,
 ratio feedforward around the net), with identical disturbance, noise and drift seeds for both
 controllers, open-loop start-up from the listed L, V and switch-on at 10 h:
@@ -27,16 +27,16 @@ from ..ssp.model import Connection, DefaultExperiment, System, SystemDescription
 from .open_loop_ssp import SSP_DIR, _component, dist_fmus, write_systems
 
 HOUR = 3600.0
-T_ON_H = 10.0                                 # controller switch-on (SPEC §8)
+T_ON_H = 10.0                                 # controller switch-on (S1 Tables 6.1–6.4)
 TABLE_COLUMN = {"6.1": "LabColumn", "6.2": "HighPurityColumn", "6.3": "HighPurityColumn", "6.4": "HighPurityColumn"}
 CONTROLLERS = ("GMC_NN", "PI_FF")
 # Variants of the GMC, run beside the two controllers: name -> (controller, start values over its
 # own per column, what it is).
-# * compensated — Fig. 6.3 (SPEC §5.2, §8 end): the lab GMC with its F and z feedforward through a
+# * compensated — Fig. 6.3 (S1 §6.1; docs/sources.md D7): the lab GMC with its F and z feedforward through a
 #   first-order lag of the outputs' average open-loop time constant for F and z steps,
 #   (0.286 + 0.272 + 0.329 + 0.243)/4 h, on the Table 6.1 timeline;
 # * ratio — beyond the source: the net evaluated at the nominal feed and its moves scaled with the
-#   measured one (F_ref; SPEC §10.5's reduced-model idea with the same net), because out of its
+#   measured one (F_ref; S1 §8.4.7's reduced-model idea with the same net), because out of its
 #   training range, where the mismatch puts the targets, the net does not scale with F
 #   (docs/training/mismatch.md, last section).
 VARIANTS: Dict[str, Tuple[str, Dict[str, Dict[str, float]], str]] = {
@@ -47,7 +47,7 @@ VARIANTS: Dict[str, Tuple[str, Dict[str, Dict[str, float]], str]] = {
 }
 VARIANT_TESTS: Tuple[Tuple[str, str], ...] = (("6.1", "GMC_NN_compensated"), ("6.1", "GMC_NN_ratio"),
                                               ("6.2", "GMC_NN_ratio"), ("6.3", "GMC_NN_ratio"), ("6.4", "GMC_NN_ratio"))
-# one seed pair per table, the same for both controllers (SPEC §8: identical sequences)
+# one seed pair per table, the same for both controllers (S1 §6.1: identical sequences)
 SEEDS = {"6.1": 6100, "6.2": 6200, "6.3": 6300, "6.4": 6400}
 TUNING_DIR = SSP_DIR / "tuning"               # recorded tunings (neurocosim tune), committed
 

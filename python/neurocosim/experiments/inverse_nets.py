@@ -1,4 +1,4 @@
-"""The inverse nets of both columns from scratch (SPEC.md §4): steady-state design data → hidden
+"""The inverse nets of both columns from scratch (S1 Ch. II–III): steady-state design data → hidden
 size study → the 4-5-2 net exported to ONNX → report (parity plots like Figs. 3.1–3.4, NRMSE
 table, training effort).
 
@@ -28,8 +28,8 @@ from ..steady.enthalpy import BASES
 MODELS_DIR = REPO_ROOT / "fmus" / "models"
 REPORT_DIR = REPO_ROOT / "docs" / "training"
 HIDDEN_SIZES = (3, 4, 5, 6, 7)
-CHOSEN_HIDDEN = 5                  # the source's choice (SPEC §4.2), exported whatever the study says
-# Training settings (SPEC §4.3/4.4 defaults where they exist)
+CHOSEN_HIDDEN = 5                  # the source's choice (S1 §3.4), exported whatever the study says
+# Training settings (docs/sources.md D6 where they exist)
 TRAINING = dict(restarts=30, seed=0, max_iterations=100, validation_fraction=0.1, init_range=0.1,
                 output_scale=1.0,
                 # Marquardt's simple bounds (BMIN/BMAX of the source's routine) on every weight:
@@ -221,7 +221,7 @@ def report_markdown(data: Dict[str, Dict[str, DataSet]], summaries: Dict[str, di
     lines += ["", "Table 3.1 operating ranges: lab L 0.0321 – 2.243, V 0.0832 – 2.166; high purity L 132.82 – 263.64, "
               "V 180.06 – 375.09 lbmol/h.", ""]
     for name, s in summaries.items():
-        lines += [f"## {name}: hidden-layer size study (NRMSE, SPEC §4.2 definition)", "",
+        lines += [f"## {name}: hidden-layer size study (NRMSE as defined in docs/sources.md D6)", "",
                   "| hidden | weights | early stopping | train NRMSE (L, V) | test NRMSE (L, V) | test mean | LM iterations | s |",
                   "|---|---|---|---|---|---|---|---|"]
         for r in s["study"]:

@@ -1,4 +1,4 @@
-"""Closed-loop performance metrics of SPEC §9.1, per accumulation window:
+"""Closed-loop performance metrics of S1 §6.1 (docs/sources.md D10), per accumulation window:
 
     ISE = Σ e_k²,  IAE = Σ |e_k|,  VT = Σ |u_k − u_{k−1}|      over the controller samples k in (t0, t1]
 

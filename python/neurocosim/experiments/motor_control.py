@@ -1,17 +1,17 @@
-"""Tests R1–R5 of the motor paper (SPEC.md §11.6) as SSP systems, and `neurocosim reproduce motor`.
+"""Tests R1–R5 of the motor paper (S3 §5.2) as SSP systems, and `neurocosim reproduce motor`.
 
     reference (Schedule1x256: steps or ramps) ──▶ controller.speed_ref       (r(t+1))
     load (Schedule, channel 1) ─────────────────▶ motor.tau_load
     controller.u ──▶ motor ──▶ tacho (Instruments: σ 4.5 rpm) ──▶ controller.speed   (y(t))
 
 The controller is `NARX_Inverse` (direct inverse) or the same FMU with its parallel PID
-(`withPID`, SPEC §12.1 structure 2). Its inverse net has the horizon d the identification chose
+(`withPID`, S2 Fig. 15). Its inverse net has the horizon d the identification chose
 (u(t) = NN(r(t+d), y(t), y(t−1), u(t−1))), so the reference schedule runs d − 1 samples ahead:
-read at t_k as the value of t_k+1, it gives r(t_k + d·T_s). Every test starts the drive at rest. Timelines (SPEC §11.6
+read at t_k as the value of t_k+1, it gives r(t_k + d·T_s). Every test starts the drive at rest. Timelines (docs/sources.md D12
 DEFAULTs): R1 a step to 1390 rpm (10 s); R2 a square wave 1390/700 rpm, period 4 s (16 s); R3 a
 sine between 700 and 1390 rpm, period 8 s (16 s); R4 a saw-tooth 700 → 1390 rpm, period 6 s (18 s);
 R5 the step to 1390 rpm with the rated load 0.687 N·m from 4 to 8 s (12 s) — the paper's 2 N·m
-stalls this machine (SPEC §13, item 30; plants/motor.py).
+stalls this machine (S3 §5.2; docs/sources.md D12; plants/motor.py).
 
 Metrics, on the true speed (the tachometer noise is the paper's measurement, not the
 controller's error) against the test's reference r(t) at the same instant, in % of it: R1 steady-state error (mean over the last 2 s) and
@@ -90,7 +90,7 @@ TESTS: Dict[str, MotorTest] = {
                     (HIGH,), False, 0.0, ((0.0, 0.0), (LOAD_WINDOW[0], RATED_TORQUE), (LOAD_WINDOW[1], 0.0))),
 }
 
-# [S3] (SPEC §11.6): R1 steady-state error and overshoot; Table 2 error bands (min, max) in %
+# S3 §5.2: R1 steady-state error and overshoot; Table 2 error bands (min, max) in %
 PUBLISHED = {"R1": {"steady_state_error": 0.2878, "overshoot_below": 13.0},
              "R2": (-0.31, 0.56), "R3": (-0.43, 1.00), "R4": (-0.65, 0.29)}
 
@@ -155,7 +155,7 @@ def motor_system(test: str, variant: str, horizon: Optional[int] = None, tuning:
                                         ("tacho", tacho), ref, ctrl)
     name = system_name(test, variant)
     system = System(name, elements=components, connections=connections,
-                    description=f"SPEC 11.6 test {test} ({tt.description}) with {variant}; drive from rest, "
+                    description=f"S3 test {test} ({tt.description}) with {variant}; drive from rest, "
                                 f"tachometer noise {NOISE_RPM:g} rpm (seed {tacho['seed']}), sampling {SAMPLE * 1e3:g} ms; "
                                 f"the reference schedule runs {d - 1} samples ahead (inverse horizon d = {d})")
     return SystemDescription(name, system, default_experiment=DefaultExperiment(0.0, tt.stop),

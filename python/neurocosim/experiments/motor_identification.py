@@ -1,4 +1,4 @@
-"""`neurocosim identify`: NARX identification of the motor drive (SPEC.md §11.2–11.5).
+"""`neurocosim identify`: NARX identification of the motor drive (S3 §3, §5.1).
 
 1. The settling time of the drive FMU (2 % band of a 5 → 7.5 V step, no load) fixes the sampling
    time T_s = t_settle / 40 (the paper's rule; 25 ms here).
@@ -45,16 +45,16 @@ from .motor_excitation import dwell_statistics, excitation
 MODEL_DIR = REPO_ROOT / "fmus" / "models" / "InductionMotorDrive"
 REPORT_DIR = REPO_ROOT / "docs" / "motor"
 SCHEDULE_VARIANT = "Schedule1x256"          # one channel, up to 256 levels
-N_TRAIN = N_VALIDATION = 3000               # SPEC §11.2
+N_TRAIN = N_VALIDATION = 3000               # S3 §5.1
 SEED = 1100
-SPEED_FULL_SCALE = 1500.0                   # rpm: the normalisation of SPEC §11.1 (n / 1500 rpm)
+SPEED_FULL_SCALE = 1500.0                   # rpm: the normalisation of docs/sources.md D12 (n / 1500 rpm)
 U_FULL_SCALE = 10.0                         # V
-NOISE_RPM = 0.003 * SPEED_FULL_SCALE        # tachometer noise σ, SPEC §11.1
+NOISE_RPM = 0.003 * SPEED_FULL_SCALE        # tachometer noise σ, docs/sources.md D12
 Y_RANGE = (0.0, SPEED_FULL_SCALE)
 U_RANGE = (0.0, U_FULL_SCALE)
-HIDDEN = {"forward": 5, "inverse": 6}        # SPEC §11.3
+HIDDEN = {"forward": 5, "inverse": 6}        # S3 §5.1–5.2
 BACKPROP = dict(alpha=0.01, beta=0.9, max_epochs=400, init_range=0.5, patience=20)
-# SPEC §11.4: the inverse net stops at SSE < 1 in [0, 1]-normalised units; the nets scale to ±1,
+# S3 §5.2: the inverse net stops at SSE < 1 in [0, 1]-normalised units; the nets scale to ±1,
 # where the same residuals have 4× the SSE
 INVERSE_SSE_GOAL = 4.0 * 1.0
 LM = dict(restarts=5, max_iterations=100, init_range=0.5)
@@ -71,11 +71,11 @@ LM = dict(restarts=5, max_iterations=100, init_range=0.5)
 # Validation S_N does not choose δ: it prefers the least decay.
 INVERSE_DECAY = 1e-4
 # Horizons d (samples) of the inverse model u(t) = NN(y(t+d), y(t), y(t-1), u(t-1)) that are tried;
-# the one with the lowest validation mean square of u is kept. SPEC §11.3's one-step inverse (d = 1)
+# the one with the lowest validation mean square of u is kept. The one-step inverse of docs/sources.md D12 (d = 1)
 # is in the set, but at 25 ms one sample moves the speed by 0.67 rpm per volt under 4.5 rpm of
 # noise: u(t) is hardly identifiable from y(t+1) and the net learns persistence, u(t) ≈ u(t-1).
 INVERSE_HORIZONS = tuple(range(1, 11))
-VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)   # SPEC §11.5 DEFAULTs (μ: 5 % of full scale)
+VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)   # docs/sources.md D12 (μ: 5 % of full scale)
 
 
 def settling_time(fmu: Path, u0: float = 5.0, u1: float = 7.5, band: float = 0.02) -> float:
@@ -287,7 +287,7 @@ def export(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: Dict[s
     summary = dict(summary)
     for kind, m in models.items():
         f = m["fits"][m["chosen"]]
-        meta = {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (SPEC 11.3)", "method": f.method, "sampling_time_s": Ts,
+        meta = {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (S3 Eqs. 28, 30)", "method": f.method, "sampling_time_s": Ts,
                 "data": "identification.csv", "seed": summary["seed"]}
         if kind == "inverse":
             meta["horizon_samples"] = m["horizon"]

@@ -1,5 +1,5 @@
 """How fast the drive can follow at best, measured on the InductionMotorDrive FMU: the physical
-limit behind the motor tests' settling times and error bands ([S3] Table 2; SPEC §11.6).
+limit behind the motor tests' settling times and error bands (S3 §5.2, Table 2).
 
 Every controller ends at the inverter's command: 0–10 V (0–50 Hz) through its 0.2-s frequency
 response, a rotor of J = 0.01 kg·m² driven by the torque the V/f supply gives at the slip the

@@ -1,4 +1,4 @@
-"""Scores of the motor tests R1–R5 ([S3] §7, Table 2; SPEC §11.6), on the true speed against the
+"""Scores of the motor tests R1–R5 (S3 §5.2, Table 2), on the true speed against the
 test's reference r(t) at the same instant, in % of the reference.
 
 * R1: steady-state error (mean |e| over the last 2 s), maximum overshoot, settling time.

@@ -1,4 +1,4 @@
-"""Open-loop characterisation of the column FMUs (SPEC.md §7, [S1] §4.3–4.4).
+"""Open-loop characterisation of the column FMUs (S1 §4.3–4.4).
 
 Steady-state gains of ± steps in L, V, F, z (Tables 4.1/4.2), FOPDT fits of the step responses
 (Tables 4.3/4.4), the RGA from the average gains (Tables 4.5/4.6) and the lab worked example,
@@ -26,7 +26,7 @@ from .sensitivity import rga_lambda11, sensitivity_table
 HOUR = 3600.0
 # how long each step response is recorded for the FOPDT fit (h): several slowest time constants
 FIT_HORIZON_H = {"LabColumn": 6.0, "HighPurityColumn": 40.0}
-# SPEC §7.1 timeline: base, "+" step, base, "−" step, base — 10 h each
+# docs/sources.md D9 timeline: base, "+" step, base, "−" step, base — 10 h each
 PHASE_H = 10.0
 
 
@@ -135,7 +135,7 @@ def characterise(col: ColumnData, path: Path, label: str = "") -> Characterisati
 
 # Open-loop base cases per column: (label, target product compositions or None for Table 3.1 L, V).
 # The lab source states its base L, V (worked example, §4.4). For the high-purity column the
-# source's dynamic base sits at about xD = 0.999 (Figs. 4.6–4.9, SPEC §13 item 29), which this
+# source's dynamic base sits at about xD = 0.999 (S1 Figs. 4.6–4.9 and Table 4.2), which this
 # model reaches at slightly different L, V than the CAD values of Table 3.1; the gains of a
 # high-purity column depend strongly on that base purity, so both bases are reported.
 BASE_CASES: Dict[str, List[Tuple[str, Optional[Tuple[float, float]]]]] = {

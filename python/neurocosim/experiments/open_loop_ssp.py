@@ -1,4 +1,4 @@
-"""The open-loop step tests of SPEC §7.1 as SSP systems: column + Disturbances (AR(1) drifts of
+"""The open-loop step tests of S1 §4.3 as SSP systems: column + Disturbances (AR(1) drifts of
 F, z, efficiency) + Instruments (xD, xB, F, z measured: noise, filter, HP analyzer delay) +
 Schedule (the 50-h base/+/base/−/base timeline of the stepped input), wired component to
 component so that libcosim and Ecos load them too.
@@ -21,7 +21,7 @@ from .open_loop import BASE_CASES, base_case
 
 SSP_DIR = REPO_ROOT / "ssp"
 STEPPED = ("L", "V", "F", "z")
-# a different seed for every open-loop test (SPEC §1.7), fixed so that runs are reproducible
+# a different seed for every open-loop test (S1 §4.2), fixed so that runs are reproducible
 SEEDS = {(col, u): 1000 * k + 10 * j for k, col in enumerate(COLUMNS, 1) for j, u in enumerate(STEPPED, 1)}
 PARAMETER_SET = "initialValues"
 FMI_TYPES = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Int32": "Integer", "Boolean": "Boolean"}
@@ -87,7 +87,7 @@ def open_loop_system(column: str, stepped: str) -> SystemDescription:
     ]
     pct = int(round(100 * col.step_fraction))
     system = System(system_name(column, stepped), elements=[sched, dist, plant, inst], connections=connections,
-                    description=f"SPEC 7.1 open-loop test of {column}: ±{pct} % steps in {stepped} "
+                    description=f"S1 §4.3 open-loop test of {column}: ±{pct} % steps in {stepped} "
                                 f"(base 0-10 h, + 10-20 h, base 20-30 h, - 30-40 h, base 40-50 h), "
                                 f"drifts and measurement noise with seeds {seed}/{seed + 1}; instruments "
                                 f"y[1..4] = measured xD, xB, F, z")

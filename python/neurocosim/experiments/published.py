@@ -1,5 +1,5 @@
 """Published open-loop results of the source ([S1] Ramchandran 1994, Tables 4.1–4.6, §4.4),
-as reconstructed in SPEC.md §7. Gains in mf per (lbmol/h) for L, V, F and mf/mf for z;
+as read from the OCR of S1 §4.3–4.4 (docs/sources.md D14). Gains in mf per (lbmol/h) for L, V, F and mf/mf for z;
 time constants and dead times in hours."""
 from __future__ import annotations
 
@@ -49,9 +49,9 @@ WORKED_EXAMPLE = {"V_base": 0.243, "xD_base": 0.87615,
                   "minus": {"V": 0.2187, "xD": 0.90910, "K": -1.3560}}
 
 
-# Closed-loop performance (SPEC §9, Tables 6.5–6.7): per window ending at t_end (h), the columns
+# Closed-loop performance (S1 Tables 6.5–6.7): per window ending at t_end (h), the columns
 # ISE(xB), ISE(xD), IAE(xB), IAE(xD), VT(V), VT(L) — un-normalised sums over 1-min samples
-# (SPEC §9.1: the form the published magnitudes imply). Keys: (test, controller) with test
+# (docs/sources.md D10: the form the published magnitudes imply). Keys: (test, controller) with test
 # "6.1" (lab, Table 6.5), "6.2" servo, "6.3" feed rate, "6.4" feed composition (Tables 6.6/6.7).
 METRIC_COLUMNS = ("ISE_xB", "ISE_xD", "IAE_xB", "IAE_xD", "VT_V", "VT_L")
 _HP_COMMON = {
@@ -101,13 +101,13 @@ PERFORMANCE: Dict[Tuple[str, str], list] = {
         (55, 3.797e-6, 2.394e-6, 3.933e-2, 3.184e-2, 1861.75, 588.38)],
     ("6.4", "PI_FF"): _HP_COMMON["PI_FF"] + [
         (35, 5.637e-5, 2.445e-5, 1.601e-1, 9.775e-2, 1830.71, 573.08),
-        (45, 3.570e-5, 1.411e-5, 1.220e-1, 7.104e-2, 1539.18, 571.32),   # ISE(xB) as SPEC §9.4 reconstructs
+        (45, 3.570e-5, 1.411e-5, 1.220e-1, 7.104e-2, 1539.18, 571.32),   # ISE(xB) as docs/sources.md D14 reads it
         (55, 5.075e-5, 1.264e-5, 1.501e-1, 7.359e-2, 1590.38, 605.50)],
     ("6.3", "PI_FF"): _HP_COMMON["PI_FF"] + [
         (35, 1.199e-4, 2.119e-4, 2.378e-1, 2.882e-1, 1805.43, 568.95),
         (45, 6.884e-5, 1.341e-4, 1.819e-1, 2.416e-1, 1487.70, 552.94),
         (55, 1.327e-4, 1.936e-4, 2.591e-1, 3.046e-1, 1550.51, 587.50)],
 }
-# accumulation windows (h): they start at switch-on (10 h) and end at the listed times (SPEC §9.1)
+# accumulation windows (h): they start at switch-on (10 h) and end at the listed times (docs/sources.md D10)
 WINDOWS = {"LabColumn": [(t - 5, t) for t in range(15, 65, 5)],
            "HighPurityColumn": [(10, 15), (15, 25), (25, 35), (35, 45), (45, 55)]}

@@ -1,4 +1,4 @@
-"""SPEC §9.5 findings 7 and 8, judged on the recorded time series of the lab runs (findings 1–6
+"""Findings 7 and 8 (docs/sources.md D10), judged on the recorded time series of the lab runs (findings 1–6
 are window metrics, `reproduce.verdicts`).
 
 7. Feedforward without dynamic compensation: the static net takes F and z at once, so after an

@@ -1,5 +1,5 @@
 """`neurocosim sweep`: one Chapter VI test with many disturbance/noise seeds on the same dask path
-as `reproduce` and `tune` — every SPEC §9.1 metric per window as mean ± standard deviation over the
+as `reproduce` and `tune` — every S1 §6.1 metric per window as mean ± standard deviation over the
 seeds whose run kept control in that window (as in `reproduce`, a window out of control is no
 result; the count says how many kept it), beside the published value."""
 from __future__ import annotations

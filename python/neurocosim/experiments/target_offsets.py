@@ -1,4 +1,4 @@
-"""Where the GMC has to put its steady-state targets (SPEC §5.2 with the §10.1 mismatch built in).
+"""Where the GMC has to put its steady-state targets (S1 §5.2 with the S1 §7.2 mismatch built in).
 
 At each operating point of the high-purity regulatory tests (F 700 / 800 / 900 lbmol/h at
 z = 0.12; z = 0.10 / 0.14 at F = 800; Tables 6.3/6.4) the GMC holds x_D = 0.999, x_B = 0.001 only

@@ -1,22 +1,22 @@
-"""`neurocosim tune`: the controller tunings of SPEC §5.2 and §6 as code.
+"""`neurocosim tune`: the controller tunings of S1 §5.2.1 and §6.1 as code.
 
-PI_FF (SPEC §6): Ziegler–Nichols open-loop PI rules on
-the diagonal FOPDT models (Kc = 0.9 τ/(K θ), τ_I = 3.33 θ; the SPEC §6 table, from Tables 4.3/4.4),
+PI_FF (S1 §6.1; docs/sources.md D8): Ziegler–Nichols open-loop PI rules on
+the diagonal FOPDT models (Kc = 0.9 τ/(K θ), τ_I = 3.33 θ; the D8 table, from Tables 4.3/4.4),
 then one common factor f on both Kc and one multiplier m on both τ_I, searched on a grid
 f ∈ F_GRID, m ∈ M_GRID to minimise Σ over the column's Chapter VI tests of
 (ISE/ISE_ref + IAE/IAE_ref + VT/VT_ref) — the source's "subjective balance" made explicit; the
-references are the metrics of the SPEC's starting point f = 0.5, m = 1. Tunings are ranked by the
+references are the metrics of the D8 starting point f = 0.5, m = 1. Tunings are ranked by the
 number of windows in which a test leaves control first, then by that score. Every run is a dask job (closed-loop SSPs with the tuning as
 parameter overrides). The result is written with the date, the grid and every score.
 
-GMC_NN (SPEC §5.2, the source's procedure automated): with K2 = 0, raise the common K1 along
+GMC_NN (S1 §5.2.1, the source's procedure automated): with K2 = 0, raise the common K1 along
 K1_GRID. Below some K1 the loops do not work at all — the law x_SS = b + (1 − K1)·x + K1·x_SP
 feeds (1 − K1)·x back positively, which a plant with more gain than the net (M) turns into a
 drift to the limits unless K1 > 1 − 1/M — so the search starts at the first *working* K1 (no MV
 pinned, run complete) and raises it until the loops oscillate — an MV pinned for half a window
 (saturated net or limit), or more than OSCILLATION_VT times the valve travel of that first
 working K1 — and backs off to the last K1 before that; then raise the common
-K2·T along K2T_GRID (T: the average open-loop time constants of SPEC §5.1) until the offset is
+K2·T along K2T_GRID (T: the average open-loop time constants of S1 §5.1) until the offset is
 removed in reasonable time — mean |error| over the last hour of every window below OFFSET_TOL —
 without oscillation or a window out of control; the smallest such K2 is kept. Where none does,
 the record says so (found = false) and keeps the best of them."""
@@ -34,7 +34,7 @@ from .closed_loop_ssp import TABLE_COLUMN, TUNING_DIR, closed_loop_system, fmus_
 from .metrics import run_metrics, window_offsets
 from .published import WINDOWS
 
-# SPEC §6 item 2: ZN on the paired FOPDT models (lab θ = 0.05 h DEFAULT)
+# docs/sources.md D8: ZN on the paired FOPDT models (lab θ = 0.05 h DEFAULT)
 ZN = {"LabColumn": {"KcD": 1.0, "tauID": 0.167, "KcB": -1.65, "tauIB": 0.167},
       "HighPurityColumn": {"KcD": 1217.0, "tauID": 0.63, "KcB": -4104.0, "tauIB": 0.26}}
 F_GRID = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
@@ -124,7 +124,7 @@ def tune_pi(column: str, out_dir: Path, scheduler: Optional[str] = None, workers
     # fewest windows out of control first, then the balance of the metrics
     best = min(scores, key=lambda s: (s["windows_out_of_control"], s["score"]))
     record = {"column": column, "controller": "PI_FF", "date": dt.date.today().isoformat(),
-              "method": "ZN open-loop PI on the SPEC 6 FOPDT table, common factor f on Kc and multiplier m "
+              "method": "ZN open-loop PI on the docs/sources.md D8 FOPDT table, common factor f on Kc and multiplier m "
                         "on tau_I, grid search on sum over tests of ISE/ISE_ref + IAE/IAE_ref + VT/VT_ref "
                         "(refs: f = 0.5, m = 1); ranked by windows out of control first",
               "tests": [f"Table {t}" for t in tables], "zn": ZN[column], "start": list(START),
@@ -139,12 +139,12 @@ def tune_pi(column: str, out_dir: Path, scheduler: Optional[str] = None, workers
     return record
 
 
-# --------------------------------------------------------------------------- GMC_NN (SPEC §5.2)
+# --------------------------------------------------------------------------- GMC_NN (S1 §5.2.1)
 K1_GRID = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0)
 K2T_GRID = (0.1, 0.25, 0.5, 1.0, 2.0)          # K2 = K2T / T (1/h)
 OSCILLATION_VT = 3.0
 OFFSET_TOL = {"LabColumn": 2e-3, "HighPurityColumn": 2e-4}       # mf, mean |e| over a window's last hour
-T_AVERAGE = {"LabColumn": (0.218, 0.290), "HighPurityColumn": (1.20, 0.369)}   # SPEC §5.1 T_D, T_B (h)
+T_AVERAGE = {"LabColumn": (0.218, 0.290), "HighPurityColumn": (1.20, 0.369)}   # S1 §5.1 T_D, T_B (h), from Tables 4.3/4.4
 
 
 def gmc_tuning(column: str, K1: float, K2T: float) -> Dict[str, float]:
@@ -197,7 +197,7 @@ def tune_gmc(column: str, out_dir: Path, scheduler: Optional[str] = None, worker
     found = bool(good) and first_working is not None
     chosen = good[0] if good else min(phase2, key=lambda r: (r["windows_out_of_control"], r["max_offset_xD"] + r["max_offset_xB"]))
     record = {"column": column, "controller": controller, "date": dt.date.today().isoformat(),
-              "method": "SPEC 5.2: K2 = 0, raise K1 from the first working K1 (run complete, no MV pinned) to "
+              "method": "S1 §5.2.1: K2 = 0, raise K1 from the first working K1 (run complete, no MV pinned) to "
                         f"oscillation (MV pinned or valve travel > {OSCILLATION_VT:g}x that of the first "
                         "working K1), back off one step; raise K2*T until the offset "
                         f"(mean |e| over each window's last hour) < {tol:g} mf without oscillation",

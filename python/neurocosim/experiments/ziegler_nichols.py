@@ -1,4 +1,4 @@
-"""Ziegler–Nichols tuning of the parallel PID of the inverse NARX controllers (SPEC §12.1: "PID
+"""Ziegler–Nichols tuning of the parallel PID of the inverse NARX controllers (S2 Fig. 15: "PID
 parameters are fixed and determined by the Ziegler–Nichols method around a working point").
 
 The ultimate-gain experiment is run on the loop the PID actually closes — the plant with the

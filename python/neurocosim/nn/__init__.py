@@ -1,7 +1,7 @@
-"""neurocosim.nn: the steady-state inverse neural network NN⁻¹ (F, z, x_D, x_B) → (L, V) (SPEC §4).
+"""neurocosim.nn: the steady-state inverse neural network NN⁻¹ (F, z, x_D, x_B) → (L, V) (S1 Ch. II–III, §5.2.1).
 
-* `network`     – InverseNet: 4-5-2 tanh–tanh net, ±1 scaling, SPEC §4.2 weight numbering.
-* `marquardt`   – the bounded Levenberg–Marquardt routine MARQUARDT of [S1 App. B] (SPEC §4.4).
+* `network`     – InverseNet: 4-5-2 tanh–tanh net, ±1 scaling, the weight numbering of S1 §2.2 (Fig. 2.3).
+* `marquardt`   – the bounded Levenberg–Marquardt routine MARQUARDT of S1 App. B (§2.6.4–2.7).
 * `train`       – batch LM training with restarts, validation logging / early stopping, NRMSE.
 * `onnx_export` – ONNX (opset 17, double) export, import and onnxruntime prediction.
 """

@@ -1,4 +1,4 @@
-"""The bounded Levenberg–Marquardt routine MARQUARDT of [S1 App. B] (SPEC §4.4).
+"""The bounded Levenberg–Marquardt routine MARQUARDT of S1 App. B (§2.6.4–2.7).
 
 Minimises φ(x) = Σ_i (f_i(x) − y_i)² subject to x_min ≤ x ≤ x_max:
 
@@ -7,7 +7,7 @@ Minimises φ(x) = Σ_i (f_i(x) − y_i)² subject to x_min ≤ x ≤ x_max:
     α'_jj = α_jj (1 + λ),  α'_jk = α_jk              (Eq. 2.21)
     Σ_l α'_kl δx_l = β_k                             (Marquardt step, Eq. 2.22)
 
-Damping (SPEC §4.4 step 4 DEFAULT, after Marquardt 1963): try λ/ν; if φ does not increase accept
+Damping (docs/sources.md D6, after Marquardt 1963; S1 §2.7's limits read as in D14): try λ/ν; if φ does not increase accept
 it and set λ ← λ/ν; else try λ and keep it if φ decreases; else λ ← λ·ν until φ decreases. The
 accepted point becomes the new base point. Convergence (Table B.3): no varied parameter with
 |δx_j|/(τ + |x_j|) ≥ ε. Status codes follow Table B.4 where they apply to a native (not
@@ -57,7 +57,7 @@ Callback = Callable[[int, np.ndarray, float], Optional[bool]]
 
 @dataclass
 class MarquardtResult:
-    """Outcome of `marquardt` (SPEC §4.4 step 5 counters, Table B.4 status)."""
+    """Outcome of `marquardt` (S1 App. B iteration counters, Table B.4 status)."""
 
     x: np.ndarray
     phi: float
@@ -88,7 +88,7 @@ def _bounds(bounds, n: int):
 def forward_difference_jacobian(fun: Callable[[np.ndarray], np.ndarray], x: np.ndarray, f0: np.ndarray,
                                 lo: np.ndarray, hi: np.ndarray, vary: np.ndarray,
                                 rel_step: float, tau: float) -> np.ndarray:
-    """∂f_i/∂x_k by forward differences (SPEC §4.4 step 2); the step goes backwards when a
+    """∂f_i/∂x_k by forward differences (S1 App. B, numerical derivatives); the step goes backwards when a
     forward step would leave the box, so f is only ever evaluated inside the bounds."""
     J = np.zeros((f0.size, x.size))
     for k in np.flatnonzero(vary):
@@ -122,7 +122,7 @@ def marquardt(fun: Callable[[np.ndarray], np.ndarray], x0: Sequence[float], y: S
               lambda_max: float = 1.0e20, equation_solving: bool = False,
               fd_rel_step: float = 1.4901161193847656e-08, bound_rule: str = "halfway",
               callback: Callback | None = None) -> MarquardtResult:
-    """Bounded Levenberg–Marquardt, the routine MARQUARDT of [S1 App. B] (SPEC §4.4).
+    """Bounded Levenberg–Marquardt, the routine MARQUARDT of S1 App. B (§2.6.4–2.7).
 
     fun(x) → f (n,) model values; y (n,) targets (default 0, i.e. f are residuals);
     jac(x) → ∂f/∂x (n, k) or None for forward differences. bounds = (x_min, x_max) arrays or

@@ -1,4 +1,4 @@
-"""Second-order NARX models of the motor drive (SPEC.md §11.3–11.4): regressors, and the two
+"""Second-order NARX models of the motor drive (S3 §3.1–3.2, Eqs. 28, 30): regressors, and the two
 trainers the issue compares — the paper's pattern-by-pattern back-propagation with momentum
 (Eqs. 11–14) and batch Levenberg–Marquardt (the column nets' routine, `nn.marquardt`).
 
@@ -6,7 +6,7 @@ Nets are `InverseNet`s with a tanh hidden layer and a *linear* output neuron, a 
 neuron, weights initialised uniformly in ±0.5, inputs and output scaled to ±1 on given ranges.
 
     forward:  φ(t) = [y(t−1), y(t−2), u(t−1), u(t−2)]  →  ŷ(t)            (Eq. 28)
-    inverse:  φ_inv(t) = [y(t+1), y(t), y(t−1), u(t−1)]  →  û(t)            (SPEC §11.3 DEFAULT)
+    inverse:  φ_inv(t) = [y(t+1), y(t), y(t−1), u(t−1)]  →  û(t)            (docs/sources.md D12)
 
 In control the inverse net gets the reference r(t+1) in place of y(t+1).
 """
@@ -34,7 +34,7 @@ def forward_regressors(y: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.nda
 
 def inverse_regressors(y: np.ndarray, u: np.ndarray, horizon: int = 1) -> Tuple[np.ndarray, np.ndarray]:
     """(Φ_inv, target) for t = 1 … N−1−d: rows [y(t+d), y(t), y(t−1), u(t−1)], target u(t); d =
-    `horizon` samples (1: SPEC §11.3's one-step inverse; d > 1: the command that, held, brings the
+    `horizon` samples (1: the one-step inverse of docs/sources.md D12; d > 1: the command that, held, brings the
     output to y(t+d) — in control r(t+d))."""
     y, u = np.asarray(y, float), np.asarray(u, float)
     d = int(horizon)
@@ -68,11 +68,11 @@ def train_backprop(template: InverseNet, X: np.ndarray, Y: np.ndarray, alpha: fl
                    max_epochs: int = 400, sse_goal: Optional[float] = None, init_range: float = 0.5,
                    seed: int = 0, validation: Optional[Tuple[np.ndarray, np.ndarray]] = None,
                    patience: int = 20) -> BackpropResult:
-    """Pattern-by-pattern back-propagation with momentum (SPEC §11.4, Eqs. 11–14) on the scaled
+    """Pattern-by-pattern back-propagation with momentum (S3 §3.2, Eqs. 11–14) on the scaled
     data: for every sample, δ_k = y_k − ŷ_k (linear output), δ_j = (1 − h_j²) Σ_k δ_k w_kj,
     Δw(s) = α δ x + β Δw(s−1). Stops when the epoch's SSE falls below `sse_goal` (Eq. 29, scaled
     output units), or — without a goal — when the validation mean-square residual has not
-    improved for `patience` epochs (the weights of its best epoch are returned; SPEC DEFAULT),
+    improved for `patience` epochs (the weights of its best epoch are returned; docs/sources.md D12),
     or after `max_epochs`."""
     started = time.perf_counter()
     rng = np.random.default_rng(seed)

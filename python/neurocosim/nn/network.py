@@ -1,16 +1,16 @@
-"""The steady-state inverse network NN⁻¹: (F, z, x_D, x_B) → (L, V) (SPEC §4.1–4.2).
+"""The steady-state inverse network NN⁻¹: (F, z, x_D, x_B) → (L, V) (S1 §2.1–2.2, §3.3).
 
 A fully connected n_in-n_hid-n_out feedforward net with tanh on the hidden AND the output
-neurons and one bias neuron (+1) feeding every hidden and output node (SPEC §4.2, [S1 Eqs.
-2.2–2.5]). The weights live in one flat vector in the source's numbering (SPEC §4.2, Fig. 2.3):
+neurons and one bias neuron (+1) feeding every hidden and output node ([S1 Eqs.
+2.2–2.5]). The weights live in one flat vector in the source's numbering (S1 §2.2, Fig. 2.3):
 
     for each hidden node j:  bias→h_j, x_1→h_j, …, x_n_in→h_j
     for each output node k:  bias→o_k, h_1→o_k, …, h_n_hid→o_k
 
 so k = (n_in+1)·n_hid + (n_hid+1)·n_out (37 for 4-5-2). Inputs and outputs are scaled linearly
-to ±1 on their training ranges, s = 2(v−min)/(max−min) − 1 (SPEC §4.2 DEFAULT); the outputs
+to ±1 on their training ranges, s = 2(v−min)/(max−min) − 1 (S1 §2.2; docs/sources.md D6); the outputs
 may optionally be scaled to ±`output_scale` (the ±0.9 variant). Inputs are never clipped, so
-the tanh output layer bounds L and V for any input (SPEC §4.2 bounded-output property).
+the tanh output layer bounds L and V for any input (tanh on both layers, S1 §2.2).
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ DEFAULT_OUTPUT_NAMES: Tuple[str, ...] = ("L", "V")
 DEFAULT_OUTPUT_UNITS: Tuple[str, ...] = ("lbmol/h", "lbmol/h")
 
 WEIGHT_LAYOUT = (
-    "flat vector, SPEC 4.2 numbering: for each hidden node j=1..n_hidden: [bias->h_j, x_1->h_j, "
+    "flat vector, S1 Fig. 2.3 numbering: for each hidden node j=1..n_hidden: [bias->h_j, x_1->h_j, "
     "..., x_n_in->h_j]; then for each output node k=1..n_out: [bias->o_k, h_1->o_k, ..., "
     "h_n_hidden->o_k]; tanh on hidden and output neurons; bias neuron output +1"
 )
@@ -47,9 +47,9 @@ def _as_ranges(ranges: Any, n: int, what: str) -> np.ndarray:
 
 @dataclass
 class InverseNet:
-    """A tanh–tanh feedforward network with ±1 min–max scaling (SPEC §4.2).
+    """A tanh–tanh feedforward network with ±1 min–max scaling (S1 §2.2).
 
-    `weights` is the flat vector in the SPEC §4.2 numbering; `input_ranges` / `output_ranges`
+    `weights` is the flat vector in the S1 Fig. 2.3 numbering; `input_ranges` / `output_ranges`
     are (n, 2) arrays of (min, max) in engineering units used for the scaling.
     `output_scale` = 1 is the faithful ±1 output scaling, 0.9 the optional variant.
     """
@@ -65,7 +65,7 @@ class InverseNet:
     output_names: Tuple[str, ...] = DEFAULT_OUTPUT_NAMES
     output_units: Tuple[str, ...] = DEFAULT_OUTPUT_UNITS
     output_scale: float = 1.0
-    output_activation: str = "tanh"      # "tanh" (the column nets, SPEC §4.2) or "linear" (NARX, §11.3)
+    output_activation: str = "tanh"      # "tanh" (the column nets, S1 §2.2) or "linear" (NARX, S3 §3.1)
     info: Dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -120,14 +120,14 @@ class InverseNet:
 
     @staticmethod
     def pack(W1: np.ndarray, b1: np.ndarray, W2: np.ndarray, b2: np.ndarray) -> np.ndarray:
-        """Inverse of `unpack`: the flat vector in the SPEC §4.2 numbering."""
+        """Inverse of `unpack`: the flat vector in the S1 Fig. 2.3 numbering."""
         hid = np.column_stack([np.asarray(b1, float), np.asarray(W1, float)])
         out = np.column_stack([np.asarray(b2, float), np.asarray(W2, float)])
         return np.concatenate([hid.reshape(-1), out.reshape(-1)])
 
     # ----------------------------------------------------------------- scaling
     def scale_inputs(self, X: Any) -> np.ndarray:
-        """s = 2(v − min)/(max − min) − 1 per column; deliberately NOT clipped (SPEC §4.2)."""
+        """s = 2(v − min)/(max − min) − 1 per column; deliberately NOT clipped (S1 §5.2.1: targets may leave the range)."""
         X = self._as_matrix(X, self.n_in)
         lo, hi = self.input_ranges[:, 0], self.input_ranges[:, 1]
         return 2.0 * (X - lo) / (hi - lo) - 1.0
@@ -170,7 +170,7 @@ class InverseNet:
     # ----------------------------------------------------------------- derivatives
     def weight_jacobian(self, Xs: Any, weights: np.ndarray | None = None) -> np.ndarray:
         """∂(scaled outputs)/∂weights, shape (n·n_out, k), rows ordered pattern-major
-        (row p·n_out + j is output j of pattern p), columns in the SPEC §4.2 numbering.
+        (row p·n_out + j is output j of pattern p), columns in the S1 Fig. 2.3 numbering.
 
         Back-propagated analytic derivatives, the allowed modification of [S1 B.3]."""
         Xs = self._as_matrix(Xs, self.n_in)
@@ -197,7 +197,7 @@ class InverseNet:
 
     def input_jacobian(self, X: Any) -> np.ndarray:
         """∂outputs/∂inputs in engineering units, shape (n, n_out, n_in); e.g. [:, 0, 2] = ∂L/∂x_D
-        and [:, 1, 3] = ∂V/∂x_B (the gains used in SPEC §5)."""
+        and [:, 1, 3] = ∂V/∂x_B (the gains of S1 §7.3)."""
         X = self._as_matrix(X, self.n_in)
         W1, _, W2, _ = self.unpack()
         H, Y = self._layers(self.scale_inputs(X), None)
@@ -248,7 +248,7 @@ class InverseNet:
 
     def output_bounds(self) -> np.ndarray:
         """(n_out, 2): the range every output stays inside for ANY input (tanh is bounded);
-        equals `output_ranges` for the faithful ±1 scaling (SPEC §4.2). A linear output layer is
+        equals `output_ranges` for the faithful ±1 scaling (S1 §2.2). A linear output layer is
         bounded too, by Σ|w| of its hidden layer's tanh outputs."""
         if self.output_activation == "linear":
             _, _, W2, b2 = self.unpack()
@@ -269,7 +269,7 @@ def weight_labels(n_in: int, n_hidden: int, n_out: int) -> List[str]:
 
 
 def ranges_from_data(A: Sequence[Sequence[float]]) -> np.ndarray:
-    """(n_cols, 2) min/max of each column (the SPEC default ranges: the factorial design spans
+    """(n_cols, 2) min/max of each column (the default ranges of docs/sources.md D6: the factorial design spans
     the Table 3.1 operating ranges)."""
     A = np.asarray(A, dtype=float)
     if A.ndim == 1:

@@ -1,4 +1,4 @@
-"""ONNX export / import of the inverse network (SPEC §4.2 network, carried into the FMUs/tools).
+"""ONNX export / import of the inverse network (S1 §2.2 network, carried into the FMUs/tools).
 
 Graph (opset 17, tensor(double) throughout, batch dimension "batch"):
 
@@ -6,7 +6,7 @@ Graph (opset 17, tensor(double) throughout, batch dimension "batch"):
       → Mul/Add (output unscaling) → Split → L, V [N,1]
 
 The weights are initializers W1 (n_hid, n_in), b1, W2 (n_out, n_hid), b2, so `load_onnx` rebuilds
-the flat SPEC §4.2 weight vector bit for bit; the scaling ranges are read back from the JSON
+the flat S1 Fig. 2.3 weight vector bit for bit; the scaling ranges are read back from the JSON
 metadata (exact float repr), not from the derived scale/offset initializers.
 """
 from __future__ import annotations
@@ -100,7 +100,7 @@ def to_onnx(net: InverseNet, metadata: Dict[str, Any] | None = None) -> onnx.Mod
                               doc_string=f"network {arch}, tanh hidden layer, {out_text} output layer")
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", OPSET)],
                               producer_name="neurocosim", producer_version=_version(),
-                              doc_string=(f"neurocosim network (SPEC §4 / §11): "
+                              doc_string=(f"neurocosim network (S1 §2.2 / S3 §3.1): "
                                           f"({', '.join(net.input_names)}) -> ({', '.join(net.output_names)}), "
                                           f"{arch} feedforward, tanh hidden neurons, {out_text} output neurons, "
                                           f"linear +-1 min-max scaling on the training ranges included in the "

@@ -1,8 +1,8 @@
-"""Training of the inverse network by batch Levenberg–Marquardt (SPEC §4.3–4.4).
+"""Training of the inverse network by batch Levenberg–Marquardt (S1 §2.6.4–2.7, §3.3).
 
 The unknowns are the k weights; the equations are one per (pattern, output) in scaled units,
 φ = Σ (f_i − y_i)² [S1 Eq. 2.14], all weights updated together once per epoch (batch learning).
-Initial weights are uniform in ±0.1 (SPEC §4.4 DEFAULT) from `numpy.random.default_rng(seed)`;
+Initial weights are uniform in ±0.1 (docs/sources.md D6) from `numpy.random.default_rng(seed)`;
 the validation split and every restart come from that one generator, so a run is deterministic.
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ METHODS = ("marquardt", "scipy-lm")
 
 
 def nrmse(Y_hat: Any, Y: Any) -> Tuple[np.ndarray, float]:
-    """SPEC §4.2 DEFAULT: per output √(Σ(ŷ−y)² / Σ(y−ȳ)²), and the mean over the outputs.
+    """docs/sources.md D6: per output √(Σ(ŷ−y)² / Σ(y−ȳ)²), and the mean over the outputs.
 
     Returns (per-output array, mean). A constant target column gives inf (0 if fit exactly)."""
     Y_hat = np.asarray(Y_hat, float)
@@ -50,7 +50,7 @@ class RestartSummary:
 
 @dataclass
 class TrainResult:
-    """Best network and the training diagnostics (SPEC §4.3 "reported training effort")."""
+    """Best network and the training diagnostics (S1 §3.4 "reported training effort")."""
 
     net: InverseNet
     sse: float
@@ -85,7 +85,7 @@ def wrong_sign_fraction(net: InverseNet, X: Any, gain_signs: Sequence[Tuple[int,
 
 
 def _split(n: int, fraction: float, rng: np.random.Generator) -> Tuple[np.ndarray, np.ndarray]:
-    """Held-out validation indices (SPEC §4.3, e.g. 10 %); at least 1 point if fraction > 0."""
+    """Held-out validation indices (S1 §3.4, e.g. 10 %); at least 1 point if fraction > 0."""
     if not 0.0 <= fraction < 1.0:
         raise ValueError("validation_fraction must lie in [0, 1)")
     n_val = int(round(fraction * n))
@@ -169,7 +169,7 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
                       selection: Tuple[Any, Any] | None = None,
                       gain_signs: Sequence[Tuple[int, int, int]] = (), weight_decay: float = 0.0,
                       score: Callable[[InverseNet], Any] | None = None) -> TrainResult:
-    """Train an n_in-n_hidden-n_out inverse net on (X, Y) in engineering units (SPEC §4.3–4.4).
+    """Train an n_in-n_hidden-n_out inverse net on (X, Y) in engineering units (S1 §2.6.4–2.7, §3.3).
 
     Default ranges: the column min/max of the full data set (the factorial design spans the
     Table 3.1 operating ranges). `validation_fraction` of the points is held out and not trained
@@ -179,14 +179,14 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
     the lowest validation NRMSE, and its best-validation weights are returned. `gain_signs`
     (output, input, ±1), e.g. ((0, 2, +1), (1, 3, -1)) for ∂L/∂x_D > 0 and ∂V/∂x_B < 0, makes
     the selection first prefer the restart whose gains have those signs at the most selection
-    points (a controller that inverts the net needs the gain's direction right, SPEC §10.3).
+    points (a controller that inverts the net needs the gain's direction right, S1 §7.3).
     `score` (net → comparable, lower is better) overrides all of these: the restart with the
     lowest score is kept (the scores are in extra["restart_scores"]). `restarts` independent ±`init_range` starts.
     `weight_decay` δ (marquardt only) adds δ |w|² to the mean-square criterion in scaled units
     (regularisation by weight decay, Nørgaard et al. 2000, §2.4: W_N = 1/(2N) Σ ε² + 1/(2N) θᵀDθ
     with D = 2Nδ I); 0 is the plain least-squares fit.
     `weight_bound` (marquardt only) optionally boxes every weight in ±weight_bound (not in the
-    source; the faithful default is unbounded). `output_scale` 0.9 is the SPEC §4.2 variant.
+    source; the faithful default is unbounded). `output_scale` 0.9 is a variant of the S1 §2.2 ±1 scaling.
     """
     t0 = time.perf_counter()
     X = np.asarray(X, float)
@@ -269,7 +269,7 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
 
 def hidden_size_study(X: Any, Y: Any, X_test: Any, Y_test: Any, sizes: Sequence[int] = (3, 4, 5, 6, 7),
                       **train_kwargs: Any) -> List[Dict[str, Any]]:
-    """SPEC §4.2 hidden-layer size study: one row per size with the weight count, training and
+    """S1 §3.4 hidden-layer size study: one row per size with the weight count, training and
     test NRMSE (per output and mean), iterations and wall time. The source found 5 best on test."""
     X_test = np.asarray(X_test, float)
     Y_test = np.asarray(Y_test, float)

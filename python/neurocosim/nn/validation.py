@@ -1,4 +1,4 @@
-"""Model-validation statistics of the NARX paper (SPEC.md §11.5, [S3] Eqs. 15–22): residual
+"""Model-validation statistics of the NARX paper (S3 §3.3, Eqs. 15–22): residual
 statistics, the residual–past-input correlation measure ξ, and the residual autocorrelation and
 input–residual cross-correlation with their 99 % confidence limits."""
 from __future__ import annotations
@@ -8,7 +8,7 @@ from typing import Dict
 
 import numpy as np
 
-Z99 = 2.576            # two-sided 99 % point of the standard normal (SPEC: ±2.58/√N)
+Z99 = 2.576            # two-sided 99 % point of the standard normal (docs/sources.md D12: ±2.58/√N)
 
 
 @dataclass(frozen=True)

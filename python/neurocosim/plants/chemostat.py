@@ -1,4 +1,4 @@
-"""Chemostat of the bioprocess chapter (SPEC.md §12.3 DEFAULT) in CasADi: Monod growth with a
+"""Chemostat of the bioprocess chapter (S2 Eqs. 37–39 are images: docs/sources.md D13) in CasADi: Monod growth with a
 growth-associated product, the equations the FMU's C is generated from.
 
     μ(s)  = μ_M s / (K_s + s)
@@ -7,7 +7,7 @@ growth-associated product, the equations the FMU's C is generated from.
     dp/dt = Y_px μ(s) x − D p
 
 [S2] names μ_M, K_s, Y (yield), D and V but gives the equations only as images; these are the
-standard chemostat balances with the SPEC §12.3 parameters (μ_M 0.5 min⁻¹, K_s 1 g/L, Y_xs 0.5,
+standard chemostat balances with the parameters of docs/sources.md D13 (μ_M 0.5 min⁻¹, K_s 1 g/L, Y_xs 0.5,
 Y_px 0.3, s_F 10 g/L, nominal D 0.25 min⁻¹: s 1.0, x 4.5, p 1.35 g/L; washout at D ≥ μ_M s_F /
 (K_s + s_F) = 0.4545 min⁻¹). Time in minutes inside, concentrations g/L.
 

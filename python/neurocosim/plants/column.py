@@ -22,7 +22,7 @@ SECONDS_PER_HOUR = 3600.0
 
 @dataclass(frozen=True)
 class ColumnData:
-    """Design data of one column (SPEC.md Table 3.1, geometry of §1.8)."""
+    """Design data of one column (S1 Table 3.1, geometry of docs/sources.md D1)."""
 
     name: str
     description: str
@@ -39,8 +39,8 @@ class ColumnData:
     lw: float                  # weir length, ft
     MB: float                  # reboiler holdup, lbmol
     MD: float                  # condenser/drum holdup, lbmol
-    dt_internal: float         # default internal integration step, s (SPEC §1.6)
-    step_fraction: float       # open-loop step size (±10 % lab, ±1 % high purity, SPEC §7.1)
+    dt_internal: float         # default internal integration step, s (docs/sources.md D2)
+    step_fraction: float       # open-loop step size (±10 % lab, ±1 % high purity, S1 §4.3)
     x_guess: tuple = field(default=(0.04, 0.9))   # xB, xD of the default start profile
 
     @property
@@ -79,9 +79,9 @@ HIGH_PURITY = ColumnData(
     name="HighPurityColumn",
     description="45-stage high-purity methanol-water column at 2 atma (Ramchandran 1994, Ch. IV)",
     medium=MethanolWater2atm(), N=45, NF=19, F=800.0, z=0.12, L=180.0, V=258.0, eta=0.85,
-    # Holdups recalibrated from SPEC §1.8 (AT 3.0 ft², MB 10, MD 4 lbmol) by one common factor 0.6,
+    # Holdups recalibrated from docs/sources.md D1 (AT 3.0 ft², MB 10, MD 4 lbmol) by one common factor 0.6,
     # so that the FOPDT time constants at the xD = 0.999 / xB = 0.001 base match Table 4.4 in the
-    # geometric mean (docs/fidelity/report.md); weir height and length as in §1.8.
+    # geometric mean (docs/fidelity/report.md); weir height and length as in D1.
     AT=1.8, hw=0.167, lw=1.0, MB=6.0, MD=2.4, dt_internal=1.0, step_fraction=0.01,
     x_guess=(0.0015, 0.9997))
 

@@ -1,4 +1,4 @@
-"""Methanol–water property correlations of the dynamic column simulators (SPEC.md §3, [S1] App. C).
+"""Methanol–water property correlations of the dynamic column simulators (S1 App. C).
 
 Each medium is a set of polynomial fits in the phase composition at one fixed pressure. The
 functions accept floats or CasADi symbols, so the same code feeds the FMU code generator and
@@ -38,18 +38,18 @@ def clip01(v: Num) -> Num:
 
 # --- 1 atm, lab column: VLE/enthalpy after Henley & Seader (1981), densities/AMW from HYSIM/NRTL
 C1_YSTAR = (0.0207, 5.6509, -20.2753, 37.8756, -33.4747, 11.2092)
-C1_PATCH_SLOPE = 6.2955        # y* = 6.2955·x below x = 0.02 (SPEC §3.1: through the origin, meets C.1)
+C1_PATCH_SLOPE = 6.2955        # y* = 6.2955·x below x = 0.02 (docs/sources.md D4: through the origin, meets C.1)
 C1_PATCH_END = 0.02
 C2_T = (210.76, -243.45, 515.74, -547.70, 213.33)
 C3_RHOL = (59.215, -23.01, 13.298, -3.104)
 C6_HL = (3218.5, -2918.9, 3631.7, -1692.5)
 C7_HV = (20669.1, -3338.3)
 C8_AMW = (18.015, 14.027)
-LAB_HL120 = (1584.0, 123.0)    # SPEC §3.1 DEFAULT: 88 °F × cp above a 32 °F liquid reference
+LAB_HL120 = (1584.0, 123.0)    # docs/sources.md D4: 88 °F × cp above a 32 °F liquid reference
 
 # --- 2 atm, high-purity column: all from HYSIM/NRTL at 2 atma
 C9_YSTAR = (0.000142, 6.596215, -36.315685, 103.809028)                       # 0 ≤ x < 0.1
-C10_YSTAR = (0.118525, 3.658772, -9.584915, 14.42337, -10.870606, 3.256565)   # 0.1 ≤ x < 0.98 (+ sign, SPEC §3.2)
+C10_YSTAR = (0.118525, 3.658772, -9.584915, 14.42337, -10.870606, 3.256565)   # 0.1 ≤ x < 0.98 (+ sign, S1 Fig. C.9 / D14)
 C11_YSTAR = (0.758018, 0.006244, 0.23573)                                     # 0.98 ≤ x ≤ 1
 C12_T = (240.96, -249.05, 518.71, -545.46, 210.95)
 C13_RHOL = (58.322, -23.133, 13.125, -3.017)
@@ -58,13 +58,13 @@ C17_HV = (21296.22, -2059.04, -786.02, 252.15)
 C18_HL120 = (1588.99, 839.7)
 # C.9 has y*(0) = 1.42e-4: a reboiler of pure water would boil off methanol and x_B = 0 would be
 # a sink with no steady state. Below 1e-4 (a fifth of the lowest x_B of Table 3.1) the line
-# through the origin that meets C.9 at 1e-4 replaces it, as the SPEC §3.1 patch does for C.1.
+# through the origin that meets C.9 at 1e-4 replaces it, as the D4 patch does for C.1.
 C9_PATCH_END = 1e-4
 C9_PATCH_SLOPE = polyval(C9_YSTAR, C9_PATCH_END) / C9_PATCH_END
 C9_C10_BREAK, C10_C11_BREAK = 0.1, 0.98
 # The published pieces jump at the breaks (0.40042 → 0.40192, 0.99091 → 0.99053); a tray sitting on
 # a jump has no steady state for the Newton solve, so they are blended linearly over ±0.002
-# (the SPEC §3.2 option for implicit solvers).
+# (the option for implicit solvers of docs/sources.md D4).
 BLEND_HALF_WIDTH = 0.002
 
 

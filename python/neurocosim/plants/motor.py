@@ -1,4 +1,4 @@
-"""Induction-motor drive of the NARX paper (SPEC.md §11.1) in CasADi: a squirrel-cage machine in
+"""Induction-motor drive of the NARX paper (S3 §5; docs/sources.md D12) in CasADi: a squirrel-cage machine in
 the standard dq (space-phasor) form, fed by a V/f frequency inverter, with a tachometer in rpm.
 
 Nameplate ([S3]): 380 V, 50 Hz, 4 poles, 0.1 kW, 1390 rpm, Y. The paper gives nothing else, so
@@ -13,9 +13,9 @@ carry all of 1 − η), solved by least squares in log parameters
 (the nameplate approach of Lee, Frank, Sen et al., "Estimation of induction motor equivalent
 circuit parameters from nameplate data", NAPS 2012). Mechanical losses are a viscous friction
 taking 2 % of the rated power at rated speed, and the inertia is the motor plus its load
-coupling, J = 0.01 kg·m² (SPEC §11.1 reference plant).
+coupling, J = 0.01 kg·m² (docs/sources.md D12).
 
-The paper's "2 N·m full load" (SPEC §13, item 30) is not this machine's: its rated torque is
+The paper's "2 N·m full load" (S3 §5.2, Fig. 16) is not this machine's: its rated torque is
 0.687 N·m and its breakdown torque ≈ 1.5 N·m, so 2 N·m would stall it. The load test uses the
 rated torque (`RATED_TORQUE`); 2 N·m is kept as the documented conflict.
 
@@ -46,7 +46,7 @@ from .rk4 import rk4_step
 SQRT2 = math.sqrt(2.0)
 SQRT3 = math.sqrt(3.0)
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
-HZ_PER_VOLT = 5.0                 # inverter command scale: 0–10 V ↔ 0–50 Hz (SPEC §11.1)
+HZ_PER_VOLT = 5.0                 # inverter command scale: 0–10 V ↔ 0–50 Hz (docs/sources.md D12)
 PAPER_LOAD_TORQUE = 2.0           # N·m, the paper's "full load" (inconsistent with the nameplate)
 
 
@@ -172,8 +172,8 @@ class MotorData:
 
     name: str = "InductionMotorDrive"
     plate: Nameplate = field(default_factory=Nameplate)
-    J: float = 0.01               # kg·m², motor + load coupling (SPEC §11.1 reference plant)
-    tau_inv: float = 0.2          # s, inverter frequency response (SPEC §11.1)
+    J: float = 0.01               # kg·m², motor + load coupling (docs/sources.md D12)
+    tau_inv: float = 0.2          # s, inverter frequency response (docs/sources.md D12)
     boost_fraction: float = 0.05  # V/f low-speed boost, share of V_n at f = 0 (usual 2–8 %)
     dt_internal: float = 1e-4     # s, internal RK4 step (σ·Ls/Rs ≈ 1 ms; 1e-4 s is within 1e-9 rpm of 1e-5 s)
 
@@ -277,4 +277,4 @@ def simulate(data: MotorData, t_end: float, u, tau_load, x0=None, record_every: 
     return {"time": a[:, 0], "speed": a[:, 1], "torque": a[:, 2], "current": a[:, 3], "f": a[:, 4], "x": x}
 
 
-RATED_TORQUE = Nameplate().T_n           # N·m, the load of the load-step test (SPEC §11.6 R5)
+RATED_TORQUE = Nameplate().T_n           # N·m, the load of the load-step test (S3 §5.2 R5)

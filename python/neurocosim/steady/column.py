@@ -1,5 +1,5 @@
 """Steady-state tray-to-tray column in *design* mode — the stand-in for the source's commercial
-flowsheeting runs (SPEC.md §4.3): given F, z, x_D, x_B, find the reflux L and boilup V (and D, B,
+flowsheeting runs (S1 §3.3; docs/sources.md D5): given F, z, x_D, x_B, find the reflux L and boilup V (and D, B,
 temperatures, duties) with NRTL thermodynamics of its own (`thermo.py`), not the dynamic plant's
 Appendix C polynomials.
 
@@ -37,7 +37,7 @@ H_SCALE = 1e4            # BTU/lbmol per energy-residual unit
 
 @dataclass(frozen=True)
 class SteadyColumn:
-    """Design data of one column for the steady-state model (SPEC.md Table 3.1)."""
+    """Design data of one column for the steady-state model (S1 Table 3.1)."""
 
     name: str
     N: int                                   # stages including the reboiler

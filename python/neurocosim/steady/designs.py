@@ -1,4 +1,4 @@
-"""The data designs of SPEC.md §4.3: full factorial training grids on the Table 3.1 operating
+"""The data designs of S1 §3.3 (docs/sources.md D6): full factorial training grids on the Table 3.1 operating
 ranges and Latin-hypercube sets between the training levels — the test sets, and smaller
 selection sets (another seed) on which the best of the training restarts is chosen: held-out grid
 points cannot show what a net does between the levels, where the controller inverts it."""
@@ -11,7 +11,7 @@ from scipy.stats import qmc
 
 from .column import SPEC_NAMES, SteadyColumn
 
-# levels per design variable (SPEC §4.3): lab 3 x 3 x 3 x 3 = 81, high purity 5 (F) x 3 (z) x 5 x 5 = 375
+# levels per design variable (S1 §3.3): lab 3 x 3 x 3 x 3 = 81, high purity 5 (F) x 3 (z) x 5 x 5 = 375
 LEVEL_COUNTS: Dict[str, Dict[str, int]] = {
     "LabColumn": {"F": 3, "z": 3, "xD": 3, "xB": 3},
     "HighPurityColumn": {"F": 5, "z": 3, "xD": 5, "xB": 5},
@@ -51,7 +51,7 @@ def _near_a_level(point: np.ndarray, lv: Dict[str, np.ndarray], col: SteadyColum
 
 
 def intermediate_design(col: SteadyColumn, n: int | None = None, seed: int = TEST_SEED) -> np.ndarray:
-    """n points (SPEC: 100 lab, 250 high purity) of a seeded Latin hypercube in the operating
+    """n points (S1 §3.3: 100 lab, 250 high purity) of a seeded Latin hypercube in the operating
     ranges, without those that sit on a training level in every coordinate; ordered by a
     nearest-neighbour walk from the nominal point (for continuation)."""
     n = n or TEST_SIZES[col.name]

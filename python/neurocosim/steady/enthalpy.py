@@ -17,9 +17,9 @@ the energy balance. Our own latent heats differ from HYSIM's by 1–3 % (water 1
 methanol 14 505 vs 14 688 BTU/lbmol) and the reflux subcooling by 16 % (1 344 vs 1 594): at the
 Table 3.1 point V − L comes out 4.7 lbmol/h higher than with HYSIM's enthalpies, a 5 % error in D
 that takes the plant to x_D ≈ 0.96–0.98 with the net's L, V (rms x_D mismatch 0.027 at the 25
-SPEC §10.2 points; with HYSIM's enthalpies 0.0022, the size of the source's Fig. 7.1 scatter) — a
+S1 §7.2 points; with HYSIM's enthalpies 0.0022, the size of the source's Fig. 7.1 scatter) — a
 process–model mismatch in the worst direction, and the source's model *was* HYSIM. VLE stays NRTL
-of our own on both columns and the efficiency 75 %, so the source's mismatch (SPEC §10.1) is kept. The lab column uses OWN: the source
+of our own on both columns and the efficiency 75 %, so the source's mismatch (S1 §7.2) is kept. The lab column uses OWN: the source
 gives no CAD enthalpies at 1 atm (its Table C.2 data are Henley–Seader's experimental ones).
 """
 from __future__ import annotations
@@ -59,7 +59,7 @@ class OwnEnthalpies:
 
 
 # [S1] Table C.5: methanol mole fraction; H_V, h_L, h_L,SC in BTU/lbmol (h_L at x = 0.975 read as
-# 4006.53, the OCR fix of SPEC §3.2)
+# 4006.53, the OCR reading of docs/sources.md D4)
 TABLE_C5 = np.array([
     (0.000, 21301.89, 3799.75, 1588.99), (0.025, 21246.98, 3723.40, 1609.98),
     (0.050, 21191.66, 3664.80, 1630.98), (0.075, 21135.91, 3622.16, 1651.97),

@@ -1,7 +1,7 @@
-"""Methanol–water thermodynamics of the steady-state "CAD" column model (SPEC.md §4.3).
+"""Methanol–water thermodynamics of the steady-state "CAD" column model (S1 §3.3; docs/sources.md D5).
 
 Stand-in for HYSIM with NRTL, which produced the source's NN training data. This is NOT the
-dynamic plant's property set (SPEC §3, `plants/media.py`): those are polynomial fits in
+dynamic plant's property set (S1 App. C, `plants/media.py`): those are polynomial fits in
 composition at one pressure; this module is a rigorous gamma–phi (here gamma–ideal-gas) model
 valid at any pressure near 1–2 atm.
 
@@ -11,7 +11,7 @@ Model
 * gamma: NRTL (Renon & Prausnitz 1968), tau_ij = A_ij/(R·T), G_ij = exp(-alpha·tau_ij).
 * psat: DIPPR equation 101.
 * Enthalpy: reference state pure liquids at 32 °F (273.15 K) = 0, the basis of the source's
-  1-atm enthalpy table (Henley & Seader 1981, SPEC Table C.2). Liquid: ideal mixing (no excess
+  1-atm enthalpy table (Henley & Seader 1981, S1 Table C.2). Liquid: ideal mixing (no excess
   enthalpy) of the pure liquids, cp from DIPPR equation 100 integrated analytically. Vapour:
   ideal gas, h_V,i(T) = h_L,i(T) + dHvap_i(T), i.e. the pure liquid vaporised at T, with
   dHvap from the Watson correlation anchored at the normal boiling point.
@@ -34,7 +34,7 @@ Sources (each constant below cites the one it comes from)
        5th ed., McGraw-Hill 2001: Appendix A (critical temperatures); §7-12, Eq. (7-12.1) (Watson
        correlation, exponent 0.375–0.38).
 [HS81] Henley, E.J., Seader, J.D., Equilibrium-Stage Separation Operations in Chemical
-       Engineering, Wiley 1981 — the 1-atm VLE/enthalpy data of SPEC Tables C.1/C.2 the tests
+       Engineering, Wiley 1981 — the 1-atm VLE/enthalpy data of S1 Tables C.1/C.2 the tests
        compare against.
 
 Conventions: component 1 = methanol, 2 = water; x = methanol liquid mole fraction, y = methanol
