@@ -149,7 +149,9 @@ def base_case(col: ColumnData, target: Optional[Tuple[float, float]]) -> ColumnD
     if target is None:
         return col
     lv = reflux_and_boilup_for(col, *target)
-    return dataclasses.replace(col, L=lv["L"], V=lv["V"])
+    # 10 significant digits: the solve's last bits differ between machines, and the committed
+    # SSDs written from this base case must not
+    return dataclasses.replace(col, L=float(f"{lv['L']:.10g}"), V=float(f"{lv['V']:.10g}"))
 
 
 # ---------------------------------------------------------------------------------- reporting
