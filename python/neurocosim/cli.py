@@ -7,7 +7,8 @@ from typing import List, Optional
 import typer
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="FMI co-simulation components for neural-network model-based process control.")
+                  help="FMI co-simulation components for neural-network model-based process control. "
+                       "Add --debug to any command to see the traceback of an error.")
 
 
 @app.command()
@@ -362,7 +363,10 @@ app.command("check")(_check)
 
 
 def main() -> None:
-    app()
+    """The command with short error messages and exit status 2/1 (`cli_errors`); --debug: tracebacks."""
+    from .cli_errors import run_app
+
+    raise SystemExit(run_app(app))
 
 
 if __name__ == "__main__":

@@ -81,11 +81,16 @@ def recorded_tuning(column: str, controller: str) -> Dict[str, float]:
     return {k: float(best[k]) for k in ("KcD", "tauID", "KcB", "tauIB", "K1D", "K2D", "K1B", "K2B") if k in best}
 
 
+LOOP_INPUTS = ("xD", "xB", "F", "z", "xD_sp", "xB_sp", "auto")   # the controller's inputs, all connected
+
+
 def controller_values(controller: str, column: str, L: float, V: float) -> Dict[str, float]:
     """Start values of the controller: the column's defaults (PI_FF is built with the lab's), the
     recorded tuning if there is one, and the table's open-loop moves."""
     base = base_controller(controller)
     values = pi_ff_parameters(column) if base == "PI_FF" and column != "LabColumn" else {}
+    for name in LOOP_INPUTS:             # connected in the loop: a start value would be overwritten
+        values.pop(name, None)
     values.update(recorded_tuning(column, base))
     values.update(VARIANTS[controller][1][column] if controller in VARIANTS else {})
     values.update(L_manual=L, V_manual=V)
@@ -131,7 +136,7 @@ def loop_system(name: str, description: str, column: str, controller: str, tl, s
         _component("disturbances", "Disturbances", dist_values,
                    {"nominal[1]": "input", "nominal[2]": "input", **{f"y[{i}]": "output" for i in (1, 2, 3)}}),
         _component("controller", ctrl, controller_values(controller, column, tl.initial["L"], tl.initial["V"]),
-                   {**{u: "input" for u in ("xD", "xB", "F", "z", "xD_sp", "xB_sp", "auto")},
+                   {**{u: "input" for u in LOOP_INPUTS},
                     "L": "output", "V": "output"}),
         _component("column", column, {}, {**{u: "input" for u in ("F", "z", "L", "V", "eta")},
                                           **{o: "output" for o in ("xD", "xB")}}),
