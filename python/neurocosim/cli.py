@@ -309,51 +309,86 @@ def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP fol
         output: Optional[List[str]] = typer.Option(None, "--output", help="component.variable to record (default: all outputs)"),
         parameter: Optional[List[str]] = typer.Option(None, "--set", help="component.variable=value start-value overrides"),
         algorithm: str = typer.Option("gauss-seidel", help="gauss-seidel or jacobi"),
-        plot: bool = typer.Option(False, "--plot", help="Write a PNG of the recorded signals")) -> None:
-    """Simulate an SSP with the neurocosim master (progress bar, summary, optional figure)."""
+        lenient: bool = typer.Option(False, "--lenient", help="Warn about --set values and SSP bindings that cannot "
+                                                              "act (unknown name, connected input) instead of refusing"),
+        plot: bool = typer.Option(False, "--plot", help="Write a PNG of the recorded signals"),
+        plot_all: bool = typer.Option(False, "--plot-all", help="With --plot: also the constant Boolean channels")) -> None:
+    """Simulate an SSP with the neurocosim master (progress bar, summary, optional figure).
+    Ctrl-C (SIGINT) or SIGTERM ends the run with the files finished and status "interrupted"."""
     import time as wallclock
 
     from tqdm import tqdm
 
     from .durations import parse_duration
-    from .master import SimulationError, simulate_ssp, system_from_ssp
+    from .master import SimulationError, SimulationInterrupted, simulate_ssp
     from .plotting import plot_result
 
-    system, _keep = system_from_ssp(ssp)
-    stop_s = parse_duration(stop) if stop else system.stop_time
-    if stop_s is None:
-        raise typer.BadParameter("the SSP has no DefaultExperiment stopTime: give --stop")
+    def duration(text: str, option: str) -> float:
+        try:
+            value = parse_duration(text)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint=option)
+        if not value > 0:
+            raise typer.BadParameter(f"{text!r} must be positive", param_hint=option)
+        return value
+
+    stop_s = duration(stop, "--stop") if stop else None
+    step_s = duration(step, "--step")
+    if algorithm not in ("gauss-seidel", "jacobi"):
+        raise typer.BadParameter(f"{algorithm!r}: use gauss-seidel or jacobi", param_hint="--algorithm")
+    if not ssp.exists():
+        raise typer.BadParameter(f"{ssp} does not exist (give an .ssp archive, an unpacked SSP folder or an "
+                                 ".ssd file)", param_hint="SSP")
     overrides = {}
     for item in parameter or []:
         key, sep, value = item.partition("=")
-        if not sep:
-            raise typer.BadParameter(f"--set {item!r}: use component.variable=value")
-        overrides[key.strip()] = float(value)
-    bar = tqdm(total=stop_s / 3600.0, unit="h", unit_scale=False, desc=system.name,
-               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} h [{elapsed}<{remaining}]")
+        words = {"true": True, "false": False}
+        try:
+            overrides[key.strip()] = words[value.strip().lower()] if value.strip().lower() in words else float(value)
+        except ValueError:
+            raise typer.BadParameter(f"{item!r}: use component.variable=value with a number (or true/false) "
+                                     "as the value", param_hint="--set")
+        if not sep or not key.strip():
+            raise typer.BadParameter(f"{item!r}: use component.variable=value", param_hint="--set")
+    report: dict = {}
+    bar = None
 
-    def progress(t: float) -> None:
+    def progress(t: float) -> None:             # the bar appears once the run steps (no bar on refusals)
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=report["stop_time"] / 3600.0, unit="h", unit_scale=False, desc=report["system"],
+                       bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} h [{elapsed}<{remaining}]")
         bar.update(t / 3600.0 - bar.n)
 
     started = wallclock.perf_counter()
+    code = 0
     try:
-        result = simulate_ssp(ssp, stop_time=stop_s, step_size=parse_duration(step), parameters=overrides,
-                              output=output or None, algorithm=algorithm, out_dir=out, progress=progress)
+        result = simulate_ssp(ssp, stop_time=stop_s, step_size=step_s, parameters=overrides,
+                              output=output or None, algorithm=algorithm, out_dir=out, progress=progress,
+                              report=report, lenient=lenient)
         status = "finished"
+    except SimulationInterrupted as exc:
+        result, code = exc.result, 128 + exc.signal
+        status = f"interrupted ({exc.report['signal']}) at t = {exc.report['time'] / 3600.0:g} h"
     except SimulationError as exc:
-        result, status = exc.result, f"FAILED: {exc}"
+        result, status, code = exc.result, f"FAILED: {exc}", 1
+    except ValueError as exc:
+        if "stop_time must be given" in str(exc):
+            raise typer.BadParameter("the SSP has no DefaultExperiment stopTime: give --stop", param_hint="--stop")
+        raise
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     wall = wallclock.perf_counter() - started
     simulated = float(result["time"][-1] - result["time"][0]) if len(result) else 0.0
-    typer.echo(f"{system.name}: {status}")
+    typer.echo(f"{report.get('system', ssp)}: {status}")
     typer.echo(f"  {len(result)} points recorded, {simulated / 3600.0:g} h simulated in {wall:.2f} s "
                f"(real-time factor {simulated / wall if wall > 0 else float('inf'):.3g})")
     typer.echo(f"  results: {out / 'results.csv'}, {out / 'results.npz'}, {out / 'report.json'}")
     if plot and len(result):
-        typer.echo(f"  figure: {plot_result(result, out / 'signals.png', title=system.name)}")
-    if status != "finished":
-        raise typer.Exit(1)
+        typer.echo(f"  figure: {plot_result(result, out / 'signals.png', title=str(report.get('system', '')), report=report, all_channels=plot_all)}")
+    if code:
+        raise typer.Exit(code)
 
 
 # `neurocosim check`: the compliance and misuse suite for any FMU (neurocosim/check/)

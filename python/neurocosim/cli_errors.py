@@ -13,7 +13,10 @@ import traceback
 import warnings
 from typing import Callable, List, Optional, Sequence, Tuple
 
-import click
+try:                                     # typer >= 0.20 carries its own copy of click
+    from typer import _click as click
+except ImportError:                      # pragma: no cover - older typer on the real click
+    import click
 
 from .errors import InputError
 
@@ -93,11 +96,11 @@ def run_app(app: Callable, argv: Optional[Sequence[str]] = None) -> int:
         status = command.main(args=args, prog_name="neurocosim", standalone_mode=False)
         return status if isinstance(status, int) else 0
     except click.exceptions.NoArgsIsHelpError as exc:
-        click.echo(exc.ctx.get_help() if exc.ctx else str(exc))
+        print(exc.ctx.get_help() if exc.ctx else str(exc))
         return 0
-    except click.exceptions.Exit as exc:
+    except typer.Exit as exc:
         return exc.exit_code
-    except click.exceptions.Abort:
+    except typer.Abort:
         print(f"{name}: interrupted", file=sys.stderr)
         return 128 + signal.SIGINT
     except SystemExit as exc:

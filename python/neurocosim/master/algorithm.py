@@ -2,8 +2,11 @@
 signal graph, step (Gauss–Seidel by default, Jacobi as an option; multi-rate), record."""
 from __future__ import annotations
 
+import signal
+import threading
 import time as wallclock
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
@@ -23,6 +26,42 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, result: np.ndarray, report: dict) -> None:
         super().__init__(message)
         self.result, self.report = result, report
+
+
+class SimulationInterrupted(SimulationError):
+    """SIGINT or SIGTERM during the run: the recorder finished the CSV, npz and report (status
+    "interrupted", `time` the last communication point reached); `signal` is the signal's number."""
+
+    def __init__(self, message: str, result: np.ndarray, report: dict, signum: int) -> None:
+        super().__init__(message, result, report)
+        self.signal = signum
+
+
+@contextmanager
+def _stop_requests():
+    """While the run goes, SIGINT and SIGTERM only set a flag (a dict, "signal": number) that the
+    step loops check between steps (Python) or blocks (compiled), so the files are finished
+    cleanly. A second signal interrupts at once. Signals the process ignores stay ignored; off
+    the main thread (dask workers) nothing is installed."""
+    flag: Dict[str, int] = {}
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def request(signum, frame) -> None:
+        if "signal" in flag:
+            raise KeyboardInterrupt
+        flag["signal"] = signum
+
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            previous[sig] = signal.signal(sig, request)
+    try:
+        yield flag
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 @dataclass
@@ -71,6 +110,15 @@ class Watch:
     def refresh(self) -> None:
         for port in self.ports:
             self.comp.read(port)
+
+
+def _signal_info(comp: Component, var: str) -> dict:
+    """Unit (the variable's, else its declared type's), type and FMU of a recorded variable, for
+    reports and figures."""
+    v = comp.variable(var)
+    unit = getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None)
+    return {"unit": unit, "type": v.type, "fmu": comp.md.coSimulation.modelIdentifier,
+            "description": v.description}
 
 
 def _check_connection(comps: Mapping[str, Component], con: ConnectionSpec) -> str:
@@ -146,9 +194,12 @@ class StepPlan:
 
 
 def _python_loop(plans: Sequence[StepPlan], n_steps: int, algorithm: str, start: float, step_size: float,
-                 sample: Callable[[float], None], progress: Optional[Callable[[float], None]]) -> None:
+                 sample: Callable[[float], None], progress: Optional[Callable[[float], None]],
+                 stop: Mapping[str, int]) -> None:
     """The communication steps in Python: the reference for stepper.c, used where no C compiler is."""
     for k in range(n_steps):
+        if stop:
+            return
         if algorithm == "jacobi":
             due = [p for p in plans if k % p.every == 0]
             for p in due:             # every input from the buffers of time t, then the steps
@@ -188,12 +239,17 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
     step every m-th point and hold their outputs in between.
 
     `loop`: "native" (default) runs the communication steps in the compiled loop of stepper.c,
-    `block_steps` points per call (progress is reported after each block); "python" runs the
+    at most `block_steps` points per call, fewer when a block would take longer than about
+    0.2 s (progress is reported, and SIGINT/SIGTERM are looked at, after each block); "python" runs the
     same plans in Python (the reference; also the fallback, with a warning, where no C compiler
     is). Both make the same FMI calls in the same order and give identical results.
 
     `report`, if given, is filled with the run report (order, loops, status, wall time, and the
-    seconds each component spent inside doStep)."""
+    seconds each component spent inside doStep).
+
+    SIGINT or SIGTERM during the run ends it at the next communication point (compiled loop: the
+    next block) with the CSV, npz and report finished (status "interrupted", `time` the last
+    point reached) and raises `SimulationInterrupted` with the partial result."""
     if algorithm not in ("gauss-seidel", "jacobi"):
         raise ValueError(f"algorithm must be 'gauss-seidel' or 'jacobi', not {algorithm!r}")
     stop = stop_time if stop_time is not None else system.stop_time
@@ -204,10 +260,17 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
     if not step_size > 0:
         raise ValueError("step_size must be positive")
     n_steps = int(round((stop - system.start_time) / step_size))
-    comps: Dict[str, Component] = {}
     report = {} if report is None else report
     report.update({"system": system.name, "algorithm": algorithm, "step_size": step_size,
                    "start_time": system.start_time, "stop_time": stop, "status": "running"})
+    with _stop_requests() as stop_request:
+        return _simulate(system, stop, step_size, output, start_values, algorithm, out_dir, progress, report,
+                         loop, block_steps, n_steps, stop_request)
+
+
+def _simulate(system, stop, step_size, output, start_values, algorithm, out_dir, progress, report, loop,
+              block_steps, n_steps, stop_request) -> np.ndarray:
+    comps: Dict[str, Component] = {}
     recorder: Optional[Recorder] = None
     t = system.start_time
     try:
@@ -239,6 +302,11 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
         for con in system.connections:
             watches[con.src_component].add(con.src_variable)
         recorded = [system.split(full) for full in names]
+        report["signals"] = {full: _signal_info(comps[c], v) for full, (c, v) in zip(names, recorded)}
+        report["connections"] = [[f"{c.src_component}.{c.src_variable}", f"{c.dst_component}.{c.dst_variable}"]
+                                 for c in system.connections]
+        report["units"] = {f"{c}.{v}": _signal_info(comps[c], v)["unit"] for con in system.connections
+                           for c, v in ((con.src_component, con.src_variable), (con.dst_component, con.dst_variable))}
         for comp_name, var in recorded:
             watches[comp_name].add(var)
         for w in watches.values():
@@ -289,18 +357,31 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
                 report["loop"] = "python"
         started = wallclock.perf_counter()
         if native is not None:
-            block = max(1, min(n_steps, block_steps))
-            for k0 in range(0, n_steps, block):
+            block, k0 = max(1, min(n_steps, block_steps, 50)), 0
+            while k0 < n_steps and not stop_request:
+                tic = wallclock.perf_counter()
                 rows, failure = native.run(k0, min(block, n_steps - k0), start, step_size)
                 recorder.record_rows(rows)
+                k0 += len(rows)
                 if failure is not None:
                     plan = plans[failure.plan]
                     raise ComponentError(plan.comp.name, failed_function(plan, failure), failure.status,
                                          plan.comp.time, plan.comp.log)
                 if progress:
-                    progress(start + (k0 + len(rows)) * step_size)
+                    progress(start + k0 * step_size)
+                per_step = (wallclock.perf_counter() - tic) / max(len(rows), 1)
+                block = max(1, min(block_steps, int(0.2 / per_step) if per_step > 0 else block_steps))
         else:
-            _python_loop(plans, n_steps, algorithm, start, step_size, sample, progress)
+            _python_loop(plans, n_steps, algorithm, start, step_size, sample, progress, stop_request)
+        if stop_request:
+            last = float(recorder.rows[-1][0]) if recorder.rows else system.start_time
+            name = signal.Signals(stop_request["signal"]).name
+            report.update(status="interrupted", signal=name, time=last,
+                          wall_time_s=wallclock.perf_counter() - started,
+                          do_step_s={name: comp.step_seconds for name, comp in comps.items()})
+            partial = recorder.close(report)
+            raise SimulationInterrupted(f"interrupted by {name} at t = {last:g} s", partial, report,
+                                        stop_request["signal"])
         report["status"] = "ok"
         report["wall_time_s"] = wallclock.perf_counter() - started
         report["do_step_s"] = {name: comp.step_seconds for name, comp in comps.items()}
@@ -310,6 +391,11 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
                       fmi_status=exc.status, time=exc.time, messages=[str(r) for r in exc.log[-20:]])
         partial = recorder.close(report) if recorder else np.zeros(0)
         raise SimulationError(str(exc), partial, report) from exc
+    except KeyboardInterrupt:                   # a second signal, or one outside the step loop
+        if recorder:
+            report.update(status="interrupted", time=float(recorder.rows[-1][0]) if recorder.rows else t)
+            recorder.close(report)
+        raise
     finally:
         if recorder and recorder._csv_file:
             recorder.close(report)
