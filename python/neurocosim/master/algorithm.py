@@ -383,6 +383,7 @@ def _simulate(system, stop, step_size, output, start_values, algorithm, out_dir,
             raise SimulationInterrupted(f"interrupted by {name} at t = {last:g} s", partial, report,
                                         stop_request["signal"])
         report["status"] = "ok"
+        report["time"] = float(recorder.rows[-1][0]) if recorder.rows else system.start_time
         report["wall_time_s"] = wallclock.perf_counter() - started
         report["do_step_s"] = {name: comp.step_seconds for name, comp in comps.items()}
         return recorder.close(report)

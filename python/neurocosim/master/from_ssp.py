@@ -117,7 +117,7 @@ def check_parameters(system: SystemSpec, flat, parameters: Mapping[str, object],
                             f"variability {fv.variability}")
         elif (comp, var) in feeders:
             problems.append(f"parameter {key!r} has no effect: it is an input that the connection "
-                            f"from {feeders[comp, var]} overwrites (set the source instead)")
+                            f"from {feeders[comp, var]} overwrites (set what feeds {feeders[comp, var]} instead)")
         else:
             out.setdefault(comp, {})[var] = value
     _report(problems, lenient)
