@@ -197,6 +197,10 @@ def test_ssp_bindings_that_cannot_act(case, lab_fmu_path, hp_fmu_path, tmp_path)
     (["sweep", "--test", "9.9"], ["test"]),
     (["build-gmc", "--onnx", "/nonexistent/net.onnx"], ["net.onnx"]),
     (["mismatch", "--column", "NoSuchColumn"], ["NoSuchColumn"]),
+    (["fidelity", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
+    (["tune", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
+    (["stress", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
+    (["build", "--only", "NoSuchFMU"], ["NoSuchFMU", "LabColumn"]),
 ])
 def test_other_verbs(args, words):
     assert_short_error(cli(*args), 2, *words)

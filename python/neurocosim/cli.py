@@ -11,6 +11,15 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
                        "Add --debug to any command to see the traceback of an error.")
 
 
+def _check_columns(names: Optional[List[str]]) -> None:
+    """--column values must name a column (a clear usage error, not a KeyError deep inside)."""
+    from .plants.column import COLUMNS
+
+    for name in names or []:
+        if name not in COLUMNS:
+            raise typer.BadParameter(f"unknown column {name!r}: use {' or '.join(COLUMNS)}", param_hint="--column")
+
+
 @app.command()
 def build(only: Optional[List[str]] = typer.Option(None, "--only", help="FMU name(s) to build (default: all)"),
           fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
@@ -54,6 +63,7 @@ def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for
              fmi: int = typer.Option(2, help="FMI version of the FMUs to run"),
              plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures")) -> None:
     """Open-loop step tests: gains (Tables 4.1/4.2), FOPDT fits (4.3/4.4), RGA (4.5/4.6) vs the source."""
+    _check_columns(column)
     from .experiments.open_loop import run_fidelity
 
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
@@ -83,6 +93,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
           report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/training)")) -> None:
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (SPEC §4);
     with --report also the report and, when the plant FMUs are built, the SPEC §10 mismatch study."""
+    _check_columns(column)
     from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
 
     train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,
@@ -138,6 +149,7 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
              full: bool = typer.Option(True, help="Also run the plant with drifts and noise"),
              out: Path = typer.Option(None, help="Report folder (default: docs/training)")) -> None:
     """The nets' L, V on the plant FMUs (SPEC §10.2) and their gain prediction (§10.3), printed and plotted."""
+    _check_columns(column)
     from .build import DIST_DIR
     from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR
     from .experiments.mismatch import run_mismatch
@@ -218,6 +230,7 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
          workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """Tune a controller on its column's Chapter VI tests; the result goes to ssp/tuning/ with the
     date and every score, and `neurocosim make-ssps` writes it into the closed-loop SSPs."""
+    _check_columns(column)
     if controller == "NARX_Chemostat":
         from .experiments.chemostat_control import tune_chemostat
 
@@ -268,6 +281,7 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
     """The column controllers on seeded scenarios drawn across the operating range (F, z steps,
     setpoint steps, stronger drifts and noise): share of runs in control, ISE and valve travel
     percentiles, head-to-head against PI_FF, the worst runs' figures."""
+    _check_columns(column)
     import re
 
     from .experiments.stress import parse_controller, stress as run

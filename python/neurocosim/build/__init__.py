@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
 
+from ..errors import InputError
 from ..plants.chemostat import ChemostatData
 from ..plants.column import COLUMNS
 from ..plants.motor import MotorData
@@ -63,7 +64,7 @@ def build_all(names: Optional[Iterable[str]] = None, versions: Iterable[int] = F
     selected = list(names) if names else list(FMU_SOURCES)
     unknown = [n for n in selected if n not in FMU_SOURCES]
     if unknown:
-        raise ValueError(f"unknown FMU(s) {unknown}; known: {sorted(FMU_SOURCES)}")
+        raise InputError(f"unknown FMU(s) {unknown}", f"--only one of {sorted(FMU_SOURCES)}")
     built = []
     for name in selected:
         src = FMU_SOURCES[name](work_dir)
