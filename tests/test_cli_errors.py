@@ -252,10 +252,41 @@ def test_interrupted_run_finishes_its_files(sig, lab_v, tmp_path):
     np.testing.assert_array_equal(np.diff(result["time"]), 60.0)    # no gap, no lost block
 
 
+@pytest.mark.parametrize("loop", ["native", "python"])
+def test_api_interruption_stops_at_the_next_point(loop, lab_v, tmp_path):
+    """A SIGINT that arrives while the run goes (sent here from the progress callback) ends it after
+    the current step (Python loop) or block (compiled loop), with the files finished."""
+    from neurocosim.master import SimulationInterrupted
+
+    sent = []
+
+    def progress(t: float) -> None:
+        if not sent and t >= 2 * 3600.0:
+            sent.append(t)
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(SimulationInterrupted) as info:
+        simulate_ssp(lab_v, stop_time=50 * 3600.0, output=["column.xD"], out_dir=tmp_path, progress=progress,
+                     loop=loop)
+    exc = info.value
+    assert exc.signal == signal.SIGINT and exc.report["status"] == "interrupted"
+    assert exc.report["time"] == exc.result["time"][-1] == sent[0]       # nothing stepped after the signal
+    assert json.loads((tmp_path / "report.json").read_text())["time"] == sent[0]
+    assert len(np.load(tmp_path / "results.npz")["result"]) == len(exc.result)
+
+
 def test_api_interruption_only_in_the_main_thread_and_handlers_restored(lab_v):
+    import threading
+
     before = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
     simulate_ssp(lab_v, stop_time=600.0, output=["column.xD"])
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    results = []                  # off the main thread (dask workers) no handler can be installed
+    worker = threading.Thread(target=lambda: results.append(simulate_ssp(lab_v, stop_time=600.0,
+                                                                          output=["column.xD"])))
+    worker.start()
+    worker.join(120)
+    assert len(results) == 1 and results[0]["time"][-1] == 600.0
 
 
 # ---- the figure
