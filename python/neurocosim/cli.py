@@ -7,7 +7,17 @@ from typing import List, Optional
 import typer
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="FMI co-simulation components for neural-network model-based process control.")
+                  help="FMI co-simulation components for neural-network model-based process control. "
+                       "Add --debug to any command to see the traceback of an error.")
+
+
+def _check_columns(names: Optional[List[str]]) -> None:
+    """--column values must name a column (a clear usage error, not a KeyError deep inside)."""
+    from .plants.column import COLUMNS
+
+    for name in names or []:
+        if name not in COLUMNS:
+            raise typer.BadParameter(f"unknown column {name!r}: use {' or '.join(COLUMNS)}", param_hint="--column")
 
 
 @app.command()
@@ -53,6 +63,7 @@ def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for
              fmi: int = typer.Option(2, help="FMI version of the FMUs to run"),
              plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures")) -> None:
     """Open-loop step tests: gains (Tables 4.1/4.2), FOPDT fits (4.3/4.4), RGA (4.5/4.6) vs the source."""
+    _check_columns(column)
     from .experiments.open_loop import run_fidelity
 
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
@@ -82,6 +93,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
           report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/training)")) -> None:
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (S1 Ch. II-III);
     with --report also the report and, when the plant FMUs are built, the S1 Ch. VII mismatch study."""
+    _check_columns(column)
     from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
 
     train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,
@@ -137,6 +149,7 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
              full: bool = typer.Option(True, help="Also run the plant with drifts and noise"),
              out: Path = typer.Option(None, help="Report folder (default: docs/training)")) -> None:
     """The nets' L, V on the plant FMUs (S1 §7.2) and their gain prediction (S1 §7.3), printed and plotted."""
+    _check_columns(column)
     from .build import DIST_DIR
     from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR
     from .experiments.mismatch import run_mismatch
@@ -217,6 +230,7 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
          workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """Tune a controller on its column's Chapter VI tests; the result goes to ssp/tuning/ with the
     date and every score, and `neurocosim make-ssps` writes it into the closed-loop SSPs."""
+    _check_columns(column)
     if controller == "NARX_Chemostat":
         from .experiments.chemostat_control import tune_chemostat
 
@@ -267,6 +281,7 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
     """The column controllers on seeded scenarios drawn across the operating range (F, z steps,
     setpoint steps, stronger drifts and noise): share of runs in control, ISE and valve travel
     percentiles, head-to-head against PI_FF, the worst runs' figures."""
+    _check_columns(column)
     import re
 
     from .experiments.stress import parse_controller, stress as run
@@ -308,51 +323,86 @@ def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP fol
         output: Optional[List[str]] = typer.Option(None, "--output", help="component.variable to record (default: all outputs)"),
         parameter: Optional[List[str]] = typer.Option(None, "--set", help="component.variable=value start-value overrides"),
         algorithm: str = typer.Option("gauss-seidel", help="gauss-seidel or jacobi"),
-        plot: bool = typer.Option(False, "--plot", help="Write a PNG of the recorded signals")) -> None:
-    """Simulate an SSP with the neurocosim master (progress bar, summary, optional figure)."""
+        lenient: bool = typer.Option(False, "--lenient", help="Warn about --set values and SSP bindings that cannot "
+                                                              "act (unknown name, connected input) instead of refusing"),
+        plot: bool = typer.Option(False, "--plot", help="Write a PNG of the recorded signals"),
+        plot_all: bool = typer.Option(False, "--plot-all", help="With --plot: also the constant Boolean channels")) -> None:
+    """Simulate an SSP with the neurocosim master (progress bar, summary, optional figure).
+    Ctrl-C (SIGINT) or SIGTERM ends the run with the files finished and status "interrupted"."""
     import time as wallclock
 
     from tqdm import tqdm
 
     from .durations import parse_duration
-    from .master import SimulationError, simulate_ssp, system_from_ssp
+    from .master import SimulationError, SimulationInterrupted, simulate_ssp
     from .plotting import plot_result
 
-    system, _keep = system_from_ssp(ssp)
-    stop_s = parse_duration(stop) if stop else system.stop_time
-    if stop_s is None:
-        raise typer.BadParameter("the SSP has no DefaultExperiment stopTime: give --stop")
+    def duration(text: str, option: str) -> float:
+        try:
+            value = parse_duration(text)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint=option)
+        if not value > 0:
+            raise typer.BadParameter(f"{text!r} must be positive", param_hint=option)
+        return value
+
+    stop_s = duration(stop, "--stop") if stop else None
+    step_s = duration(step, "--step")
+    if algorithm not in ("gauss-seidel", "jacobi"):
+        raise typer.BadParameter(f"{algorithm!r}: use gauss-seidel or jacobi", param_hint="--algorithm")
+    if not ssp.exists():
+        raise typer.BadParameter(f"{ssp} does not exist (give an .ssp archive, an unpacked SSP folder or an "
+                                 ".ssd file)", param_hint="SSP")
     overrides = {}
     for item in parameter or []:
         key, sep, value = item.partition("=")
-        if not sep:
-            raise typer.BadParameter(f"--set {item!r}: use component.variable=value")
-        overrides[key.strip()] = float(value)
-    bar = tqdm(total=stop_s / 3600.0, unit="h", unit_scale=False, desc=system.name,
-               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} h [{elapsed}<{remaining}]")
+        words = {"true": True, "false": False}
+        try:
+            overrides[key.strip()] = words[value.strip().lower()] if value.strip().lower() in words else float(value)
+        except ValueError:
+            raise typer.BadParameter(f"{item!r}: use component.variable=value with a number (or true/false) "
+                                     "as the value", param_hint="--set")
+        if not sep or not key.strip():
+            raise typer.BadParameter(f"{item!r}: use component.variable=value", param_hint="--set")
+    report: dict = {}
+    bar = None
 
-    def progress(t: float) -> None:
+    def progress(t: float) -> None:             # the bar appears once the run steps (no bar on refusals)
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=report["stop_time"] / 3600.0, unit="h", unit_scale=False, desc=report["system"],
+                       bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} h [{elapsed}<{remaining}]")
         bar.update(t / 3600.0 - bar.n)
 
     started = wallclock.perf_counter()
+    code = 0
     try:
-        result = simulate_ssp(ssp, stop_time=stop_s, step_size=parse_duration(step), parameters=overrides,
-                              output=output or None, algorithm=algorithm, out_dir=out, progress=progress)
+        result = simulate_ssp(ssp, stop_time=stop_s, step_size=step_s, parameters=overrides,
+                              output=output or None, algorithm=algorithm, out_dir=out, progress=progress,
+                              report=report, lenient=lenient)
         status = "finished"
+    except SimulationInterrupted as exc:
+        result, code = exc.result, 128 + exc.signal
+        status = f"interrupted ({exc.report['signal']}) at t = {exc.report['time'] / 3600.0:g} h"
     except SimulationError as exc:
-        result, status = exc.result, f"FAILED: {exc}"
+        result, status, code = exc.result, f"FAILED: {exc}", 1
+    except ValueError as exc:
+        if "stop_time must be given" in str(exc):
+            raise typer.BadParameter("the SSP has no DefaultExperiment stopTime: give --stop", param_hint="--stop")
+        raise
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     wall = wallclock.perf_counter() - started
     simulated = float(result["time"][-1] - result["time"][0]) if len(result) else 0.0
-    typer.echo(f"{system.name}: {status}")
+    typer.echo(f"{report.get('system', ssp)}: {status}")
     typer.echo(f"  {len(result)} points recorded, {simulated / 3600.0:g} h simulated in {wall:.2f} s "
                f"(real-time factor {simulated / wall if wall > 0 else float('inf'):.3g})")
     typer.echo(f"  results: {out / 'results.csv'}, {out / 'results.npz'}, {out / 'report.json'}")
     if plot and len(result):
-        typer.echo(f"  figure: {plot_result(result, out / 'signals.png', title=system.name)}")
-    if status != "finished":
-        raise typer.Exit(1)
+        typer.echo(f"  figure: {plot_result(result, out / 'signals.png', title=str(report.get('system', '')), report=report, all_channels=plot_all)}")
+    if code:
+        raise typer.Exit(code)
 
 
 # `neurocosim check`: the compliance and misuse suite for any FMU (neurocosim/check/)
@@ -362,7 +412,10 @@ app.command("check")(_check)
 
 
 def main() -> None:
-    app()
+    """The command with short error messages and exit status 2/1 (`cli_errors`); --debug: tracebacks."""
+    from .cli_errors import run_app
+
+    raise SystemExit(run_app(app))
 
 
 if __name__ == "__main__":
