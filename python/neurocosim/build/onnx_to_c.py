@@ -1,4 +1,4 @@
-"""Plain C99 from an ONNX network, generated at build time (TOOLCHAIN.md "Neural nets inside FMUs").
+"""Plain C99 from an ONNX network, generated at build time.
 
 The controller FMUs evaluate the inverse net without any runtime library: this module reads the
 ONNX graph with the `onnx` package, interprets it node by node over a whitelist of operators and

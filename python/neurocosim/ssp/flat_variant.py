@@ -1,6 +1,6 @@
 """A "flat" variant of a system for engines with partial SSP support (libcosim, Ecos, fmpy).
 
-TOOLCHAIN.md: libcosim rejects connections to system-level connectors, reads only the first
+Measured with libcosimpy 0.0.6 and ecospy 0.7.2: libcosim rejects connections to system-level connectors, reads only the first
 ParameterBinding of a component and ignores mappings and prefixes; Ecos fails on system-level
 connectors; fmpy.ssp ignores bindings and transformations altogether. `flat_variant` turns any
 system we can resolve into one these engines read the same way as our master:
