@@ -16,6 +16,8 @@ README_MAX_LINES = 250
 # Built from parts so that this file does not match itself.
 _DIGEST = "SPE" + "C"
 CITATION = re.compile(rf"\b{_DIGEST}(?:\.md|\s*§|\s*&sect;|\s+\d)")
+# documents of the project's brief that live beside the checkout, not in it
+OUTSIDE = re.compile(r"\.\./" + "shared/|\\b(?:TOOL" + "CHAIN|ARCHI" + "TECTURE)\\.md")
 LINK = re.compile(r"(?<!!)\[[^\]]*\]\(([^)\s]+)\)|!\[[^\]]*\]\(([^)\s]+)\)")
 HTML_ID = re.compile(r"""<a\s+(?:id|name)=["']([^"']+)["']""")
 
@@ -54,6 +56,19 @@ def test_no_citation_of_the_digest_outside_the_repository():
                 hits.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()[:120]}")
     assert not hits, ("cite the source (S1/S2/S3 with its section, equation or table) or a project "
                       "document (docs/sources.md) instead:\n" + "\n".join(hits))
+
+
+def test_no_pointer_to_documents_beside_the_checkout():
+    hits = [f"{path.relative_to(ROOT)}:{n}" for path in tracked_files() if (text := text_of(path)) is not None
+            for n, line in enumerate(text.splitlines(), 1) if OUTSIDE.search(line)]
+    assert not hits, "these documents are not in the repository; say what they say instead:\n" + "\n".join(hits)
+
+
+def test_committed_nets_metadata_cites_no_digest():
+    """The ONNX nets are binary: their metadata texts are searched in the raw bytes."""
+    hits = [str(p.relative_to(ROOT)) for p in tracked_files() if p.suffix == ".onnx"
+            and CITATION.search(p.read_bytes().decode("latin-1"))]
+    assert not hits, "relabel them: python3 -m neurocosim.nn.relabel (see its docstring): " + ", ".join(hits)
 
 
 def test_citation_pattern_detects_what_it_must():
@@ -132,3 +147,10 @@ def test_link_checker_can_fail(tmp_path: Path):
     assert targets == ["#title-here", "missing.md", "#nope"]
     assert "title-here" in anchors(doc, {}) and "nope" not in anchors(doc, {})
     assert not (tmp_path / "missing.md").exists()
+
+
+def test_outside_pattern_detects_what_it_must():
+    for bad in (".." + "/shared/seeds/x.pdf", "see TOOL" + "CHAIN.md", "ARCHI" + "TECTURE.md's plan"):
+        assert OUTSIDE.search(bad), bad
+    for good in ("docs/architecture.md", "the toolchain", "shared helpers"):
+        assert not OUTSIDE.search(good), good
