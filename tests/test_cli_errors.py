@@ -324,3 +324,19 @@ def test_figure_groups_quantities_with_units(lab_v):
     groups = quantity_groups(["p.x", "m.y[1]", "s.y[1]", "p.q"],
                              [("p.x", "m.u[1]"), ("m.y[1]", "c.x"), ("s.y[1]", "c.x_sp")])
     assert groups == [["p.x", "m.y[1]", "s.y[1]"], ["p.q"]]
+
+
+# ---- the default communication step comes from the FMUs
+@pytest.mark.parametrize("name,step", [("Motor_R1_NARX", 0.025), ("LabColumn_openloop_V", 60.0)])
+def test_default_step_is_the_smallest_one_the_fmus_declare(name, step, built_fmus, tmp_path):
+    """A motor SSP run without --step steps at the drive's 25 ms (not the columns' 60 s)."""
+    assert not built_fmus, built_fmus
+    path = pack_committed(name, tmp_path)
+    result = simulate_ssp(path, stop_time=40 * step)
+    assert np.allclose(np.diff(result["time"]), step)
+    proc = cli("run", path, "--stop", f"{20 * step}s", "--out", tmp_path / "run")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert len(json.loads((tmp_path / "run" / "report.json").read_text())) > 0
+    with open(tmp_path / "run" / "results.csv") as f:
+        rows = list(csv.reader(f))
+    assert len(rows) == 1 + 21

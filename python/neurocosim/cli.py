@@ -318,7 +318,8 @@ def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
 @app.command()
 def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP folder or .ssd file"),
         stop: Optional[str] = typer.Option(None, help="Stop time, e.g. 60h, 90min, 3600 (default: the SSP's)"),
-        step: str = typer.Option("60s", help="Communication step of the master"),
+        step: Optional[str] = typer.Option(None, help="Communication step of the master, e.g. 60s, 25ms "
+                                                      "(default: the smallest stepSize its FMUs declare)"),
         out: Path = typer.Option(Path("results/run"), help="Folder for results.csv, results.npz, report.json, figures"),
         output: Optional[List[str]] = typer.Option(None, "--output", help="component.variable to record (default: all outputs)"),
         parameter: Optional[List[str]] = typer.Option(None, "--set", help="component.variable=value start-value overrides"),
@@ -333,7 +334,7 @@ def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP fol
 
     from tqdm import tqdm
 
-    from .durations import parse_duration
+    from .durations import human_duration, parse_duration
     from .master import SimulationError, SimulationInterrupted, simulate_ssp
     from .plotting import plot_result
 
@@ -347,7 +348,7 @@ def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP fol
         return value
 
     stop_s = duration(stop, "--stop") if stop else None
-    step_s = duration(step, "--step")
+    step_s = duration(step, "--step") if step else None
     if algorithm not in ("gauss-seidel", "jacobi"):
         raise typer.BadParameter(f"{algorithm!r}: use gauss-seidel or jacobi", param_hint="--algorithm")
     if not ssp.exists():
@@ -366,13 +367,15 @@ def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP fol
             raise typer.BadParameter(f"{item!r}: use component.variable=value", param_hint="--set")
     report: dict = {}
     bar = None
+    scale = [3600.0]                            # s per unit of the progress bar
 
     def progress(t: float) -> None:             # the bar appears once the run steps (no bar on refusals)
         nonlocal bar
         if bar is None:
-            bar = tqdm(total=report["stop_time"] / 3600.0, unit="h", unit_scale=False, desc=report["system"],
-                       bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} h [{elapsed}<{remaining}]")
-        bar.update(t / 3600.0 - bar.n)
+            unit, scale[0] = ("h", 3600.0) if report["stop_time"] >= 7200.0 else ("s", 1.0)
+            bar = tqdm(total=report["stop_time"] / scale[0], unit=unit, unit_scale=False, desc=report["system"],
+                       bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} " + unit + " [{elapsed}<{remaining}]")
+        bar.update(t / scale[0] - bar.n)
 
     started = wallclock.perf_counter()
     code = 0
@@ -383,7 +386,7 @@ def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP fol
         status = "finished"
     except SimulationInterrupted as exc:
         result, code = exc.result, 128 + exc.signal
-        status = f"interrupted ({exc.report['signal']}) at t = {exc.report['time'] / 3600.0:g} h"
+        status = f"interrupted ({exc.report['signal']}) at t = {human_duration(exc.report['time'])}"
     except SimulationError as exc:
         result, status, code = exc.result, f"FAILED: {exc}", 1
     except ValueError as exc:
@@ -396,7 +399,7 @@ def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP fol
     wall = wallclock.perf_counter() - started
     simulated = float(result["time"][-1] - result["time"][0]) if len(result) else 0.0
     typer.echo(f"{report.get('system', ssp)}: {status}")
-    typer.echo(f"  {len(result)} points recorded, {simulated / 3600.0:g} h simulated in {wall:.2f} s "
+    typer.echo(f"  {len(result)} points recorded, {human_duration(simulated)} simulated in {wall:.2f} s "
                f"(real-time factor {simulated / wall if wall > 0 else float('inf'):.3g})")
     typer.echo(f"  results: {out / 'results.csv'}, {out / 'results.npz'}, {out / 'report.json'}")
     if plot and len(result):

@@ -132,7 +132,7 @@ def check_outputs(system: SystemSpec, flat, output: Sequence[str]) -> None:
             raise InputError(found, "give component.variable of a variable the FMU declares")
 
 
-def simulate_ssp(path: Path | str, stop_time: Optional[float] = None, step_size: float = 60.0,
+def simulate_ssp(path: Path | str, stop_time: Optional[float] = None, step_size: Optional[float] = None,
                  parameters: Optional[Mapping[str, object]] = None, output: Optional[Sequence[str]] = None,
                  algorithm: str = "gauss-seidel", out_dir: Optional[Path] = None,
                  step_sizes: Optional[Mapping[str, float]] = None,
@@ -140,7 +140,8 @@ def simulate_ssp(path: Path | str, stop_time: Optional[float] = None, step_size:
                  loop: str = "native", lenient: bool = False) -> np.ndarray:
     """Simulate an SSP. `parameters` override start values as {"component.variable": value};
     `step_sizes` gives components their own step ({"controller": 60.0}); `stop_time` defaults
-    to the SSP's DefaultExperiment; `loop` "native" (compiled) or "python". Returns a numpy
+    to the SSP's DefaultExperiment, `step_size` (s) to the smallest DefaultExperiment stepSize
+    of its FMUs; `loop` "native" (compiled) or "python". Returns a numpy
     structured array (see `simulate_system`).
 
     A parameter (or a ParameterBinding of the SSP) that cannot act - unknown name, not settable,
@@ -151,6 +152,8 @@ def simulate_ssp(path: Path | str, stop_time: Optional[float] = None, step_size:
         check_outputs(system, flat, output)
     for comp, h in (step_sizes or {}).items():
         system.component(comp).step_size = h
+    if step_size is None:
+        step_size = system.default_step_size()
     try:
         return simulate_system(system, stop_time, step_size, output, overrides, algorithm, out_dir, progress,
                                report, loop)

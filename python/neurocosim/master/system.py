@@ -52,6 +52,18 @@ class SystemSpec:
         raise ValueError(f"{full!r} does not start with a component name of system {self.name!r} "
                          f"followed by '.': components are {[c.name for c in self.components]}")
 
+    def default_step_size(self, fallback: float = 60.0) -> float:
+        """The smallest DefaultExperiment stepSize the system's FMUs declare (s): the step every
+        component was made for (a column 60 s, the motor drive 0.025 s); `fallback` if none does."""
+        from fmpy import read_model_description
+
+        steps = []
+        for c in self.components:
+            de = read_model_description(str(c.fmu)).defaultExperiment
+            if de is not None and de.stepSize is not None and float(de.stepSize) > 0:
+                steps.append(float(de.stepSize))
+        return min(steps, default=fallback)
+
     def component(self, name: str) -> ComponentSpec:
         for c in self.components:
             if c.name == name:
