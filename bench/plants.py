@@ -408,7 +408,7 @@ def replay(exe: Path, fmu: Fmu, method: Method, inputs: np.ndarray, tmp: Path) -
 
 def closed_loop_inputs(column: str, dist: Path, tmp: Path, controller: str = "PI_FF") -> np.ndarray:
     """The inputs the column received in its closed-loop test, one row per communication point."""
-    from neurocosim.experiments import closed_loop_ssp, open_loop_ssp
+    from neurocosim.experiments.columns import closed_loop_ssp, open_loop_ssp
     from neurocosim.master.from_ssp import simulate_ssp
     from neurocosim.ssp import save_ssp
 
@@ -423,9 +423,9 @@ def closed_loop_inputs(column: str, dist: Path, tmp: Path, controller: str = "PI
 
 
 def step_test_inputs(fmu: Fmu) -> Dict[str, np.ndarray]:
-    """The fidelity study's open-loop step tests (experiments/open_loop.py): from the nominal
+    """The fidelity study's open-loop step tests (experiments/columns/open_loop.py): from the nominal
     steady state (row 0 initializes), the step applied from the first communication step on."""
-    from neurocosim.experiments.open_loop import FIT_HORIZON_H
+    from neurocosim.experiments.columns.open_loop import FIT_HORIZON_H
     from neurocosim.plants.column import COLUMNS
 
     col = COLUMNS[fmu.name]

@@ -6,7 +6,7 @@ Prints, measured side by side in this run (nothing asserted):
 1. seconds to generate each data set with the steady-state design model (lab 81 + 100 points,
    high purity 375 + 250), on one process and on all cores, and the speed-up;
 2. seconds to train each column's 4-5-2 net on its committed training set with the production
-   settings (neurocosim.experiments.inverse_nets.TRAINING: 30 restarts × ≤ 100 LM iterations), by
+   settings (neurocosim.experiments.columns.inverse_nets.TRAINING: 30 restarts × ≤ 100 LM iterations), by
    our Marquardt and by scipy's MINPACK LM, best of --repeats; the goal ≤ 2 s per 375-point net;
 3. µs per inference of the committed ONNX nets: onnxruntime against the numpy forward pass, one
    point per call and the whole test set per call.
@@ -53,7 +53,7 @@ def main() -> None:
 
     import numpy as np
 
-    from neurocosim.experiments.inverse_nets import MODELS_DIR, TRAINING, training_kwargs
+    from neurocosim.experiments.columns.inverse_nets import MODELS_DIR, TRAINING, training_kwargs
     from neurocosim.nn import OnnxPredictor, load_onnx, train_inverse_net
     from neurocosim.steady.column import STEADY_COLUMNS
     from neurocosim.steady.data import converged_xy, generate, read_csv

@@ -1,4 +1,4 @@
-"""The lab column's calibrated geometry (experiments/calibration.py) is what the plant uses, it meets
+"""The lab column's calibrated geometry (experiments/columns/calibration.py) is what the plant uses, it meets
 the issue's acceptance test, and the design model's reconciliation with S1 Table 3.1 is measured."""
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import dataclasses
 
 import pytest
 
-from neurocosim.experiments import calibration as cal
+from neurocosim.experiments.columns import calibration as cal
 from neurocosim.plants.column import LAB
 from neurocosim.steady.column import LAB as DESIGN_LAB
 
@@ -57,7 +57,7 @@ def test_design_model_variants_are_solved():
     """The reconciliation's variants converge and move L in the physical direction: liquid Murphree
     and lower pressure need less reflux here, a saturated reflux more, more trays much less; with
     ideal trays Table 3.1's lab flows come out within 3 %."""
-    from neurocosim.experiments.design_reconciliation import design_lv, lab_variants
+    from neurocosim.experiments.columns.design_reconciliation import design_lv, lab_variants
 
     rows = {label.split(":")[0].split(" (")[0]: design_lv(col, eta) for label, col, eta in lab_variants(LAB.NF)}
     base = rows["as built"]

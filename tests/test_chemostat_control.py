@@ -1,7 +1,7 @@
 """The NARX_Chemostat controller FMU against hand-computed samples of its three structures (SPEC
 §12.1: direct inverse, inverse + PID, IMC), its resource checks and rebuild around other nets, the
 Ziegler–Nichols procedure, and the chemostat tests as SSPs in our master and in libcosim / Ecos
-(experiments.chemostat_control)."""
+(experiments.chemostat.control)."""
 from __future__ import annotations
 
 import json
@@ -18,9 +18,9 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from conftest import DIST, assert_initialization_refused, assert_tuning_reproduced, fmu_path
-from neurocosim.experiments import chemostat_control as cc
-from neurocosim.experiments.chemostat_identification import D_RANGE, MODEL_DIR
-from neurocosim.experiments.ziegler_nichols import sustained
+from neurocosim.experiments.chemostat import control as cc
+from neurocosim.experiments.chemostat.identification import D_RANGE, MODEL_DIR
+from neurocosim.experiments.common.ziegler_nichols import sustained
 from neurocosim.fmu_session import FmuSession
 from neurocosim.master import simulate_ssp
 from neurocosim.nn import load_onnx

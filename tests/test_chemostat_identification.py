@@ -1,4 +1,4 @@
-"""NNARX identification of the chemostat (SPEC §12.2, experiments.chemostat_identification): the
+"""NNARX identification of the chemostat (SPEC §12.2, experiments.chemostat.identification): the
 excitation, the data through the FMUs, and that the committed nets and data are what `neurocosim
 identify chemostat` produces."""
 from __future__ import annotations
@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from neurocosim.experiments import chemostat_identification as ci
+from neurocosim.experiments.chemostat import identification as ci
 from neurocosim.nn import load_onnx
 from neurocosim.nn.onnx_export import OnnxPredictor
 

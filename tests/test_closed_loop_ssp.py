@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neurocosim.experiments.closed_loop_ssp import (CONTROLLERS, SSP_DIR, VARIANT_TESTS, all_tests,
+from neurocosim.experiments.columns.closed_loop_ssp import (CONTROLLERS, SSP_DIR, VARIANT_TESTS, all_tests,
                                                      closed_loop_system, fmus_of, system_name)
 from neurocosim.master import simulate_ssp
 from neurocosim.ssp import save_ssp, ssd_bytes

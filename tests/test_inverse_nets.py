@@ -9,7 +9,7 @@ import numpy as np
 import onnx
 import pytest
 
-from neurocosim.experiments.inverse_nets import CHOSEN_HIDDEN, DATA_SETS, GAIN_SIGNS, MODELS_DIR, training_kwargs
+from neurocosim.experiments.columns.inverse_nets import CHOSEN_HIDDEN, DATA_SETS, GAIN_SIGNS, MODELS_DIR, training_kwargs
 from neurocosim.nn import OnnxPredictor, load_onnx, metadata_props, nrmse, train_inverse_net
 from neurocosim.nn.train import wrong_sign_fraction
 from neurocosim.steady.column import SPEC_NAMES, STEADY_COLUMNS, solve_design

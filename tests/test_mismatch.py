@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from conftest import DIST, fmu_path
-from neurocosim.experiments.inverse_nets import MODELS_DIR
-from neurocosim.experiments.mismatch import (SteadyPlant, gain_agreement, gain_study, mismatch_study,
+from neurocosim.experiments.columns.inverse_nets import MODELS_DIR
+from neurocosim.experiments.columns.mismatch import (SteadyPlant, gain_agreement, gain_study, mismatch_study,
                                              settle_open_loop)
 from neurocosim.fmu_session import FmuSession
 from neurocosim.nn import OnnxPredictor
@@ -77,7 +77,7 @@ def test_targets_the_gmc_needs_reproduce_the_plants_flows(fmus):
     """At the 6.3 feed-rate step (F 900): the plant's L, V hold x = (0.999, 0.001) at η 0.80, and
     the targets found for the net give those L, V back to the reported residual. Both are found
     by searches, checked here by forward evaluation."""
-    from neurocosim.experiments.target_offsets import target_study
+    from neurocosim.experiments.columns.target_offsets import target_study
 
     predict = OnnxPredictor(MODELS_DIR / "HighPurityColumn" / "inverse.onnx").predict
     (p,) = target_study(predict, fmus["HighPurityColumn"], points=(("F +12.5 %", 900.0, 0.12),))

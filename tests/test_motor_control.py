@@ -1,5 +1,5 @@
 """The NARX_Inverse controller FMU against hand-computed samples of its law (SPEC §11.6, §12.1
-structure 2), its resource check, and the R1–R5 motor tests as SSPs (experiments.motor_control)."""
+structure 2), its resource check, and the R1–R5 motor tests as SSPs (experiments.motor.control)."""
 from __future__ import annotations
 
 import shutil
@@ -11,8 +11,8 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from conftest import DIST, assert_initialization_refused, assert_tuning_reproduced, fmu_path
-from neurocosim.experiments import motor_control as mc
-from neurocosim.experiments.motor_identification import MODEL_DIR
+from neurocosim.experiments.motor import control as mc
+from neurocosim.experiments.motor.identification import MODEL_DIR
 from neurocosim.fmu_session import FmuSession
 from neurocosim.nn import load_onnx
 

@@ -1,4 +1,4 @@
-"""The motor identification experiment (experiments.motor_identification, SPEC §11.2–11.5): the
+"""The motor identification experiment (experiments.motor.identification, SPEC §11.2–11.5): the
 sampling rule, the PRBS, the co-simulated acquisition and its DAQ timing convention, the fits on a
 short record, and the committed nets and data of `neurocosim identify`."""
 from __future__ import annotations
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from conftest import DIST, fmu_path
-from neurocosim.experiments import motor_identification as mi
-from neurocosim.experiments.motor_excitation import dwell_statistics, excitation
+from neurocosim.experiments.motor import identification as mi
+from neurocosim.experiments.motor.excitation import dwell_statistics, excitation
 from neurocosim.nn import OnnxPredictor, load_onnx
 from neurocosim.nn.narx import forward_regressors, inverse_regressors
 
@@ -74,7 +74,7 @@ def test_validation_score_counts_failed_tests():
 def test_seed_report_shows_every_seed_and_the_spread(tmp_path):
     """identification_seeds.md: one row per seed with its horizon and validation statistics, and
     the median (min … max) of them."""
-    from neurocosim.experiments.motor_report import write_seed_report
+    from neurocosim.experiments.motor.report import write_seed_report
 
     base = json.loads((mi.MODEL_DIR / "training.json").read_text())
     summaries = {}

@@ -1,5 +1,5 @@
-"""The scores of the motor tests (experiments.motor_metrics) on made-up traces, and the drive's
-fastest settling (experiments.motor_limits) on the plant FMU."""
+"""The scores of the motor tests (experiments.motor.metrics) on made-up traces, and the drive's
+fastest settling (experiments.motor.limits) on the plant FMU."""
 from __future__ import annotations
 
 import math
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import DIST, fmu_path
-from neurocosim.experiments.motor_metrics import SETTLED_BAND, first_entry, jumps, score, settling_after
+from neurocosim.experiments.motor.metrics import SETTLED_BAND, first_entry, jumps, score, settling_after
 
 TS = 0.025
 
@@ -80,7 +80,7 @@ def test_load_recovery_times():
 def test_fastest_settling_of_the_drive(built_fmus):
     """The command at its limit, then at the new level's steady value: a 700 -> 1390 rpm step
     settles inside ±2 % no sooner than J Δω / T_breakdown allows, and inside ±0.3 % within 1 s."""
-    from neurocosim.experiments.motor_limits import fastest_settling
+    from neurocosim.experiments.motor.limits import fastest_settling
 
     assert not built_fmus, built_fmus
     up = fastest_settling(fmu_path("InductionMotorDrive", 2, DIST), 700.0, 1390.0)
@@ -91,7 +91,7 @@ def test_fastest_settling_of_the_drive(built_fmus):
 def test_median_seed_and_band_excess():
     """The median seed ranks by the worst excursion beyond Table 2 (a band that never settled is
     the worst); of an even count the worse middle one."""
-    from neurocosim.experiments.motor_seeds import SeedRun, band_excess, median_seed
+    from neurocosim.experiments.motor.seeds import SeedRun, band_excess, median_seed
 
     def run(seed, r2):
         results = {(t, "NARX_I"): {"band_min": -0.1, "band_max": 0.1} for t in ("R2", "R3", "R4")}

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from neurocosim.experiments.open_loop_ssp import SSP_DIR, STEPPED, open_loop_system, system_name, write_open_loop_ssps
+from neurocosim.experiments.columns.open_loop_ssp import SSP_DIR, STEPPED, open_loop_system, system_name, write_open_loop_ssps
 from neurocosim.master import simulate_ssp
 from neurocosim.plants.column import COLUMNS
 from neurocosim.ssp import save_ssp, ssd_bytes

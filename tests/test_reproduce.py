@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neurocosim.experiments.metrics import run_metrics, window_metrics
-from neurocosim.experiments.published import PERFORMANCE, WINDOWS
+from neurocosim.experiments.columns.metrics import run_metrics, window_metrics
+from neurocosim.experiments.columns.published import PERFORMANCE, WINDOWS
 
 
 def test_window_metrics_by_hand():
@@ -32,7 +32,7 @@ def test_published_tables_have_every_window():
 
 def test_reproduce_one_test(built_fmus, tmp_path):
     assert not built_fmus, built_fmus
-    from neurocosim.experiments.reproduce import reproduce
+    from neurocosim.experiments.columns.reproduce import reproduce
 
     out = reproduce(tmp_path, workers=1, tests=[("6.1", "PI_FF")], echo=lambda s: None)
     report = (tmp_path / "report.md").read_text()
@@ -51,8 +51,8 @@ def test_pi_tuning_search_records_the_best(built_fmus, tmp_path):
     assert not built_fmus, built_fmus
     import json
 
-    from neurocosim.experiments.closed_loop_ssp import closed_loop_system, recorded_tuning
-    from neurocosim.experiments.tuning import ZN, tune_pi
+    from neurocosim.experiments.columns.closed_loop_ssp import closed_loop_system, recorded_tuning
+    from neurocosim.experiments.columns.tuning import ZN, tune_pi
 
     rec = tune_pi("LabColumn", tmp_path, workers=1, f_grid=(0.5, 1.0), m_grid=(1.0,), record_dir=tmp_path / "rec",
                   echo=lambda s: None)
@@ -73,7 +73,7 @@ def test_gmc_tuning_procedure(built_fmus, tmp_path):
     assert not built_fmus, built_fmus
     import json
 
-    from neurocosim.experiments.tuning import OSCILLATION_VT, tune_gmc
+    from neurocosim.experiments.columns.tuning import OSCILLATION_VT, tune_gmc
 
     rec = tune_gmc("LabColumn", tmp_path, workers=1, k1_grid=(1.0, 2.0), k2t_grid=(0.5, 1.0),
                    record_dir=tmp_path / "rec", echo=lambda s: None)
@@ -89,8 +89,8 @@ def test_sweep_over_seeds(built_fmus, tmp_path):
     assert not built_fmus, built_fmus
     import json
 
-    from neurocosim.experiments.sweep import seed_overrides, sweep
-    from neurocosim.experiments.closed_loop_ssp import SEEDS
+    from neurocosim.experiments.columns.sweep import seed_overrides, sweep
+    from neurocosim.experiments.columns.closed_loop_ssp import SEEDS
 
     assert seed_overrides("6.1", 0) == {"disturbances.seed": SEEDS["6.1"], "instruments.seed": SEEDS["6.1"] + 1}
     out = sweep("6.1", "PI_FF", 3, tmp_path, workers=1, echo=lambda s: None)
@@ -116,7 +116,7 @@ def _series(hours: float = 60.0, **columns) -> np.ndarray:
 def test_turn_arounds_by_hand():
     """After the 30-h step L jumps by 1 and then falls back by 0.5 within the hour (a turn-around);
     V jumps and keeps rising (none); at the other upsets nothing moves (none)."""
-    from neurocosim.experiments.series_findings import turn_arounds
+    from neurocosim.experiments.columns.series_findings import turn_arounds
 
     step = lambda h: (h >= 30.0).astype(float)
     r = _series(**{"controller.L": lambda h: step(h) * (1.0 - 0.5 * np.clip(h - 30.1, 0.0, 1.0)),
@@ -130,8 +130,8 @@ def test_turn_arounds_by_hand():
 def test_finding_8_by_hand():
     """x_B,SS below zero for 1 % of the closed-loop time with bounded MVs and the window in control:
     holds; for 10 % of the time: not 'brief'."""
-    from neurocosim.experiments.published import WINDOWS
-    from neurocosim.experiments.series_findings import finding_8
+    from neurocosim.experiments.columns.published import WINDOWS
+    from neurocosim.experiments.columns.series_findings import finding_8
 
     ranges = np.array([[0.0, 2.0], [0.0, 2.0]])
     metrics = [{"t_end": w[1], "in_control": True} for w in WINDOWS["LabColumn"]]

@@ -53,7 +53,7 @@ def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for
              fmi: int = typer.Option(2, help="FMI version of the FMUs to run"),
              plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures")) -> None:
     """Open-loop step tests: gains (Tables 4.1/4.2), FOPDT fits (4.3/4.4), RGA (4.5/4.6) vs the source."""
-    from .experiments.open_loop import run_fidelity
+    from .experiments.columns.open_loop import run_fidelity
 
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
 
@@ -68,7 +68,7 @@ def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the 
     if column != "lab":
         raise typer.BadParameter("only 'lab' has NOT GIVEN geometry (the high-purity column's is in S1 Table 3.1 "
                                  "and docs/column-model.md)")
-    from .experiments.calibration import calibrate as run
+    from .experiments.columns.calibration import calibrate as run
 
     run(out, echo=typer.echo)
 
@@ -82,7 +82,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
           report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/training)")) -> None:
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (SPEC §4);
     with --report also the report and, when the plant FMUs are built, the SPEC §10 mismatch study."""
-    from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
+    from .experiments.columns.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
 
     train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,
               regenerate=not reuse_data, workers=workers, echo=typer.echo)
@@ -92,7 +92,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
         names = column or ["LabColumn", "HighPurityColumn"]
         fmus = {n: DIST_DIR / "fmi2" / f"{n}.fmu" for n in [*names, "Disturbances", "Instruments"]}
         if all(p.exists() for p in fmus.values()):
-            from .experiments.mismatch import run_mismatch
+            from .experiments.columns.mismatch import run_mismatch
 
             run_mismatch(names, models or MODELS_DIR, fmus, report_dir or REPORT_DIR, echo=typer.echo)
         else:
@@ -116,9 +116,9 @@ def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or che
     Table 1. chemostat (SPEC §12.2): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
     data by LM, residual whiteness tests. Both export ONNX."""
     if plant == "motor":
-        from .experiments import motor_identification as ident
+        from .experiments.motor import identification as ident
     elif plant == "chemostat":
-        from .experiments import chemostat_identification as ident
+        from .experiments.chemostat import identification as ident
     else:
         raise typer.BadParameter("plant must be 'motor' or 'chemostat'")
     first = ident.SEED if seed is None else seed
@@ -138,8 +138,8 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
              out: Path = typer.Option(None, help="Report folder (default: docs/training)")) -> None:
     """The nets' L, V on the plant FMUs (SPEC §10.2) and their gain prediction (§10.3), printed and plotted."""
     from .build import DIST_DIR
-    from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR
-    from .experiments.mismatch import run_mismatch
+    from .experiments.columns.inverse_nets import MODELS_DIR, REPORT_DIR
+    from .experiments.columns.mismatch import run_mismatch
 
     names = column or ["LabColumn", "HighPurityColumn"]
     fmus = {n: DIST_DIR / "fmi2" / f"{n}.fmu" for n in [*names, "Disturbances", "Instruments"]}
@@ -176,8 +176,8 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
         raise typer.BadParameter("--seeds is for `reproduce motor`")
     if what == "chemostat":
         from .build import build_all
-        from .experiments.chemostat_control import reproduce_chemostat, tune_chemostat
-        from .experiments.chemostat_identification import identify as run_identification
+        from .experiments.chemostat.control import reproduce_chemostat, tune_chemostat
+        from .experiments.chemostat.identification import identify as run_identification
 
         if not reuse_nets:
             run_identification(echo=typer.echo)
@@ -187,8 +187,8 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
         return
     if what == "motor":
         from .build import build_all
-        from .experiments.motor_control import reproduce_motor, tune_motor, write_motor_ssps
-        from .experiments.motor_identification import SEED, identify as run_identification, seed_list
+        from .experiments.motor.control import reproduce_motor, tune_motor, write_motor_ssps
+        from .experiments.motor.identification import SEED, identify as run_identification, seed_list
 
         if seeds is not None and seeds < 1:
             raise typer.BadParameter("--seeds must be >= 1")
@@ -202,7 +202,7 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
         return
     if what != "columns":
         raise typer.BadParameter("what must be 'columns', 'motor' or 'chemostat'")
-    from .experiments.reproduce import reproduce as run
+    from .experiments.columns.reproduce import reproduce as run
 
     run(out or Path("results/reproduce"), scheduler=scheduler, workers=workers, echo=typer.echo)
 
@@ -218,16 +218,16 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
     """Tune a controller on its column's Chapter VI tests; the result goes to ssp/tuning/ with the
     date and every score, and `neurocosim make-ssps` writes it into the closed-loop SSPs."""
     if controller == "NARX_Chemostat":
-        from .experiments.chemostat_control import tune_chemostat
+        from .experiments.chemostat.control import tune_chemostat
 
         tune_chemostat(echo=typer.echo)
         return
     if controller == "NARX_Inverse":
-        from .experiments.motor_control import tune_motor
+        from .experiments.motor.control import tune_motor
 
         tune_motor(echo=typer.echo)
         return
-    from .experiments.tuning import tune_gmc, tune_pi
+    from .experiments.columns.tuning import tune_gmc, tune_pi
 
     tuners = {"PI_FF": tune_pi, "GMC_NN": tune_gmc}
     if controller not in tuners:
@@ -245,8 +245,8 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
           scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """One Chapter VI test over many seeds on dask: mean ± std of every metric per window."""
-    from .experiments.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS
-    from .experiments.sweep import sweep as run
+    from .experiments.columns.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS
+    from .experiments.columns.sweep import sweep as run
 
     known = [(t, c) for t in TABLE_COLUMN for c in CONTROLLERS] + list(VARIANT_TESTS)
     if (test, controller) not in known or seeds < 1:
@@ -269,7 +269,7 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
     percentiles, head-to-head against PI_FF, the worst runs' figures."""
     import re
 
-    from .experiments.stress import parse_controller, stress as run
+    from .experiments.columns.stress import parse_controller, stress as run
 
     names = [c.strip() for c in re.split(r",(?![^\[]*\])", controllers) if c.strip()]
     try:
@@ -289,10 +289,10 @@ def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
     """Write the SPEC §7.1 open-loop SSPs (both columns, steps in L, V, F, z), the SPEC §8
     closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (SPEC §11.6 x
     NARX, NARX_PID) and the chemostat tests (SPEC §12.2 x direct, PID, IMC) into ssp/."""
-    from .experiments.chemostat_control import write_chemostat_ssps
-    from .experiments.closed_loop_ssp import write_closed_loop_ssps
-    from .experiments.motor_control import write_motor_ssps
-    from .experiments.open_loop_ssp import SSP_DIR, write_open_loop_ssps
+    from .experiments.chemostat.control import write_chemostat_ssps
+    from .experiments.columns.closed_loop_ssp import write_closed_loop_ssps
+    from .experiments.motor.control import write_motor_ssps
+    from .experiments.columns.open_loop_ssp import SSP_DIR, write_open_loop_ssps
 
     folder = out or SSP_DIR
     for path in (write_open_loop_ssps(folder, pack) + write_closed_loop_ssps(folder, pack)

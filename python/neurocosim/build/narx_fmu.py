@@ -83,7 +83,7 @@ CHEMOSTAT = NarxController(
             "(SPEC 12.1, 12.2)",
     ref="S_ref", y="S", u="D", y_unit="g/L", u_unit="1/min", y_what="substrate concentration S (measured)",
     u_what="dilution rate", y_start=("S_start", 1.0), u_start=("D_start", 0.25), u_limits=("D_min", "D_max"),
-    # Ziegler-Nichols (experiments.chemostat_control.ziegler_nichols, recorded in ssp/tuning/)
+    # Ziegler-Nichols (experiments.chemostat.control.ziegler_nichols, recorded in ssp/tuning/)
     pid={"Kp": 0.0, "Ti": 60.0, "Td": 0.0}, kp_unit="L/(g.min)", integral_unit="g.s/L", sampling_time=6.0, stop_time=6000.0,
     with_forward=True, tau_filter=30.0, y_model="S_model")
 

@@ -70,7 +70,7 @@ LAB = ColumnData(
     description="7-stage lab methanol-water column at 1 atma (Ramchandran 1994, Ch. IV)",
     # Feed stage, weir height and holdups are NOT GIVEN in S1 (Table 3.1 lost the cells): calibrated
     # on the published open-loop data, S1 Tables 4.1, 4.3, 4.5 and §4.4, by `neurocosim calibrate lab`
-    # (experiments/calibration.py, docs/fidelity/calibration.md). The drum holds M_B/30 (S1 §3.2).
+    # (experiments/columns/calibration.py, docs/fidelity/calibration.md). The drum holds M_B/30 (S1 §3.2).
     medium=MethanolWater1atm(), N=7, NF=3, F=0.35, z=0.3, L=0.132, V=0.243, eta=0.80,
     AT=0.03, hw=0.0417, lw=0.2, MB=0.08, MD=0.08 / 30, dt_internal=0.5, step_fraction=0.10,
     x_guess=(0.04, 0.89))

@@ -49,7 +49,7 @@ class SteadyColumn:
     nominal_LV: Tuple[float, float]                        # Table 3.1 L, V (lbmol/h) at nominal
     ranges: Dict[str, Tuple[float, float]] = field(default_factory=dict)   # normal operating range
     enthalpy: str = "own"                    # enthalpy basis of the energy balances (enthalpy.py)
-    # Variants for the reconciliation with Table 3.1 (experiments/design_reconciliation.py); the CAD
+    # Variants for the reconciliation with Table 3.1 (experiments/columns/design_reconciliation.py); the CAD
     # columns of the source use the defaults (vapour Murphree, reflux at 120 °F, Table 3.1 row 4).
     murphree: str = "vapour"                 # "vapour": E_MV on y; "liquid": E_ML on x
     reflux_subcooled: bool = True            # False: reflux returned at its bubble point

@@ -12,7 +12,7 @@ test's reference r(t) at the same instant, in % of the reference.
   between −2 % and the reference on a rising response, so a band measured from there could never
   be inside Table 2's. The first period is left out too (the drive starts from rest). The
   settling times are reported apart: per jump, the first entry into ±2 % and into ±0.2878 % (the
-  largest over the jumps), beside the drive's own fastest settling (experiments.motor_limits).
+  largest over the jumps), beside the drive's own fastest settling (experiments.motor.limits).
 * R5: the largest dip after the load step, the mean error over the last second under the load,
   the time after which the speed stays inside ±1 % of 1390 rpm until the load is removed, the
   same after the removal, and the final error.

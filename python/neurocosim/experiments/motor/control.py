@@ -29,14 +29,14 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
-from ..build.narx_fmu import MOTOR
-from ..environment import Channel
-from ..plants.motor import RATED_TORQUE
-from ..ssp.model import DefaultExperiment, System, SystemDescription
-from .motor_identification import MODEL_DIR, NOISE_RPM, SCHEDULE_VARIANT
-from .narx_loop import narx_loop
-from .open_loop_ssp import SSP_DIR, dist_fmus, write_systems
+from ...build.fmu_builder import DIST_DIR, REPO_ROOT
+from ...build.narx_fmu import MOTOR
+from ...environment import Channel
+from ...plants.motor import RATED_TORQUE
+from ...ssp.model import DefaultExperiment, System, SystemDescription
+from .identification import MODEL_DIR, NOISE_RPM, SCHEDULE_VARIANT
+from ..common.narx_loop import narx_loop
+from ..columns.open_loop_ssp import SSP_DIR, dist_fmus, write_systems
 
 SAMPLE = 0.025                  # s, the controller's sampling time (the identification's)
 LOAD_WINDOW = (4.0, 8.0)        # s, R5's load
@@ -101,7 +101,7 @@ def system_name(test: str, variant: str) -> str:
 
 def inverse_horizon(path: Path = MODEL_DIR / "inverse.onnx") -> int:
     """The horizon d (samples) of the inverse net NARX_Inverse is built around (1 if not stated)."""
-    from ..nn import load_onnx
+    from ...nn import load_onnx
 
     return int(load_onnx(path)[1].get("horizon_samples", 1))
 
@@ -129,7 +129,7 @@ TUNING_FILE = SSP_DIR / "tuning" / "NARX_Inverse.json"
 
 def load_tuning(path: Path = TUNING_FILE) -> Dict[str, float]:
     """Kp (V/rpm), Ti, Td (s) of the recorded Ziegler–Nichols tuning of the parallel PID."""
-    from .ziegler_nichols import load
+    from ..common.ziegler_nichols import load
 
     return load(path, "neurocosim tune --controller NARX_Inverse")
 
@@ -183,14 +183,14 @@ def write_motor_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
     return write_systems([(motor_system(t, v, d, tuning), fmus) for t, v in all_motor_tests()], out_dir, pack)
 
 
-# Ziegler–Nichols of the parallel PID (experiments.ziegler_nichols), at 1000 -> 1010 rpm, no load
+# Ziegler–Nichols of the parallel PID (experiments.common.ziegler_nichols), at 1000 -> 1010 rpm, no load
 ZN_SPEED, ZN_STEP_AT, ZN_STOP = 1000.0, 5.0, 15.0
 
 
 def _p_only_run(work_dir: Path, kp: float, fmus: Dict[str, str], horizon: int) -> np.ndarray:
     """Speed (rpm) after the 1 % reference step of the inverse + P loop (Ti → ∞), tachometer noise off."""
-    from ..master import simulate_ssp
-    from ..ssp import save_ssp
+    from ...master import simulate_ssp
+    from ...ssp import save_ssp
 
     tt = MotorTest("ZN", "working point", ZN_STOP, (0.0, ZN_STEP_AT), (ZN_SPEED, 1.01 * ZN_SPEED), False, 0.0)
     sd = motor_system("ZN", "NARX_PID", horizon, tuning={"Kp": kp, "Ti": 1e12, "Td": 0.0}, definition=tt, noise=False)
@@ -202,7 +202,7 @@ def _p_only_run(work_dir: Path, kp: float, fmus: Dict[str, str], horizon: int) -
 def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
                     horizon: Optional[int] = None) -> Dict[str, object]:
     """The PID's tuning on the committed build, or on `controller` (a NARX_Inverse FMU of horizon d)."""
-    from . import ziegler_nichols as zn
+    from ..common import ziegler_nichols as zn
 
     work_dir.mkdir(parents=True, exist_ok=True)
     fmus, d = motor_fmus(controller), inverse_horizon() if horizon is None else horizon
@@ -212,14 +212,14 @@ def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print, control
 ZN_PROCEDURE = ("Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at the working point "
                 f"{ZN_SPEED:g} -> {1.01 * ZN_SPEED:g} rpm, no load, tachometer noise off, Kp raised by 1.25x until "
                 "the oscillation no longer decays, then bisection; classic PID rule Kp = 0.6 Ku, Ti = Pu/2, "
-                "Td = Pu/8 (experiments/ziegler_nichols.py)")
+                "Td = Pu/8 (experiments/common/ziegler_nichols.py)")
 
 
 def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
                horizon: Optional[int] = None, nets: str = "fmus/models/InductionMotorDrive/inverse.onnx") -> Path:
     import tempfile
 
-    from . import ziegler_nichols as zn
+    from ..common import ziegler_nichols as zn
 
     with tempfile.TemporaryDirectory() as tmp:
         result = ziegler_nichols(Path(tmp), echo, controller, horizon)
@@ -231,7 +231,7 @@ RECORD = ["reference.y[1]", "motor.speed", "tacho.y[1]", "controller.u", "contro
 
 
 def run_motor_test(ssp: Path) -> np.ndarray:
-    from ..master import SimulationError, simulate_ssp
+    from ...master import SimulationError, simulate_ssp
 
     try:
         return simulate_ssp(str(ssp), step_size=SAMPLE, output=RECORD)
@@ -240,8 +240,8 @@ def run_motor_test(ssp: Path) -> np.ndarray:
 
 
 def metrics(test: str, r: np.ndarray, horizon: Optional[int] = None) -> Dict[str, float]:
-    """experiments.motor_metrics.score of one run."""
-    from .motor_metrics import jumps, score
+    """experiments.motor.metrics.score of one run."""
+    from .metrics import jumps, score
 
     tt = TESTS[test]
     # with the horizon-d preview the controller starts on a jump d samples early: leave that out too
@@ -259,7 +259,7 @@ def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
               tuning: Optional[Dict[str, float]] = None) -> Tuple[Runs, Results]:
     """Pack every test × variant into ssp_dir (the committed NARX_Inverse build and tuning, or
     `controller` and `tuning`), run them; (runs, metrics)."""
-    from ..ssp import save_ssp
+    from ...ssp import save_ssp
 
     fmus = motor_fmus(controller)
     tuning = load_tuning() if tuning is None else tuning
@@ -279,10 +279,10 @@ def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Calla
                     reuse_nets: bool = False) -> Results:
     """Run the R1–R5 tests of the committed nets (packed into out_dir/ssp), print the metrics
     beside the paper's; with `seeds`, the whole pipeline again for every identification seed
-    (experiments.motor_seeds, into out_dir/seeds; `reuse_nets`: keep nets found there). The
+    (experiments.motor.seeds, into out_dir/seeds; `reuse_nets`: keep nets found there). The
     report and figure go to out_dir and docs_dir/control.md (None: not)."""
-    from .motor_control_report import write_control_report
-    from .motor_limits import drive_limits
+    from .control_report import write_control_report
+    from .limits import drive_limits
 
     out_dir.mkdir(parents=True, exist_ok=True)
     limits = drive_limits(DIST_DIR / "fmi2" / "InductionMotorDrive.fmu")
@@ -290,11 +290,11 @@ def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Calla
     runs, results = run_tests(out_dir / "ssp", d)
     per_seed = None
     if seeds:
-        from .motor_seeds import run_seeds
+        from .seeds import run_seeds
 
         per_seed = run_seeds(seeds, out_dir / "seeds", reuse_nets, echo)
         if docs_dir is not None:
-            from .motor_report import write_seed_report
+            from .report import write_seed_report
 
             echo(f"report: {write_seed_report({run.seed: run.summary for run in per_seed}, docs_dir)}")
     write_control_report(results, runs, d, load_tuning(), limits, per_seed, out_dir, docs_dir, echo)

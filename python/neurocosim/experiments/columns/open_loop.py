@@ -16,10 +16,10 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..build.fmu_builder import DIST_DIR
-from ..fmu_session import FmuSession, run_schedule
-from ..plants.column import COLUMNS, ColumnData
-from ..plants.steady import reflux_and_boilup_for
+from ...build.fmu_builder import DIST_DIR
+from ...fmu_session import FmuSession, run_schedule
+from ...plants.column import COLUMNS, ColumnData
+from ...plants.steady import reflux_and_boilup_for
 from . import published
 from .sensitivity import rga_lambda11, sensitivity_table
 

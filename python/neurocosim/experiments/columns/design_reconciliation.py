@@ -16,9 +16,9 @@ from typing import List, Optional, Tuple
 
 from scipy.optimize import brentq
 
-from ..plants.column import LAB as PLANT_LAB
-from ..plants.steady import reflux_and_boilup_for, solve_steady_state
-from ..steady.column import HIGH_PURITY, LAB, SteadyColumn, solve_design
+from ...plants.column import LAB as PLANT_LAB
+from ...plants.steady import reflux_and_boilup_for, solve_steady_state
+from ...steady.column import HIGH_PURITY, LAB, SteadyColumn, solve_design
 
 TOLERANCE = 0.15          # the issue's acceptance band on Table 3.1's L and V
 
@@ -86,8 +86,8 @@ def table_3_1_comparison(nf: int = LAB.NF) -> str:
 def corner_range(col: SteadyColumn) -> Tuple[Tuple[float, float], Tuple[float, float]]:
     """(L min, max), (V min, max) of the design model over the training design (S1 §3.3 factorial
     levels): what S1 Table 3.1's "normal operating range" of L and V reports for the CAD column."""
-    from ..steady.data import generate
-    from ..steady.designs import training_design
+    from ...steady.data import generate
+    from ...steady.designs import training_design
 
     rows = generate(col, training_design(col), workers=1)
     if not all(r["converged"] for r in rows):

@@ -21,9 +21,9 @@ from typing import Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
-from ..build.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
-from ..environment import TIMELINES, disturbance_start_values, instrument_start_values
-from ..ssp.model import Connection, DefaultExperiment, System, SystemDescription
+from ...build.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
+from ...environment import TIMELINES, disturbance_start_values, instrument_start_values
+from ...ssp.model import Connection, DefaultExperiment, System, SystemDescription
 from .open_loop_ssp import SSP_DIR, _component, dist_fmus, write_systems
 
 HOUR = 3600.0
@@ -177,7 +177,7 @@ def switch_on_measurements(ssp_path: Path, overrides: Optional[Mapping[str, floa
     overrides {"schedule.v[i,k]": measured value} that hold the compositions the controller reads
     there as its setpoints. The controller is in manual up to T_ON, so the run is the test's own
     start-up for these seeds; `overrides` are the run's other parameter overrides (seeds)."""
-    from ..master import simulate_ssp
+    from ...master import simulate_ssp
 
     points = setpoint_breakpoints(table)
     params = {**(overrides or {}), "switch.v[1,2]": 0.0}
@@ -192,7 +192,7 @@ def switch_on_measurements(ssp_path: Path, overrides: Optional[Mapping[str, floa
 def _held(table: str) -> Tuple[Tuple[str, float], ...]:
     import tempfile
 
-    from ..ssp import save_ssp
+    from ...ssp import save_ssp
 
     with tempfile.TemporaryDirectory() as tmp:
         path = save_ssp(closed_loop_system(table, "PI_FF", hold_measurements=False), Path(tmp) / "pre.ssp",

@@ -1,5 +1,5 @@
 """The motor pipeline over identification seeds (`neurocosim reproduce motor --seeds N`): for every
-seed its own identification (experiments.motor_identification, LM), NARX_Inverse built around that
+seed its own identification (experiments.motor.identification, LM), NARX_Inverse built around that
 inverse net (FMI 2), the Ziegler–Nichols tuning of its PID, and tests R1–R5 with every variant —
 so the report shows what a user who reruns the pipeline with another seed gets.
 
@@ -14,7 +14,7 @@ from typing import Callable, Dict, List, Sequence
 
 import numpy as np
 
-from .motor_control import Results, inverse_horizon, load_tuning, run_tests, tune_motor
+from .control import Results, inverse_horizon, load_tuning, run_tests, tune_motor
 
 
 @dataclass
@@ -28,15 +28,15 @@ class SeedRun:
 
 def build_controller(onnx: Path, folder: Path) -> Path:
     """NARX_Inverse (FMI 2) around `onnx`, built in folder/build into folder/dist."""
-    from ..build.fmu_builder import build_fmu
-    from ..build.narx_fmu import narx_sources
+    from ...build.fmu_builder import build_fmu
+    from ...build.narx_fmu import narx_sources
 
     return build_fmu(narx_sources(folder / "build", onnx=onnx), 2, folder / "dist", folder / "build")
 
 
 def seed_run(seed: int, root: Path, reuse_nets: bool = False,
              echo: Callable[[str], None] = print) -> SeedRun:
-    from .motor_identification import identify_seeds
+    from .identification import identify_seeds
 
     folder = root / str(seed)
     onnx = folder / "inverse.onnx"
@@ -65,7 +65,7 @@ def run_seeds(seeds: Sequence[int], root: Path, reuse_nets: bool = False,
 def band_excess(run: SeedRun, variant: str, tests: Sequence[str] = ("R2", "R3", "R4")) -> float:
     """The worst excursion of the run's error bands beyond Table 2's (percentage points; inf for a
     band that never settled, 0 or less when all are inside)."""
-    from .motor_control import PUBLISHED
+    from .control import PUBLISHED
 
     worst = -np.inf
     for t in tests:

@@ -29,7 +29,7 @@ TEST_NAMES = {"6.1": "lab, servo + regulatory (Table 6.1)", "6.2": "high purity,
 
 def run_test(ssp_path: str, controller: str, out_dir: str) -> dict:
     """One closed-loop run (in a dask worker): results streamed to out_dir, metrics per window."""
-    from ..master import SimulationError, simulate_ssp
+    from ...master import SimulationError, simulate_ssp
 
     record = RECORD + (["controller.xD_ss", "controller.xB_ss"] if base_controller(controller) == "GMC_NN" else [])
     report: dict = {}
@@ -73,7 +73,7 @@ def run_jobs(fn: Callable, jobs: Dict[object, tuple], desc: str, scheduler: Opti
 def run_all(out_dir: Path, tests: Sequence[Tuple[str, str]], scheduler: Optional[str] = None,
             workers: Optional[int] = None, echo: Callable[[str], None] = print) -> Dict[Tuple[str, str], dict]:
     """Pack each test's SSP with the built FMUs into out_dir/ssp and run them all on dask."""
-    from ..ssp import save_ssp
+    from ...ssp import save_ssp
 
     jobs = {}
     for table, controller in tests:
@@ -184,7 +184,7 @@ def _raw_verdicts(metrics: Dict[Tuple[str, str], List[dict]], nn_controller: str
 def series_verdicts(runs: Dict[Tuple[str, str], dict], metrics: Dict[Tuple[str, str], List[dict]]
                     ) -> List[Tuple[str, bool, str]]:
     """SPEC §9.5 findings 7 and 8 from the lab runs' time series (those that were run)."""
-    from ..nn import load_onnx
+    from ...nn import load_onnx
     from .inverse_nets import MODELS_DIR
     from .series_findings import finding_7, finding_8
 

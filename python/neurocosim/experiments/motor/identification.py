@@ -34,13 +34,13 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
-from ..environment import Channel
-from ..nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net,
+from ...build.fmu_builder import DIST_DIR, REPO_ROOT
+from ...environment import Channel
+from ...nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net,
                        train_backprop, train_marquardt)
-from ..nn.onnx_export import OnnxPredictor, save_onnx
-from ..nn.validation import validation_summary
-from .motor_excitation import dwell_statistics, excitation
+from ...nn.onnx_export import OnnxPredictor, save_onnx
+from ...nn.validation import validation_summary
+from .excitation import dwell_statistics, excitation
 
 MODEL_DIR = REPO_ROOT / "fmus" / "models" / "InductionMotorDrive"
 REPORT_DIR = REPO_ROOT / "docs" / "motor"
@@ -101,7 +101,7 @@ def prbs(n_samples: int, Ts: float, t_settle: float, seed: int = SEED) -> Tuple[
 
 
 def identification_system(times: np.ndarray, levels: np.ndarray, Ts: float, seed: int, dist: Path = DIST_DIR):
-    from ..master import ComponentSpec, ConnectionSpec, SystemSpec
+    from ...master import ComponentSpec, ConnectionSpec, SystemSpec
 
     fmi2 = dist / "fmi2"
     if len(times) > 256:
@@ -118,7 +118,7 @@ def identification_system(times: np.ndarray, levels: np.ndarray, Ts: float, seed
 def acquire(Ts: float, t_settle: float, n_samples: int = N_TRAIN + N_VALIDATION, seed: int = SEED,
             dist: Path = DIST_DIR) -> Dict[str, np.ndarray]:
     """Run the experiment; returns time, u (V, DAQ convention), y (measured rpm), y_true (rpm)."""
-    from ..master import simulate_system
+    from ...master import simulate_system
 
     times, levels = prbs(n_samples, Ts, t_settle, seed)
     system = identification_system(times, levels, Ts, seed + 1, dist)
@@ -313,7 +313,7 @@ def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR,
     data, models, summary = run_identification(seed, dist, True, backprop_epochs, echo)
     summary = export(data, models, summary, out_dir)
     if report_dir is not None:
-        from .motor_report import write_report
+        from .report import write_report
         write_report(data, models, summary, report_dir)
         echo(f"report: {report_dir / 'identification.md'}")
     return {"data": data, "models": models, "summary": summary}
@@ -336,7 +336,7 @@ def identify_seeds(seeds: Sequence[int], out_root: Path, report_dir: Optional[Pa
         data, models, summary = run_identification(seed, dist, False, None, echo)
         summaries[seed] = export(data, models, summary, out_root / str(seed))
     if report_dir is not None:
-        from .motor_report import write_seed_report
+        from .report import write_seed_report
         path = write_seed_report(summaries, report_dir)
         echo(f"report: {path}")
     return summaries

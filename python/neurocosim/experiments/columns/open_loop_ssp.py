@@ -12,10 +12,10 @@ from typing import Dict, List, Tuple
 
 from fmpy import read_model_description
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
-from ..environment import disturbance_start_values, instrument_start_values, open_loop_step_test, steps_h
-from ..plants.column import COLUMNS
-from ..ssp.model import (Component, Connection, Connector, DefaultExperiment, Parameter, ParameterBinding,
+from ...build.fmu_builder import DIST_DIR, REPO_ROOT
+from ...environment import disturbance_start_values, instrument_start_values, open_loop_step_test, steps_h
+from ...plants.column import COLUMNS
+from ...ssp.model import (Component, Connection, Connector, DefaultExperiment, Parameter, ParameterBinding,
                          ParameterSet, System, SystemDescription)
 from .open_loop import BASE_CASES, base_case
 
@@ -104,7 +104,7 @@ def dist_fmus(names) -> Dict[str, str]:
 def write_systems(systems, out_dir: Path, pack: bool) -> List[Path]:
     """For each (SystemDescription, {archive path: FMU file}): ssp/<name>/SystemStructure.ssd and,
     with `pack`, ssp/<name>.ssp with those FMUs in resources/. Returns what was written."""
-    from ..ssp import save_ssp, write_ssd
+    from ...ssp import save_ssp, write_ssd
 
     written = []
     for sd, fmus in systems:

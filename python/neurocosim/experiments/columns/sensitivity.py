@@ -6,8 +6,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Dict, List, Sequence, Tuple
 
-from ..plants.column import COLUMNS, ColumnData
-from ..plants.steady import products, solve_steady_state
+from ...plants.column import COLUMNS, ColumnData
+from ...plants.steady import products, solve_steady_state
 from . import published
 
 

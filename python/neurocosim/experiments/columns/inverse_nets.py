@@ -17,13 +17,13 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..build.fmu_builder import REPO_ROOT
-from ..nn import OnnxPredictor, hidden_size_study, nrmse, save_onnx, train_inverse_net
-from ..nn.train import wrong_sign_fraction
-from ..steady.column import SPEC_NAMES, STEADY_COLUMNS, SteadyColumn, solve_design
-from ..steady.data import converged_xy, file_sha256, generate, read_csv, write_csv
-from ..steady.designs import data_designs
-from ..steady.enthalpy import BASES
+from ...build.fmu_builder import REPO_ROOT
+from ...nn import OnnxPredictor, hidden_size_study, nrmse, save_onnx, train_inverse_net
+from ...nn.train import wrong_sign_fraction
+from ...steady.column import SPEC_NAMES, STEADY_COLUMNS, SteadyColumn, solve_design
+from ...steady.data import converged_xy, file_sha256, generate, read_csv, write_csv
+from ...steady.designs import data_designs
+from ...steady.enthalpy import BASES
 
 MODELS_DIR = REPO_ROOT / "fmus" / "models"
 REPORT_DIR = REPO_ROOT / "docs" / "training"

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from typing import Dict, List, Tuple
 
-from ..build.narx_fmu import NarxController
-from ..ssp.model import Component, Connection
-from .motor_identification import SCHEDULE_VARIANT
-from .open_loop_ssp import _component
+from ...build.narx_fmu import NarxController
+from ...ssp.model import Component, Connection
+from ..motor.identification import SCHEDULE_VARIANT
+from ..columns.open_loop_ssp import _component
 
 
 def narx_loop(c: NarxController, plant: Tuple[str, str, Dict[str, float]], disturbance: Tuple[str, str, Dict[str, float]],

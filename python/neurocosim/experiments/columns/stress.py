@@ -27,8 +27,8 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..environment import DRIFTS, NOISE, Channel, Timeline, disturbance_start_values, instrument_start_values
-from ..steady.column import STEADY_COLUMNS
+from ...environment import DRIFTS, NOISE, Channel, Timeline, disturbance_start_values, instrument_start_values
+from ...steady.column import STEADY_COLUMNS
 from .closed_loop_ssp import fmus_of, loop_system
 from .reproduce import CONTROL_LIMIT, run_jobs
 
@@ -208,7 +208,7 @@ def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: 
            scheduler: Optional[str] = None, workers: Optional[int] = None,
            echo: Callable[[str], None] = print) -> Dict[str, Dict[str, List[dict]]]:
     """Draw, run, score, and write out/report.md, out/scenarios.json, out/results.json and figures."""
-    from ..ssp import save_ssp
+    from ...ssp import save_ssp
 
     out.mkdir(parents=True, exist_ok=True)
     all_scores: Dict[str, Dict[str, List[dict]]] = {}
@@ -269,7 +269,7 @@ def fmus_of_controller(column: str, controller: str) -> Dict[str, str]:
 
 
 def run_scenario(ssp_path: str, scenario: dict, overrides: Dict[str, float]) -> dict:
-    from ..master import SimulationError, simulate_ssp
+    from ...master import SimulationError, simulate_ssp
 
     s = Scenario(**{k: v for k, v in scenario.items() if k != "stop_h"})
     try:

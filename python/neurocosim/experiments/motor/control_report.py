@@ -10,14 +10,14 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..build.fmu_builder import REPO_ROOT
-from ..build.narx_fmu import CORRECTION_SHARE, TAU_CORRECTION_HORIZONS
-from ..plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
-from .motor_control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
+from ...build.fmu_builder import REPO_ROOT
+from ...build.narx_fmu import CORRECTION_SHARE, TAU_CORRECTION_HORIZONS
+from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
+from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
                             reference_at)
-from .motor_identification import NOISE_RPM
-from .motor_limits import DriveLimits
-from .motor_metrics import LOAD_BAND, SETTLED_BAND, SETTLING_BAND
+from .identification import NOISE_RPM
+from .limits import DriveLimits
+from .metrics import LOAD_BAND, SETTLED_BAND, SETTLING_BAND
 
 R1_ERROR, R1_OVERSHOOT = 0.29, 13.0          # [S3]: 0.2878 %, < 13 %
 R5_WITHIN = 1.0                              # s: the issue's "back within ±1 % within 1 s"
@@ -103,11 +103,11 @@ def main_table(results: Results) -> List[str]:
 
 
 def limits_lines(limits: DriveLimits, results: Results) -> List[str]:
-    """The drive's own speed of response, measured on the plant FMU (experiments.motor_limits)."""
+    """The drive's own speed of response, measured on the plant FMU (experiments.motor.limits)."""
     headroom = 100 * (10.0 - limits.u_steady_high) / limits.u_steady_high
     floor = {v: results[("R1", v)] for v in VARIANTS}
     return [
-        "## What the drive allows (measured on InductionMotorDrive, experiments/motor_limits.py)", "",
+        "## What the drive allows (measured on InductionMotorDrive, experiments/motor/limits.py)", "",
         f"* Nameplate and model: rotor + coupling J = {limits.inertia:g} kg·m², inverter frequency response "
         f"τ = {limits.tau_inverter:g} s, command limit 10 V = 50 Hz, breakdown torque {limits.breakdown_torque:.2f} N·m "
         f"at 50 Hz. {HIGH:g} rpm needs {limits.u_steady_high:.2f} V held without load: {headroom:.1f} % of "
@@ -134,14 +134,14 @@ def limits_lines(limits: DriveLimits, results: Results) -> List[str]:
 
 
 def _excess(run, variant: str) -> float:
-    from .motor_seeds import band_excess
+    from .seeds import band_excess
 
     return band_excess(run, variant)
 
 
 def seed_lines(per_seed: Sequence, variant: str) -> List[str]:
     """The per-seed table of one variant and its counts."""
-    from .motor_seeds import median_seed
+    from .seeds import median_seed
 
     rows = ["| seed | d | R1 error | R1 overshoot | R2 band | R3 band | R4 band | R2 inside ±2 % / "
             f"±{SETTLED_BAND:g} % after | R5 dip | R5 inside ±1 % after step / removal |",
@@ -207,7 +207,7 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              f"settling times are given apart: the first entries into ±{SETTLING_BAND:g} % and into "
              f"±{SETTLED_BAND:g} % after the jump (the largest over the jumps). R5: the largest dip, and the times "
              f"after which the speed stays inside ±{LOAD_BAND:g} % after the load step and after its removal "
-             "(experiments/motor_metrics.py).", "",
+             "(experiments/motor/metrics.py).", "",
              f"Variants of NARX_Inverse, all around the same net (horizon d = {horizon} samples of {SAMPLE * 1e3:g} ms): "
              "NARX — [S3]'s direct inverse; NARX_PID — with the parallel PID of [S2] (structure 2), Ziegler–Nichols "
              f"Kp {tuning['Kp']:.3g} V/rpm, Ti {tuning['Ti']:.3g} s, Td {tuning['Td']:.3g} s "
@@ -222,7 +222,7 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
         lines += ["## Over identification seeds", "",
                   f"{len(per_seed)} seeds ({', '.join(str(r.seed) for r in per_seed)}), each with its own excitation, "
                   "noise and LM starts (identification_seeds.md), its own NARX_Inverse build and Ziegler–Nichols "
-                  "tuning (experiments/motor_seeds.py; results/motor/seeds/<seed>/).", ""]
+                  "tuning (experiments/motor/seeds.py; results/motor/seeds/<seed>/).", ""]
         for variant in ("NARX_I", "NARX", "NARX_PID"):
             lines += seed_lines(per_seed, variant)
     for line in lines:

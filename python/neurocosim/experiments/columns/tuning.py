@@ -50,7 +50,7 @@ def pi_tuning(column: str, f: float, m: float) -> Dict[str, float]:
 def _run(ssp_path: str, overrides: Dict[str, float], control_limit: float, column: str, table: str) -> dict:
     """One closed-loop run; `overrides` as {"component.variable": value} (bare names: the controller's).
     The setpoints held from the switch-on are the measurements of this run's own start-up (its seeds)."""
-    from ..master import SimulationError, simulate_ssp
+    from ...master import SimulationError, simulate_ssp
     from .reproduce import RECORD, completed_windows
 
     params = {k if "." in k else f"controller.{k}": v for k, v in overrides.items()}
@@ -86,7 +86,7 @@ def _run_candidates(column: str, controller: str, candidates: Dict[tuple, Dict[s
                     tables: Optional[Sequence[str]] = None) -> Tuple[List[str], Dict[tuple, dict]]:
     """Every candidate (parameter overrides) on every Chapter VI test of the column (or `tables`),
     as dask jobs: {(candidate key, table): run summary}."""
-    from ..ssp import save_ssp
+    from ...ssp import save_ssp
     from .reproduce import CONTROL_LIMIT, run_jobs
 
     tables = list(tables or [t for t, c in TABLE_COLUMN.items() if c == column])

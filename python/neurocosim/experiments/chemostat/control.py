@@ -36,14 +36,14 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import REPO_ROOT
-from ..build.narx_fmu import CHEMOSTAT
-from ..environment import Channel
-from ..plants.chemostat import ChemostatData, steady_state
-from ..ssp.model import DefaultExperiment, System, SystemDescription
-from .chemostat_identification import NOISE_REL, REPORT_DIR, SAMPLE_MIN, SAMPLE_S, SCHEDULE_VARIANT
-from .narx_loop import narx_loop
-from .open_loop_ssp import SSP_DIR, dist_fmus, write_systems
+from ...build.fmu_builder import REPO_ROOT
+from ...build.narx_fmu import CHEMOSTAT
+from ...environment import Channel
+from ...plants.chemostat import ChemostatData, steady_state
+from ...ssp.model import DefaultExperiment, System, SystemDescription
+from .identification import NOISE_REL, REPORT_DIR, SAMPLE_MIN, SAMPLE_S, SCHEDULE_VARIANT
+from ..common.narx_loop import narx_loop
+from ..columns.open_loop_ssp import SSP_DIR, dist_fmus, write_systems
 
 S_BAR = 1.0                         # g/L, nominal substrate (SPEC §12.3)
 SEED = 1400
@@ -96,7 +96,7 @@ def system_name(test: str, structure: str) -> str:
 
 def load_tuning(path: Path = TUNING_FILE) -> Dict[str, float]:
     """Kp (1/min per g/L), Ti, Td (s) of the recorded Ziegler–Nichols tuning."""
-    from .ziegler_nichols import load
+    from ..common.ziegler_nichols import load
 
     return load(path, f"neurocosim tune --controller {CONTROLLER}")
 
@@ -154,7 +154,7 @@ RECORD = ["reference.y[1]", "chemostat.S", "analyzer.y[1]", "controller.D", "con
 
 
 def run_chemostat_test(ssp: Path, algorithm: str = "gauss-seidel") -> np.ndarray:
-    from ..master import SimulationError, simulate_ssp
+    from ...master import SimulationError, simulate_ssp
 
     try:
         return simulate_ssp(str(ssp), step_size=SAMPLE_S, output=RECORD, algorithm=algorithm)
@@ -183,8 +183,8 @@ def metrics(r: np.ndarray) -> Dict[str, float]:
 
 def _p_only_run(ssp_dir: Path, kp: float, minutes: float = 30.0) -> np.ndarray:
     """The inverse + P loop (Ti → ∞) at the working point after a small reference step."""
-    from ..master import simulate_ssp
-    from ..ssp import save_ssp
+    from ...master import simulate_ssp
+    from ...ssp import save_ssp
 
     tt = ChemostatTest("ZN", "working point", "-", minutes, (0.0, 1.0), (S_BAR, (1.0 + STEP) * S_BAR), False)
     sd = chemostat_system("ZN", "PID", {"Kp": kp, "Ti": 1e12, "Td": 0.0}, definition=tt)
@@ -197,8 +197,8 @@ STEP = 0.01            # relative reference step of the ultimate-gain runs (smal
 
 
 def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print) -> Dict[str, object]:
-    """Ku, Pu of the inverse + P loop at S 1 -> 1.01 g/L and the classic ZN PID (experiments.ziegler_nichols)."""
-    from . import ziegler_nichols as zn
+    """Ku, Pu of the inverse + P loop at S 1 -> 1.01 g/L and the classic ZN PID (experiments.common.ziegler_nichols)."""
+    from ..common import ziegler_nichols as zn
 
     work_dir.mkdir(parents=True, exist_ok=True)
     return zn.tune(lambda kp: np.asarray(_p_only_run(work_dir, kp)["chemostat.S"]), SAMPLE_S, 0.05,
@@ -208,13 +208,13 @@ def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print) -> Dict
 def tune_chemostat(out: Path = TUNING_FILE, echo: Callable[[str], None] = print) -> Path:
     import tempfile
 
-    from . import ziegler_nichols as zn
+    from ..common import ziegler_nichols as zn
 
     with tempfile.TemporaryDirectory() as tmp:
         result = ziegler_nichols(Path(tmp), echo)
     return zn.record(out, CONTROLLER, "Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at the "
                      "working point S 1 -> 1.01 g/L, D 0.25 1/min: Kp raised by 1.25x until the oscillation no longer "
-                     "decays, then bisection; classic PID rule Kp = 0.6 Ku, Ti = Pu/2, Td = Pu/8 (experiments/ziegler_nichols.py)",
+                     "decays, then bisection; classic PID rule Kp = 0.6 Ku, Ti = Pu/2, Td = Pu/8 (experiments/common/ziegler_nichols.py)",
                      "fmus/models/Chemostat/{inverse,forward}.onnx", result, echo)
 
 
@@ -238,7 +238,7 @@ def reproduce_chemostat(out_dir: Path = REPO_ROOT / "results" / "chemostat", doc
     for line in lines:
         echo(line)
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
-    from .chemostat_figures import draw_figures
+    from .figures import draw_figures
     figures = draw_figures(runs, out_dir)
     for path in figures:
         echo(f"figure: {path}")

@@ -84,7 +84,7 @@ def _net_start(predict: Predict, F: float, z: float, L: float, V: float) -> Tupl
 def target_study(predict: Predict, fmu: Path, column: str = "HighPurityColumn",
                  points: Sequence[Tuple[str, float, float]] = OPERATING_POINTS,
                  setpoint: Tuple[float, float] = SETPOINT, eta: float = TEST_ETA) -> List[TargetPoint]:
-    from ..steady.column import STEADY_COLUMNS, solve_design
+    from ...steady.column import STEADY_COLUMNS, solve_design
 
     col = STEADY_COLUMNS[column]
     nominal = solve_design(col, col.nominal)
@@ -141,8 +141,8 @@ def target_markdown(points: Sequence[TargetPoint], ranges: dict, eta: float = TE
 
 def run_target_study(models_dir: Path, fmu: Path, echo: Callable[[str], None] = print,
                      column: str = "HighPurityColumn") -> Tuple[List[TargetPoint], List[str]]:
-    from ..nn import OnnxPredictor
-    from ..steady.column import STEADY_COLUMNS
+    from ...nn import OnnxPredictor
+    from ...steady.column import STEADY_COLUMNS
 
     echo(f"{column}: the targets the GMC needs at the tests' operating points …")
     pts = target_study(OnnxPredictor(models_dir / column / "inverse.onnx").predict, fmu, column)

@@ -9,7 +9,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from .chemostat_control import STRUCTURES, TESTS
+from .control import STRUCTURES, TESTS
 
 
 def _minutes(r: np.ndarray) -> np.ndarray:

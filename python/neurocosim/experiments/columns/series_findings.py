@@ -22,7 +22,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..environment import TIMELINES
+from ...environment import TIMELINES
 from .closed_loop_ssp import HOUR, T_ON_H
 from .published import WINDOWS
 

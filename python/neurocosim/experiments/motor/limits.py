@@ -18,7 +18,7 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from ..plants.motor import RATED_TORQUE, MotorData, breakdown
+from ...plants.motor import RATED_TORQUE, MotorData, breakdown
 
 U_MIN, U_MAX = 0.0, 10.0
 T_STEP = 4.0            # s, the step after the drive has settled at the first level

@@ -32,12 +32,12 @@ from typing import Callable, Dict, Optional, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
-from ..environment import Channel
-from ..nn.narx import FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net, train_marquardt
-from ..nn.onnx_export import OnnxPredictor, save_onnx
-from ..nn.validation import validation_summary
-from .motor_identification import SCHEDULE_VARIANT
+from ...build.fmu_builder import DIST_DIR, REPO_ROOT
+from ...environment import Channel
+from ...nn.narx import FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net, train_marquardt
+from ...nn.onnx_export import OnnxPredictor, save_onnx
+from ...nn.validation import validation_summary
+from ..motor.identification import SCHEDULE_VARIANT
 
 MODEL_DIR = REPO_ROOT / "fmus" / "models" / "Chemostat"
 REPORT_DIR = REPO_ROOT / "docs" / "chemostat"
@@ -73,7 +73,7 @@ def prbs(n_samples: int, seed: int = SEED) -> Tuple[np.ndarray, np.ndarray]:
 
 
 def identification_system(times: np.ndarray, levels: np.ndarray, seed: int, dist: Path = DIST_DIR):
-    from ..master import ComponentSpec, ConnectionSpec, SystemSpec
+    from ...master import ComponentSpec, ConnectionSpec, SystemSpec
 
     fmi2 = dist / "fmi2"
     if len(times) > 256:
@@ -93,7 +93,7 @@ def identification_system(times: np.ndarray, levels: np.ndarray, seed: int, dist
 
 def acquire(n_samples: int = N_TRAIN + N_VALIDATION, seed: int = SEED, dist: Path = DIST_DIR) -> Dict[str, np.ndarray]:
     """Run the experiment; time (min), D (1/min, DAQ convention), S noise-free and noisy (g/L)."""
-    from ..master import simulate_system
+    from ...master import simulate_system
 
     times, levels = prbs(n_samples, seed)
     system = identification_system(times, levels, seed + 1, dist)
@@ -175,7 +175,7 @@ def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR,
                 "stats": {k: {a: b for a, b in v.items() if not a.startswith("_")} for k, v in m["stats"].items()}}
     (out_dir / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     if report_dir is not None:
-        from .chemostat_report import write_identification_report
+        from .report import write_identification_report
         write_identification_report(data, nets, summary, report_dir)
         echo(f"report: {report_dir / 'identification.md'}")
     return {"data": data, "nets": nets, "summary": summary}

@@ -1,0 +1,1 @@
+"""chemostat studies."""
