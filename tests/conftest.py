@@ -2,7 +2,7 @@
 
 * `built_fmus` (session): makes sure fmus/dist/fmi{2,3}/<name>.fmu exist and are newer than every
   source they are made from (fmus/common, fmus/column, fmus/environment, python/neurocosim);
-  (re)builds the stale ones once with `neurocosim.build.build_all`. A failed build is recorded
+  (re)builds the stale ones once with `neurocosim.fmubuild.build_all`. A failed build is recorded
   per FMU, so the tests of that FMU fail with the compiler output while the others still run.
 * `fmu` (parametrized over the column plants x FMI version): a `BuiltFmu` with the unzipped
   directory, the model description and name -> value reference maps; `fmu_m` the same for every
@@ -103,7 +103,7 @@ def stale_fmus(dist: Path = DIST) -> List[Tuple[str, int]]:
 def build_fmus(pairs: Iterable[Tuple[str, int]], dist: Path, work: Path,
                extra_flags: Optional[List[str]] = None) -> Dict[Tuple[str, int], str]:
     """Build (name, version) pairs one by one; return {pair: error text} of the failed ones."""
-    from neurocosim.build import build_all
+    from neurocosim.fmubuild import build_all
 
     errors: Dict[Tuple[str, int], str] = {}
     for name, version in pairs:

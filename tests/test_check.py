@@ -263,7 +263,7 @@ KNOWN_DEFECTS: dict = {}
 
 
 def project_fmus() -> List[Tuple[str, int]]:
-    from neurocosim.build import FMU_SOURCES
+    from neurocosim.fmubuild import FMU_SOURCES
 
     return [(n, v) for n in FMU_SOURCES for v in (2, 3)]
 

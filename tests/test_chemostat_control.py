@@ -159,8 +159,8 @@ def test_foreign_or_missing_network_refused(paths, tmp_path, resource):
 def test_rebuild_around_other_nets(tmp_path):
     """The noisy-data nets (under other file names) compiled in: the FMU carries them as
     resources/inverse.onnx and forward.onnx and evaluates exactly them."""
-    from neurocosim.build.fmu_builder import build_fmu
-    from neurocosim.build.narx_fmu import chemostat_narx_sources
+    from neurocosim.fmubuild.fmu_builder import build_fmu
+    from neurocosim.fmubuild.narx_fmu import chemostat_narx_sources
 
     inverse = tmp_path / "my_inverse.onnx"
     forward = tmp_path / "my_forward.onnx"
@@ -186,7 +186,7 @@ def test_rebuild_around_other_nets(tmp_path):
 def test_nets_with_the_wrong_graph_refused(tmp_path):
     """The builder names what it expects: an inverse net as the forward model (or the reverse) is
     refused before any C is generated."""
-    from neurocosim.build.narx_fmu import chemostat_narx_sources
+    from neurocosim.fmubuild.narx_fmu import chemostat_narx_sources
 
     with pytest.raises(ValueError, match="forward NARX net has inputs"):
         chemostat_narx_sources(tmp_path, forward=MODEL_DIR / "inverse.onnx")

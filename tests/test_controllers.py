@@ -13,7 +13,7 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from conftest import DIST, fmu_path
-from neurocosim.build.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
+from neurocosim.fmubuild.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
 from neurocosim.experiments.columns.inverse_nets import MODELS_DIR
 from neurocosim.fmu_session import FmuSession
 from neurocosim.master import ComponentSpec, ConnectionSpec, SystemSpec, simulate_system

@@ -613,9 +613,9 @@ def test_schedule_too_long_for_the_build():
 
 def test_variants_build_and_run(tmp_path, make_plant):
     """disturbances_model(n) etc. make FMUs of other sizes under their own names."""
-    from neurocosim.build.environment_fmus import (disturbances_sources, instruments_sources,
+    from neurocosim.fmubuild.environment_fmus import (disturbances_sources, instruments_sources,
                                                    schedule_sources)
-    from neurocosim.build.fmu_builder import build_fmu
+    from neurocosim.fmubuild.fmu_builder import build_fmu
     dist, work = tmp_path / "dist", tmp_path / "work"
     made = {}
     for src, n in ((disturbances_sources(work, n_channels=5), 5),

@@ -47,7 +47,7 @@ def fmu_files(request, tmp_path_factory):
     paths = {name: DIST / "fmi2" / f"{name}.fmu" for name in V_STEP}
     missing = [name for name, p in paths.items() if not p.is_file()]
     if missing:
-        from neurocosim.build import build_all
+        from neurocosim.fmubuild import build_all
 
         tmp = tmp_path_factory.mktemp("fmus")
         print(f"\n{missing} not in {DIST / 'fmi2'}: building into {tmp}")

@@ -78,7 +78,7 @@ def _deterministic(name: str, out: Path, fmus: dict) -> Path:
 
 @pytest.mark.parametrize("engine", ["libcosim", "ecos"])
 def test_deterministic_case_agrees(packed, engine, tmp_path):
-    from neurocosim.build.fmu_builder import DIST_DIR
+    from neurocosim.fmubuild.fmu_builder import DIST_DIR
 
     fmus = {f"resources/{f}.fmu": str(DIST_DIR / "fmi2" / f"{f}.fmu")
             for f in ("Schedule", "Disturbances", "LabColumn", "Instruments")}
@@ -93,7 +93,7 @@ def test_open_loop_ssp_reproduces_the_step_response(packed, tmp_path):
     """Deterministic lab V test through the whole SSP (schedule → column → instruments): after
     10 h at +10 % V the column sits at the steady state the fidelity study found (xD 0.77981),
     and the instrument reads it through its filter."""
-    from neurocosim.build.fmu_builder import DIST_DIR
+    from neurocosim.fmubuild.fmu_builder import DIST_DIR
 
     fmus = {f"resources/{f}.fmu": str(DIST_DIR / "fmi2" / f"{f}.fmu")
             for f in ("Schedule", "Disturbances", "LabColumn", "Instruments")}

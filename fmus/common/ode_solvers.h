@@ -20,7 +20,7 @@
  *     [ alpha*I - f_x   -f_a ] [k]   [r]
  *     [      F_x         F_a ] [w] = [0]
  * gives k = (alpha*I - J)^-1 r for the ODE Jacobian J = f_x - f_a F_a^-1 F_x, which is dense.
- * The generator (python/neurocosim/build/plant_codegen.py) orders the unknowns for a narrow
+ * The generator (python/neurocosim/fmubuild/plant_codegen.py) orders the unknowns for a narrow
  * band and writes the layout below into <stem>_band.h.
  */
 #ifndef NEUROCOSIM_ODE_SOLVERS_H

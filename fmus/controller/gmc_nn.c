@@ -1,6 +1,6 @@
 /* GMC_NN: Generic Model Control of a distillation column with a steady-state inverse neural net
  * (SPEC 5.2, Eqs. 5.10-5.15), xD-L and xB-V; model file over the shared FMI glue, interface
- * generated from python/neurocosim/build/controller_fmus.py, the net's C generated from the
+ * generated from python/neurocosim/fmubuild/controller_fmus.py, the net's C generated from the
  * ONNX file that travels in resources/inverse.onnx (checked by SHA-256 at instantiation).
  *
  * Every controller interval dt (= the communication step, in h), from the measured xD, xB, F, z:
@@ -35,7 +35,7 @@
 #include "nn_resource.h"
 
 enum { X_INT_D = CTRL_NXS, X_INT_B, X_BIAS_D, X_BIAS_B, X_SS_D, X_SS_B, X_OFF_L, X_OFF_V, GMC_NXS };
-_Static_assert(GMC_NXS == MODEL_NSTATES, "state layout of gmc_nn.c and n_states of build/controller_fmus.py differ");
+_Static_assert(GMC_NXS == MODEL_NSTATES, "state layout of gmc_nn.c and n_states of fmubuild/controller_fmus.py differ");
 
 /* the net's output bounds (lbmol/h; the training outputs' range of a tanh output layer; +-inf for
  * a net without our metadata), and how close to one counts as at it (fraction of the range) */

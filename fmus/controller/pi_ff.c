@@ -1,6 +1,6 @@
 /* PI_FF: two PI loops (xD-L, xB-V) in velocity form with static feedforward from the measured F
  * and z, no decouplers (SPEC 6, the source's conventional benchmark); model file over the shared
- * FMI glue, interface generated from python/neurocosim/build/controller_fmus.py.
+ * FMI glue, interface generated from python/neurocosim/fmubuild/controller_fmus.py.
  *
  * Every controller interval dt (= the communication step, in h):
  *   feedforward (SPEC 6 item 4, with F_f, z_f through the optional lead-lag):
@@ -22,7 +22,7 @@
 #include "ctrl_common.h"
 
 enum { X_FB_L = CTRL_NXS, X_FB_V, X_E_D, X_E_B, PI_NXS };
-_Static_assert(PI_NXS == MODEL_NSTATES, "state layout of pi_ff.c and n_states of build/controller_fmus.py differ");
+_Static_assert(PI_NXS == MODEL_NSTATES, "state layout of pi_ff.c and n_states of fmubuild/controller_fmus.py differ");
 
 #define P(name) (inst->v[VR_##name])
 

@@ -1,5 +1,5 @@
 /* Disturbances: seeded AR(1) drifts around nominal values, DIST_NCH channels (model file over
- * the shared FMI glue; interface generated from python/neurocosim/build/environment_fmus.py).
+ * the shared FMI glue; interface generated from python/neurocosim/fmubuild/environment_fmus.py).
  *
  * Channel i (1-based), update interval D = interval[i], phi = exp(-D / tau[i]) (0 for tau = 0):
  *     d_0 = 0                         (stationaryStart = false, the default)

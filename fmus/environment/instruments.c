@@ -1,5 +1,5 @@
 /* Instruments: sampled measurement chain, INSTR_NCH channels (model file over the shared FMI
- * glue; interface generated from python/neurocosim/build/environment_fmus.py).
+ * glue; interface generated from python/neurocosim/fmubuild/environment_fmus.py).
  *
  * Channel i (1-based), sample interval D = interval[i], sample instants t = k * D:
  *     true value u[i] --> dead time (m = round(deadTime[i] / D) samples, ring buffer)

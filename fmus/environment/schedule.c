@@ -1,6 +1,6 @@
 /* Schedule: piecewise-constant or ramp signals from time tables, SCHED_NCH channels of at most
  * SCHED_MAX_BREAKPOINTS breakpoints (model file over the shared FMI glue; interface generated
- * from python/neurocosim/build/environment_fmus.py).
+ * from python/neurocosim/fmubuild/environment_fmus.py).
  *
  * Channel i (1-based) uses the first n[i] breakpoints (t[i,j], v[i,j]), j = 1..n[i], with
  * strictly increasing times (checked at the exit of initialization). At time t:

@@ -17,7 +17,7 @@ def build(only: Optional[List[str]] = typer.Option(None, "--only", help="FMU nam
           work: Path = typer.Option(None, help="Folder for generated sources and objects (default: build/)")) -> None:
     """Generate, compile and pack the FMUs into fmus/dist/fmi2/ and fmus/dist/fmi3/; compile the
     master's step loop."""
-    from .build import BUILD_DIR, DIST_DIR, build_all
+    from .fmubuild import BUILD_DIR, DIST_DIR, build_all
     from .master.native import build_library
 
     paths = build_all(only or None, fmi or (2, 3), dist or DIST_DIR, work or BUILD_DIR, progress=typer.echo)
@@ -33,10 +33,10 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
               fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
               dist: Path = typer.Option(None, help="Output folder (default: fmus/dist)")) -> None:
     """Rebuild the GMC_NN controller FMU around your own network; unsupported ONNX operators are refused."""
-    from .build import BUILD_DIR, DIST_DIR
-    from .build.controller_fmus import gmc_sources
-    from .build.fmu_builder import build_fmu
-    from .build.onnx_to_c import UnsupportedOnnx
+    from .fmubuild import BUILD_DIR, DIST_DIR
+    from .fmubuild.controller_fmus import gmc_sources
+    from .fmubuild.fmu_builder import build_fmu
+    from .fmubuild.onnx_to_c import UnsupportedOnnx
 
     try:
         src = gmc_sources(BUILD_DIR, column, onnx, name)
@@ -87,7 +87,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
     train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,
               regenerate=not reuse_data, workers=workers, echo=typer.echo)
     if report:
-        from .build import DIST_DIR
+        from .fmubuild import DIST_DIR
 
         names = column or ["LabColumn", "HighPurityColumn"]
         fmus = {n: DIST_DIR / "fmi2" / f"{n}.fmu" for n in [*names, "Disturbances", "Instruments"]}
@@ -137,7 +137,7 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
              full: bool = typer.Option(True, help="Also run the plant with drifts and noise"),
              out: Path = typer.Option(None, help="Report folder (default: docs/training)")) -> None:
     """The nets' L, V on the plant FMUs (SPEC §10.2) and their gain prediction (§10.3), printed and plotted."""
-    from .build import DIST_DIR
+    from .fmubuild import DIST_DIR
     from .experiments.columns.inverse_nets import MODELS_DIR, REPORT_DIR
     from .experiments.columns.mismatch import run_mismatch
 
@@ -175,7 +175,7 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
     if seeds is not None and what != "motor":
         raise typer.BadParameter("--seeds is for `reproduce motor`")
     if what == "chemostat":
-        from .build import build_all
+        from .fmubuild import build_all
         from .experiments.chemostat.control import reproduce_chemostat, tune_chemostat
         from .experiments.chemostat.identification import identify as run_identification
 
@@ -186,7 +186,7 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
         reproduce_chemostat(out or Path("results/chemostat"), echo=typer.echo)
         return
     if what == "motor":
-        from .build import build_all
+        from .fmubuild import build_all
         from .experiments.motor.control import reproduce_motor, tune_motor, write_motor_ssps
         from .experiments.motor.identification import SEED, identify as run_identification, seed_list
 

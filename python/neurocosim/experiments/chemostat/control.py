@@ -36,8 +36,8 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ...build.fmu_builder import REPO_ROOT
-from ...build.narx_fmu import CHEMOSTAT
+from ...fmubuild.fmu_builder import REPO_ROOT
+from ...fmubuild.narx_fmu import CHEMOSTAT
 from ...environment import Channel
 from ...plants.chemostat import ChemostatData, steady_state
 from ...ssp.model import DefaultExperiment, System, SystemDescription

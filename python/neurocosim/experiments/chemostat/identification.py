@@ -32,7 +32,7 @@ from typing import Callable, Dict, Optional, Tuple
 
 import numpy as np
 
-from ...build.fmu_builder import DIST_DIR, REPO_ROOT
+from ...fmubuild.fmu_builder import DIST_DIR, REPO_ROOT
 from ...environment import Channel
 from ...nn.narx import FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net, train_marquardt
 from ...nn.onnx_export import OnnxPredictor, save_onnx

@@ -21,7 +21,7 @@ from typing import Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
-from ...build.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
+from ...fmubuild.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
 from ...environment import TIMELINES, disturbance_start_values, instrument_start_values
 from ...ssp.model import Connection, DefaultExperiment, System, SystemDescription
 from .open_loop_ssp import SSP_DIR, _component, dist_fmus, write_systems

@@ -17,7 +17,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ...build.fmu_builder import REPO_ROOT
+from ...fmubuild.fmu_builder import REPO_ROOT
 from ...nn import OnnxPredictor, hidden_size_study, nrmse, save_onnx, train_inverse_net
 from ...nn.train import wrong_sign_fraction
 from ...steady.column import SPEC_NAMES, STEADY_COLUMNS, SteadyColumn, solve_design

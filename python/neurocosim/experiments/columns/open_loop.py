@@ -16,7 +16,7 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 from scipy.optimize import least_squares
 
-from ...build.fmu_builder import DIST_DIR
+from ...fmubuild.fmu_builder import DIST_DIR
 from ...fmu_session import FmuSession, run_schedule
 from ...plants.column import COLUMNS, ColumnData
 from ...plants.steady import reflux_and_boilup_for

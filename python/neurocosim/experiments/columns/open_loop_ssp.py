@@ -12,7 +12,7 @@ from typing import Dict, List, Tuple
 
 from fmpy import read_model_description
 
-from ...build.fmu_builder import DIST_DIR, REPO_ROOT
+from ...fmubuild.fmu_builder import DIST_DIR, REPO_ROOT
 from ...environment import disturbance_start_values, instrument_start_values, open_loop_step_test, steps_h
 from ...plants.column import COLUMNS
 from ...ssp.model import (Component, Connection, Connector, DefaultExperiment, Parameter, ParameterBinding,

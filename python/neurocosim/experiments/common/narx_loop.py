@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Dict, List, Tuple
 
-from ...build.narx_fmu import NarxController
+from ...fmubuild.narx_fmu import NarxController
 from ...ssp.model import Component, Connection
 from ..motor.identification import SCHEDULE_VARIANT
 from ..columns.open_loop_ssp import _component

@@ -29,8 +29,8 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ...build.fmu_builder import DIST_DIR, REPO_ROOT
-from ...build.narx_fmu import MOTOR
+from ...fmubuild.fmu_builder import DIST_DIR, REPO_ROOT
+from ...fmubuild.narx_fmu import MOTOR
 from ...environment import Channel
 from ...plants.motor import RATED_TORQUE
 from ...ssp.model import DefaultExperiment, System, SystemDescription

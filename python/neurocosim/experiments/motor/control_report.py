@@ -10,8 +10,8 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ...build.fmu_builder import REPO_ROOT
-from ...build.narx_fmu import CORRECTION_SHARE, TAU_CORRECTION_HORIZONS
+from ...fmubuild.fmu_builder import REPO_ROOT
+from ...fmubuild.narx_fmu import CORRECTION_SHARE, TAU_CORRECTION_HORIZONS
 from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
                             reference_at)

@@ -28,8 +28,8 @@ class SeedRun:
 
 def build_controller(onnx: Path, folder: Path) -> Path:
     """NARX_Inverse (FMI 2) around `onnx`, built in folder/build into folder/dist."""
-    from ...build.fmu_builder import build_fmu
-    from ...build.narx_fmu import narx_sources
+    from ...fmubuild.fmu_builder import build_fmu
+    from ...fmubuild.narx_fmu import narx_sources
 
     return build_fmu(narx_sources(folder / "build", onnx=onnx), 2, folder / "dist", folder / "build")
 

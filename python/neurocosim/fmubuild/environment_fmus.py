@@ -3,8 +3,8 @@ filter, sampling) and Schedule (time tables). Each is one C model file in fmus/e
 the shared glue; the channel counts (and buffer sizes) are build-time constants, so variants are
 made by calling the *_model functions with other sizes and an identifier of their own:
 
-    from neurocosim.build.environment_fmus import disturbances_sources
-    from neurocosim.build.fmu_builder import build_fmu
+    from neurocosim.fmubuild.environment_fmus import disturbances_sources
+    from neurocosim.fmubuild.fmu_builder import build_fmu
     build_fmu(disturbances_sources(work_dir, n_channels=5), 2, dist_dir, work_dir)  # Disturbances5.fmu
 
 Semantics: docs/environment-fmus.md and the head comments of the C files.
