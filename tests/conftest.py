@@ -31,14 +31,19 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
+import neurocosim.components as _registry
+
 REPO = Path(__file__).resolve().parents[1]
 DIST = REPO / "fmus" / "dist"
-FMU_NAMES = ("LabColumn", "HighPurityColumn")          # the column plants (the `fmu` fixture)
-ENV_FMU_NAMES = ("Disturbances", "Instruments", "Schedule")
-CTRL_FMU_NAMES = ("GMC_NN_LabColumn", "GMC_NN_HighPurityColumn", "PI_FF")
-MOTOR_FMU_NAMES = ("InductionMotorDrive", "NARX_Inverse")
-BIO_FMU_NAMES = ("Chemostat", "NARX_Chemostat")
-ALL_FMU_NAMES = FMU_NAMES + ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES   # everything `neurocosim build` makes
+# The FMU lists come from the component registry (neurocosim.components): each component declares
+# the compliance parametrisations it takes part in (TestHints.suites) and its failing step there.
+FMU_NAMES = _registry.names(suite="column")            # the column plants (the `fmu` fixture)
+ENV_FMU_NAMES = _registry.names(suite="environment")
+CTRL_FMU_NAMES = _registry.names(kind="controller", system="columns")
+MOTOR_FMU_NAMES = tuple(n for n in _registry.names(system="motor", suite="every"))
+BIO_FMU_NAMES = tuple(n for n in _registry.names(system="chemostat", suite="every"))
+ALL_FMU_NAMES = _registry.names(suite="every")         # everything `neurocosim build` makes but build variants
+MEMCHECK_FMU_NAMES = _registry.names(suite="memcheck")  # the C-host / valgrind runs
 FMI_VERSIONS = (2, 3)
 ALL_FMUS = [(n, v) for n in FMU_NAMES for v in FMI_VERSIONS]
 METHODS = {1: "euler", 2: "rk4", 3: "rodas3"}     # the plants' `integrator` (fmus/common/ode_solvers.h)
@@ -46,12 +51,8 @@ ALL_FMUS_METHODS = [(n, v, m) for n, v in ALL_FMUS for m in METHODS]
 FMU2_ONLY = [(n, 2) for n in FMU_NAMES]
 EVERY_FMU = [(n, v) for n in ALL_FMU_NAMES for v in FMI_VERSIONS]
 ENV_FMUS = [(n, v) for n in ENV_FMU_NAMES for v in FMI_VERSIONS]
-# a communication step each FMU refuses (too many internal steps / samples); Schedule has none
-FAILING_STEP = {"LabColumn": 1e300, "HighPurityColumn": 1e300, "Disturbances": 1e300,
-                "Instruments": 1e300, "Schedule": None,
-                "GMC_NN_LabColumn": None, "GMC_NN_HighPurityColumn": None, "PI_FF": None,
-                "InductionMotorDrive": 1e5, "NARX_Inverse": None, "Chemostat": 1e9,
-                "NARX_Chemostat": None}
+# a communication step each FMU refuses (too many internal steps / samples); None: it has none
+FAILING_STEP = {c.name: c.tests.failing_step for c in _registry.components(suite="every")}
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 INPUTS = ("F", "z", "L", "V", "eta")
@@ -69,21 +70,20 @@ def fmu_id(param: Tuple) -> str:
 # building
 
 
-def source_files() -> List[Path]:
-    """Everything an FMU binary or its modelDescription is made from."""
-    files: List[Path] = []
-    pkg = REPO / "python" / "neurocosim"
-    for folder, patterns in ((REPO / "fmus" / "common", ("*.c", "*.h")),
-                             (REPO / "fmus" / "column", ("*.c", "*.h")),
-                             (REPO / "fmus" / "environment", ("*.c", "*.h")),
-                             (REPO / "fmus" / "controller", ("*.c", "*.h")),
-                             (REPO / "fmus" / "models" / "LabColumn", ("*.onnx",)),
-                             (REPO / "fmus" / "models" / "HighPurityColumn", ("*.onnx",)),
-                             (pkg / "build", ("*.py",)),
-                             (pkg / "plants", ("*.py",))):
-        for pat in patterns:
-            files += [p for p in folder.glob(pat) if p.is_file()]
-    return files
+def source_files(names: Optional[Iterable[str]] = None) -> List[Path]:
+    """Everything an FMU binary or its modelDescription is made from (by the registry: the shared
+    glue fmus/common, each component's C folders, embedded inputs and generating Python)."""
+    files: List[Path] = [p for p in (REPO / "fmus" / "common").glob("*") if p.suffix in (".c", ".h")]
+    for comp in _registry.components():
+        if names is not None and comp.name not in names:
+            continue
+        for folder in comp.c_dirs:
+            files += [p for p in folder.glob("*") if p.suffix in (".c", ".h")]
+        for folder in comp.inputs:
+            files += [p for p in folder.glob("*.onnx")]
+        for folder in comp.python_sources:
+            files += list(folder.glob("*.py")) if folder.is_dir() else [folder]
+    return sorted({p for p in files if p.is_file()})
 
 
 def fmu_path(name: str, version: int, dist: Path = DIST) -> Path:

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (BIO_FMU_NAMES, CTRL_FMU_NAMES, DIST, ENV_FMU_NAMES, ERROR, MOTOR_FMU_NAMES, OK, WARNING,
+from conftest import (BIO_FMU_NAMES, CTRL_FMU_NAMES, DIST, ENV_FMU_NAMES, ERROR, MEMCHECK_FMU_NAMES, MOTOR_FMU_NAMES, OK, WARNING,
                       build_fmus, fmu_path, get_fmu, load_fmu)
 from neurocosim import environment as env
 
@@ -771,7 +771,7 @@ HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400, "C
                    "NARX_Chemostat": 1 / 10}
 HOST_BOOLEANS = {**{name: {"auto": True} for name in CTRL_FMU_NAMES},
                  "NARX_Inverse": {"withIntegral": True}, "NARX_Chemostat": {"withIMC": True}}
-MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES
+MEMCHECKED = MEMCHECK_FMU_NAMES          # from the registry (TestHints.suites)
 
 
 @pytest.fixture(scope="session")

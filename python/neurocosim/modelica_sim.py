@@ -37,30 +37,24 @@ MODELICA_SRC: Path = Path(__file__).resolve().parents[2] / "modelica_src"
 
 PACKAGE = "NeuroCoSim"
 
-#: Short names accepted by :func:`simulate_modelica` -> Modelica class simulated.
-MODELS: Dict[str, str] = {
-    "LabColumn": f"{PACKAGE}.Examples.LabColumnConstantInputs",
-    "HighPurityColumn": f"{PACKAGE}.Examples.HighPurityColumnConstantInputs",
-    "InductionMotorDrive": f"{PACKAGE}.Examples.InductionMotorDriveConstantInputs",
-    "Chemostat": f"{PACKAGE}.Examples.ChemostatConstantInputs",
-}
+def _registered() -> list:
+    from .components import with_modelica
 
-#: Inputs of the column models and the parameters the ``*ConstantInputs`` examples bind them to.
-INPUT_PARAMETERS: Dict[str, str] = {
-    "F": "F_set", "z": "z_set", "L": "L_set", "V": "V_set", "eta": "eta_set",
-    "u": "u_set", "tau_load": "tau_load_set",                  # the motor drive
-    "D": "D_set", "S_feed": "S_feed_set",                      # the chemostat
-}
+    return with_modelica()
 
-#: Default solver settings (solver, rtol, atol) per short model name: rumoca's BDF. (With the
-#: published, jumping 2-atm VLE pieces BDF needed minutes at these tolerances and "rk-like" was the
-#: fast choice; with the blended pieces of the contract BDF takes < 1 s for 100 h.)
-SOLVER_DEFAULTS: Dict[str, Tuple[str, float, float]] = {
-    "LabColumn": ("bdf", 1e-6, 1e-10),
-    "HighPurityColumn": ("bdf", 1e-6, 1e-10),
-    "InductionMotorDrive": ("bdf", 1e-8, 1e-10),
-    "Chemostat": ("bdf", 1e-9, 1e-12),
-}
+
+#: Short names accepted by :func:`simulate_modelica` -> Modelica class simulated (from the
+#: component registry: each plant declares its ``ModelicaExample``).
+MODELS: Dict[str, str] = {c.name: c.modelica.cls for c in _registered()}
+
+#: Inputs of the plants and the parameters the ``*ConstantInputs`` examples bind them to.
+INPUT_PARAMETERS: Dict[str, str] = {k: v for c in _registered() for k, v in c.modelica.inputs.items()}
+
+#: Default solver settings (solver, rtol, atol) per short model name: rumoca's BDF, as each
+#: component registers it. (With the published, jumping 2-atm VLE pieces BDF needed minutes at
+#: these tolerances and "rk-like" was the fast choice; with the blended pieces of the contract BDF
+#: takes < 1 s for 100 h.)
+SOLVER_DEFAULTS: Dict[str, Tuple[str, float, float]] = {c.name: tuple(c.modelica.solver) for c in _registered()}
 _FALLBACK_SOLVER: Tuple[str, float, float] = ("bdf", 1e-6, 1e-10)
 
 ParamValue = Union[float, int, bool, Sequence[float], npt.NDArray[np.float64]]

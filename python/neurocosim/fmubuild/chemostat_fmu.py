@@ -5,6 +5,7 @@ from pathlib import Path
 from typing import Dict, List
 
 from ..plants.chemostat import PARAMETER_NAMES, STATE_NAMES, ChemostatData, fmu_functions, steady_state
+from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources
 from .plant_codegen import PlantCode, plant_guid, write_plant_c
 from .variables import FmuModel, Variable, integrator_variables
 
@@ -70,3 +71,10 @@ def chemostat_fmu_model(data: ChemostatData, gen_dir: Path) -> FmuModel:
         # work (chemostat.c): casadi scratch, the integrators' work, outputs
         n_states=nx + 1, n_work=code.casadi_w + code.ode_work + 4,
         sources=["chemostat.c", "chemostat_funcs.c", "chemostat_funcs_jac.c"])
+
+
+def chemostat_sources(work_dir: Path = BUILD_DIR) -> FmuSources:
+    data = ChemostatData()
+    gen_dir = work_dir / data.name / "generated"
+    return FmuSources(model=chemostat_fmu_model(data, gen_dir),
+                      model_files=[FMUS_DIR / "chemostat" / "chemostat.c"], generated_dir=gen_dir)

@@ -4,7 +4,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, List
 
-from ..plants.column import INPUT_NAMES, PARAMETER_NAMES, ColumnData, chain_size, fmu_functions, output_layout
+from ..plants.column import COLUMNS, INPUT_NAMES, PARAMETER_NAMES, ColumnData, chain_size, fmu_functions, output_layout
+from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources
 from .plant_codegen import PlantCode, plant_guid, write_plant_c
 from .variables import FmuModel, Variable, integrator_variables
 
@@ -99,3 +100,11 @@ def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
                     variables=variables, stop_time=36000.0, step_size=60.0, c_defines=defines,
                     n_states=nx + 1, n_work=n_work,
                     sources=["column.c", "column_funcs.c", "column_funcs_jac.c"])
+
+
+def column_sources(name: str, work_dir: Path = BUILD_DIR) -> FmuSources:
+    """The builder's sources of the column plant `name` (plants.column.COLUMNS)."""
+    col = COLUMNS[name]
+    gen_dir = work_dir / name / "generated"
+    model = column_fmu_model(col, gen_dir)
+    return FmuSources(model=model, model_files=[FMUS_DIR / "column" / "column.c"], generated_dir=gen_dir)

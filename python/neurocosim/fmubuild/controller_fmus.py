@@ -255,10 +255,3 @@ def pi_ff_parameters(column: str) -> Dict[str, float]:
            if v.causality in ("parameter", "input") and v.name != "auto" and v.name in d}
     out.update(xD_sp=d["xD"], xB_sp=d["xB"], dLmax=d["Lmax"] - d["Lmin"], dVmax=d["Vmax"] - d["Vmin"])
     return out
-
-
-CONTROLLER_SOURCES = {
-    "GMC_NN_LabColumn": lambda work_dir: gmc_sources(work_dir, "LabColumn"),
-    "GMC_NN_HighPurityColumn": lambda work_dir: gmc_sources(work_dir, "HighPurityColumn"),
-    "PI_FF": pi_ff_sources,
-}

@@ -253,12 +253,3 @@ def instruments_sources(work_dir: Path = BUILD_DIR, **kwargs) -> FmuSources:
 
 def schedule_sources(work_dir: Path = BUILD_DIR, **kwargs) -> FmuSources:
     return _sources(schedule_model(**kwargs), "schedule.c", work_dir)
-
-
-ENVIRONMENT_SOURCES = {
-    "Disturbances": disturbances_sources,
-    "Instruments": instruments_sources,
-    "Schedule": schedule_sources,
-    # one channel of up to 256 levels: the PRBS of the motor identification (SPEC 11.2)
-    "Schedule1x256": lambda work_dir=BUILD_DIR: schedule_sources(work_dir, n_channels=1, max_breakpoints=256),
-}

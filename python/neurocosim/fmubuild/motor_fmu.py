@@ -5,6 +5,7 @@ from pathlib import Path
 from typing import Dict, List
 
 from ..plants.motor import PARAMETER_NAMES, STATE_NAMES, MotorData, fmu_functions
+from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources
 from .plant_codegen import PlantCode, plant_guid, write_plant_c
 from .variables import FmuModel, Variable, integrator_variables
 
@@ -74,3 +75,10 @@ def motor_fmu_model(data: MotorData, gen_dir: Path) -> FmuModel:
         # work (motor.c): casadi scratch, the integrators' work, outputs
         n_states=nx + 1, n_work=code.casadi_w + code.ode_work + 4,
         sources=["motor.c", "motor_funcs.c", "motor_funcs_jac.c"])
+
+
+def motor_sources(work_dir: Path = BUILD_DIR) -> FmuSources:
+    data = MotorData()
+    gen_dir = work_dir / data.name / "generated"
+    return FmuSources(model=motor_fmu_model(data, gen_dir), model_files=[FMUS_DIR / "motor" / "motor.c"],
+                      generated_dir=gen_dir)
