@@ -115,15 +115,17 @@ def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or che
     and by LM (restarts chosen on the validation half), validation statistics beside the paper's
     Table 1. chemostat (SPEC §12.2): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
     data by LM, residual whiteness tests. Both export ONNX."""
-    if plant == "motor":
-        from .experiments.motor import identification as ident
-    elif plant == "chemostat":
-        from .experiments.chemostat import identification as ident
-    else:
-        raise typer.BadParameter("plant must be 'motor' or 'chemostat'")
+    import importlib
+
+    from .components import systems
+
+    studies = {s.name: s.identify for s in systems() if s.identify}
+    if plant not in studies:
+        raise typer.BadParameter(f"plant must be one of {', '.join(repr(n) for n in studies)}")
+    ident = importlib.import_module(studies[plant])
     first = ident.SEED if seed is None else seed
     if seeds is not None:
-        if plant != "motor" or seeds < 1:
+        if not hasattr(ident, "identify_seeds") or seeds < 1:
             raise typer.BadParameter("--seeds N (N >= 1) is for the motor")
         ident.identify_seeds(ident.seed_list(first, seeds), out or Path("results/motor/seeds"),
                              report_dir or ident.REPORT_DIR, echo=typer.echo)
@@ -172,39 +174,18 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
     identification (as `neurocosim identify chemostat`), NARX_Chemostat rebuilt around the new nets,
     the Ziegler-Nichols tuning of its PID, then the sine, pulse, feed-step, noise and mismatch tests
     with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios."""
-    if seeds is not None and what != "motor":
-        raise typer.BadParameter("--seeds is for `reproduce motor`")
-    if what == "chemostat":
-        from .fmubuild import build_all
-        from .experiments.chemostat.control import reproduce_chemostat, tune_chemostat
-        from .experiments.chemostat.identification import identify as run_identification
+    from .components import resolve, systems
 
-        if not reuse_nets:
-            run_identification(echo=typer.echo)
-            build_all(["NARX_Chemostat"], progress=typer.echo)
-            tune_chemostat(echo=typer.echo)
-        reproduce_chemostat(out or Path("results/chemostat"), echo=typer.echo)
-        return
-    if what == "motor":
-        from .fmubuild import build_all
-        from .experiments.motor.control import reproduce_motor, tune_motor, write_motor_ssps
-        from .experiments.motor.identification import SEED, identify as run_identification, seed_list
-
-        if seeds is not None and seeds < 1:
-            raise typer.BadParameter("--seeds must be >= 1")
-        if not reuse_nets:
-            run_identification(echo=typer.echo)
-            build_all(["NARX_Inverse"], progress=typer.echo)
-            tune_motor(echo=typer.echo)
-            write_motor_ssps()
-        reproduce_motor(out or Path("results/motor"), echo=typer.echo, seeds=seed_list(SEED, seeds) if seeds else None,
-                        reuse_nets=reuse_nets)
-        return
-    if what != "columns":
-        raise typer.BadParameter("what must be 'columns', 'motor' or 'chemostat'")
-    from .experiments.columns.reproduce import reproduce as run
-
-    run(out or Path("results/reproduce"), scheduler=scheduler, workers=workers, echo=typer.echo)
+    pipelines = {s.name: s.reproduce for s in systems() if s.reproduce}
+    if what not in pipelines:
+        raise typer.BadParameter(f"what must be one of {', '.join(repr(n) for n in pipelines)}")
+    try:
+        resolve(pipelines[what])(out, reuse_nets=reuse_nets, seeds=seeds, scheduler=scheduler, workers=workers,
+                                 echo=typer.echo)
+    except ValueError as exc:
+        if "--seeds" not in str(exc):
+            raise
+        raise typer.BadParameter(str(exc)) from None
 
 
 @app.command()
@@ -217,23 +198,12 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
          workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """Tune a controller on its column's Chapter VI tests; the result goes to ssp/tuning/ with the
     date and every score, and `neurocosim make-ssps` writes it into the closed-loop SSPs."""
-    if controller == "NARX_Chemostat":
-        from .experiments.chemostat.control import tune_chemostat
+    from .components import resolve, systems
 
-        tune_chemostat(echo=typer.echo)
-        return
-    if controller == "NARX_Inverse":
-        from .experiments.motor.control import tune_motor
-
-        tune_motor(echo=typer.echo)
-        return
-    from .experiments.columns.tuning import tune_gmc, tune_pi
-
-    tuners = {"PI_FF": tune_pi, "GMC_NN": tune_gmc}
+    tuners = {name: tuner for s in systems() for name, tuner in s.tuners.items()}
     if controller not in tuners:
-        raise typer.BadParameter(f"controller must be one of {sorted(tuners) + ['NARX_Inverse', 'NARX_Chemostat']}")
-    for name in column or ["LabColumn", "HighPurityColumn"]:
-        tuners[controller](name, out, scheduler=scheduler, workers=workers, echo=typer.echo)
+        raise typer.BadParameter(f"controller must be one of {sorted(tuners)}")
+    resolve(tuners[controller])(column or None, out, scheduler=scheduler, workers=workers, echo=typer.echo)
 
 
 @app.command()
@@ -289,15 +259,13 @@ def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
     """Write the SPEC §7.1 open-loop SSPs (both columns, steps in L, V, F, z), the SPEC §8
     closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (SPEC §11.6 x
     NARX, NARX_PID) and the chemostat tests (SPEC §12.2 x direct, PID, IMC) into ssp/."""
-    from .experiments.chemostat.control import write_chemostat_ssps
-    from .experiments.columns.closed_loop_ssp import write_closed_loop_ssps
-    from .experiments.motor.control import write_motor_ssps
-    from .experiments.columns.open_loop_ssp import SSP_DIR, write_open_loop_ssps
+    from .components import resolve, systems
+    from .experiments.columns.open_loop_ssp import SSP_DIR
 
     folder = out or SSP_DIR
-    for path in (write_open_loop_ssps(folder, pack) + write_closed_loop_ssps(folder, pack)
-                 + write_motor_ssps(folder, pack) + write_chemostat_ssps(folder, pack)):
-        typer.echo(f"  {path}")
+    for writer in [w for s in systems() for w in s.ssp_writers]:     # each system's SSPs, in registry order
+        for path in resolve(writer)(folder, pack):
+            typer.echo(f"  {path}")
 
 
 @app.command()

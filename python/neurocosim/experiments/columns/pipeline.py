@@ -1,0 +1,38 @@
+"""The column studies behind the CLI's per-system verbs (registered as System "columns")."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Optional, Sequence
+
+COLUMNS = ("LabColumn", "HighPurityColumn")
+
+
+def reproduce(out: Optional[Path] = None, *, reuse_nets: bool = False, seeds: Optional[int] = None,
+              scheduler: Optional[str] = None, workers: Optional[int] = None,
+              echo: Callable[[str], None] = print) -> None:
+    """Chapter VI: Tables 6.1-6.4 with GMC_NN and PI_FF on dask (the nets are the committed ones)."""
+    if seeds is not None:
+        raise ValueError("--seeds is for `reproduce motor`")
+    from .reproduce import reproduce as run
+
+    run(out or Path("results/reproduce"), scheduler=scheduler, workers=workers, echo=echo)
+
+
+def _tune(tuner: Callable[..., object], columns: Optional[Sequence[str]], out: Path, scheduler: Optional[str],
+          workers: Optional[int], echo: Callable[[str], None]) -> None:
+    for name in columns or COLUMNS:
+        tuner(name, out, scheduler=scheduler, workers=workers, echo=echo)
+
+
+def tune_pi(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional[str] = None,
+            workers: Optional[int] = None, echo: Callable[[str], None] = print) -> None:
+    from .tuning import tune_pi as tuner
+
+    _tune(tuner, columns, out, scheduler, workers, echo)
+
+
+def tune_gmc(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional[str] = None,
+             workers: Optional[int] = None, echo: Callable[[str], None] = print) -> None:
+    from .tuning import tune_gmc as tuner
+
+    _tune(tuner, columns, out, scheduler, workers, echo)
