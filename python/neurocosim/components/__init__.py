@@ -34,6 +34,8 @@ KINDS = ("plant", "controller", "environment")
 #   "memcheck"    the C-host / valgrind runs of tests/test_environment_fmus.py
 SUITES = ("every", "column", "environment", "memcheck")
 ENTRY_POINT_GROUP = "neurocosim.components"
+# the project's own registration modules, imported on first use like any plug-in's
+BUILTIN_MODULES = ("neurocosim.components.builtin",)
 
 Ref = Union[str, Callable[..., Any]]
 
@@ -152,8 +154,8 @@ def _ensure_loaded() -> None:
     if _loaded:
         return
     _loaded = True
-    from . import builtin  # noqa: F401 - registers on import
-
+    for module in BUILTIN_MODULES:
+        importlib.import_module(module)       # registers on import
     _load_entry_points()
 
 

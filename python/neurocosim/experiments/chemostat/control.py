@@ -28,7 +28,6 @@ prints it per test and structure with the IMC/direct and PID/direct ratios.
 from __future__ import annotations
 
 import math
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,9 +40,9 @@ from ...fmubuild.narx_fmu import CHEMOSTAT
 from ...environment import Channel
 from ...plants.chemostat import ChemostatData, steady_state
 from ...ssp.model import DefaultExperiment, System, SystemDescription
-from .identification import NOISE_REL, REPORT_DIR, SAMPLE_MIN, SAMPLE_S, SCHEDULE_VARIANT
+from .identification import NOISE_REL, SAMPLE_MIN, SAMPLE_S, SCHEDULE_VARIANT
 from ..common.narx_loop import narx_loop
-from ..columns.open_loop_ssp import SSP_DIR, dist_fmus, write_systems
+from ..common.ssp_files import SSP_DIR, dist_fmus, write_systems
 
 S_BAR = 1.0                         # g/L, nominal substrate (SPEC §12.3)
 SEED = 1400
@@ -219,36 +218,6 @@ def tune_chemostat(out: Path = TUNING_FILE, echo: Callable[[str], None] = print)
 
 
 # ---------------------------------------------------------------------------------------------
-
-def reproduce_chemostat(out_dir: Path = REPO_ROOT / "results" / "chemostat", docs_dir: Optional[Path] = REPORT_DIR,
-                        echo: Callable[[str], None] = print) -> Dict[Tuple[str, str], Dict[str, float]]:
-    """Pack the SSPs into out_dir, run them, print the ISE table and ratios, draw Figs 18–20 there;
-    the report and figures also go to docs_dir/control.md (None: not)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_chemostat_ssps(out_dir / "ssp", pack=True)
-    runs: Dict[Tuple[str, str], np.ndarray] = {}
-    results: Dict[Tuple[str, str], Dict[str, float]] = {}
-    started = time.perf_counter()
-    for test, structure in all_chemostat_tests():
-        r = run_chemostat_test(out_dir / "ssp" / f"{system_name(test, structure)}.ssp")
-        runs[(test, structure)] = r
-        results[(test, structure)] = metrics(r)
-    lines = report_lines(results, load_tuning())
-    lines.append(f"\n{len(runs)} runs in {time.perf_counter() - started:.1f} s.")
-    for line in lines:
-        echo(line)
-    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
-    from .figures import draw_figures
-    figures = draw_figures(runs, out_dir)
-    for path in figures:
-        echo(f"figure: {path}")
-    if docs_dir is not None:
-        docs_dir.mkdir(parents=True, exist_ok=True)
-        for path in figures:
-            shutil.copy(path, docs_dir / path.name)
-        (docs_dir / "control.md").write_text("\n".join(lines + [""] + [f"![{p.stem}]({p.name})" for p in figures]) + "\n")
-        echo(f"report: {docs_dir / 'control.md'}")
-    return results
 
 
 def report_lines(results: Dict[Tuple[str, str], Dict[str, float]], tuning: Dict[str, float]) -> List[str]:

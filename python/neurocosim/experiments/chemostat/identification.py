@@ -37,23 +37,16 @@ from ...environment import Channel
 from ...nn.narx import FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net, train_marquardt
 from ...nn.onnx_export import OnnxPredictor, save_onnx
 from ...nn.validation import validation_summary
-from ..motor.identification import SCHEDULE_VARIANT
+from .settings import HIDDEN, N_TRAIN, N_VALIDATION, NOISE_REL, SAMPLE_MIN, SAMPLE_S, VALIDATION
+from ..common.ssp_files import SCHEDULE_VARIANT
 
 MODEL_DIR = REPO_ROOT / "fmus" / "models" / "Chemostat"
 REPORT_DIR = REPO_ROOT / "docs" / "chemostat"
-SAMPLE_MIN = 0.1                     # min, SPEC §12.2
-SAMPLE_S = 60.0 * SAMPLE_MIN         # the FMUs' communication step (s)
-N_TRAIN = N_VALIDATION = 500         # SPEC §12.2
 SEED = 1300
 D_RANGE = (0.15, 0.35)               # 1/min, SPEC §12.3 PRBS range (the nets' and controllers' D range)
 HOLD_MIN = (1.0, 8.0)                # min
 S_RANGE = (0.0, 3.0)                 # g/L: scaling range of the nets (s at D = 0.35 is 2.33 g/L)
-NOISE_REL = 0.075                    # relative σ of the noisy channel (SPEC §12.2 control test)
-HIDDEN = 6                           # SPEC §12.2 DEFAULT, both nets
 LM = dict(restarts=10, max_iterations=200, init_range=0.5)
-# SPEC §11.5 DEFAULTs; residuals in units of the nominal s̄ = 1 g/L, μ at 5 % of it — the noisy
-# data's own noise (σ 7.5 %) exceeds that, so Eq. 21 is expected to fail there
-VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)
 S_NOMINAL = 1.0                      # g/L
 DATA_SETS = ("noise_free", "noisy")
 

@@ -8,7 +8,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from .identification import HIDDEN, N_TRAIN, NOISE_REL, SAMPLE_MIN, VALIDATION
+from .settings import HIDDEN, N_TRAIN, NOISE_REL, SAMPLE_MIN, VALIDATION
 
 
 def _figures(data: Dict[str, np.ndarray], nets: Dict[str, Dict[str, dict]], report_dir: Path) -> List[str]:

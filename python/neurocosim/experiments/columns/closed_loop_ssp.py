@@ -24,7 +24,7 @@ import numpy as np
 from ...fmubuild.controller_fmus import CONTROLLER_DEFAULTS, pi_ff_parameters
 from ...environment import TIMELINES, disturbance_start_values, instrument_start_values
 from ...ssp.model import Connection, DefaultExperiment, System, SystemDescription
-from .open_loop_ssp import SSP_DIR, _component, dist_fmus, write_systems
+from ..common.ssp_files import SSP_DIR, _component, dist_fmus, write_systems
 
 HOUR = 3600.0
 T_ON_H = 10.0                                 # controller switch-on (SPEC §8)

@@ -22,7 +22,7 @@ from typing import Callable, List, Optional, Sequence, Tuple
 import numpy as np
 from scipy.optimize import least_squares
 
-from .mismatch import SteadyPlant
+from .steady_plant import SteadyPlant
 
 SETPOINT = (0.999, 0.001)
 TEST_ETA = 0.80                               # Tables 6.2–6.4 start-up efficiency

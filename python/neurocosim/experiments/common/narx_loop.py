@@ -13,8 +13,8 @@ from typing import Dict, List, Tuple
 
 from ...fmubuild.narx_fmu import NarxController
 from ...ssp.model import Component, Connection
-from ..motor.identification import SCHEDULE_VARIANT
-from ..columns.open_loop_ssp import _component
+from .ssp_files import SCHEDULE_VARIANT
+from .ssp_files import _component
 
 
 def narx_loop(c: NarxController, plant: Tuple[str, str, Dict[str, float]], disturbance: Tuple[str, str, Dict[str, float]],

@@ -29,14 +29,13 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ...fmubuild.fmu_builder import DIST_DIR, REPO_ROOT
 from ...fmubuild.narx_fmu import MOTOR
 from ...environment import Channel
 from ...plants.motor import RATED_TORQUE
 from ...ssp.model import DefaultExperiment, System, SystemDescription
 from .identification import MODEL_DIR, NOISE_RPM, SCHEDULE_VARIANT
 from ..common.narx_loop import narx_loop
-from ..columns.open_loop_ssp import SSP_DIR, dist_fmus, write_systems
+from ..common.ssp_files import SSP_DIR, dist_fmus, write_systems
 
 SAMPLE = 0.025                  # s, the controller's sampling time (the identification's)
 LOAD_WINDOW = (4.0, 8.0)        # s, R5's load
@@ -272,30 +271,3 @@ def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
         runs[(test, variant)] = r
         results[(test, variant)] = metrics(test, r, horizon)
     return runs, results
-
-
-def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Callable[[str], None] = print,
-                    docs_dir: Optional[Path] = REPO_ROOT / "docs" / "motor", seeds: Optional[List[int]] = None,
-                    reuse_nets: bool = False) -> Results:
-    """Run the R1–R5 tests of the committed nets (packed into out_dir/ssp), print the metrics
-    beside the paper's; with `seeds`, the whole pipeline again for every identification seed
-    (experiments.motor.seeds, into out_dir/seeds; `reuse_nets`: keep nets found there). The
-    report and figure go to out_dir and docs_dir/control.md (None: not)."""
-    from .control_report import write_control_report
-    from .limits import drive_limits
-
-    out_dir.mkdir(parents=True, exist_ok=True)
-    limits = drive_limits(DIST_DIR / "fmi2" / "InductionMotorDrive.fmu")
-    d = inverse_horizon()
-    runs, results = run_tests(out_dir / "ssp", d)
-    per_seed = None
-    if seeds:
-        from .seeds import run_seeds
-
-        per_seed = run_seeds(seeds, out_dir / "seeds", reuse_nets, echo)
-        if docs_dir is not None:
-            from .report import write_seed_report
-
-            echo(f"report: {write_seed_report({run.seed: run.summary for run in per_seed}, docs_dir)}")
-    write_control_report(results, runs, d, load_tuning(), limits, per_seed, out_dir, docs_dir, echo)
-    return results

@@ -40,19 +40,18 @@ from ...nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inve
                        train_backprop, train_marquardt)
 from ...nn.onnx_export import OnnxPredictor, save_onnx
 from ...nn.validation import validation_summary
+from ..common.ssp_files import SCHEDULE_VARIANT
 from .excitation import dwell_statistics, excitation
+from .settings import CORRELATION_PASS, HIDDEN, N_TRAIN, N_VALIDATION, PUBLISHED, VALIDATION, failed_tests  # noqa: F401
 
 MODEL_DIR = REPO_ROOT / "fmus" / "models" / "InductionMotorDrive"
 REPORT_DIR = REPO_ROOT / "docs" / "motor"
-SCHEDULE_VARIANT = "Schedule1x256"          # one channel, up to 256 levels
-N_TRAIN = N_VALIDATION = 3000               # SPEC §11.2
 SEED = 1100
 SPEED_FULL_SCALE = 1500.0                   # rpm: the normalisation of SPEC §11.1 (n / 1500 rpm)
 U_FULL_SCALE = 10.0                         # V
 NOISE_RPM = 0.003 * SPEED_FULL_SCALE        # tachometer noise σ, SPEC §11.1
 Y_RANGE = (0.0, SPEED_FULL_SCALE)
 U_RANGE = (0.0, U_FULL_SCALE)
-HIDDEN = {"forward": 5, "inverse": 6}        # SPEC §11.3
 BACKPROP = dict(alpha=0.01, beta=0.9, max_epochs=400, init_range=0.5, patience=20)
 # SPEC §11.4: the inverse net stops at SSE < 1 in [0, 1]-normalised units; the nets scale to ±1,
 # where the same residuals have 4× the SSE
@@ -75,7 +74,6 @@ INVERSE_DECAY = 1e-4
 # is in the set, but at 25 ms one sample moves the speed by 0.67 rpm per volt under 4.5 rpm of
 # noise: u(t) is hardly identifiable from y(t+1) and the net learns persistence, u(t) ≈ u(t-1).
 INVERSE_HORIZONS = tuple(range(1, 11))
-VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)   # SPEC §11.5 DEFAULTs (μ: 5 % of full scale)
 
 
 def settling_time(fmu: Path, u0: float = 5.0, u1: float = 7.5, band: float = 0.02) -> float:
@@ -144,17 +142,6 @@ def _statistics(net, X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, f
     """Eqs. 15–22 and the correlation tests on residuals in normalised units (÷ full scale)."""
     eps = (target - net.forward(X)[:, 0]) / full_scale
     return validation_summary(eps, u_aligned / U_FULL_SCALE, **VALIDATION)
-
-
-# a residual correlation test passes when at most 5 % of its lags fall outside the 99 % limits
-CORRELATION_PASS = 0.95
-
-
-def failed_tests(st: dict) -> int:
-    """How many of the validation tests a fit fails: Eq. 21, Eq. 22, the autocorrelation and the
-    input cross-correlation of the residuals (each passed with at most 5 % of the lags outside)."""
-    return (int(not st["accepted"]["max_residual"]) + int(not st["accepted"]["xi"])
-            + int(st["auto_inside"] < CORRELATION_PASS) + int(st["cross_inside"] < CORRELATION_PASS))
 
 
 def validation_score(X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, full_scale: float):
@@ -251,7 +238,6 @@ def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: O
     return out
 
 
-PUBLISHED = {"S": (2.869e-4, 2.936e-4), "M_percent": (2.9692, 3.0286)}   # [S3] Table 1: training, validation
 
 
 def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool = True,

@@ -7,7 +7,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from .identification import HIDDEN, N_TRAIN, PUBLISHED, VALIDATION
+from .settings import HIDDEN, N_TRAIN, PUBLISHED, VALIDATION, failed_tests
 
 
 def _figures(data: Dict[str, np.ndarray], models: Dict[str, dict], report_dir: Path) -> List[str]:
@@ -104,7 +104,6 @@ def _spread(values: List[float], fmt: str) -> str:
 
 def write_seed_report(summaries: Dict[int, dict], report_dir: Path) -> Path:
     """docs/motor/identification_seeds.md: the statistics of every identification seed and their spread."""
-    from .identification import failed_tests
 
     report_dir.mkdir(parents=True, exist_ok=True)
     rows, cols = [], {k: [] for k in ("d", "iS", "iM", "fS", "fM", "smin", "smax")}

@@ -1,0 +1,18 @@
+"""Settings of the motor identification shared by the experiment (identification.py) and its
+report (report.py), so that the report does not import the experiment."""
+from __future__ import annotations
+
+N_TRAIN = N_VALIDATION = 3000               # SPEC §11.2
+HIDDEN = {"forward": 5, "inverse": 6}        # SPEC §11.3
+VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)   # SPEC §11.5 DEFAULTs (μ: 5 % of full scale)
+PUBLISHED = {"S": (2.869e-4, 2.936e-4), "M_percent": (2.9692, 3.0286)}   # [S3] Table 1: training, validation
+
+# a residual correlation test passes when at most 5 % of its lags fall outside the 99 % limits
+CORRELATION_PASS = 0.95
+
+
+def failed_tests(st: dict) -> int:
+    """How many of the validation tests a fit fails: Eq. 21, Eq. 22, the autocorrelation and the
+    input cross-correlation of the residuals (each passed with at most 5 % of the lags outside)."""
+    return (int(not st["accepted"]["max_residual"]) + int(not st["accepted"]["xi"])
+            + int(st["auto_inside"] < CORRELATION_PASS) + int(st["cross_inside"] < CORRELATION_PASS))
