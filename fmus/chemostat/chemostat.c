@@ -25,7 +25,8 @@
 #define W_ODE    (W_CASADI + CHEM_CASADI_W)
 #define W_OUT    (W_ODE + ODE_WORK_BAND(NX, CHEM_NE, CHEM_KL, CHEM_KU, CHEM_JAC_NNZ))
 #define W_END    (W_OUT + 4)
-typedef char chemostat_work_fits[MODEL_NWORK >= W_END && MODEL_NSTATES == NX + 1 ? 1 : -1];
+_Static_assert(MODEL_NWORK == W_END, "work layout of chemostat.c and n_work of fmubuild/chemostat_fmu.py differ");
+_Static_assert(MODEL_NSTATES == NX + 1, "state layout of chemostat.c and n_states of fmubuild/chemostat_fmu.py differ");
 
 /* RODAS3's error scales: 1 g/L for every concentration */
 static const double ERROR_SCALE[NX] = {1.0, 1.0, 1.0};

@@ -32,7 +32,8 @@
 #define W_CHAIN  (W_SCALE + NX)
 #define W_OUT    (W_CHAIN + COL_NA)
 #define W_END    (W_OUT + COL_NOUT)
-typedef char column_work_fits[MODEL_NWORK >= W_END && MODEL_NSTATES == NX + 1 ? 1 : -1];
+_Static_assert(MODEL_NWORK == W_END, "work layout of column.c and n_work of fmubuild/column_fmu.py differ");
+_Static_assert(MODEL_NSTATES == NX + 1, "state layout of column.c and n_states of fmubuild/column_fmu.py differ");
 
 typedef int (*CasadiFn)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
 

@@ -47,6 +47,7 @@
 /* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first */
 enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID, X_E, X_YM, X_YM_PREV, X_D_HAT,
        X_Z, X_R_HIST, NARX_NXS = X_R_HIST + NARX_HORIZON };
+_Static_assert(NARX_NXS == MODEL_NSTATES, "state layout of narx_inverse.c and n_states of fmubuild/narx_fmu.py differ");
 
 #define P(name) (inst->v[VR_##name])
 

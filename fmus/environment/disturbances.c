@@ -25,6 +25,8 @@
 #define X_RNG 0
 #define X_D RNG_NDOUBLES
 #define X_NEXT (RNG_NDOUBLES + 1)
+_Static_assert(NCH * NXS_CH == MODEL_NSTATES, "state layout of disturbances.c and n_states of fmubuild/environment_fmus.py differ");
+_Static_assert(MODEL_NWORK == MODEL_NSTATES, "work of disturbances.c (a copy of the states) and n_work of fmubuild/environment_fmus.py differ");
 
 static double *chan(ModelInstance *inst, int i) { return inst->xs + (size_t)i * NXS_CH; }
 

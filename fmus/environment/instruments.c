@@ -35,6 +35,8 @@
 #define X_M (RNG_NDOUBLES + 3)
 #define X_BUF (RNG_NDOUBLES + 4)
 #define NXS_CH (X_BUF + MAXD)
+_Static_assert(NCH * NXS_CH == MODEL_NSTATES, "state layout of instruments.c and n_states of fmubuild/environment_fmus.py differ");
+_Static_assert(MODEL_NWORK == MODEL_NSTATES + MODEL_NVARS, "work of instruments.c (a copy of states and values) and n_work of fmubuild/environment_fmus.py differ");
 
 static double *chan(ModelInstance *inst, int i) { return inst->xs + (size_t)i * NXS_CH; }
 

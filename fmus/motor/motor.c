@@ -24,7 +24,8 @@
 #define W_ODE    (W_CASADI + MOT_CASADI_W)
 #define W_OUT    (W_ODE + ODE_WORK_BAND(NX, MOT_NE, MOT_KL, MOT_KU, MOT_JAC_NNZ))
 #define W_END    (W_OUT + 4)
-typedef char motor_work_fits[MODEL_NWORK >= W_END && MODEL_NSTATES == NX + 1 ? 1 : -1];
+_Static_assert(MODEL_NWORK == W_END, "work layout of motor.c and n_work of fmubuild/motor_fmu.py differ");
+_Static_assert(MODEL_NSTATES == NX + 1, "state layout of motor.c and n_states of fmubuild/motor_fmu.py differ");
 
 /* RODAS3's error scales: fluxes 1 Wb, speed 100 rad/s, frequency 50 Hz (the rated magnitudes) */
 static const double ERROR_SCALE[NX] = {1.0, 1.0, 1.0, 1.0, 100.0, 50.0};

@@ -21,7 +21,7 @@ from .variables import FmuModel, Variable
 
 ENV_DIR = FMUS_DIR / "environment"
 COMMON_HEADER = ENV_DIR / "env_common.h"
-RNG_NDOUBLES = 10                 # env_common.h
+RNG_NDOUBLES = 10                 # env_common.h (disturbances.c, instruments.c _Static_assert n_states, n_work)
 NO_CLIP = 1e30                    # default clip limits of a channel without physical bounds
 
 DEFAULT_DISTURBANCE_CHANNELS = 3

@@ -23,7 +23,7 @@ from .fmu_builder import BUILD_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
 
-NARX_NXS = 13                                  # narx_inverse.c, before the d-sample reference history
+NARX_NXS = 13                                  # narx_inverse.c, before the d-sample reference history (_Static_assert there)
 TAU_CORRECTION_HORIZONS = 2.0                  # default tauCorrection = 2 d T_s (see narx_variables)
 CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of the net's reference range
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
