@@ -67,10 +67,10 @@ for _name, _fn, _fail in (("Disturbances", "disturbances", 1e300), ("Instruments
         name=_name, kind="environment", system="shared", builder=_lazy(f"{_ENV}:{_fn}_sources"),
         c_dirs=(FMUS_DIR / "environment",), python_sources=BUILDER_PY, variables=f"{_ENV}:{_fn}_variables",
         tests=TestHints(suites=("every", "environment", "memcheck"), failing_step=_fail)))
-# one channel of up to 256 levels: the PRBS of the motor identification (S3; a build variant of
+# one channel of up to 256 levels: the PRBS of the motor and chemostat identifications (a build variant of
 # Schedule, covered by Schedule's tests)
 register(Component(
-    name="Schedule1x256", kind="environment", system="motor",
+    name="Schedule1x256", kind="environment", system="shared",
     builder=_lazy(f"{_ENV}:schedule_sources", n_channels=1, max_breakpoints=256),
     c_dirs=(FMUS_DIR / "environment",), python_sources=BUILDER_PY, variables=f"{_ENV}:schedule_variables",
     tests=TestHints(suites=())))
