@@ -78,3 +78,40 @@ def test_unknown_names_are_clear_errors():
     with pytest.raises(ValueError, match="unknown FMU"):
         from neurocosim.fmubuild import build_all
         build_all(["Nope"])
+
+
+def test_entry_point_components_are_loaded(tmp_path, monkeypatch):
+    """A package names its registration module under the entry-point group neurocosim.components."""
+    import importlib.metadata
+    import sys
+
+    (tmp_path / "ep_toy_registration.py").write_text(
+        "from neurocosim.components import Component, register\n"
+        "register(Component(name='EpToy', kind='plant', system='toy', builder='ep_toy_registration:sources'))\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    ep = importlib.metadata.EntryPoint(name="ep-toy", value="ep_toy_registration", group=registry.ENTRY_POINT_GROUP)
+    monkeypatch.setattr(importlib.metadata, "entry_points",
+                        lambda group=None: [ep] if group == registry.ENTRY_POINT_GROUP else [])
+    try:
+        registry._load_entry_points()
+        assert registry.get("EpToy").system == "toy"
+    finally:
+        registry.unregister("EpToy")
+        sys.modules.pop("ep_toy_registration", None)
+    assert "EpToy" not in registry.names()
+
+
+def test_cli_per_system_verbs_name_the_registered_choices():
+    from typer.testing import CliRunner
+
+    from neurocosim.cli import app
+
+    runner = CliRunner()
+    cases = [(["identify", "nope"], "'motor', 'chemostat'"),
+             (["reproduce", "nope"], "'columns', 'motor', 'chemostat'"),
+             (["tune", "--controller", "nope"], "NARX_Chemostat"),
+             (["reproduce", "columns", "--seeds", "2"], "--seeds is for")]
+    for args, expected in cases:
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2, (args, res.output)
+        assert expected in " ".join(res.output.split()), (args, res.output)
