@@ -27,7 +27,7 @@ def build(only: Optional[List[str]] = typer.Option(None, "--only", help="FMU nam
           work: Path = typer.Option(None, help="Folder for generated sources and objects (default: build/)")) -> None:
     """Generate, compile and pack the FMUs into fmus/dist/fmi2/ and fmus/dist/fmi3/; compile the
     master's step loop."""
-    from .build import BUILD_DIR, DIST_DIR, build_all
+    from .fmubuild import BUILD_DIR, DIST_DIR, build_all
     from .master.native import build_library
 
     paths = build_all(only or None, fmi or (2, 3), dist or DIST_DIR, work or BUILD_DIR, progress=typer.echo)
@@ -43,10 +43,10 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
               fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
               dist: Path = typer.Option(None, help="Output folder (default: fmus/dist)")) -> None:
     """Rebuild the GMC_NN controller FMU around your own network; unsupported ONNX operators are refused."""
-    from .build import BUILD_DIR, DIST_DIR
-    from .build.controller_fmus import gmc_sources
-    from .build.fmu_builder import build_fmu
-    from .build.onnx_to_c import UnsupportedOnnx
+    from .fmubuild import BUILD_DIR, DIST_DIR
+    from .fmubuild.controller_fmus import gmc_sources
+    from .fmubuild.fmu_builder import build_fmu
+    from .fmubuild.onnx_to_c import UnsupportedOnnx
 
     try:
         src = gmc_sources(BUILD_DIR, column, onnx, name)
@@ -64,7 +64,7 @@ def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for
              plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures")) -> None:
     """Open-loop step tests: gains (Tables 4.1/4.2), FOPDT fits (4.3/4.4), RGA (4.5/4.6) vs the source."""
     _check_columns(column)
-    from .experiments.open_loop import run_fidelity
+    from .experiments.columns.open_loop import run_fidelity
 
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
 
@@ -79,7 +79,7 @@ def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the 
     if column != "lab":
         raise typer.BadParameter("only 'lab' has NOT GIVEN geometry (the high-purity column's is in S1 Table 3.1 "
                                  "and docs/column-model.md)")
-    from .experiments.calibration import calibrate as run
+    from .experiments.columns.calibration import calibrate as run
 
     run(out, echo=typer.echo)
 
@@ -94,17 +94,17 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (S1 Ch. II-III);
     with --report also the report and, when the plant FMUs are built, the S1 Ch. VII mismatch study."""
     _check_columns(column)
-    from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
+    from .experiments.columns.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
 
     train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,
               regenerate=not reuse_data, workers=workers, echo=typer.echo)
     if report:
-        from .build import DIST_DIR
+        from .fmubuild import DIST_DIR
 
         names = column or ["LabColumn", "HighPurityColumn"]
         fmus = {n: DIST_DIR / "fmi2" / f"{n}.fmu" for n in [*names, "Disturbances", "Instruments"]}
         if all(p.exists() for p in fmus.values()):
-            from .experiments.mismatch import run_mismatch
+            from .experiments.columns.mismatch import run_mismatch
 
             run_mismatch(names, models or MODELS_DIR, fmus, report_dir or REPORT_DIR, echo=typer.echo)
         else:
@@ -127,15 +127,17 @@ def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat 
     and by LM (restarts chosen on the validation half), validation statistics beside the paper's
     Table 1. chemostat (S2, chemostat example): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
     data by LM, residual whiteness tests. Both export ONNX."""
-    if plant == "motor":
-        from .experiments import motor_identification as ident
-    elif plant == "chemostat":
-        from .experiments import chemostat_identification as ident
-    else:
-        raise typer.BadParameter("plant must be 'motor' or 'chemostat'")
+    import importlib
+
+    from .components import systems
+
+    studies = {s.name: s.identify for s in systems() if s.identify}
+    if plant not in studies:
+        raise typer.BadParameter(f"plant must be one of {', '.join(repr(n) for n in studies)}")
+    ident = importlib.import_module(studies[plant])
     first = ident.SEED if seed is None else seed
     if seeds is not None:
-        if plant != "motor" or seeds < 1:
+        if not hasattr(ident, "identify_seeds") or seeds < 1:
             raise typer.BadParameter("--seeds N (N >= 1) is for the motor")
         ident.identify_seeds(ident.seed_list(first, seeds), out or Path("results/motor/seeds"),
                              report_dir or ident.REPORT_DIR, echo=typer.echo)
@@ -150,9 +152,9 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
              out: Path = typer.Option(None, help="Report folder (default: docs/training)")) -> None:
     """The nets' L, V on the plant FMUs (S1 §7.2) and their gain prediction (S1 §7.3), printed and plotted."""
     _check_columns(column)
-    from .build import DIST_DIR
-    from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR
-    from .experiments.mismatch import run_mismatch
+    from .fmubuild import DIST_DIR
+    from .experiments.columns.inverse_nets import MODELS_DIR, REPORT_DIR
+    from .experiments.columns.mismatch import run_mismatch
 
     names = column or ["LabColumn", "HighPurityColumn"]
     fmus = {n: DIST_DIR / "fmi2" / f"{n}.fmu" for n in [*names, "Disturbances", "Instruments"]}
@@ -185,39 +187,18 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
     identification (as `neurocosim identify chemostat`), NARX_Chemostat rebuilt around the new nets,
     the Ziegler-Nichols tuning of its PID, then the sine, pulse, feed-step, noise and mismatch tests
     with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios."""
-    if seeds is not None and what != "motor":
-        raise typer.BadParameter("--seeds is for `reproduce motor`")
-    if what == "chemostat":
-        from .build import build_all
-        from .experiments.chemostat_control import reproduce_chemostat, tune_chemostat
-        from .experiments.chemostat_identification import identify as run_identification
+    from .components import resolve, systems
 
-        if not reuse_nets:
-            run_identification(echo=typer.echo)
-            build_all(["NARX_Chemostat"], progress=typer.echo)
-            tune_chemostat(echo=typer.echo)
-        reproduce_chemostat(out or Path("results/chemostat"), echo=typer.echo)
-        return
-    if what == "motor":
-        from .build import build_all
-        from .experiments.motor_control import reproduce_motor, tune_motor, write_motor_ssps
-        from .experiments.motor_identification import SEED, identify as run_identification, seed_list
-
-        if seeds is not None and seeds < 1:
-            raise typer.BadParameter("--seeds must be >= 1")
-        if not reuse_nets:
-            run_identification(echo=typer.echo)
-            build_all(["NARX_Inverse"], progress=typer.echo)
-            tune_motor(echo=typer.echo)
-            write_motor_ssps()
-        reproduce_motor(out or Path("results/motor"), echo=typer.echo, seeds=seed_list(SEED, seeds) if seeds else None,
-                        reuse_nets=reuse_nets)
-        return
-    if what != "columns":
-        raise typer.BadParameter("what must be 'columns', 'motor' or 'chemostat'")
-    from .experiments.reproduce import reproduce as run
-
-    run(out or Path("results/reproduce"), scheduler=scheduler, workers=workers, echo=typer.echo)
+    pipelines = {s.name: s.reproduce for s in systems() if s.reproduce}
+    if what not in pipelines:
+        raise typer.BadParameter(f"what must be one of {', '.join(repr(n) for n in pipelines)}")
+    try:
+        resolve(pipelines[what])(out, reuse_nets=reuse_nets, seeds=seeds, scheduler=scheduler, workers=workers,
+                                 echo=typer.echo)
+    except ValueError as exc:
+        if "--seeds" not in str(exc):
+            raise
+        raise typer.BadParameter(str(exc)) from None
 
 
 @app.command()
@@ -231,23 +212,12 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
     """Tune a controller on its column's Chapter VI tests; the result goes to ssp/tuning/ with the
     date and every score, and `neurocosim make-ssps` writes it into the closed-loop SSPs."""
     _check_columns(column)
-    if controller == "NARX_Chemostat":
-        from .experiments.chemostat_control import tune_chemostat
+    from .components import resolve, systems
 
-        tune_chemostat(echo=typer.echo)
-        return
-    if controller == "NARX_Inverse":
-        from .experiments.motor_control import tune_motor
-
-        tune_motor(echo=typer.echo)
-        return
-    from .experiments.tuning import tune_gmc, tune_pi
-
-    tuners = {"PI_FF": tune_pi, "GMC_NN": tune_gmc}
+    tuners = {name: tuner for s in systems() for name, tuner in s.tuners.items()}
     if controller not in tuners:
-        raise typer.BadParameter(f"controller must be one of {sorted(tuners) + ['NARX_Inverse', 'NARX_Chemostat']}")
-    for name in column or ["LabColumn", "HighPurityColumn"]:
-        tuners[controller](name, out, scheduler=scheduler, workers=workers, echo=typer.echo)
+        raise typer.BadParameter(f"controller must be one of {sorted(tuners)}")
+    resolve(tuners[controller])(column or None, out, scheduler=scheduler, workers=workers, echo=typer.echo)
 
 
 @app.command()
@@ -259,8 +229,8 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
           scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """One Chapter VI test over many seeds on dask: mean ± std of every metric per window."""
-    from .experiments.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS
-    from .experiments.sweep import sweep as run
+    from .experiments.columns.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS
+    from .experiments.columns.sweep import sweep as run
 
     known = [(t, c) for t in TABLE_COLUMN for c in CONTROLLERS] + list(VARIANT_TESTS)
     if (test, controller) not in known or seeds < 1:
@@ -284,7 +254,7 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
     _check_columns(column)
     import re
 
-    from .experiments.stress import parse_controller, stress as run
+    from .experiments.columns.stress import parse_controller, stress as run
 
     names = [c.strip() for c in re.split(r",(?![^\[]*\])", controllers) if c.strip()]
     try:
@@ -304,15 +274,13 @@ def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
     """Write the S1 §4.3 open-loop SSPs (both columns, steps in L, V, F, z), the S1
     closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (S3 §5.2 x
     NARX, NARX_PID) and the chemostat tests (S2 Figs. 18-20 x direct, PID, IMC) into ssp/."""
-    from .experiments.chemostat_control import write_chemostat_ssps
-    from .experiments.closed_loop_ssp import write_closed_loop_ssps
-    from .experiments.motor_control import write_motor_ssps
-    from .experiments.open_loop_ssp import SSP_DIR, write_open_loop_ssps
+    from .components import resolve, systems
+    from .experiments.columns.open_loop_ssp import SSP_DIR
 
     folder = out or SSP_DIR
-    for path in (write_open_loop_ssps(folder, pack) + write_closed_loop_ssps(folder, pack)
-                 + write_motor_ssps(folder, pack) + write_chemostat_ssps(folder, pack)):
-        typer.echo(f"  {path}")
+    for writer in [w for s in systems() for w in s.ssp_writers]:     # each system's SSPs, in registry order
+        for path in resolve(writer)(folder, pack):
+            typer.echo(f"  {path}")
 
 
 @app.command()
