@@ -25,7 +25,7 @@ see the same machine load, and the whole set of configurations is run --passes t
 shows the best block (median/best - 1 is shown as spread).
 
 Part 2, methods (--part methods). Every internal method -- Euler and RK4 at the default
-dtInternal, RODAS3 (integrator = 3) at the tolerances --tols -- on
+dtInternal, RODAS3 (integrator = 3) and ROS34PW2 (integrator = 4) at the tolerances --tols -- on
   * the closed-loop trajectory: the inputs F, z, L, V, eta the column received in the Table 6.1
     (LabColumn) / Table 6.3 (HighPurityColumn) closed loop with PI_FF (our master over the SSP of
     `neurocosim make-ssps`, default plant), replayed into the plant;
@@ -370,6 +370,7 @@ REPLAY_OUTPUTS = ("xD", "xB")
 STEP_INPUTS = ("L", "V", "F", "z")
 CLOSED_LOOP = {"LabColumn": "6.1", "HighPurityColumn": "6.3"}   # the closed-loop test of each column
 COMM = 60.0                                                     # s, the experiments' communication step
+STIFF_METHODS = ((3, "RODAS3"), (4, "ROS34PW2"))                # integrator values of the stiff methods
 
 
 @dataclass
@@ -449,7 +450,8 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
         dt = fmu.dt_default
         reference = Method("RK4 dt/4", {"integrator": 2, "dtInternal": dt / 4})
         methods = [Method("Euler", {"integrator": 1}), Method("RK4", {"integrator": 2})] + \
-            [Method(f"RODAS3 tol {t:g}", {"integrator": 3, "tolStiff": t}) for t in opt.tols]
+            [Method(f"{name} tol {t:g}", {"integrator": k, "tolStiff": t})
+             for k, name in STIFF_METHODS for t in opt.tols]
         groups = {f"closed loop (Table {CLOSED_LOOP[fmu.name]})":
                   {"closed loop": closed_loop_inputs(fmu.name, opt.dist, tmp)},
                   "step tests (L, V, F, z +/-)": step_test_inputs(fmu)}
@@ -477,7 +479,7 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
                 rows.append([fmu.name, group, m.label, f"{us_h:,.0f}", f"{ratio:.2f}",
                              f"{err[m.label][0]:.2e}", f"{err[m.label][1]:.2e}",
                              "yes" if within[m.label] else "no", fmt_hours(hours)])
-                if m.label.startswith("RODAS3"):
+                if m.label.split()[0] in dict(STIFF_METHODS).values():
                     goal = 10.0 if fmu.name == "HighPurityColumn" else 5.0
                     verdicts.append((fmu.name, group, m.label, ratio, within[m.label], goal))
     print("\nEvery internal method on trajectories (C host bench/replay.c, FMI "
@@ -488,11 +490,11 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
     print("  reference: RK4 at dtInternal/4; max|dx| = max over the communication points of |x - x_ref| "
           "(mole fraction),\n  over all runs of the group; us per sim-h = wall time of the stepping "
           "loop per simulated hour.")
-    print("\nGoal of issue 16: RODAS3 at Euler's accuracy (every run) >= 10x cheaper (HighPurityColumn), "
+    print("\nGoal of issue 16: a stiff method at Euler's accuracy (every run) >= 10x cheaper (HighPurityColumn), "
           ">= 5x (LabColumn)")
     for name, group, label, ratio, ok, goal in verdicts:
         met = ok and ratio >= goal
-        print(f"  {name:16s} {group:28s} {label:16s} x{ratio:5.2f}  "
+        print(f"  {name:16s} {group:28s} {label:18s} x{ratio:5.2f}  "
               f"{'at Euler accuracy' if ok else 'LESS accurate than Euler'}: {'met' if met else 'NOT met'}")
 
 
@@ -509,7 +511,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--passes", type=int, default=3,
                     help="throughput: passes over all configurations (default 3)")
     ap.add_argument("--tols", type=float, nargs="+", default=[1e-4, 1e-5, 1e-6],
-                    help="methods: RODAS3 tolerances tolStiff (default 1e-4 1e-5 1e-6)")
+                    help="methods: tolerances tolStiff of RODAS3 and ROS34PW2 (default 1e-4 1e-5 1e-6)")
     ap.add_argument("--rounds", type=int, default=3, help="methods: alternating timed runs (default 3)")
     ap.add_argument("--only", action="append", choices=COLUMNS, help="column(s) to run")
     ap.add_argument("--fmi", action="append", type=int, choices=(2, 3),

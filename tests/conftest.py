@@ -6,7 +6,7 @@
   per FMU, so the tests of that FMU fail with the compiler output while the others still run.
 * `fmu` (parametrized over the column plants x FMI version): a `BuiltFmu` with the unzipped
   directory, the model description and name -> value reference maps; `fmu_m` the same for every
-  internal method (integrator 1 Euler, 2 RK4, 3 RODAS3: `Plant` sets it right after
+  internal method (integrator 1 Euler, 2 RK4, 3 RODAS3, 4 ROS34PW2: `Plant` sets it right after
   instantiation); `any_fmu` does the same over
   every FMU the project builds (columns and the environment blocks Disturbances, Instruments,
   Schedule), `env_fmu` over the environment blocks only.
@@ -41,7 +41,7 @@ BIO_FMU_NAMES = ("Chemostat", "NARX_Chemostat")
 ALL_FMU_NAMES = FMU_NAMES + ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES   # everything `neurocosim build` makes
 FMI_VERSIONS = (2, 3)
 ALL_FMUS = [(n, v) for n in FMU_NAMES for v in FMI_VERSIONS]
-METHODS = {1: "euler", 2: "rk4", 3: "rodas3"}     # the plants' `integrator` (fmus/common/ode_solvers.h)
+METHODS = {1: "euler", 2: "rk4", 3: "rodas3", 4: "ros34pw2"}     # the plants' `integrator` (fmus/common/ode_solvers.h)
 ALL_FMUS_METHODS = [(n, v, m) for n, v in ALL_FMUS for m in METHODS]
 FMU2_ONLY = [(n, 2) for n in FMU_NAMES]
 EVERY_FMU = [(n, v) for n in ALL_FMU_NAMES for v in FMI_VERSIONS]

@@ -23,7 +23,7 @@ What is checked, per FMU x FMI version where it applies:
     plain FMUs (tests/c_host/), each with every internal method.
 
 The dynamic tests (fixture `fmu_m`) run with every internal method: integrator 1 Euler, 2 RK4,
-3 RODAS3 (fmus/common/ode_solvers.h).
+3 RODAS3, 4 ROS34PW2 (fmus/common/ode_solvers.h).
 
 Helpers and fixtures: tests/conftest.py. Engines run in subprocesses so that a crash in an
 importer (or in the FMU inside it) fails one test instead of killing the session.
@@ -630,7 +630,7 @@ def test_reflux_above_boilup_reaches_hydraulic_limit(fmu_m, make_plant):
     assert p.get_boolean(["hydraulicLimit"]) == [False]
 
 
-PARAMETER_CASES = [("AT", 0.0), ("dtInternal", -1.0), ("integrator", 4), ("integrator", 0), ("tolStiff", 0.0),
+PARAMETER_CASES = [("AT", 0.0), ("dtInternal", -1.0), ("integrator", 5), ("integrator", 0), ("tolStiff", 0.0),
                    ("tolStiff", 2.0), ("dtMaxStiff", -1.0), ("dtMaxStiff", math.nan),
                    ("MB", 0.0), ("MD", -1.0), ("hw", -0.1), ("lw", 0.0), ("dtInternal", 1e9),
                    ("x_start[1]", 1.5), ("M_start[2]", 0.0), ("AT", math.nan), ("dtInternal", math.inf)]

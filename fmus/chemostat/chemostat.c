@@ -135,7 +135,7 @@ Status model_do_step(ModelInstance *inst, double h) {
     const int method = (int)inst->v[VR_integrator];
     const OdeModel m = ode_model(inst, NX, rhs, rhs_jac, clip_at_zero, &chem_band, ERROR_SCALE, "min", inst->work + W_ODE);
     const Status s = ode_integrate(&m, method, h / SECONDS_PER_MINUTE,
-                                   method == ODE_RODAS3 ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal],
+                                   ODE_IS_STIFF(method) ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal],
                                    inst->v[VR_tolStiff], &inst->xs[XS_HINT]);
     if (s != OK)
         logMessage(inst, Error, "logStatusError", "t = %g s: step refused at D = %g 1/min, S_feed = %g g/L",

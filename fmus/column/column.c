@@ -17,7 +17,9 @@
 
 #define NX COL_NX
 #define N1 (COL_N + 1)                 /* compositions x[1..N+1] come first in xs */
-#define XS_HINT NX                     /* xs[NX]: RODAS3's next step (h), part of the FMU state */
+#define XS_HINT NX                     /* xs[NX]: RODAS3's / ROS34PW2's next step (h), part of the FMU state */
+#define XS_KEEP (NX + 1)               /* xs[XS_KEEP...]: ROS34PW2's kept Jacobian (ode_solvers.h) */
+#define NXS (XS_KEEP + ODE_KEEP(COL_JAC_NNZ))
 #define SECONDS_PER_HOUR 3600.0
 #define M_MIN 1e-9
 #define FLAG_HYDRAULIC_LIMIT 1         /* modelFlags bit: limit was active after the last step */
@@ -32,7 +34,7 @@
 #define W_CHAIN  (W_SCALE + NX)
 #define W_OUT    (W_CHAIN + COL_NA)
 #define W_END    (W_OUT + COL_NOUT)
-typedef char column_work_fits[MODEL_NWORK >= W_END && MODEL_NSTATES == NX + 1 ? 1 : -1];
+typedef char column_work_fits[MODEL_NWORK >= W_END && MODEL_NSTATES == NXS ? 1 : -1];
 
 typedef int (*CasadiFn)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
 
@@ -82,15 +84,18 @@ static void clip_states(ModelInstance *inst, double *xs) {
     for (int i = N1; i < NX; i++) if (xs[i] < M_MIN) xs[i] = M_MIN;
 }
 
-/* RODAS3's error scales: mole fractions absolute, holdups relative to the tray's start holdup */
+/* the stiff methods' error scales: mole fractions absolute, holdups relative to the tray's start holdup */
 static void error_scales(const ModelInstance *inst, double *scale) {
     for (int i = 0; i < N1; i++) scale[i] = 1.0;
     for (int i = N1; i < NX; i++) scale[i] = inst->v[VR_M_start_2 + (i - N1)];
 }
 
-/* the integrators' view of this model; the error scales are filled before a RODAS3 run */
+/* the integrators' view of this model; the error scales are filled before a stiff run */
 static OdeModel column_ode(ModelInstance *inst) {
-    return ode_model(inst, NX, rhs, rhs_jac, clip_states, &col_band, inst->work + W_SCALE, "h", inst->work + W_ODE);
+    OdeModel m = ode_model(inst, NX, rhs, rhs_jac, clip_states, &col_band, inst->work + W_SCALE, "h",
+                           inst->work + W_ODE);
+    m.keep = inst->xs + XS_KEEP;
+    return m;
 }
 
 static bool all_finite(const double *a, int n) {
@@ -107,7 +112,7 @@ Status model_instantiate(ModelInstance *inst)
 void model_reset(ModelInstance *inst) {
     for (int i = 0; i < COL_N + 1; i++) inst->xs[i] = inst->v[VR_x_start_1 + i];
     for (int i = 0; i < COL_N - 1; i++) inst->xs[N1 + i] = inst->v[VR_M_start_2 + i];
-    inst->xs[XS_HINT] = 0.0;
+    memset(inst->xs + XS_HINT, 0, sizeof(double) * (NXS - XS_HINT));   /* no stiff step yet */
     inst->modelFlags = 0;
 }
 
@@ -218,8 +223,8 @@ Status model_exit_initialization(ModelInstance *inst) {
 Status model_do_step(ModelInstance *inst, double h) {
     const OdeModel m = column_ode(inst);
     const int method = (int)inst->v[VR_integrator];
-    const double dt = method == ODE_RODAS3 ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal];
-    if (method == ODE_RODAS3) error_scales(inst, inst->work + W_SCALE);
+    const double dt = ODE_IS_STIFF(method) ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal];
+    if (ODE_IS_STIFF(method)) error_scales(inst, inst->work + W_SCALE);
     Status s = ode_integrate(&m, method, h / SECONDS_PER_HOUR, dt / SECONDS_PER_HOUR, inst->v[VR_tolStiff],
                              &inst->xs[XS_HINT]);
     if (s > Warning) return s;

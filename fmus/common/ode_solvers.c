@@ -14,6 +14,9 @@
 #define W_AB(m)    (W_JAC(m) + (m)->band->nnz)
 #define W_PIV(m)   (W_AB(m) + (2 * (m)->band->kl + (m)->band->ku + 1) * (m)->band->ne)
 #define W_RHS(m)   (W_PIV(m) + (m)->band->ne)
+#define W_LUJAC(m) (W_RHS(m) + (m)->band->ne)            /* the Jacobian the LU in W_AB is of, */
+#define W_LUSHIFT(m) (W_LUJAC(m) + (m)->band->nnz)       /* its diagonal shift alpha, */
+#define W_LUOK(m)  (W_LUSHIFT(m) + 1)                    /* 1 if these describe W_AB */
 
 OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, const double *, double *),
                    void (*rhs_jac)(ModelInstance *, const double *, double *, double *),
@@ -30,6 +33,7 @@ OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, con
     m.scale = scale;
     m.unit = unit;
     m.work = work;
+    m.keep = NULL;
     return m;
 }
 
@@ -176,6 +180,7 @@ void ode_band_solve(const OdeBand *b, int nx, const double *ab, const double *pi
 bool ode_solve_linearized(const OdeModel *m, const double *x, double alpha, const double *r, double *d)
 {
     double *f = W_K(m, 0), *jac = W_JAC(m), *ab = W_AB(m), *piv = W_PIV(m);
+    *W_LUOK(m) = 0.0;
     m->rhs_jac(m->inst, x, f, jac);
     if (!ode_band_factor(m->band, m->nx, jac, alpha, ab, piv)) return false;
     ode_band_solve(m->band, m->nx, ab, piv, r, d, W_RHS(m));
@@ -205,6 +210,7 @@ static double rodas3_step(const OdeModel *m, const double *x, double h, double t
     const double hi = 1.0 / h;
     double err = 0.0;
     int i;
+    *W_LUOK(m) = 0.0;
     m->rhs_jac(m->inst, x, f, jac);
     if (!all_finite(f, n) || !all_finite(jac, m->band->nnz)) return INFINITY;
     if (!ode_band_factor(m->band, n, jac, 2.0 * hi, ab, piv)) return INFINITY;
@@ -288,9 +294,154 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
     return OK;
 }
 
+/* ---- 4: ROS34PW2 ------------------------------------------------------------------------------
+ * Rang & Angermann's coefficients (alpha_ij, gamma_ij, b, b^) in the transformed variables of
+ * Hairer & Wanner (IV.7.25), gamma = 0.435866521508459, W = I/(h gamma) - J with J the kept
+ * Jacobian:  W u_i = f(x + sum_j a_ij u_j) + sum_j c_ij/h u_j,  a = A Gamma^-1,
+ * C = diag(1/gamma) - Gamma^-1;  x_new = x + sum_i m_i u_i with m = b Gamma^-1 = (a_4j, 1)
+ * (stiffly accurate: x_new = stage 4's argument + u4), error sum_i e_i u_i, e = (b - b^) Gamma^-1. */
+
+#define PW2_GAMMA 0.435866521508459
+static const double PW2_A[4][3] = {{0, 0, 0}, {2.0, 0, 0},
+                                   {1.4192173174557652, -0.25923221167296978, 0},
+                                   {4.1847604823191613, -0.28519201735549599, 2.2942803602790423}};
+static const double PW2_C[4][3] = {{0, 0, 0}, {-4.5885607205580836, 0, 0},
+                                   {-4.1847604823191613, 0.28519201735549599, 0},
+                                   {-6.3681792001283597, -6.7956209444668367, 2.8700986043310555}};
+static const double PW2_E[4] = {0.2777499476479681, -1.4032398951759995, 1.772630127667551, 0.5};
+#define PW2_HOLD 1.2                  /* a proposed growth below this keeps the step (and the LU) */
+
+/* The LU of alpha*I - jac in W_AB, factorized only if it is not that one already; false when
+ * singular. *known: W_AB is known (in this doStep) to be of jac, at the shift in W_LUSHIFT. */
+static bool pw2_lu(const OdeModel *m, const double *jac, double alpha, bool *known)
+{
+    const int nnz = m->band->nnz;
+    double *lujac = W_LUJAC(m), *shift = W_LUSHIFT(m), *ok = W_LUOK(m);
+    if (!*known)
+        *known = *ok == 1.0 && memcmp(lujac, jac, sizeof(double) * (size_t)nnz) == 0;
+    /* a shift within 1e-9 of the LU's (the equal substeps' rounding) keeps the LU: a W-method
+     * keeps its order for any approximation of the Jacobian, here J + (shift - alpha) I */
+    if (*known && fabs(*shift - alpha) <= 1e-9 * alpha) return true;
+    *ok = 0.0;
+    *known = false;
+    if (!ode_band_factor(m->band, m->nx, jac, alpha, W_AB(m), W_PIV(m))) return false;
+    memcpy(lujac, jac, sizeof(double) * (size_t)nnz);
+    *shift = alpha;
+    *ok = 1.0;
+    *known = true;
+    return true;
+}
+
+/* One ROS34PW2 step of h from x (f = f(x)) into next with the LU of W_AB; returns the weighted
+ * error norm (<= 1: accept) or INFINITY when a value is not finite. */
+static double pw2_step(const OdeModel *m, const double *x, const double *f0, double h, double tol,
+                       double *next)
+{
+    const int n = m->nx;
+    double *u[4] = {W_U(m, 0), W_U(m, 1), W_U(m, 2), W_U(m, 3)};
+    double *f = W_K(m, 1), *arg = W_TMP(m), *rhs = W_RHS(m);
+    const double hi = 1.0 / h;
+    double err = 0.0;
+    int s, i, j;
+    for (s = 0; s < 4; s++) {
+        if (s == 0) memcpy(u[0], f0, sizeof(double) * (size_t)n);
+        else {
+            for (i = 0; i < n; i++) {
+                double a = x[i];
+                for (j = 0; j < s; j++) a += PW2_A[s][j] * u[j][i];
+                arg[i] = a;
+            }
+            m->rhs(m->inst, arg, f);
+            for (i = 0; i < n; i++) {
+                double r = f[i];
+                for (j = 0; j < s; j++) r += PW2_C[s][j] * hi * u[j][i];
+                u[s][i] = r;
+            }
+        }
+        ode_band_solve(m->band, n, W_AB(m), W_PIV(m), u[s], u[s], rhs);
+    }
+    for (i = 0; i < n; i++) {
+        const double xn = arg[i] + u[3][i];
+        const double est = PW2_E[0] * u[0][i] + PW2_E[1] * u[1][i] + PW2_E[2] * u[2][i] + PW2_E[3] * u[3][i];
+        const double e = fabs(est) / (tol * (m->scale[i] + fmax(fabs(x[i]), fabs(xn))));
+        next[i] = xn;
+        if (!(e <= err)) err = e;                   /* NaN propagates */
+    }
+    return isfinite(err) ? err : INFINITY;
+}
+
+/* Equal substeps over the rest of the communication step (the step size repeats, so does the
+ * LU); the Jacobian is kept until a step made with an older one is rejected. Step-size factor
+ * as RODAS3's (err^(1/3) / 0.9 within [1/5, 5]). */
+static Status pw2_steps(const OdeModel *m, double span, double dt_max, double tol, double *h_hint)
+{
+    double *x = m->inst->xs, *save = W_SAVE(m), *next = W_NEXT(m), *f = W_K(m, 0);
+    const int nnz = m->band->nnz;
+    const size_t bytes = sizeof(double) * (size_t)m->nx;
+    const double n_min = ceil(span / dt_max - 1e-9);
+    const double h_min = 1e-10 * (span > dt_max ? span : dt_max);
+    /* the Jacobian: the kept one (FMU state) until one is evaluated here, then W_JAC */
+    const double *jac = m->keep && m->keep[0] == 1.0 ? m->keep + 1 : NULL;
+    bool fresh = false, known = false, refreshed = false;
+    double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span;
+    long steps = 0;
+    int rejected = 0;
+    if (!(n_min <= (double)ODE_STEPS_MAX)) return refuse_step_count(m, span, dt_max, n_min);
+    memcpy(save, x, bytes);
+    while (span - t > 1e-12 * span) {
+        const double rest = span - t;
+        const double hs = rest / ceil(rest / (h < dt_max ? h : dt_max) - 1e-9);
+        double err, fac;
+        if (++steps > ODE_STEPS_MAX || !(hs >= h_min) || rejected > RODAS3_MAX_REJECT) {
+            memcpy(x, save, bytes);
+            logMessage(m->inst, Error, "logStatusError",
+                       "t = %g s: the stiff integrator (ROS34PW2) %s at %g of %g %s (step %g %s, tolerance %g); "
+                       "state restored to the start of the step", m->inst->time,
+                       steps > ODE_STEPS_MAX ? "exceeded the step limit" : "could not reduce its error",
+                       t, span, m->unit, hs, m->unit, tol);
+            return Error;
+        }
+        if (!jac) {                                  /* evaluate the Jacobian at x */
+            m->rhs_jac(m->inst, x, f, W_JAC(m));
+            jac = W_JAC(m);
+            fresh = refreshed = true;
+            known = false;
+        } else if (!fresh) {
+            m->rhs(m->inst, x, f);
+        }
+        err = all_finite(f, m->nx) && all_finite(jac, nnz) && pw2_lu(m, jac, 1.0 / (hs * PW2_GAMMA), &known)
+                  ? pw2_step(m, x, f, hs, tol, next) : INFINITY;
+        fac = isfinite(err) ? pow(err, 1.0 / 3.0) / RODAS3_SAFETY : 4.0;
+        if (fac < 1.0 / RODAS3_FAC_MAX) fac = 1.0 / RODAS3_FAC_MAX;
+        if (fac > 1.0 / RODAS3_FAC_MIN) fac = 1.0 / RODAS3_FAC_MIN;
+        if (err <= 1.0) {
+            if (rejected && fac < 1.0) fac = 1.0;     /* no growth right after a rejection */
+            if (fac < 1.0 && fac > 1.0 / PW2_HOLD) fac = 1.0;
+            rejected = 0;
+            if (m->project) m->project(m->inst, next);
+            memcpy(x, next, bytes);
+            fresh = false;
+            t += hs;
+            h = hs / fac;
+        } else if (!fresh) {
+            jac = NULL;                               /* retry with a Jacobian at x */
+        } else {
+            rejected++;
+            h = hs / (fac > 2.0 ? fac : 2.0);
+        }
+    }
+    if (refreshed && m->keep) {
+        memcpy(m->keep + 1, jac, sizeof(double) * (size_t)nnz);
+        m->keep[0] = 1.0;
+    }
+    *h_hint = h < dt_max ? h : dt_max;
+    return OK;
+}
+
 Status ode_integrate(const OdeModel *m, int method, double span, double dt_max, double tol,
                      double *h_hint)
 {
     if (method == ODE_RODAS3) return rodas3_steps(m, span, dt_max, tol, h_hint);
+    if (method == ODE_ROS34PW2) return pw2_steps(m, span, dt_max, tol, h_hint);
     return fixed_steps(m, method, span, dt_max);
 }

@@ -8,7 +8,14 @@
  *    (Sandu, Verwer, Blom, Spee, Carmichael, Potra: "Benchmarking stiff ODE solvers for
  *    atmospheric chemistry problems II: Rosenbrock solvers", Atmos. Environ. 31, 1997; in the
  *    form of Hairer & Wanner, Solving ODEs II, Sect. IV.7). Its linear systems
- *    (I/(h*gamma) - J) k = r are solved with the model's sparse Jacobian in a band LU.
+ *    (I/(h*gamma) - J) k = r are solved with the model's sparse Jacobian in a band LU;
+ *  4 ROS34PW2, a Rosenbrock-W method (Rang & Angermann, "New Rosenbrock W-methods of order 3 for
+ *    partial differential algebraic equations of index 1", BIT 45, 2005): order 3 for any
+ *    approximation of the Jacobian, four stages, stiffly accurate and L-stable, embedded order 2.
+ *    It keeps its Jacobian and LU over steps and communication steps (equal substeps per
+ *    communication step, so the step size, hence the LU, repeats) and re-evaluates the Jacobian
+ *    only when a step with an old one is rejected. The kept Jacobian is part of the FMU state when
+ *    the model gives it room (OdeModel.keep), so roll-back reproduces the run bit for bit.
  *
  * Every method refuses a step it cannot do (too many internal steps, non-finite states, a step
  * size that collapses) with an Error log message and leaves the state as it was at the start
@@ -28,7 +35,10 @@
 
 #include "model.h"
 
-enum { ODE_EULER = 1, ODE_RK4 = 2, ODE_RODAS3 = 3 };
+enum { ODE_EULER = 1, ODE_RK4 = 2, ODE_RODAS3 = 3, ODE_ROS34PW2 = 4 };
+
+/* the linearly implicit methods, with error-controlled steps up to dtMaxStiff */
+#define ODE_IS_STIFF(method) ((method) == ODE_RODAS3 || (method) == ODE_ROS34PW2)
 
 #define ODE_STEPS_MAX 100000000L       /* internal steps per doStep (any method) */
 
@@ -57,7 +67,13 @@ typedef struct {
     const double *scale;     /* RODAS3: absolute scale of each state in the error norm */
     const char *unit;        /* time unit for messages, e.g. "h" */
     double *work;            /* ODE_WORK(nx, band) doubles */
+    /* ROS34PW2: ODE_KEEP(nnz) doubles of the FMU state for its Jacobian over communication steps
+     * (keep[0] = 1 when keep + 1 holds one; zeroed by a reset); NULL (ode_model's default): the
+     * Jacobian is evaluated anew at the start of every communication step */
+    double *keep;
 } OdeModel;
+
+#define ODE_KEEP(nnz) ((nnz) + 1)
 
 /* The OdeModel of a model file (rhs_jac, band, scale: NULL for the explicit methods only). */
 OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, const double *, double *),
@@ -65,11 +81,13 @@ OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, con
                    void (*project)(ModelInstance *, double *), const OdeBand *band, const double *scale,
                    const char *unit, double *work);
 
-/* Work space of the integrators (doubles): explicit methods 7 nx; RODAS3 additionally the
- * four stage vectors and the linear system (Jacobian values, band matrix, pivots, right-hand
- * side). The Python builders compute the same number (plant_codegen.ode_work_size). */
+/* Work space of the integrators (doubles): explicit methods 7 nx; RODAS3 and ROS34PW2
+ * additionally the four stage vectors and the linear system (Jacobian values, band matrix,
+ * pivots, right-hand side), and what the LU in it was factorized from (the Jacobian values, the
+ * diagonal shift, a flag). The Python builders compute the same number
+ * (plant_codegen.ode_work_size). */
 #define ODE_WORK_BAND(nx, ne, kl, ku, nnz) \
-    (7 * (nx) + 4 * (nx) + (nnz) + (2 * (kl) + (ku) + 1) * (ne) + 2 * (ne))
+    (7 * (nx) + 4 * (nx) + (nnz) + (2 * (kl) + (ku) + 1) * (ne) + 2 * (ne) + (nnz) + 2)
 #define ODE_WORK_EXPLICIT(nx) (7 * (nx))
 
 /* Integrate the state inst->xs[0..nx) over `span` model time units with `method`:
@@ -77,8 +95,9 @@ OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, con
  * tolerance `tol` (the largest error of a step over the states, each relative to tol times
  * its scale + |x|) and steps of at most dt_max, starting with the step size *h_hint (a value
  * <= 0: the whole span), which it sets to the step size proposed after its first step (what the
- * next call, after the next change of the inputs, starts with). On an Error the state is
- * restored and *h_hint left unchanged. */
+ * next call, after the next change of the inputs, starts with); ROS34PW2 likewise, with equal
+ * substeps per communication step, and *h_hint set to its last proposed step. On an Error the
+ * state is restored and *h_hint left unchanged. */
 Status ode_integrate(const OdeModel *m, int method, double span, double dt_max, double tol,
                      double *h_hint);
 

@@ -117,7 +117,7 @@ Status model_exit_initialization(ModelInstance *inst) {
 Status model_do_step(ModelInstance *inst, double h) {
     const int method = (int)inst->v[VR_integrator];
     const OdeModel m = ode_model(inst, NX, rhs, rhs_jac, NULL, &mot_band, ERROR_SCALE, "s", inst->work + W_ODE);
-    const Status s = ode_integrate(&m, method, h, method == ODE_RODAS3 ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal],
+    const Status s = ode_integrate(&m, method, h, ODE_IS_STIFF(method) ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal],
                                    inst->v[VR_tolStiff], &inst->xs[XS_HINT]);
     if (s != OK)
         logMessage(inst, Error, "logStatusError", "t = %g s: step refused at u = %g V, tau_load = %g N.m",

@@ -222,8 +222,9 @@ int main(int argc, char **argv)
     REFUSED(set1(c, VR[V_xD], 0.5), "set an output");
     {
         fmi2ValueReference r = VR[V_integrator];
-        fmi2Integer four = 4, three = 3, two = 2;
-        REFUSED(api.setInteger(c, &r, 1, &four), "integrator = 4");
+        fmi2Integer five = 5, four = 4, three = 3, two = 2;
+        REFUSED(api.setInteger(c, &r, 1, &five), "integrator = 5");
+        CHECK(api.setInteger(c, &r, 1, &four) == fmi2OK, "integrator = 4 refused");
         CHECK(api.setInteger(c, &r, 1, &three) == fmi2OK, "integrator = 3 refused");
         CHECK(api.setInteger(c, &r, 1, &two) == fmi2OK, "integrator = 2 refused");
         CHECK(api.setInteger(c, &r, 1, (fmi2Integer[]){1}) == fmi2OK, "integrator = 1 refused");

@@ -223,8 +223,9 @@ int main(int argc, char **argv)
     REFUSED(set1(c, VR[V_xD], 0.5), "set an output");
     {
         fmi3ValueReference r = VR[V_integrator];
-        fmi3Int32 four = 4, three = 3, two = 2, one = 1;
-        REFUSED(api.setInt32(c, &r, 1, &four, 1), "integrator = 4");
+        fmi3Int32 five = 5, four = 4, three = 3, two = 2, one = 1;
+        REFUSED(api.setInt32(c, &r, 1, &five, 1), "integrator = 5");
+        CHECK(api.setInt32(c, &r, 1, &four, 1) == fmi3OK, "integrator = 4 refused");
         CHECK(api.setInt32(c, &r, 1, &three, 1) == fmi3OK, "integrator = 3 refused");
         CHECK(api.setInt32(c, &r, 1, &two, 1) == fmi3OK, "integrator = 2 refused");
         CHECK(api.setInt32(c, &r, 1, &one, 1) == fmi3OK, "integrator = 1 refused");

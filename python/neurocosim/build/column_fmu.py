@@ -97,5 +97,5 @@ def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
     n_work = code.casadi_w + code.ode_work + 4 * nx + chain_size(col) + pos
     return FmuModel(identifier=col.name, description=col.description, guid=plant_guid(code.files, variables),
                     variables=variables, stop_time=36000.0, step_size=60.0, c_defines=defines,
-                    n_states=nx + 1, n_work=n_work,
+                    n_states=nx + 1 + code.band.nnz + 1, n_work=n_work,   # state, step, ROS34PW2's Jacobian
                     sources=["column.c", "column_funcs.c", "column_funcs_jac.c"])

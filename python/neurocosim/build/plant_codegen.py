@@ -65,7 +65,7 @@ class PlantCode:
 
 def ode_work_size(nx: int, band: Band) -> int:
     """Doubles of work the integrators need: ODE_WORK_BAND of fmus/common/ode_solvers.h."""
-    return 7 * nx + 4 * nx + band.nnz + (2 * band.kl + band.ku + 1) * band.ne + 2 * band.ne
+    return 7 * nx + 4 * nx + band.nnz + (2 * band.kl + band.ku + 1) * band.ne + 2 * band.ne + band.nnz + 2
 
 
 def band_layout(sparsity: ca.Sparsity, nx: int) -> Band:

@@ -154,15 +154,16 @@ def integrator_variables(default: int, explicit: str, dt: float, dt_min: float, 
     """The plants' integrator parameters (fmus/common/ode_solvers.h): the method, the explicit
     methods' step and RODAS3's tolerance and largest step."""
     return [
-        Variable("integrator", "parameter", "fixed", type="Integer", start=float(default), min=1, max=3,
+        Variable("integrator", "parameter", "fixed", type="Integer", start=float(default), min=1, max=4,
                  description=f"Internal method: {explicit}, 3 RODAS3 (linearly implicit, for stiff systems, "
-                             "error-controlled steps up to dtMaxStiff)"),
+                             "error-controlled steps up to dtMaxStiff), 4 ROS34PW2 (a Rosenbrock-W method like "
+                             "3, keeping its Jacobian and LU over steps)"),
         Variable("dtInternal", "parameter", "fixed", start=dt, unit=unit, min=dt_min, max=dt_max,
                  description="Internal step of the explicit methods (integrator 1, 2): each communication step "
                              "is split into equal substeps no longer than this"),
         Variable("tolStiff", "parameter", "fixed", start=STIFF_TOLERANCE, unit="1", min=1e-12, max=1.0,
-                 description="RODAS3 (integrator 3): error allowed per internal step, in units of each state's "
+                 description="RODAS3, ROS34PW2 (integrator 3, 4): error allowed per internal step, in units of each state's "
                              "scale (see the FMU's documentation)"),
         Variable("dtMaxStiff", "parameter", "fixed", start=stiff_dt, unit=unit, min=dt_min, max=1e6 * stiff_dt,
-                 description="RODAS3 (integrator 3): largest internal step"),
+                 description="RODAS3, ROS34PW2 (integrator 3, 4): largest internal step"),
     ]
