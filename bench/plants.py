@@ -33,8 +33,10 @@ dtInternal, RODAS3 (integrator = 3) and ROS34PW2 (integrator = 4) at the toleran
     L, V, F, z from the nominal steady state, 6 h / 40 h;
 all with 60-s communication steps, against a reference run of RK4 at dtInternal/4 (the SPEC 1.6
 accuracy check). bench/replay.c (compiled here like chost.c) replays the input table in C and
-times the stepping loop; the methods' runs alternate over --rounds rounds and the best is shown:
-wall per simulated hour, max |xD - ref| and |xB - ref| over the communication points, and
+times the stepping loop (wall and the process's CPU time); the methods' runs alternate over
+--rounds rounds and the best is shown: CPU and wall time per simulated hour, the ratio to Euler's
+(--clock, default the CPU time: a loaded shared machine stretches long runs' wall time more than
+short ones'), max |xD - ref| and |xB - ref| over the communication points, and
 whether that is no larger than Euler's in every run of the group.
 Nothing is asserted: this only prints.
 """
@@ -393,8 +395,8 @@ def compile_replay(tmp: Path) -> Path:
     return exe
 
 
-def replay(exe: Path, fmu: Fmu, method: Method, inputs: np.ndarray, tmp: Path) -> Tuple[np.ndarray, float]:
-    """The outputs at every communication point and the wall time of the stepping loop (s)."""
+def replay(exe: Path, fmu: Fmu, method: Method, inputs: np.ndarray, tmp: Path) -> Tuple[np.ndarray, float, float]:
+    """The outputs at every communication point and the wall and CPU time of the stepping loop (s)."""
     src, dst = tmp / "in.bin", tmp / "out.bin"
     np.ascontiguousarray(inputs, dtype=np.float64).tofile(src)
     resource = (fmu.unzip / "resources").as_uri() if fmu.fmi == 2 else str(fmu.unzip / "resources") + os.sep
@@ -404,7 +406,8 @@ def replay(exe: Path, fmu: Fmu, method: Method, inputs: np.ndarray, tmp: Path) -
     proc = subprocess.run(args, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{fmu.name} {method.label}: {proc.stderr.strip()[-500:]}")
-    return np.fromfile(dst).reshape(len(inputs), len(REPLAY_OUTPUTS)), float(proc.stdout.split()[1])
+    words = proc.stdout.split()
+    return np.fromfile(dst).reshape(len(inputs), len(REPLAY_OUTPUTS)), float(words[1]), float(words[4])
 
 
 def closed_loop_inputs(column: str, dist: Path, tmp: Path, controller: str = "PI_FF") -> np.ndarray:
@@ -458,25 +461,30 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
         for group, runs in groups.items():
             hours = sum((len(u) - 1) * COMM / 3600.0 for u in runs.values())
             wall = {m.label: 0.0 for m in methods}
+            cpu = {m.label: 0.0 for m in methods}
             err = {m.label: np.zeros(2) for m in methods}
             within = {m.label: True for m in methods}
             for inputs in runs.values():
-                ref, _ = replay(exe, fmu, reference, inputs, tmp)
+                ref = replay(exe, fmu, reference, inputs, tmp)[0]
                 best: Dict[str, float] = {}
+                best_cpu: Dict[str, float] = {}
                 errs: Dict[str, np.ndarray] = {}
                 for _ in range(opt.rounds):           # the methods alternate: same machine load
                     for m in methods:
-                        y, seconds = replay(exe, fmu, m, inputs, tmp)
+                        y, seconds, cpu_s = replay(exe, fmu, m, inputs, tmp)
                         best[m.label] = min(best.get(m.label, math.inf), seconds)
+                        best_cpu[m.label] = min(best_cpu.get(m.label, math.inf), cpu_s)
                         errs[m.label] = np.max(np.abs(y - ref), axis=0)
                 for m in methods:
                     wall[m.label] += best[m.label]
+                    cpu[m.label] += best_cpu[m.label]
                     err[m.label] = np.maximum(err[m.label], errs[m.label])
                     within[m.label] &= bool(np.all(errs[m.label] <= errs["Euler"]))
             for m in methods:
-                us_h = wall[m.label] / hours * 1e6
-                ratio = wall["Euler"] / wall[m.label]
-                rows.append([fmu.name, group, m.label, f"{us_h:,.0f}", f"{ratio:.2f}",
+                timed = cpu if opt.clock == "cpu" else wall
+                ratio = timed["Euler"] / timed[m.label]
+                rows.append([fmu.name, group, m.label, f"{cpu[m.label] / hours * 1e6:,.0f}",
+                             f"{wall[m.label] / hours * 1e6:,.0f}", f"{ratio:.2f}",
                              f"{err[m.label][0]:.2e}", f"{err[m.label][1]:.2e}",
                              "yes" if within[m.label] else "no", fmt_hours(hours)])
                 if m.label.split()[0] in dict(STIFF_METHODS).values():
@@ -485,11 +493,13 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
     print("\nEvery internal method on trajectories (C host bench/replay.c, FMI "
           f"{'/'.join(str(v) for v in sorted({f.fmi for f in fmus}))}, communication step {COMM:g} s; "
           f"best of {opt.rounds} alternating runs)")
-    print(fmt_table(["FMU", "trajectory", "method", "us per sim-h", "x cheaper than Euler",
+    print(fmt_table(["FMU", "trajectory", "method", "CPU us per sim-h", "wall us per sim-h",
+                     f"x cheaper than Euler ({opt.clock})",
                      "max|dxD|", "max|dxB|", "<= Euler in every run", "sim-h"], rows))
     print("  reference: RK4 at dtInternal/4; max|dx| = max over the communication points of |x - x_ref| "
-          "(mole fraction),\n  over all runs of the group; us per sim-h = wall time of the stepping "
-          "loop per simulated hour.")
+          "(mole fraction),\n  over all runs of the group; us per sim-h = CPU / wall time of the stepping "
+          "loop per simulated hour\n  (CPU: the process's own time, which a busy shared machine does not "
+          "stretch; on an idle one both agree).")
     print("\nGoal of issue 16: a stiff method at Euler's accuracy (every run) >= 10x cheaper (HighPurityColumn), "
           ">= 5x (LabColumn)")
     for name, group, label, ratio, ok, goal in verdicts:
@@ -513,6 +523,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--tols", type=float, nargs="+", default=[1e-4, 1e-5, 1e-6],
                     help="methods: tolerances tolStiff of RODAS3 and ROS34PW2 (default 1e-4 1e-5 1e-6)")
     ap.add_argument("--rounds", type=int, default=3, help="methods: alternating timed runs (default 3)")
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                    help="methods: the time the ratios to Euler use (default cpu: the process's CPU time)")
     ap.add_argument("--only", action="append", choices=COLUMNS, help="column(s) to run")
     ap.add_argument("--fmi", action="append", type=int, choices=(2, 3),
                     help="FMI version(s) (default: throughput both, methods 2)")

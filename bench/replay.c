@@ -15,7 +15,8 @@
  *   replay FMI SO TOKEN RESOURCE H REPEATS IN_FILE OUT_FILE NPAR {VR i|r VALUE}... NIN VR_IN...
  *          NOUT VR_OUT...
  *   IN_FILE: (n + 1) x NIN doubles (native, row-major); OUT_FILE: (n + 1) x NOUT doubles.
- * prints one line "time <best> <median>" (s, stepping loop only) and exits 0; any FMI status
+ * prints one line "time <best> <median> cpu <best> <median>" (s, stepping loop only: wall time and
+ * the process's CPU time) and exits 0; any FMI status
  * worse than Warning exits with code 2 and a message on stderr.
  */
 #define _POSIX_C_SOURCE 199309L
@@ -36,6 +37,15 @@
 
 static int fmi;
 
+
+/* CPU time of this (single-threaded) process: on a shared machine, time it was not scheduled
+ * does not count */
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -77,8 +87,8 @@ int main(int argc, char **argv)
     fseek(f, 0, SEEK_SET);
     if (rows < 2) die("%s: fewer than two rows", in_file);
     double *in = malloc(sizeof(double) * nin * (size_t)rows), *out = malloc(sizeof(double) * nout * (size_t)rows);
-    double *times = malloc(sizeof(double) * (size_t)repeats);
-    if (!in || !out || !times) die("out of memory");
+    double *times = malloc(sizeof(double) * (size_t)repeats), *cpu = malloc(sizeof(double) * (size_t)repeats);
+    if (!in || !out || !times || !cpu) die("out of memory");
     if (fread(in, sizeof(double) * nin, (size_t)rows, f) != (size_t)rows) die("short read of %s", in_file);
     fclose(f);
 
@@ -130,17 +140,19 @@ int main(int argc, char **argv)
             check(f3GetFloat64(comp, vr_out, nout, out, nout), "get outputs");
         }
         double t = 0.0;
-        const double t0 = now();
+        const double t0 = now(), c0 = cpu_now();
         for (long k = 0; k + 1 < rows; k++) {
             master_step(&st, t, h, vr_in, nin, in + (size_t)k * nin, vr_out, nout, out + (size_t)(k + 1) * nout);
             t += h;
         }
         times[r] = now() - t0;
+        cpu[r] = cpu_now() - c0;
     }
     qsort(times, (size_t)repeats, sizeof(double), cmp_double);
+    qsort(cpu, (size_t)repeats, sizeof(double), cmp_double);
     f = fopen(out_file, "wb");
     if (!f || fwrite(out, sizeof(double) * nout, (size_t)rows, f) != (size_t)rows) die("cannot write %s", out_file);
     fclose(f);
-    printf("time %.9f %.9f\n", times[0], times[repeats / 2]);
+    printf("time %.9f %.9f cpu %.9f %.9f\n", times[0], times[repeats / 2], cpu[0], cpu[repeats / 2]);
     return 0;
 }
