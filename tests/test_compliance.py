@@ -435,6 +435,45 @@ def test_fmu_state_round_trip(fmu_m, make_plant):
     assert q.free_state(s3) == OK
 
 
+STIFF_TOLERANCES = (1e-4, 3e-6, 1e-6)
+
+
+@pytest.mark.parametrize("tol", STIFF_TOLERANCES, ids=[f"tol{t:g}" for t in STIFF_TOLERANCES])
+@pytest.mark.parametrize("method", (3, 4), ids=("rodas3", "ros34pw2"))
+def test_stiff_methods_follow_inputs_that_change_every_step(fmu, method, tol, make_plant):
+    """Inputs that change at every communication point (all five: a seeded random walk plus 1 %
+    noise around the Chapter VI operating point, S1 Tables 6.1/6.2, like a closed loop's moves and
+    disturbances): every stiff method at every tolerance steps through it, stays within 1e-3 of
+    Euler, and a roll-back in the middle reproduces the rest bit for bit. (ROS34PW2's renewal of
+    its kept Jacobian at the end of a doStep once crashed here: lab column, tolStiff 3e-6, 1e-6.)"""
+    import numpy as np
+    from neurocosim.experiments.stress import OPEN_LOOP
+
+    nominal = {**fmu.nominal_inputs, **OPEN_LOOP[fmu.name]}
+    rng = np.random.default_rng(16)
+    moves = 1.0 + 0.004 * np.cumsum(rng.standard_normal((60, 5)), axis=0) + 0.01 * rng.standard_normal((60, 5))
+
+    def drive(p: Plant, rows) -> list:
+        out = []
+        for row in rows:
+            p.set_real({name: nominal[name] * float(f) for name, f in zip(INPUTS, row)})
+            out += p.run(1, 60.0, OUTPUTS)
+        return out
+
+    ref = drive(make_plant(fmu, "euler").setup({"integrator": 1, **nominal}), moves)
+    p = make_plant(fmu).setup({"integrator": method, "tolStiff": tol, **nominal})
+    first = drive(p, moves[:30])
+    state, t = p.get_state(), p.time
+    rest = drive(p, moves[30:])
+    assert p.set_state(state) == OK
+    p.time = t
+    assert drive(p, moves[30:]) == rest, "roll-back did not reproduce the run"
+    got = np.array(first + rest)
+    assert np.all(np.isfinite(got))
+    dev = np.max(np.abs(got[:, :2] - np.array(ref)[:, :2]))
+    assert 0.0 < dev < 1e-3, f"integrator {method}, tolStiff {tol}: max |x - x_Euler| = {dev:g}"
+
+
 def test_fmu_state_refusals(any_fmu, make_plant):
     fmu = any_fmu
     p = make_plant(fmu).setup()

@@ -309,6 +309,7 @@ static const double PW2_C[4][3] = {{0, 0, 0}, {-4.5885607205580836, 0, 0},
                                    {-4.1847604823191613, 0.28519201735549599, 0},
                                    {-6.3681792001283597, -6.7956209444668367, 2.8700986043310555}};
 static const double PW2_E[4] = {0.2777499476479681, -1.4032398951759995, 1.772630127667551, 0.5};
+#define PW2_STALE 0.5                /* an accepted error above this with an old Jacobian renews it */
 #define PW2_HOLD 1.2                  /* a proposed growth below this keeps the step (and the LU) */
 
 /* The LU of alpha*I - jac in W_AB, factorized only if it is not that one already; false when
@@ -371,8 +372,10 @@ static double pw2_step(const OdeModel *m, const double *x, const double *f0, dou
 }
 
 /* Equal substeps over the rest of the communication step (the step size repeats, so does the
- * LU); the Jacobian is kept until a step made with an older one is rejected. Step-size factor
- * as RODAS3's (err^(1/3) / 0.9 within [1/5, 5]). */
+ * LU; a growth below PW2_HOLD keeps the step); the Jacobian is kept until a step made with an
+ * older one is rejected or accepted with an error above PW2_STALE. Step-size factor as RODAS3's
+ * (err^(1/3) / 0.9 within [1/5, 5]). (Holding the substeps for the whole communication step
+ * instead costs more: the transient after an input change wants short steps, its end long ones.) */
 static Status pw2_steps(const OdeModel *m, double span, double dt_max, double tol, double *h_hint)
 {
     double *x = m->inst->xs, *save = W_SAVE(m), *next = W_NEXT(m), *f = W_K(m, 0);
@@ -420,6 +423,7 @@ static Status pw2_steps(const OdeModel *m, double span, double dt_max, double to
             rejected = 0;
             if (m->project) m->project(m->inst, next);
             memcpy(x, next, bytes);
+            if (!fresh && err > PW2_STALE) jac = NULL;   /* near the limit with an old Jacobian */
             fresh = false;
             t += hs;
             h = hs / fac;
@@ -430,7 +434,9 @@ static Status pw2_steps(const OdeModel *m, double span, double dt_max, double to
             h = hs / (fac > 2.0 ? fac : 2.0);
         }
     }
-    if (refreshed && m->keep) {
+    if (m->keep && !jac) {
+        m->keep[0] = 0.0;                            /* renew it at the start of the next one */
+    } else if (m->keep && refreshed) {
         memcpy(m->keep + 1, jac, sizeof(double) * (size_t)nnz);
         m->keep[0] = 1.0;
     }
