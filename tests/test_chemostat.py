@@ -42,10 +42,11 @@ def test_fmu_starts_and_settles_at_the_steady_state(paths, version):
         assert r[name][-1] == pytest.approx(value, rel=1e-6), name
 
 
-@pytest.mark.parametrize("integrator,tol", [(1, 1e-2), (3, 1e-5)])
+@pytest.mark.parametrize("integrator,tol", [(1, 1e-2), (3, 1e-5), (4, 1e-5)])
 def test_other_methods_follow_rk4(paths, integrator, tol):
-    """Euler (at the default step, first order: 2.5e-3 g/L) and RODAS3 (at its default tolerance:
-    6e-7 g/L) after a dilution step, against the RK4 run (the default)."""
+    """Euler (at the default step, first order: 2.5e-3 g/L), RODAS3 (at its default tolerance:
+    6e-7 g/L) and ROS34PW2 (the same tolerance) after a dilution step, against the RK4 run (the
+    default)."""
     sig = np.array([(0.0, 0.25, 10.0), (60.0, 0.25, 10.0), (60.0, 0.4, 10.0), (3600.0, 0.4, 10.0)],
                    dtype=[("time", float), ("D", float), ("S_feed", float)])
     kw = dict(stop_time=3600.0, output_interval=6.0, input=sig, output=["S", "X", "P"])

@@ -42,14 +42,15 @@ def test_fmu_equals_the_python_reference(paths, version):
     assert r["frequency"][-1] == pytest.approx(50.0, abs=1e-6)
 
 
+@pytest.mark.parametrize("method", [3, 4], ids=["rodas3", "ros34pw2"])
 @pytest.mark.parametrize("version", [2, 3])
-def test_stiff_method_follows_rk4(paths, version):
-    """RODAS3 (integrator = 3) at its default tolerance on the start-up and load step: within
-    1e-3 of the speed range of the RK4 run, ending at the same operating point."""
+def test_stiff_method_follows_rk4(paths, version, method):
+    """RODAS3 / ROS34PW2 (integrator = 3 / 4) at the default tolerance on the start-up and load
+    step: within 1e-3 of the speed range of the RK4 run, ending at the same operating point."""
     kw = dict(stop_time=4.0, output_interval=0.025, input=_load_step(2.5, RATED_TORQUE, 4.0),
               output=["speed", "current"])
     rk4 = fmpy.simulate_fmu(str(paths[version]), **kw)
-    stiff = fmpy.simulate_fmu(str(paths[version]), start_values={"integrator": 3}, **kw)
+    stiff = fmpy.simulate_fmu(str(paths[version]), start_values={"integrator": method}, **kw)
     span = np.ptp(rk4["speed"])
     assert np.max(np.abs(stiff["speed"] - rk4["speed"])) < 1e-3 * span
     assert stiff["speed"][-1] == pytest.approx(rk4["speed"][-1], abs=1e-3)
