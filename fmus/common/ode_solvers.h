@@ -14,7 +14,8 @@
  *    approximation of the Jacobian, four stages, stiffly accurate and L-stable, embedded order 2.
  *    It keeps its Jacobian and LU over steps and communication steps (equal substeps per
  *    communication step, so the step size, hence the LU, repeats) and re-evaluates the Jacobian
- *    only when a step with an old one is rejected. The kept Jacobian is part of the FMU state when
+ *    only when a step with an old one is rejected or accepted with an error above half the
+ *    tolerance. The kept Jacobian is part of the FMU state when
  *    the model gives it room (OdeModel.keep), so roll-back reproduces the run bit for bit.
  *
  * Every method refuses a step it cannot do (too many internal steps, non-finite states, a step
