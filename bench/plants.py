@@ -25,7 +25,7 @@ see the same machine load, and the whole set of configurations is run --passes t
 shows the best block (median/best - 1 is shown as spread).
 
 Part 2, methods (--part methods). Every internal method -- Euler and RK4 at the default
-dtInternal, RODAS3 (integrator = 3) at the tolerances --tols -- on
+dtInternal, RODAS3 (integrator = 3) and ROS34PW2 (integrator = 4) at the tolerances --tols -- on
   * the closed-loop trajectory: the inputs F, z, L, V, eta the column received in the Table 6.1
     (LabColumn) / Table 6.3 (HighPurityColumn) closed loop with PI_FF (our master over the SSP of
     `neurocosim make-ssps`, default plant), replayed into the plant;
@@ -33,8 +33,10 @@ dtInternal, RODAS3 (integrator = 3) at the tolerances --tols -- on
     L, V, F, z from the nominal steady state, 6 h / 40 h;
 all with 60-s communication steps, against a reference run of RK4 at dtInternal/4 (the docs/sources.md D2
 accuracy check). bench/replay.c (compiled here like chost.c) replays the input table in C and
-times the stepping loop; the methods' runs alternate over --rounds rounds and the best is shown:
-wall per simulated hour, max |xD - ref| and |xB - ref| over the communication points, and
+times the stepping loop (wall and the process's CPU time); the methods' runs alternate over
+--rounds rounds and the best is shown: CPU and wall time per simulated hour, the ratio to Euler's
+(--clock, default the CPU time: a loaded shared machine stretches long runs' wall time more than
+short ones'), max |xD - ref| and |xB - ref| over the communication points, and
 whether that is no larger than Euler's in every run of the group.
 Nothing is asserted: this only prints.
 """
@@ -370,6 +372,7 @@ REPLAY_OUTPUTS = ("xD", "xB")
 STEP_INPUTS = ("L", "V", "F", "z")
 CLOSED_LOOP = {"LabColumn": "6.1", "HighPurityColumn": "6.3"}   # the closed-loop test of each column
 COMM = 60.0                                                     # s, the experiments' communication step
+STIFF_METHODS = ((3, "RODAS3"), (4, "ROS34PW2"))                # integrator values of the stiff methods
 
 
 @dataclass
@@ -392,8 +395,8 @@ def compile_replay(tmp: Path) -> Path:
     return exe
 
 
-def replay(exe: Path, fmu: Fmu, method: Method, inputs: np.ndarray, tmp: Path) -> Tuple[np.ndarray, float]:
-    """The outputs at every communication point and the wall time of the stepping loop (s)."""
+def replay(exe: Path, fmu: Fmu, method: Method, inputs: np.ndarray, tmp: Path) -> Tuple[np.ndarray, float, float]:
+    """The outputs at every communication point and the wall and CPU time of the stepping loop (s)."""
     src, dst = tmp / "in.bin", tmp / "out.bin"
     np.ascontiguousarray(inputs, dtype=np.float64).tofile(src)
     resource = (fmu.unzip / "resources").as_uri() if fmu.fmi == 2 else str(fmu.unzip / "resources") + os.sep
@@ -403,7 +406,8 @@ def replay(exe: Path, fmu: Fmu, method: Method, inputs: np.ndarray, tmp: Path) -
     proc = subprocess.run(args, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{fmu.name} {method.label}: {proc.stderr.strip()[-500:]}")
-    return np.fromfile(dst).reshape(len(inputs), len(REPLAY_OUTPUTS)), float(proc.stdout.split()[1])
+    words = proc.stdout.split()
+    return np.fromfile(dst).reshape(len(inputs), len(REPLAY_OUTPUTS)), float(words[1]), float(words[4])
 
 
 def closed_loop_inputs(column: str, dist: Path, tmp: Path, controller: str = "PI_FF") -> np.ndarray:
@@ -449,50 +453,58 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
         dt = fmu.dt_default
         reference = Method("RK4 dt/4", {"integrator": 2, "dtInternal": dt / 4})
         methods = [Method("Euler", {"integrator": 1}), Method("RK4", {"integrator": 2})] + \
-            [Method(f"RODAS3 tol {t:g}", {"integrator": 3, "tolStiff": t}) for t in opt.tols]
+            [Method(f"{name} tol {t:g}", {"integrator": k, "tolStiff": t})
+             for k, name in STIFF_METHODS for t in opt.tols]
         groups = {f"closed loop (Table {CLOSED_LOOP[fmu.name]})":
                   {"closed loop": closed_loop_inputs(fmu.name, opt.dist, tmp)},
                   "step tests (L, V, F, z +/-)": step_test_inputs(fmu)}
         for group, runs in groups.items():
             hours = sum((len(u) - 1) * COMM / 3600.0 for u in runs.values())
             wall = {m.label: 0.0 for m in methods}
+            cpu = {m.label: 0.0 for m in methods}
             err = {m.label: np.zeros(2) for m in methods}
             within = {m.label: True for m in methods}
             for inputs in runs.values():
-                ref, _ = replay(exe, fmu, reference, inputs, tmp)
+                ref = replay(exe, fmu, reference, inputs, tmp)[0]
                 best: Dict[str, float] = {}
+                best_cpu: Dict[str, float] = {}
                 errs: Dict[str, np.ndarray] = {}
                 for _ in range(opt.rounds):           # the methods alternate: same machine load
                     for m in methods:
-                        y, seconds = replay(exe, fmu, m, inputs, tmp)
+                        y, seconds, cpu_s = replay(exe, fmu, m, inputs, tmp)
                         best[m.label] = min(best.get(m.label, math.inf), seconds)
+                        best_cpu[m.label] = min(best_cpu.get(m.label, math.inf), cpu_s)
                         errs[m.label] = np.max(np.abs(y - ref), axis=0)
                 for m in methods:
                     wall[m.label] += best[m.label]
+                    cpu[m.label] += best_cpu[m.label]
                     err[m.label] = np.maximum(err[m.label], errs[m.label])
                     within[m.label] &= bool(np.all(errs[m.label] <= errs["Euler"]))
             for m in methods:
-                us_h = wall[m.label] / hours * 1e6
-                ratio = wall["Euler"] / wall[m.label]
-                rows.append([fmu.name, group, m.label, f"{us_h:,.0f}", f"{ratio:.2f}",
+                timed = cpu if opt.clock == "cpu" else wall
+                ratio = timed["Euler"] / timed[m.label]
+                rows.append([fmu.name, group, m.label, f"{cpu[m.label] / hours * 1e6:,.0f}",
+                             f"{wall[m.label] / hours * 1e6:,.0f}", f"{ratio:.2f}",
                              f"{err[m.label][0]:.2e}", f"{err[m.label][1]:.2e}",
                              "yes" if within[m.label] else "no", fmt_hours(hours)])
-                if m.label.startswith("RODAS3"):
+                if m.label.split()[0] in dict(STIFF_METHODS).values():
                     goal = 10.0 if fmu.name == "HighPurityColumn" else 5.0
                     verdicts.append((fmu.name, group, m.label, ratio, within[m.label], goal))
     print("\nEvery internal method on trajectories (C host bench/replay.c, FMI "
           f"{'/'.join(str(v) for v in sorted({f.fmi for f in fmus}))}, communication step {COMM:g} s; "
           f"best of {opt.rounds} alternating runs)")
-    print(fmt_table(["FMU", "trajectory", "method", "us per sim-h", "x cheaper than Euler",
+    print(fmt_table(["FMU", "trajectory", "method", "CPU us per sim-h", "wall us per sim-h",
+                     f"x cheaper than Euler ({opt.clock})",
                      "max|dxD|", "max|dxB|", "<= Euler in every run", "sim-h"], rows))
     print("  reference: RK4 at dtInternal/4; max|dx| = max over the communication points of |x - x_ref| "
-          "(mole fraction),\n  over all runs of the group; us per sim-h = wall time of the stepping "
-          "loop per simulated hour.")
-    print("\nGoal of issue 16: RODAS3 at Euler's accuracy (every run) >= 10x cheaper (HighPurityColumn), "
+          "(mole fraction),\n  over all runs of the group; us per sim-h = CPU / wall time of the stepping "
+          "loop per simulated hour\n  (CPU: the process's own time, which a busy shared machine does not "
+          "stretch; on an idle one both agree).")
+    print("\nGoal of issue 16: a stiff method at Euler's accuracy (every run) >= 10x cheaper (HighPurityColumn), "
           ">= 5x (LabColumn)")
     for name, group, label, ratio, ok, goal in verdicts:
         met = ok and ratio >= goal
-        print(f"  {name:16s} {group:28s} {label:16s} x{ratio:5.2f}  "
+        print(f"  {name:16s} {group:28s} {label:18s} x{ratio:5.2f}  "
               f"{'at Euler accuracy' if ok else 'LESS accurate than Euler'}: {'met' if met else 'NOT met'}")
 
 
@@ -509,8 +521,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--passes", type=int, default=3,
                     help="throughput: passes over all configurations (default 3)")
     ap.add_argument("--tols", type=float, nargs="+", default=[1e-4, 1e-5, 1e-6],
-                    help="methods: RODAS3 tolerances tolStiff (default 1e-4 1e-5 1e-6)")
+                    help="methods: tolerances tolStiff of RODAS3 and ROS34PW2 (default 1e-4 1e-5 1e-6)")
     ap.add_argument("--rounds", type=int, default=3, help="methods: alternating timed runs (default 3)")
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                    help="methods: the time the ratios to Euler use (default cpu: the process's CPU time)")
     ap.add_argument("--only", action="append", choices=COLUMNS, help="column(s) to run")
     ap.add_argument("--fmi", action="append", type=int, choices=(2, 3),
                     help="FMI version(s) (default: throughput both, methods 2)")
