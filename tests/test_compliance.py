@@ -447,7 +447,7 @@ def test_stiff_methods_follow_inputs_that_change_every_step(fmu, method, tol, ma
     Euler, and a roll-back in the middle reproduces the rest bit for bit. (ROS34PW2's renewal of
     its kept Jacobian at the end of a doStep once crashed here: lab column, tolStiff 3e-6, 1e-6.)"""
     import numpy as np
-    from neurocosim.experiments.stress import OPEN_LOOP
+    from neurocosim.experiments.columns.stress import OPEN_LOOP
 
     nominal = {**fmu.nominal_inputs, **OPEN_LOOP[fmu.name]}
     rng = np.random.default_rng(16)
