@@ -1,22 +1,61 @@
 """The `neurocosim` command."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import List, Optional
 
 import typer
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+from . import __version__
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, context_settings={"help_option_names": ["-h", "--help"]},
                   help="FMI co-simulation components for neural-network model-based process control.")
+UPDATE_REPO = "Write the committed files of the source checkout instead (maintainers)"
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(f"neurocosim {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(version: bool = typer.Option(False, "--version", callback=_show_version, is_eager=True,
+                                          help="Print the version and exit"),
+             fmus: Optional[Path] = typer.Option(None, "--fmus", help="Folder of the built FMUs (fmi2/, fmi3/) that "
+                                                 "commands read and `build` writes (default: $NEUROCOSIM_FMUS, "
+                                                 "fmus/dist of the checkout, else ./fmus/dist)")) -> None:
+    """Commands write under --out (a folder under the current directory by default); --update-repo,
+    in a source checkout, rewrites its committed nets, tunings, SSDs and reports instead."""
+    if fmus is not None:            # read by neurocosim.resources, which the commands import after this
+        os.environ["NEUROCOSIM_FMUS"] = str(fmus.expanduser().resolve())
+
+
+def _written(out: Optional[Path], update_repo: bool, committed: Path | str, default: Path) -> Path:
+    """Where a command writes: --out; with --update-repo the committed location in the checkout;
+    else `default` (under the current directory)."""
+    if not update_repo:
+        return out if out is not None else default
+    from .resources import NotACheckout, repo_path
+
+    if out is not None:
+        raise typer.BadParameter("give --out or --update-repo, not both")
+    try:
+        return repo_path(str(committed))
+    except NotACheckout as exc:
+        raise typer.BadParameter(str(exc))
 
 
 @app.command()
 def build(only: Optional[List[str]] = typer.Option(None, "--only", help="FMU name(s) to build (default: all)"),
           fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
-          dist: Path = typer.Option(None, help="Output folder (default: fmus/dist)"),
-          work: Path = typer.Option(None, help="Folder for generated sources and objects (default: build/)")) -> None:
-    """Generate, compile and pack the FMUs into fmus/dist/fmi2/ and fmus/dist/fmi3/; compile the
-    master's step loop."""
+          dist: Path = typer.Option(None, "--out", "--dist", help="Output folder (default: --fmus, i.e. fmus/dist "
+                                                                    "of the checkout, else ./fmus/dist)"),
+          work: Path = typer.Option(None, help="Folder for generated sources and objects (default: build/ of the "
+                                               "checkout, else ~/.cache/neurocosim/build)")) -> None:
+    """Generate, compile and pack the FMUs into <out>/fmi2/ and <out>/fmi3/ (fmus/dist/ by default);
+    compile the master's step loop."""
     from .build import BUILD_DIR, DIST_DIR, build_all
     from .master.native import build_library
 
@@ -31,7 +70,7 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
               column: str = typer.Option("LabColumn", help="Column whose defaults (tuning, limits) the FMU takes"),
               name: str = typer.Option("GMC_NN_Custom", help="Model identifier of the new FMU"),
               fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
-              dist: Path = typer.Option(None, help="Output folder (default: fmus/dist)")) -> None:
+              dist: Path = typer.Option(None, "--out", "--dist", help="Output folder (default: as `build`)")) -> None:
     """Rebuild the GMC_NN controller FMU around your own network; unsupported ONNX operators are refused."""
     from .build import BUILD_DIR, DIST_DIR
     from .build.controller_fmus import gmc_sources
@@ -78,13 +117,18 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
           report: bool = typer.Option(False, "--report", help="Also write docs/training/report.md and the parity plots"),
           reuse_data: bool = typer.Option(False, "--reuse-data", help="Train on the existing CSVs instead of regenerating them"),
           workers: Optional[int] = typer.Option(None, help="Processes for the data generation (default: all cores)"),
-          models: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models)"),
-          report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/training)")) -> None:
+          models: Path = typer.Option(None, "--out", "--models", help="Folder for data and nets (default: "
+                                                                       "results/train; --update-repo: fmus/models)"),
+          report_dir: Path = typer.Option(None, help="Folder for the report (default: --out; --update-repo: "
+                                                     "docs/training)"),
+          update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (SPEC §4);
     with --report also the report and, when the plant FMUs are built, the SPEC §10 mismatch study."""
-    from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
+    from .experiments.inverse_nets import REPORT_DIR, train_all
 
-    train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,
+    models = _written(models, update_repo, "fmus/models", Path("results/train"))
+    report_dir = report_dir or _written(None, update_repo, REPORT_DIR, models)
+    train_all(column or None, models, report_dir if report else None,
               regenerate=not reuse_data, workers=workers, echo=typer.echo)
     if report:
         from .build import DIST_DIR
@@ -94,7 +138,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
         if all(p.exists() for p in fmus.values()):
             from .experiments.mismatch import run_mismatch
 
-            run_mismatch(names, models or MODELS_DIR, fmus, report_dir or REPORT_DIR, echo=typer.echo)
+            run_mismatch(names, models, fmus, report_dir, echo=typer.echo)
         else:
             typer.echo("mismatch study skipped: the plant FMUs are not built (neurocosim build, then "
                        "neurocosim mismatch)")
@@ -102,14 +146,17 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
 
 @app.command()
 def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or chemostat (SPEC §12)"),
-             out: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models/<plant FMU>)"),
-             report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/motor, docs/chemostat)"),
+             out: Path = typer.Option(None, help="Folder for data and nets (default: results/identify/<plant FMU>; "
+                                                 "--update-repo: fmus/models/<plant FMU>)"),
+             report_dir: Path = typer.Option(None, help="Folder for the report (default: --out; --update-repo: "
+                                                        "docs/motor, docs/chemostat)"),
+             update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO),
              seed: Optional[int] = typer.Option(None, help="Seed of the PRBS (the noise uses seed + 1; default: "
                                                            "motor 1100, chemostat 1300)"),
              seeds: Optional[int] = typer.Option(None, "--seeds", help="motor: identify with this many seeds (seed, "
                                                  "seed + 1, ...) into --out (default results/motor/seeds) and report "
-                                                 "the spread (docs/motor/identification_seeds.md); the committed nets "
-                                                 "are not touched")) -> None:
+                                                 "the spread (identification_seeds.md there; --update-repo: in "
+                                                 "docs/motor); the committed nets are not touched")) -> None:
     """NARX identification. motor (SPEC §11.2-11.5): a random-level, random-hold excitation through
     the drive FMU with tachometer noise, forward and inverse nets by back-propagation with momentum
     and by LM (restarts chosen on the validation half), validation statistics beside the paper's
@@ -125,17 +172,21 @@ def identify(plant: str = typer.Argument("motor", help="motor (SPEC §11) or che
     if seeds is not None:
         if plant != "motor" or seeds < 1:
             raise typer.BadParameter("--seeds N (N >= 1) is for the motor")
-        ident.identify_seeds(ident.seed_list(first, seeds), out or Path("results/motor/seeds"),
-                             report_dir or ident.REPORT_DIR, echo=typer.echo)
+        out = out or Path("results/motor/seeds")
+        ident.identify_seeds(ident.seed_list(first, seeds), out,
+                             report_dir or _written(None, update_repo, ident.REPORT_DIR, out), echo=typer.echo)
         return
-    ident.identify(out or ident.MODEL_DIR, report_dir or ident.REPORT_DIR, seed=first, echo=typer.echo)
+    out = _written(out, update_repo, f"fmus/models/{ident.MODEL_DIR.name}", Path("results/identify") / ident.MODEL_DIR.name)
+    ident.identify(out, report_dir or _written(None, update_repo, ident.REPORT_DIR, out), seed=first, echo=typer.echo)
 
 
 @app.command()
 def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
              points: int = typer.Option(25, help="Test points per column (SPEC §10.2: 25)"),
              full: bool = typer.Option(True, help="Also run the plant with drifts and noise"),
-             out: Path = typer.Option(None, help="Report folder (default: docs/training)")) -> None:
+             out: Path = typer.Option(None, help="Report folder (default: results/mismatch; --update-repo: "
+                                                 "docs/training)"),
+             update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """The nets' L, V on the plant FMUs (SPEC §10.2) and their gain prediction (§10.3), printed and plotted."""
     from .build import DIST_DIR
     from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR
@@ -146,7 +197,8 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
     missing = [str(p) for p in fmus.values() if not p.exists()]
     if missing:
         raise typer.BadParameter(f"FMU(s) not built: {', '.join(missing)} (run `neurocosim build`)")
-    run_mismatch(names, MODELS_DIR, fmus, out or REPORT_DIR, n_points=points, full=full, echo=typer.echo)
+    out = _written(out, update_repo, REPORT_DIR, Path("results/mismatch"))
+    run_mismatch(names, MODELS_DIR, fmus, out, n_points=points, full=full, echo=typer.echo)
 
 
 @app.command()
@@ -163,7 +215,10 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
                                                                           "found under --out)"),
               seeds: Optional[int] = typer.Option(None, "--seeds", help="motor: also run the whole pipeline for this "
                                                                         "many identification seeds (1100, 1101, ...) and "
-                                                                        "report per seed")) -> None:
+                                                                        "report per seed"),
+              update_repo: bool = typer.Option(False, "--update-repo", help="Write the report to docs/<what> (docs/"
+                                               "reproduce for columns) and, motor and chemostat without --reuse-nets, "
+                                               "the nets, tuning and SSDs to the checkout's committed files")) -> None:
     """columns: Tables 6.1-6.4 with GMC_NN and PI_FF (and the GMC variants: dynamic compensation, Fig. 6.3;
     ratio feedforward around the net) on dask; Tables 6.5-6.7 side by side, figures, SPEC 9.5 verdicts 1-8. motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
     around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse, with its parallel PID,
@@ -171,40 +226,57 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
     steady-state error, overshoot and the Table 2 error bands beside the paper's. chemostat: the
     identification (as `neurocosim identify chemostat`), NARX_Chemostat rebuilt around the new nets,
     the Ziegler-Nichols tuning of its PID, then the sine, pulse, feed-step, noise and mismatch tests
-    with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios."""
+    with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios. The new nets,
+    build and tuning of motor and chemostat go under --out (committed ones: --update-repo)."""
     if seeds is not None and what != "motor":
         raise typer.BadParameter("--seeds is for `reproduce motor`")
+    if update_repo and out is not None:
+        raise typer.BadParameter("give --out or --update-repo (the committed report folders), not both")
     if what == "chemostat":
         from .build import build_all
-        from .experiments.chemostat_control import reproduce_chemostat, tune_chemostat
-        from .experiments.chemostat_identification import identify as run_identification
+        from .experiments.chemostat_control import (TUNING_FILE, reproduce_chemostat, rerun_pipeline,
+                                                    tune_chemostat, write_chemostat_ssps)
+        from .experiments.chemostat_identification import MODEL_DIR, REPORT_DIR, identify as run_identification
 
-        if not reuse_nets:
-            run_identification(echo=typer.echo)
+        out = out or Path("results/chemostat")
+        docs = _written(None, update_repo, REPORT_DIR, out) if update_repo else None
+        pipeline = None
+        if not reuse_nets and update_repo:
+            run_identification(MODEL_DIR, docs, echo=typer.echo)
             build_all(["NARX_Chemostat"], progress=typer.echo)
-            tune_chemostat(echo=typer.echo)
-        reproduce_chemostat(out or Path("results/chemostat"), echo=typer.echo)
+            tune_chemostat(TUNING_FILE, echo=typer.echo)
+            write_chemostat_ssps(_written(None, True, "ssp", out), pack=True)
+        elif not reuse_nets:
+            pipeline = rerun_pipeline(out / "pipeline", echo=typer.echo)
+        reproduce_chemostat(out, docs, echo=typer.echo, pipeline=pipeline)
         return
     if what == "motor":
         from .build import build_all
-        from .experiments.motor_control import reproduce_motor, tune_motor, write_motor_ssps
-        from .experiments.motor_identification import SEED, identify as run_identification, seed_list
+        from .experiments.motor_control import TUNING_FILE, reproduce_motor, rerun_pipeline, tune_motor, write_motor_ssps
+        from .experiments.motor_identification import (MODEL_DIR, REPORT_DIR, SEED, identify as run_identification,
+                                                       seed_list)
 
         if seeds is not None and seeds < 1:
             raise typer.BadParameter("--seeds must be >= 1")
-        if not reuse_nets:
-            run_identification(echo=typer.echo)
+        out = out or Path("results/motor")
+        docs = _written(None, update_repo, REPORT_DIR, out) if update_repo else None
+        pipeline = None
+        if not reuse_nets and update_repo:
+            run_identification(MODEL_DIR, docs, echo=typer.echo)
             build_all(["NARX_Inverse"], progress=typer.echo)
-            tune_motor(echo=typer.echo)
-            write_motor_ssps()
-        reproduce_motor(out or Path("results/motor"), echo=typer.echo, seeds=seed_list(SEED, seeds) if seeds else None,
-                        reuse_nets=reuse_nets)
+            tune_motor(TUNING_FILE, echo=typer.echo)
+            write_motor_ssps(_written(None, True, "ssp", out))
+        elif not reuse_nets:
+            pipeline = rerun_pipeline(out / "pipeline", echo=typer.echo)
+        reproduce_motor(out, echo=typer.echo, docs_dir=docs, seeds=seed_list(SEED, seeds) if seeds else None,
+                        reuse_nets=reuse_nets, pipeline=pipeline)
         return
     if what != "columns":
         raise typer.BadParameter("what must be 'columns', 'motor' or 'chemostat'")
     from .experiments.reproduce import reproduce as run
 
-    run(out or Path("results/reproduce"), scheduler=scheduler, workers=workers, echo=typer.echo)
+    run(out or _written(None, update_repo, "docs/reproduce", Path("results/reproduce")), scheduler=scheduler,
+        workers=workers, echo=typer.echo)
 
 
 @app.command()
@@ -212,20 +284,24 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
          controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, SPEC 6), GMC_NN "
                                                       "(raise K1 to oscillation, back off; raise K2, SPEC 5.2) or "
                                                       "NARX_Inverse / NARX_Chemostat (Ziegler-Nichols of the parallel PID, SPEC 12.1)"),
-         out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs"),
+         out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs and the tuning record"),
          scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
-         workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
-    """Tune a controller on its column's Chapter VI tests; the result goes to ssp/tuning/ with the
-    date and every score, and `neurocosim make-ssps` writes it into the closed-loop SSPs."""
+         workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
+         update_repo: bool = typer.Option(False, "--update-repo", help="Record the tuning in the checkout's "
+                                                                       "ssp/tuning/ (the committed one)")) -> None:
+    """Tune a controller on its column's Chapter VI tests; the record (date, every score) goes to
+    --out, with --update-repo to ssp/tuning/, from where `neurocosim make-ssps` writes it into the
+    closed-loop SSPs."""
+    record_dir = _written(None, update_repo, "ssp/tuning", out)
     if controller == "NARX_Chemostat":
         from .experiments.chemostat_control import tune_chemostat
 
-        tune_chemostat(echo=typer.echo)
+        tune_chemostat(record_dir / "NARX_Chemostat.json", echo=typer.echo)
         return
     if controller == "NARX_Inverse":
         from .experiments.motor_control import tune_motor
 
-        tune_motor(echo=typer.echo)
+        tune_motor(record_dir / "NARX_Inverse.json", echo=typer.echo)
         return
     from .experiments.tuning import tune_gmc, tune_pi
 
@@ -233,7 +309,7 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
     if controller not in tuners:
         raise typer.BadParameter(f"controller must be one of {sorted(tuners) + ['NARX_Inverse', 'NARX_Chemostat']}")
     for name in column or ["LabColumn", "HighPurityColumn"]:
-        tuners[controller](name, out, scheduler=scheduler, workers=workers, echo=typer.echo)
+        tuners[controller](name, out, scheduler=scheduler, workers=workers, record_dir=record_dir, echo=typer.echo)
 
 
 @app.command()
@@ -284,17 +360,20 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
 
 
 @app.command("make-ssps")
-def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
-              pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs")) -> None:
+def make_ssps(out: Path = typer.Option(None, help="Folder (default: results/ssp; --update-repo: ssp/)"),
+              pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs (--fmus)"),
+              update_repo: bool = typer.Option(False, "--update-repo", help="Write the checkout's committed "
+                                               "ssp/<name>/SystemStructure.ssd (and ssp/<name>.ssp, git-ignored)")) -> None:
     """Write the SPEC §7.1 open-loop SSPs (both columns, steps in L, V, F, z), the SPEC §8
     closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (SPEC §11.6 x
-    NARX, NARX_PID) and the chemostat tests (SPEC §12.2 x direct, PID, IMC) into ssp/."""
+    NARX, NARX_PID) and the chemostat tests (SPEC §12.2 x direct, PID, IMC): <out>/<name>/
+    SystemStructure.ssd (the same as the committed ones in ssp/) and <out>/<name>.ssp."""
     from .experiments.chemostat_control import write_chemostat_ssps
     from .experiments.closed_loop_ssp import write_closed_loop_ssps
     from .experiments.motor_control import write_motor_ssps
-    from .experiments.open_loop_ssp import SSP_DIR, write_open_loop_ssps
+    from .experiments.open_loop_ssp import write_open_loop_ssps
 
-    folder = out or SSP_DIR
+    folder = _written(out, update_repo, "ssp", Path("results/ssp"))
     for path in (write_open_loop_ssps(folder, pack) + write_closed_loop_ssps(folder, pack)
                  + write_motor_ssps(folder, pack) + write_chemostat_ssps(folder, pack)):
         typer.echo(f"  {path}")

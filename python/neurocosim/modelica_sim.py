@@ -32,8 +32,8 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-#: ``modelica_src`` of the repository: this file is ``<repo>/python/neurocosim/modelica_sim.py``.
-MODELICA_SRC: Path = Path(__file__).resolve().parents[2] / "modelica_src"
+#: ``modelica_src``: the checkout's, or the package data's when installed (neurocosim.resources).
+from .resources import MODELICA_SRC  # noqa: E402
 
 PACKAGE = "NeuroCoSim"
 

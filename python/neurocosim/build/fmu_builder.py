@@ -21,11 +21,7 @@ import fmpy
 from .model_description import fmi2_model_description, fmi3_build_description, fmi3_model_description
 from .variables import FmuModel, c_model_config, c_variable_table
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
-FMUS_DIR = REPO_ROOT / "fmus"
-COMMON_DIR = FMUS_DIR / "common"
-DIST_DIR = FMUS_DIR / "dist"
-BUILD_DIR = REPO_ROOT / "build"
+from ..resources import BUILD_DIR, COMMON_DIR, DIST_DIR, FMUS_DIR  # sources, output and work folders
 FMI_HEADERS = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),

@@ -36,10 +36,10 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import REPO_ROOT
 from ..build.narx_fmu import CHEMOSTAT
 from ..environment import Channel
 from ..plants.chemostat import ChemostatData, steady_state
+from ..resources import shown
 from ..ssp.model import DefaultExperiment, System, SystemDescription
 from .chemostat_identification import NOISE_REL, REPORT_DIR, SAMPLE_MIN, SAMPLE_S, SCHEDULE_VARIANT
 from .narx_loop import narx_loop
@@ -143,9 +143,18 @@ def all_chemostat_tests() -> List[Tuple[str, str]]:
 FMU_NAMES = (SCHEDULE_VARIANT, "Schedule", CONTROLLER, "Chemostat", "Instruments")
 
 
-def write_chemostat_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+def chemostat_fmus(controller: Optional[Path] = None) -> Dict[str, str]:
+    """{archive path: FMU file} of the tests' FMUs (the built ones), optionally another NARX_Chemostat build."""
     fmus = dist_fmus(FMU_NAMES)
-    tuning = load_tuning()
+    if controller is not None:
+        fmus[f"resources/{CONTROLLER}.fmu"] = str(controller)
+    return fmus
+
+
+def write_chemostat_ssps(out_dir: Path, pack: bool = True, controller: Optional[Path] = None,
+                         tuning_file: Path = TUNING_FILE) -> List[Path]:
+    fmus = chemostat_fmus(controller)
+    tuning = load_tuning(tuning_file)
     return write_systems([(chemostat_system(t, s, tuning), fmus) for t, s in all_chemostat_tests()], out_dir, pack)
 
 
@@ -181,51 +190,55 @@ def metrics(r: np.ndarray) -> Dict[str, float]:
 # ---------------------------------------------------------------------------------------------
 # Ziegler–Nichols tuning of the parallel PID (SPEC §12.1: "tuned by Ziegler–Nichols around a working point")
 
-def _p_only_run(ssp_dir: Path, kp: float, minutes: float = 30.0) -> np.ndarray:
+def _p_only_run(ssp_dir: Path, kp: float, minutes: float = 30.0, controller: Optional[Path] = None) -> np.ndarray:
     """The inverse + P loop (Ti → ∞) at the working point after a small reference step."""
     from ..master import simulate_ssp
     from ..ssp import save_ssp
 
     tt = ChemostatTest("ZN", "working point", "-", minutes, (0.0, 1.0), (S_BAR, (1.0 + STEP) * S_BAR), False)
     sd = chemostat_system("ZN", "PID", {"Kp": kp, "Ti": 1e12, "Td": 0.0}, definition=tt)
-    fmus = dist_fmus(FMU_NAMES)
-    path = save_ssp(sd, ssp_dir / f"zn_{kp:.6g}.ssp", resources=fmus)
+    path = save_ssp(sd, ssp_dir / f"zn_{kp:.6g}.ssp", resources=chemostat_fmus(controller))
     return simulate_ssp(str(path), step_size=SAMPLE_S, output=["chemostat.S", "controller.D"])
 
 
 STEP = 0.01            # relative reference step of the ultimate-gain runs (small: D stays off its limits)
 
 
-def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print) -> Dict[str, object]:
+def ziegler_nichols(work_dir: Path, echo: Callable[[str], None] = print,
+                    controller: Optional[Path] = None) -> Dict[str, object]:
     """Ku, Pu of the inverse + P loop at S 1 -> 1.01 g/L and the classic ZN PID (experiments.ziegler_nichols)."""
     from . import ziegler_nichols as zn
 
     work_dir.mkdir(parents=True, exist_ok=True)
-    return zn.tune(lambda kp: np.asarray(_p_only_run(work_dir, kp)["chemostat.S"]), SAMPLE_S, 0.05,
+    return zn.tune(lambda kp: np.asarray(_p_only_run(work_dir, kp, controller=controller)["chemostat.S"]), SAMPLE_S, 0.05,
                    "(1/min)/(g/L)", echo)
 
 
-def tune_chemostat(out: Path = TUNING_FILE, echo: Callable[[str], None] = print) -> Path:
+def tune_chemostat(out: Path, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
+                   nets: str = "fmus/models/Chemostat/{inverse,forward}.onnx") -> Path:
     import tempfile
 
     from . import ziegler_nichols as zn
 
     with tempfile.TemporaryDirectory() as tmp:
-        result = ziegler_nichols(Path(tmp), echo)
+        result = ziegler_nichols(Path(tmp), echo, controller)
     return zn.record(out, CONTROLLER, "Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infinite) at the "
                      "working point S 1 -> 1.01 g/L, D 0.25 1/min: Kp raised by 1.25x until the oscillation no longer "
                      "decays, then bisection; classic PID rule Kp = 0.6 Ku, Ti = Pu/2, Td = Pu/8 (experiments/ziegler_nichols.py)",
-                     "fmus/models/Chemostat/{inverse,forward}.onnx", result, echo)
+                     nets, result, echo)
 
 
 # ---------------------------------------------------------------------------------------------
 
-def reproduce_chemostat(out_dir: Path = REPO_ROOT / "results" / "chemostat", docs_dir: Optional[Path] = REPORT_DIR,
-                        echo: Callable[[str], None] = print) -> Dict[Tuple[str, str], Dict[str, float]]:
+def reproduce_chemostat(out_dir: Path = Path("results/chemostat"), docs_dir: Optional[Path] = None,
+                        echo: Callable[[str], None] = print,
+                        pipeline: Optional[Tuple[Path, Path]] = None) -> Dict[Tuple[str, str], Dict[str, float]]:
     """Pack the SSPs into out_dir, run them, print the ISE table and ratios, draw Figs 18–20 there;
-    the report and figures also go to docs_dir/control.md (None: not)."""
+    the report and figures also go to docs_dir/control.md (None: not). `pipeline`: (NARX_Chemostat
+    FMU, tuning file) of `rerun_pipeline` to test instead of the committed build and tuning."""
+    controller, tuning_file = pipeline or (None, TUNING_FILE)
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_chemostat_ssps(out_dir / "ssp", pack=True)
+    write_chemostat_ssps(out_dir / "ssp", pack=True, controller=controller, tuning_file=tuning_file)
     runs: Dict[Tuple[str, str], np.ndarray] = {}
     results: Dict[Tuple[str, str], Dict[str, float]] = {}
     started = time.perf_counter()
@@ -233,7 +246,7 @@ def reproduce_chemostat(out_dir: Path = REPO_ROOT / "results" / "chemostat", doc
         r = run_chemostat_test(out_dir / "ssp" / f"{system_name(test, structure)}.ssp")
         runs[(test, structure)] = r
         results[(test, structure)] = metrics(r)
-    lines = report_lines(results, load_tuning())
+    lines = report_lines(results, load_tuning(tuning_file), tuning_file)
     lines.append(f"\n{len(runs)} runs in {time.perf_counter() - started:.1f} s.")
     for line in lines:
         echo(line)
@@ -251,11 +264,31 @@ def reproduce_chemostat(out_dir: Path = REPO_ROOT / "results" / "chemostat", doc
     return results
 
 
-def report_lines(results: Dict[Tuple[str, str], Dict[str, float]], tuning: Dict[str, float]) -> List[str]:
+def rerun_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[Path, Path]:
+    """The identification (report included) into out_dir/nets, NARX_Chemostat built around the new
+    nets into out_dir/dist, the Ziegler–Nichols tuning of its PID into out_dir/NARX_Chemostat.json:
+    (FMU, tuning file) for `reproduce_chemostat(pipeline=...)`. Nothing committed is touched
+    (`reproduce chemostat --update-repo` rewrites those instead)."""
+    from ..build.fmu_builder import build_fmu
+    from ..build.narx_fmu import chemostat_narx_sources
+    from .chemostat_identification import identify
+
+    nets = out_dir / "nets"
+    identify(nets, nets, echo=echo)
+    work = out_dir / "build"
+    controller = build_fmu(chemostat_narx_sources(work, onnx=nets / "inverse.onnx", forward=nets / "forward.onnx"),
+                           2, out_dir / "dist", work)
+    tuning_file = tune_chemostat(out_dir / f"{CONTROLLER}.json", echo, controller,
+                                 nets=f"{shown(nets)}/{{inverse,forward}}.onnx")
+    return controller, tuning_file
+
+
+def report_lines(results: Dict[Tuple[str, str], Dict[str, float]], tuning: Dict[str, float],
+                 tuning_file: Path = TUNING_FILE) -> List[str]:
     lines = ["# Chemostat control tests (generated by `neurocosim reproduce chemostat`)", "",
              "Tracking ISE Σ(S − r)²Δt in (g/L)²·min on the true S; D travel Σ|ΔD| in 1/min. "
              f"PID: Ziegler–Nichols Kp {tuning['Kp']:.3g} (1/min)/(g/L), Ti {tuning['Ti']:.3g} s, Td {tuning['Td']:.3g} s "
-             f"({TUNING_FILE.relative_to(REPO_ROOT)}). IMC filter τ {CHEMOSTAT.tau_filter:g} s.", "",
+             f"({shown(tuning_file)}). IMC filter τ {CHEMOSTAT.tau_filter:g} s.", "",
              "| test | figure | ISE direct | ISE PID | ISE IMC | IMC / direct | PID / direct | travel direct / PID / IMC "
              "| final offset direct / PID / IMC (g/L) |",
              "|---|---|---|---|---|---|---|---|---|"]

@@ -32,15 +32,16 @@ from typing import Callable, Dict, Optional, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
+from ..build.fmu_builder import DIST_DIR
+from ..resources import MODELS_DIR
 from ..environment import Channel
 from ..nn.narx import FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net, train_marquardt
 from ..nn.onnx_export import OnnxPredictor, save_onnx
 from ..nn.validation import validation_summary
 from .motor_identification import SCHEDULE_VARIANT
 
-MODEL_DIR = REPO_ROOT / "fmus" / "models" / "Chemostat"
-REPORT_DIR = REPO_ROOT / "docs" / "chemostat"
+MODEL_DIR = MODELS_DIR / "Chemostat"                # the committed nets (read)
+REPORT_DIR = Path("docs") / "chemostat"             # the committed report, in the checkout (--update-repo)
 SAMPLE_MIN = 0.1                     # min, SPEC §12.2
 SAMPLE_S = 60.0 * SAMPLE_MIN         # the FMUs' communication step (s)
 N_TRAIN = N_VALIDATION = 500         # SPEC §12.2
@@ -147,7 +148,7 @@ def net_file(kind: str, data_set: str) -> str:
     return f"{kind}.onnx" if data_set == "noise_free" else f"{kind}_noisy.onnx"
 
 
-def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR, dist: Path = DIST_DIR,
+def identify(out_dir: Path, report_dir: Optional[Path] = None, dist: Path = DIST_DIR,
              seed: int = SEED, echo: Callable[[str], None] = print) -> Dict[str, object]:
     data = acquire(seed=seed, dist=dist)
     echo(f"{len(data['S'])} samples at {SAMPLE_MIN:g} min: D {data['D'].min():.3f}-{data['D'].max():.3f} 1/min, "

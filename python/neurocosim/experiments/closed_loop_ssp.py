@@ -217,6 +217,6 @@ def all_tests() -> List[Tuple[str, str]]:
     return [(t, c) for t in TIMELINES for c in CONTROLLERS]
 
 
-def write_closed_loop_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+def write_closed_loop_ssps(out_dir: Path, pack: bool = True) -> List[Path]:
     tests = all_tests() + list(VARIANT_TESTS)
     return write_systems([(closed_loop_system(t, c), fmus_of(t, c)) for t, c in tests], out_dir, pack)

@@ -17,7 +17,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..build.fmu_builder import REPO_ROOT
+from ..resources import MODELS_DIR, shown
 from ..nn import OnnxPredictor, hidden_size_study, nrmse, save_onnx, train_inverse_net
 from ..nn.train import wrong_sign_fraction
 from ..steady.column import SPEC_NAMES, STEADY_COLUMNS, SteadyColumn, solve_design
@@ -25,8 +25,7 @@ from ..steady.data import converged_xy, file_sha256, generate, read_csv, write_c
 from ..steady.designs import data_designs
 from ..steady.enthalpy import BASES
 
-MODELS_DIR = REPO_ROOT / "fmus" / "models"
-REPORT_DIR = REPO_ROOT / "docs" / "training"
+REPORT_DIR = Path("docs") / "training"              # the committed report, in the checkout (--update-repo)
 HIDDEN_SIZES = (3, 4, 5, 6, 7)
 CHOSEN_HIDDEN = 5                  # the source's choice (SPEC §4.2), exported whatever the study says
 # Training settings (SPEC §4.3/4.4 defaults where they exist)
@@ -74,8 +73,8 @@ def existing_data_set(path: Path) -> DataSet:
 
 
 def _shown(path: Path) -> str:
-    """The path relative to the repository when inside it (committed records), else absolute."""
-    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
+    """The path as committed records name it (neurocosim.resources.shown)."""
+    return shown(path)
 
 
 DATA_SETS = ("train", "selection", "test")
@@ -238,8 +237,8 @@ def report_markdown(data: Dict[str, Dict[str, DataSet]], summaries: Dict[str, di
     return "\n".join(lines) + "\n"
 
 
-def train_all(columns: Optional[Sequence[str]] = None, models_dir: Path = MODELS_DIR,
-              report_dir: Optional[Path] = REPORT_DIR, regenerate: bool = True,
+def train_all(columns: Optional[Sequence[str]] = None, models_dir: Path = Path("results/train"),
+              report_dir: Optional[Path] = None, regenerate: bool = True,
               workers: Optional[int] = None, echo: Callable[[str], None] = print) -> Dict[str, dict]:
     """Data (unless regenerate is False and the CSVs exist), nets, ONNX and (optionally) the report."""
     names = list(columns or STEADY_COLUMNS)

@@ -29,10 +29,11 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
+from ..build.fmu_builder import DIST_DIR
 from ..build.narx_fmu import MOTOR
 from ..environment import Channel
 from ..plants.motor import RATED_TORQUE
+from ..resources import shown
 from ..ssp.model import DefaultExperiment, System, SystemDescription
 from .motor_identification import MODEL_DIR, NOISE_RPM, SCHEDULE_VARIANT
 from .narx_loop import narx_loop
@@ -177,7 +178,7 @@ def motor_fmus(controller: Optional[Path] = None) -> Dict[str, str]:
     return fmus
 
 
-def write_motor_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+def write_motor_ssps(out_dir: Path, pack: bool = True) -> List[Path]:
     fmus = motor_fmus()
     d, tuning = inverse_horizon(), load_tuning()
     return write_systems([(motor_system(t, v, d, tuning), fmus) for t, v in all_motor_tests()], out_dir, pack)
@@ -215,7 +216,7 @@ ZN_PROCEDURE = ("Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infin
                 "Td = Pu/8 (experiments/ziegler_nichols.py)")
 
 
-def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
+def tune_motor(out: Path, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
                horizon: Optional[int] = None, nets: str = "fmus/models/InductionMotorDrive/inverse.onnx") -> Path:
     import tempfile
 
@@ -274,20 +275,22 @@ def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
     return runs, results
 
 
-def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Callable[[str], None] = print,
-                    docs_dir: Optional[Path] = REPO_ROOT / "docs" / "motor", seeds: Optional[List[int]] = None,
-                    reuse_nets: bool = False) -> Results:
+def reproduce_motor(out_dir: Path = Path("results/motor"), echo: Callable[[str], None] = print,
+                    docs_dir: Optional[Path] = None, seeds: Optional[List[int]] = None,
+                    reuse_nets: bool = False, pipeline: Optional[Tuple[Path, Path, Path]] = None) -> Results:
     """Run the R1–R5 tests of the committed nets (packed into out_dir/ssp), print the metrics
     beside the paper's; with `seeds`, the whole pipeline again for every identification seed
     (experiments.motor_seeds, into out_dir/seeds; `reuse_nets`: keep nets found there). The
-    report and figure go to out_dir and docs_dir/control.md (None: not)."""
+    report and figure go to out_dir and docs_dir/control.md (None: not). `pipeline`: (inverse net,
+    NARX_Inverse FMU, tuning file) of `rerun_pipeline` to test instead of the committed ones."""
     from .motor_control_report import write_control_report
     from .motor_limits import drive_limits
 
     out_dir.mkdir(parents=True, exist_ok=True)
     limits = drive_limits(DIST_DIR / "fmi2" / "InductionMotorDrive.fmu")
-    d = inverse_horizon()
-    runs, results = run_tests(out_dir / "ssp", d)
+    nets, controller, tuning_file = pipeline or (MODEL_DIR / "inverse.onnx", None, TUNING_FILE)
+    d, tuning = inverse_horizon(nets), load_tuning(tuning_file)
+    runs, results = run_tests(out_dir / "ssp", d, controller, tuning)
     per_seed = None
     if seeds:
         from .motor_seeds import run_seeds
@@ -297,5 +300,22 @@ def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Calla
             from .motor_report import write_seed_report
 
             echo(f"report: {write_seed_report({run.seed: run.summary for run in per_seed}, docs_dir)}")
-    write_control_report(results, runs, d, load_tuning(), limits, per_seed, out_dir, docs_dir, echo)
+    label = f"The nets identified again ({shown(nets.parent)})" if pipeline else f"The committed nets ({shown(nets.parent)})"
+    write_control_report(results, runs, d, tuning, limits, per_seed, out_dir, docs_dir, echo, tuning_file, label)
     return results
+
+
+def rerun_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[Path, Path, Path]:
+    """The identification (LM and back-propagation, report) into out_dir/nets, NARX_Inverse built
+    around the new inverse net into out_dir/dist, the Ziegler–Nichols tuning of its PID into
+    out_dir/NARX_Inverse.json: (inverse net, FMU, tuning file) for `reproduce_motor(pipeline=...)`.
+    Nothing committed is touched (`reproduce motor --update-repo` rewrites those instead)."""
+    from .motor_identification import identify
+    from .motor_seeds import build_controller
+
+    nets = out_dir / "nets"
+    identify(nets, nets, echo=echo)
+    onnx = nets / "inverse.onnx"
+    controller = build_controller(onnx, out_dir)
+    tuning_file = tune_motor(out_dir / "NARX_Inverse.json", echo, controller, inverse_horizon(onnx), nets=shown(onnx))
+    return onnx, controller, tuning_file

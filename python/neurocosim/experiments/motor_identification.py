@@ -34,16 +34,17 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
+from ..build.fmu_builder import DIST_DIR
 from ..environment import Channel
 from ..nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net,
                        train_backprop, train_marquardt)
 from ..nn.onnx_export import OnnxPredictor, save_onnx
 from ..nn.validation import validation_summary
+from ..resources import MODELS_DIR, shown
 from .motor_excitation import dwell_statistics, excitation
 
-MODEL_DIR = REPO_ROOT / "fmus" / "models" / "InductionMotorDrive"
-REPORT_DIR = REPO_ROOT / "docs" / "motor"
+MODEL_DIR = MODELS_DIR / "InductionMotorDrive"      # the committed nets (read)
+REPORT_DIR = Path("docs") / "motor"                 # the committed report, in the checkout (--update-repo)
 SCHEDULE_VARIANT = "Schedule1x256"          # one channel, up to 256 levels
 N_TRAIN = N_VALIDATION = 3000               # SPEC §11.2
 SEED = 1100
@@ -294,8 +295,7 @@ def export(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: Dict[s
         path = save_onnx(f.net, out_dir / f"{kind}.onnx", meta)
         X = m["sets"]["validation"][0]
         parity = float(np.max(np.abs(OnnxPredictor(path).predict(X) - f.net.forward(X))))
-        summary[kind] = {"chosen": m["chosen"], "onnx": str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT)
-                         else str(path), "onnx_vs_numpy_max_abs": parity,
+        summary[kind] = {"chosen": m["chosen"], "onnx": shown(path), "onnx_vs_numpy_max_abs": parity,
                          "stats": {meth: {k: {a: b for a, b in v.items() if not a.startswith("_")}
                                           for k, v in st.items()} for meth, st in m["stats"].items()},
                          "training": {meth: {"epochs_or_iterations": ff.epochs_or_iterations, "stopped": ff.stopped}
@@ -307,7 +307,7 @@ def export(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: Dict[s
     return summary
 
 
-def identify(out_dir: Path = MODEL_DIR, report_dir: Optional[Path] = REPORT_DIR, dist: Path = DIST_DIR,
+def identify(out_dir: Path, report_dir: Optional[Path] = None, dist: Path = DIST_DIR,
              seed: int = SEED, backprop_epochs: Optional[int] = None,
              echo: Callable[[str], None] = print) -> Dict[str, object]:
     data, models, summary = run_identification(seed, dist, True, backprop_epochs, echo)
@@ -326,7 +326,7 @@ def seed_list(first: int, count: int) -> List[int]:
     return [first + k for k in range(count)]
 
 
-def identify_seeds(seeds: Sequence[int], out_root: Path, report_dir: Optional[Path] = REPORT_DIR,
+def identify_seeds(seeds: Sequence[int], out_root: Path, report_dir: Optional[Path] = None,
                    dist: Path = DIST_DIR, echo: Callable[[str], None] = print) -> Dict[int, Dict[str, object]]:
     """Steps 1–4 for every seed (LM only: back-propagation is never the chosen fit) into
     out_root/<seed>/; the spread of the statistics to report_dir/identification_seeds.md."""

@@ -12,14 +12,14 @@ from typing import Dict, List, Tuple
 
 from fmpy import read_model_description
 
-from ..build.fmu_builder import DIST_DIR, REPO_ROOT
+from ..build.fmu_builder import DIST_DIR
 from ..environment import disturbance_start_values, instrument_start_values, open_loop_step_test, steps_h
 from ..plants.column import COLUMNS
+from ..resources import SSP_DIR
 from ..ssp.model import (Component, Connection, Connector, DefaultExperiment, Parameter, ParameterBinding,
                          ParameterSet, System, SystemDescription)
 from .open_loop import BASE_CASES, base_case
 
-SSP_DIR = REPO_ROOT / "ssp"
 STEPPED = ("L", "V", "F", "z")
 # a different seed for every open-loop test (SPEC §1.7), fixed so that runs are reproducible
 SEEDS = {(col, u): 1000 * k + 10 * j for k, col in enumerate(COLUMNS, 1) for j, u in enumerate(STEPPED, 1)}
@@ -117,7 +117,7 @@ def write_systems(systems, out_dir: Path, pack: bool) -> List[Path]:
     return written
 
 
-def write_open_loop_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+def write_open_loop_ssps(out_dir: Path, pack: bool = True) -> List[Path]:
     """ssp/<name>/SystemStructure.ssd for every column and stepped input; with `pack`, also
     ssp/<name>.ssp with the FMI 2 FMUs in resources/. Returns what was written."""
     return write_systems([(open_loop_system(column, stepped), dist_fmus(("Schedule", "Disturbances", column, "Instruments")))

@@ -30,7 +30,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 
-from .closed_loop_ssp import TABLE_COLUMN, TUNING_DIR, closed_loop_system, fmus_of, switch_on_measurements, system_name
+from .closed_loop_ssp import TABLE_COLUMN, closed_loop_system, fmus_of, switch_on_measurements, system_name
 from .metrics import run_metrics, window_offsets
 from .published import WINDOWS
 
@@ -106,7 +106,7 @@ def _record(record: dict, record_dir: Path, name: str) -> Path:
 
 def tune_pi(column: str, out_dir: Path, scheduler: Optional[str] = None, workers: Optional[int] = None,
             f_grid: Sequence[float] = F_GRID, m_grid: Sequence[float] = M_GRID,
-            record_dir: Path = TUNING_DIR, echo: Callable[[str], None] = print) -> dict:
+            record_dir: Optional[Path] = None, echo: Callable[[str], None] = print) -> dict:
     grid = sorted({START, *[(f, m) for f in f_grid for m in m_grid]})
     tables, results = _run_candidates(column, "PI_FF", {fm: pi_tuning(column, *fm) for fm in grid}, out_dir,
                                       scheduler, workers, f"PI_FF tuning, {column}")
@@ -131,7 +131,7 @@ def tune_pi(column: str, out_dir: Path, scheduler: Optional[str] = None, workers
               "best": {"f": best["f"], "m": best["m"], "score": best["score"],
                        "windows_out_of_control": best["windows_out_of_control"], **pi_tuning(column, best["f"], best["m"])},
               "scores": scores}
-    path = _record(record, record_dir, f"{column}_PI_FF.json")
+    path = _record(record, record_dir or out_dir, f"{column}_PI_FF.json")
     start = next(s for s in scores if (s["f"], s["m"]) == START)
     echo(f"{column} PI_FF: best f = {best['f']:g}, m = {best['m']:g} (score {best['score']:.3g}, "
          f"{best['windows_out_of_control']} windows out of control; start f = 0.5, m = 1: score "
@@ -165,7 +165,7 @@ def _summary(tables: Sequence[str], results: Dict[tuple, dict], key: tuple) -> D
 
 def tune_gmc(column: str, out_dir: Path, scheduler: Optional[str] = None, workers: Optional[int] = None,
              k1_grid: Sequence[float] = K1_GRID, k2t_grid: Sequence[float] = K2T_GRID,
-             record_dir: Path = TUNING_DIR, echo: Callable[[str], None] = print) -> dict:
+             record_dir: Optional[Path] = None, echo: Callable[[str], None] = print) -> dict:
     controller = "GMC_NN"
     # 1. K2 = 0: raise K1 to oscillation, back off
     tables, res1 = _run_candidates(column, controller, {(k1, 0.0): gmc_tuning(column, k1, 0.0) for k1 in k1_grid},
@@ -204,7 +204,7 @@ def tune_gmc(column: str, out_dir: Path, scheduler: Optional[str] = None, worker
               "tests": [f"Table {t}" for t in tables], "T_h": list(T_AVERAGE[column]),
               "found": found, "K1_phase": phase1, "K2_phase": phase2,
               "best": {"K1": K1, "K2T": chosen["K2T"], **gmc_tuning(column, K1, chosen["K2T"])}}
-    path = _record(record, record_dir, f"{column}_GMC_NN.json")
+    path = _record(record, record_dir or out_dir, f"{column}_GMC_NN.json")
     echo(f"{column} GMC_NN: K1 = {K1:g}, K2 = {chosen['K2T']:g}/T "
          f"({'offset removed without oscillation' if found else 'NO tuning removed the offset without oscillation'}"
          f"; first oscillating K1: {phase1[first_osc]['K1'] if first_osc < len(phase1) else 'none'}) -> {path}")
