@@ -17,7 +17,7 @@ fi
 
 python3 -m pip install -q --disable-pip-version-check -e ".[test]"
 python3 -m neurocosim build
-python3 -m neurocosim make-ssps      # packs ssp/*.ssp with the FMUs just built
+python3 -m neurocosim make-ssps --update-repo   # packs ssp/*.ssp with the FMUs just built (the .ssd stay as committed)
 
 if [ "${1:-}" != "--no-run" ]; then
     python3 -m neurocosim fidelity --out results/fidelity
