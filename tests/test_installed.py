@@ -42,11 +42,16 @@ def _tree_state(root: Path) -> Dict[str, int]:
             if p.is_file() and "__pycache__" not in p.parts}
 
 
+def _clean_env() -> Dict[str, str]:
+    """The environment without what would put the checkout's package first (PYTHONPATH=python) or
+    redirect the FMU and build folders."""
+    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NEUROCOSIM_FMUS", "NEUROCOSIM_WORK")}
+
+
 class Installed:
     def __init__(self, venv: Path, cwd: Path, package: Path) -> None:
         self.venv, self.cwd, self.package = venv, cwd, package
-        self.env = {k: v for k, v in os.environ.items()
-                    if k not in ("PYTHONPATH", "NEUROCOSIM_FMUS", "NEUROCOSIM_WORK")}
+        self.env = _clean_env()
         self.env["NEUROCOSIM_WORK"] = str(cwd.parent / "build-work")    # not the shared ~/.cache build folder
         self.env["COLUMNS"] = "250"                                      # error messages on one line
         self.git_status = _git("status", "--porcelain")
@@ -74,17 +79,19 @@ def installed(tmp_path_factory) -> Installed:
         (src / f).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(REPO / f, src / f)
     venv = root / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True)
+    env = _clean_env()
+    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True, env=env)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "--disable-pip-version-check", "-q"]
     subprocess.run([*pip, "wheel", "--no-deps", "--no-build-isolation", "-w", str(root / "wheel"), str(src)],
-                   check=True, capture_output=True)
+                   check=True, capture_output=True, env=env)
     wheel = next((root / "wheel").glob("neurocosim-*.whl"))
-    subprocess.run([*pip, "install", "--no-deps", str(wheel)], check=True, capture_output=True)
+    # --ignore-installed: the editable install of a checkout in the system site-packages stays there
+    subprocess.run([*pip, "install", "--no-deps", "--ignore-installed", str(wheel)], check=True, capture_output=True,
+                   env=env)
     cwd = root / "work"
     cwd.mkdir()
     package = Path(subprocess.run([str(venv / "bin" / "python"), "-c", "import neurocosim; print(neurocosim.__file__)"],
-                                  cwd=cwd, check=True, capture_output=True, text=True,
-                                  env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"}).stdout.strip()).parent
+                                  cwd=cwd, check=True, capture_output=True, text=True, env=env).stdout.strip()).parent
     inst = Installed(venv, cwd, package)
     inst.wheel = wheel
     return inst
