@@ -130,10 +130,10 @@ def test_build_make_ssps_run_reproduce_outside_the_checkout(installed):
     assert (installed.cwd / "S" / SYSTEM / "SystemStructure.ssd").read_bytes() == shipped.read_bytes()
     assert (installed.cwd / "S" / f"{SYSTEM}.ssp").is_file()
 
-    installed.run("run", f"S/{SYSTEM}.ssp", "--out", "R/run")
-    report = json.loads((installed.cwd / "R" / "run" / "report.json").read_text())
+    installed.run("run", f"S/{SYSTEM}.ssp")                       # default --out: results/run under the CWD
+    report = json.loads((installed.cwd / "results" / "run" / "report.json").read_text())
     assert report["status"] == "ok"
-    xD = np.load(installed.cwd / "R" / "run" / "results.npz")["result"]["column.xD"]
+    xD = np.load(installed.cwd / "results" / "run" / "results.npz")["result"]["column.xD"]
     assert len(xD) > 100 and np.all(np.isfinite(xD)) and np.ptp(xD) > 0          # the V step moves xD
 
     # the Chapter VI reproduction (13 runs of 50-60 h on dask, ~1 min): the committed metrics
@@ -152,4 +152,34 @@ def test_update_repo_is_refused_when_installed(installed):
     proc = installed.run("make-ssps", "--update-repo", "--no-pack", check=False)
     assert proc.returncode == 2
     assert re.search(r"source\s+checkout", proc.stderr), proc.stderr
-    assert not (installed.cwd / "results").exists()
+    assert not (installed.cwd / "results" / "ssp").exists()
+
+
+# ------------------------------------------------------------------ in the checkout (fast)
+
+def test_resources_in_the_checkout_point_at_it():
+    from neurocosim import resources
+
+    assert resources.CHECKOUT == REPO and resources.DATA_ROOT == REPO
+    assert resources.MODELS_DIR == REPO / "fmus" / "models" and resources.SSP_DIR == REPO / "ssp"
+    assert resources.shown(REPO / "ssp" / "tuning" / "PI_FF.json") == "ssp/tuning/PI_FF.json"
+    assert resources.repo_path("docs", "motor") == REPO / "docs" / "motor"
+
+
+def test_update_repo_needs_a_checkout(monkeypatch):
+    from neurocosim import resources
+
+    monkeypatch.setattr(resources, "CHECKOUT", None)
+    with pytest.raises(resources.NotACheckout, match="source checkout"):
+        resources.repo_path("ssp")
+
+
+def test_out_and_update_repo_together_are_refused(tmp_path):
+    from typer.testing import CliRunner
+
+    from neurocosim.cli import app
+
+    before = _git("status", "--porcelain")
+    r = CliRunner().invoke(app, ["make-ssps", "--no-pack", "--update-repo", "--out", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "not both" in r.output
+    assert not (tmp_path / "x").exists() and _git("status", "--porcelain") == before

@@ -115,7 +115,8 @@ def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the 
 @app.command()
 def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
           report: bool = typer.Option(False, "--report", help="Also write docs/training/report.md and the parity plots"),
-          reuse_data: bool = typer.Option(False, "--reuse-data", help="Train on the existing CSVs instead of regenerating them"),
+          reuse_data: bool = typer.Option(False, "--reuse-data", help="Train on the existing CSVs (in --out, else the "
+                                                                      "committed ones) instead of regenerating them"),
           workers: Optional[int] = typer.Option(None, help="Processes for the data generation (default: all cores)"),
           models: Path = typer.Option(None, "--out", "--models", help="Folder for data and nets (default: "
                                                                        "results/train; --update-repo: fmus/models)"),

@@ -10,6 +10,7 @@ Report: docs/training/report.md and its figures.
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -246,6 +247,11 @@ def train_all(columns: Optional[Sequence[str]] = None, models_dir: Path = Path("
     for name in names:
         col = STEADY_COLUMNS[name]
         out = models_dir / name
+        if not regenerate and out != MODELS_DIR / name and not any((out / f"{k}.csv").exists() for k in DATA_SETS):
+            out.mkdir(parents=True, exist_ok=True)      # --reuse-data into a new folder: the committed data
+            for k in DATA_SETS:
+                if (MODELS_DIR / name / f"{k}.csv").exists():
+                    shutil.copy(MODELS_DIR / name / f"{k}.csv", out / f"{k}.csv")
         if regenerate or not all((out / f"{k}.csv").exists() for k in DATA_SETS):
             echo(f"generating the {name} data sets …")
             data[name] = generate_data(col, out, workers, echo)
