@@ -87,20 +87,25 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
 
 
 @app.command()
-def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for tables and figures"),
+def fidelity(out: Path = typer.Option(None, help="Folder for tables and figures (default: results/fidelity; "
+                                                 "--update-repo: docs/fidelity)"),
              column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn"),
              fmi: int = typer.Option(2, help="FMI version of the FMUs to run"),
-             plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures")) -> None:
+             plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures"),
+             update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """Open-loop step tests: gains (Tables 4.1/4.2), FOPDT fits (4.3/4.4), RGA (4.5/4.6) vs the source."""
     from .experiments.open_loop import run_fidelity
 
+    out = _written(out, update_repo, "docs/fidelity", Path("results/fidelity"))
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
 
 
 @app.command()
 def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the only column with NOT GIVEN "
                                                        "feed stage and geometry to calibrate)"),
-              out: Path = typer.Option(Path("results/calibration"), help="Folder for calibration.md and .csv")) -> None:
+              out: Path = typer.Option(None, help="Folder for calibration.md and .csv (default: results/calibration; "
+                                                  "--update-repo: docs/fidelity)"),
+              update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """Score candidate feed stages and tray/weir/holdup geometries of the lab column against the
     published open-loop data (S1 Tables 4.1, 4.3, 4.5 and the §4.4 worked example), print every
     candidate's score, the choice with its reason, and the design model beside Table 3.1."""
@@ -109,7 +114,7 @@ def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the 
                                  "and docs/column-model.md)")
     from .experiments.calibration import calibrate as run
 
-    run(out, echo=typer.echo)
+    run(_written(out, update_repo, "docs/fidelity", Path("results/calibration")), echo=typer.echo)
 
 
 @app.command()
@@ -338,9 +343,11 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
                                                 "optionally with parameter overrides: GMC_NN[targetBox=0.5]"),
            runs: int = typer.Option(50, help="Scenarios per column"),
            seed: int = typer.Option(1, help="Seed of the scenario draws"),
-           out: Path = typer.Option(Path("results/stress"), help="Folder for report.md, scenarios, results, figures"),
+           out: Path = typer.Option(None, help="Folder for report.md, scenarios, results, figures (default: "
+                                               "results/stress; --update-repo: docs/stress)"),
            scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
-           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
+           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
+           update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """The column controllers on seeded scenarios drawn across the operating range (F, z steps,
     setpoint steps, stronger drifts and noise): share of runs in control, ISE and valve travel
     percentiles, head-to-head against PI_FF, the worst runs' figures."""
@@ -356,6 +363,7 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
         raise typer.BadParameter(str(exc))
     if runs < 1:
         raise typer.BadParameter("runs >= 1")
+    out = _written(out, update_repo, "docs/stress", Path("results/stress"))
     run(column or ["LabColumn", "HighPurityColumn"], names, runs, seed, out, scheduler=scheduler, workers=workers,
         echo=typer.echo)
 
