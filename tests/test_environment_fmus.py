@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (BIO_FMU_NAMES, CTRL_FMU_NAMES, DIST, ENV_FMU_NAMES, ERROR, MOTOR_FMU_NAMES, OK, WARNING,
+from conftest import (BIO_FMU_NAMES, CTRL_FMU_NAMES, DIST, ENV_FMU_NAMES, ERROR, MEMCHECK_FMU_NAMES, MOTOR_FMU_NAMES, OK, WARNING,
                       build_fmus, fmu_path, get_fmu, load_fmu)
 from neurocosim import environment as env
 
@@ -613,9 +613,9 @@ def test_schedule_too_long_for_the_build():
 
 def test_variants_build_and_run(tmp_path, make_plant):
     """disturbances_model(n) etc. make FMUs of other sizes under their own names."""
-    from neurocosim.build.environment_fmus import (disturbances_sources, instruments_sources,
+    from neurocosim.fmubuild.environment_fmus import (disturbances_sources, instruments_sources,
                                                    schedule_sources)
-    from neurocosim.build.fmu_builder import build_fmu
+    from neurocosim.fmubuild.fmu_builder import build_fmu
     dist, work = tmp_path / "dist", tmp_path / "work"
     made = {}
     for src, n in ((disturbances_sources(work, n_channels=5), 5),
@@ -771,7 +771,7 @@ HOST_TIME_SCALE = {"InductionMotorDrive": 1 / 2400, "NARX_Inverse": 1 / 2400, "C
                    "NARX_Chemostat": 1 / 10}
 HOST_BOOLEANS = {**{name: {"auto": True} for name in CTRL_FMU_NAMES},
                  "NARX_Inverse": {"withIntegral": True}, "NARX_Chemostat": {"withIMC": True}}
-MEMCHECKED = ENV_FMU_NAMES + CTRL_FMU_NAMES + MOTOR_FMU_NAMES + BIO_FMU_NAMES
+MEMCHECKED = MEMCHECK_FMU_NAMES          # from the registry (TestHints.suites)
 
 
 @pytest.fixture(scope="session")

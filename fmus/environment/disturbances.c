@@ -1,5 +1,5 @@
 /* Disturbances: seeded AR(1) drifts around nominal values, DIST_NCH channels (model file over
- * the shared FMI glue; interface generated from python/neurocosim/build/environment_fmus.py).
+ * the shared FMI glue; interface generated from python/neurocosim/fmubuild/environment_fmus.py).
  *
  * Channel i (1-based), update interval D = interval[i], phi = exp(-D / tau[i]) (0 for tau = 0):
  *     d_0 = 0                         (stationaryStart = false, the default)
@@ -25,6 +25,8 @@
 #define X_RNG 0
 #define X_D RNG_NDOUBLES
 #define X_NEXT (RNG_NDOUBLES + 1)
+_Static_assert(NCH * NXS_CH == MODEL_NSTATES, "state layout of disturbances.c and n_states of fmubuild/environment_fmus.py differ");
+_Static_assert(MODEL_NWORK == MODEL_NSTATES, "work of disturbances.c (a copy of the states) and n_work of fmubuild/environment_fmus.py differ");
 
 static double *chan(ModelInstance *inst, int i) { return inst->xs + (size_t)i * NXS_CH; }
 

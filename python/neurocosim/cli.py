@@ -10,7 +10,8 @@ import typer
 from . import __version__
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, context_settings={"help_option_names": ["-h", "--help"]},
-                  help="FMI co-simulation components for neural-network model-based process control.")
+                  help="FMI co-simulation components for neural-network model-based process control. "
+                       "Add --debug to any command to see the traceback of an error.")
 UPDATE_REPO = "Write the committed files of the source checkout instead (maintainers)"
 
 
@@ -47,6 +48,15 @@ def _written(out: Optional[Path], update_repo: bool, committed: Path | str, defa
         raise typer.BadParameter(str(exc))
 
 
+def _check_columns(names: Optional[List[str]]) -> None:
+    """--column values must name a column (a clear usage error, not a KeyError deep inside)."""
+    from .plants.column import COLUMNS
+
+    for name in names or []:
+        if name not in COLUMNS:
+            raise typer.BadParameter(f"unknown column {name!r}: use {' or '.join(COLUMNS)}", param_hint="--column")
+
+
 @app.command()
 def build(only: Optional[List[str]] = typer.Option(None, "--only", help="FMU name(s) to build (default: all)"),
           fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
@@ -56,7 +66,7 @@ def build(only: Optional[List[str]] = typer.Option(None, "--only", help="FMU nam
                                                "checkout, else ~/.cache/neurocosim/build)")) -> None:
     """Generate, compile and pack the FMUs into <out>/fmi2/ and <out>/fmi3/ (fmus/dist/ by default);
     compile the master's step loop."""
-    from .build import BUILD_DIR, DIST_DIR, build_all
+    from .fmubuild import BUILD_DIR, DIST_DIR, build_all
     from .master.native import build_library
 
     paths = build_all(only or None, fmi or (2, 3), dist or DIST_DIR, work or BUILD_DIR, progress=typer.echo)
@@ -72,10 +82,10 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
               fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
               dist: Path = typer.Option(None, "--out", "--dist", help="Output folder (default: as `build`)")) -> None:
     """Rebuild the GMC_NN controller FMU around your own network; unsupported ONNX operators are refused."""
-    from .build import BUILD_DIR, DIST_DIR
-    from .build.controller_fmus import gmc_sources
-    from .build.fmu_builder import build_fmu
-    from .build.onnx_to_c import UnsupportedOnnx
+    from .fmubuild import BUILD_DIR, DIST_DIR
+    from .fmubuild.controller_fmus import gmc_sources
+    from .fmubuild.fmu_builder import build_fmu
+    from .fmubuild.onnx_to_c import UnsupportedOnnx
 
     try:
         src = gmc_sources(BUILD_DIR, column, onnx, name)
@@ -94,7 +104,8 @@ def fidelity(out: Path = typer.Option(None, help="Folder for tables and figures 
              plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures"),
              update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """Open-loop step tests: gains (Tables 4.1/4.2), FOPDT fits (4.3/4.4), RGA (4.5/4.6) vs the source."""
-    from .experiments.open_loop import run_fidelity
+    _check_columns(column)
+    from .experiments.columns.open_loop import run_fidelity
 
     out = _written(out, update_repo, "docs/fidelity", Path("results/fidelity"))
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
@@ -112,7 +123,7 @@ def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the 
     if column != "lab":
         raise typer.BadParameter("only 'lab' has NOT GIVEN geometry (the high-purity column's is in S1 Table 3.1 "
                                  "and docs/column-model.md)")
-    from .experiments.calibration import calibrate as run
+    from .experiments.columns.calibration import calibrate as run
 
     run(_written(out, update_repo, "docs/fidelity", Path("results/calibration")), echo=typer.echo)
 
@@ -130,19 +141,20 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
           update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (S1 Ch. II-III);
     with --report also the report and, when the plant FMUs are built, the S1 Ch. VII mismatch study."""
-    from .experiments.inverse_nets import REPORT_DIR, train_all
+    _check_columns(column)
+    from .experiments.columns.inverse_nets import REPORT_DIR, train_all
 
     models = _written(models, update_repo, "fmus/models", Path("results/train"))
     report_dir = report_dir or _written(None, update_repo, REPORT_DIR, models)
     train_all(column or None, models, report_dir if report else None,
               regenerate=not reuse_data, workers=workers, echo=typer.echo)
     if report:
-        from .build import DIST_DIR
+        from .fmubuild import DIST_DIR
 
         names = column or ["LabColumn", "HighPurityColumn"]
         fmus = {n: DIST_DIR / "fmi2" / f"{n}.fmu" for n in [*names, "Disturbances", "Instruments"]}
         if all(p.exists() for p in fmus.values()):
-            from .experiments.mismatch import run_mismatch
+            from .experiments.columns.mismatch import run_mismatch
 
             run_mismatch(names, models, fmus, report_dir, echo=typer.echo)
         else:
@@ -168,15 +180,17 @@ def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat 
     and by LM (restarts chosen on the validation half), validation statistics beside the paper's
     Table 1. chemostat (S2, chemostat example): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
     data by LM, residual whiteness tests. Both export ONNX."""
-    if plant == "motor":
-        from .experiments import motor_identification as ident
-    elif plant == "chemostat":
-        from .experiments import chemostat_identification as ident
-    else:
-        raise typer.BadParameter("plant must be 'motor' or 'chemostat'")
+    import importlib
+
+    from .components import systems
+
+    studies = {s.name: s.identify for s in systems() if s.identify}
+    if plant not in studies:
+        raise typer.BadParameter(f"plant must be one of {', '.join(repr(n) for n in studies)}")
+    ident = importlib.import_module(studies[plant])
     first = ident.SEED if seed is None else seed
     if seeds is not None:
-        if plant != "motor" or seeds < 1:
+        if not hasattr(ident, "identify_seeds") or seeds < 1:
             raise typer.BadParameter("--seeds N (N >= 1) is for the motor")
         out = out or Path("results/motor/seeds")
         ident.identify_seeds(ident.seed_list(first, seeds), out,
@@ -194,9 +208,10 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
                                                  "docs/training)"),
              update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """The nets' L, V on the plant FMUs (S1 §7.2) and their gain prediction (S1 §7.3), printed and plotted."""
-    from .build import DIST_DIR
-    from .experiments.inverse_nets import MODELS_DIR, REPORT_DIR
-    from .experiments.mismatch import run_mismatch
+    _check_columns(column)
+    from .fmubuild import DIST_DIR
+    from .experiments.columns.inverse_nets import MODELS_DIR, REPORT_DIR
+    from .experiments.columns.mismatch import run_mismatch
 
     names = column or ["LabColumn", "HighPurityColumn"]
     fmus = {n: DIST_DIR / "fmi2" / f"{n}.fmu" for n in [*names, "Disturbances", "Instruments"]}
@@ -234,55 +249,23 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
     the Ziegler-Nichols tuning of its PID, then the sine, pulse, feed-step, noise and mismatch tests
     with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios. The new nets,
     build and tuning of motor and chemostat go under --out (committed ones: --update-repo)."""
-    if seeds is not None and what != "motor":
-        raise typer.BadParameter("--seeds is for `reproduce motor`")
-    if update_repo and out is not None:
-        raise typer.BadParameter("give --out or --update-repo (the committed report folders), not both")
-    if what == "chemostat":
-        from .build import build_all
-        from .experiments.chemostat_control import (TUNING_FILE, reproduce_chemostat, rerun_pipeline,
-                                                    tune_chemostat, write_chemostat_ssps)
-        from .experiments.chemostat_identification import MODEL_DIR, REPORT_DIR, identify as run_identification
+    from .components import resolve, systems
 
-        out = out or Path("results/chemostat")
-        docs = _written(None, update_repo, REPORT_DIR, out) if update_repo else None
-        pipeline = None
-        if not reuse_nets and update_repo:
-            run_identification(MODEL_DIR, docs, echo=typer.echo)
-            build_all(["NARX_Chemostat"], progress=typer.echo)
-            tune_chemostat(TUNING_FILE, echo=typer.echo)
-            write_chemostat_ssps(_written(None, True, "ssp", out), pack=True)
-        elif not reuse_nets:
-            pipeline = rerun_pipeline(out / "pipeline", echo=typer.echo)
-        reproduce_chemostat(out, docs, echo=typer.echo, pipeline=pipeline)
-        return
-    if what == "motor":
-        from .build import build_all
-        from .experiments.motor_control import TUNING_FILE, reproduce_motor, rerun_pipeline, tune_motor, write_motor_ssps
-        from .experiments.motor_identification import (MODEL_DIR, REPORT_DIR, SEED, identify as run_identification,
-                                                       seed_list)
+    if update_repo:
+        if out is not None:
+            raise typer.BadParameter("give --out or --update-repo (the committed report folders), not both")
+        _written(None, True, "docs", Path())                # refused outside a checkout
 
-        if seeds is not None and seeds < 1:
-            raise typer.BadParameter("--seeds must be >= 1")
-        out = out or Path("results/motor")
-        docs = _written(None, update_repo, REPORT_DIR, out) if update_repo else None
-        pipeline = None
-        if not reuse_nets and update_repo:
-            run_identification(MODEL_DIR, docs, echo=typer.echo)
-            build_all(["NARX_Inverse"], progress=typer.echo)
-            tune_motor(TUNING_FILE, echo=typer.echo)
-            write_motor_ssps(_written(None, True, "ssp", out))
-        elif not reuse_nets:
-            pipeline = rerun_pipeline(out / "pipeline", echo=typer.echo)
-        reproduce_motor(out, echo=typer.echo, docs_dir=docs, seeds=seed_list(SEED, seeds) if seeds else None,
-                        reuse_nets=reuse_nets, pipeline=pipeline)
-        return
-    if what != "columns":
-        raise typer.BadParameter("what must be 'columns', 'motor' or 'chemostat'")
-    from .experiments.reproduce import reproduce as run
-
-    run(out or _written(None, update_repo, "docs/reproduce", Path("results/reproduce")), scheduler=scheduler,
-        workers=workers, echo=typer.echo)
+    pipelines = {s.name: s.reproduce for s in systems() if s.reproduce}
+    if what not in pipelines:
+        raise typer.BadParameter(f"what must be one of {', '.join(repr(n) for n in pipelines)}")
+    try:
+        resolve(pipelines[what])(out, reuse_nets=reuse_nets, seeds=seeds, scheduler=scheduler, workers=workers,
+                                 echo=typer.echo, **({"update_repo": True} if update_repo else {}))
+    except ValueError as exc:
+        if "--seeds" not in str(exc):
+            raise
+        raise typer.BadParameter(str(exc)) from None
 
 
 @app.command()
@@ -298,24 +281,14 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
     """Tune a controller on its column's Chapter VI tests; the record (date, every score) goes to
     --out, with --update-repo to ssp/tuning/, from where `neurocosim make-ssps` writes it into the
     closed-loop SSPs."""
-    record_dir = _written(None, update_repo, "ssp/tuning", out)
-    if controller == "NARX_Chemostat":
-        from .experiments.chemostat_control import tune_chemostat
+    _check_columns(column)
+    from .components import resolve, systems
 
-        tune_chemostat(record_dir / "NARX_Chemostat.json", echo=typer.echo)
-        return
-    if controller == "NARX_Inverse":
-        from .experiments.motor_control import tune_motor
-
-        tune_motor(record_dir / "NARX_Inverse.json", echo=typer.echo)
-        return
-    from .experiments.tuning import tune_gmc, tune_pi
-
-    tuners = {"PI_FF": tune_pi, "GMC_NN": tune_gmc}
+    tuners = {name: tuner for s in systems() for name, tuner in s.tuners.items()}
     if controller not in tuners:
-        raise typer.BadParameter(f"controller must be one of {sorted(tuners) + ['NARX_Inverse', 'NARX_Chemostat']}")
-    for name in column or ["LabColumn", "HighPurityColumn"]:
-        tuners[controller](name, out, scheduler=scheduler, workers=workers, record_dir=record_dir, echo=typer.echo)
+        raise typer.BadParameter(f"controller must be one of {sorted(tuners)}")
+    record = {"record_dir": _written(None, True, "ssp/tuning", out)} if update_repo else {}
+    resolve(tuners[controller])(column or None, out, scheduler=scheduler, workers=workers, echo=typer.echo, **record)
 
 
 @app.command()
@@ -327,8 +300,8 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
           scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """One Chapter VI test over many seeds on dask: mean ± std of every metric per window."""
-    from .experiments.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS
-    from .experiments.sweep import sweep as run
+    from .experiments.columns.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS
+    from .experiments.columns.sweep import sweep as run
 
     known = [(t, c) for t in TABLE_COLUMN for c in CONTROLLERS] + list(VARIANT_TESTS)
     if (test, controller) not in known or seeds < 1:
@@ -351,9 +324,10 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
     """The column controllers on seeded scenarios drawn across the operating range (F, z steps,
     setpoint steps, stronger drifts and noise): share of runs in control, ISE and valve travel
     percentiles, head-to-head against PI_FF, the worst runs' figures."""
+    _check_columns(column)
     import re
 
-    from .experiments.stress import parse_controller, stress as run
+    from .experiments.columns.stress import parse_controller, stress as run
 
     names = [c.strip() for c in re.split(r",(?![^\[]*\])", controllers) if c.strip()]
     try:
@@ -377,70 +351,105 @@ def make_ssps(out: Path = typer.Option(None, help="Folder (default: results/ssp;
     closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (S3 §5.2 x
     NARX, NARX_PID) and the chemostat tests (S2 Figs. 18-20 x direct, PID, IMC): <out>/<name>/
     SystemStructure.ssd (the same as the committed ones in ssp/) and <out>/<name>.ssp."""
-    from .experiments.chemostat_control import write_chemostat_ssps
-    from .experiments.closed_loop_ssp import write_closed_loop_ssps
-    from .experiments.motor_control import write_motor_ssps
-    from .experiments.open_loop_ssp import write_open_loop_ssps
+    from .components import resolve, systems
 
     folder = _written(out, update_repo, "ssp", Path("results/ssp"))
-    for path in (write_open_loop_ssps(folder, pack) + write_closed_loop_ssps(folder, pack)
-                 + write_motor_ssps(folder, pack) + write_chemostat_ssps(folder, pack)):
-        typer.echo(f"  {path}")
+    for writer in [w for s in systems() for w in s.ssp_writers]:     # each system's SSPs, in registry order
+        for path in resolve(writer)(folder, pack):
+            typer.echo(f"  {path}")
 
 
 @app.command()
 def run(ssp: Path = typer.Argument(..., help="The .ssp archive, unpacked SSP folder or .ssd file"),
         stop: Optional[str] = typer.Option(None, help="Stop time, e.g. 60h, 90min, 3600 (default: the SSP's)"),
-        step: str = typer.Option("60s", help="Communication step of the master"),
+        step: Optional[str] = typer.Option(None, help="Communication step of the master, e.g. 60s, 25ms "
+                                                      "(default: the smallest stepSize its FMUs declare)"),
         out: Path = typer.Option(Path("results/run"), help="Folder for results.csv, results.npz, report.json, figures"),
         output: Optional[List[str]] = typer.Option(None, "--output", help="component.variable to record (default: all outputs)"),
         parameter: Optional[List[str]] = typer.Option(None, "--set", help="component.variable=value start-value overrides"),
         algorithm: str = typer.Option("gauss-seidel", help="gauss-seidel or jacobi"),
-        plot: bool = typer.Option(False, "--plot", help="Write a PNG of the recorded signals")) -> None:
-    """Simulate an SSP with the neurocosim master (progress bar, summary, optional figure)."""
+        lenient: bool = typer.Option(False, "--lenient", help="Warn about --set values and SSP bindings that cannot "
+                                                              "act (unknown name, connected input) instead of refusing"),
+        plot: bool = typer.Option(False, "--plot", help="Write a PNG of the recorded signals"),
+        plot_all: bool = typer.Option(False, "--plot-all", help="With --plot: also the constant Boolean channels")) -> None:
+    """Simulate an SSP with the neurocosim master (progress bar, summary, optional figure).
+    Ctrl-C (SIGINT) or SIGTERM ends the run with the files finished and status "interrupted"."""
     import time as wallclock
 
     from tqdm import tqdm
 
-    from .durations import parse_duration
-    from .master import SimulationError, simulate_ssp, system_from_ssp
+    from .durations import human_duration, parse_duration
+    from .master import SimulationError, SimulationInterrupted, simulate_ssp
     from .plotting import plot_result
 
-    system, _keep = system_from_ssp(ssp)
-    stop_s = parse_duration(stop) if stop else system.stop_time
-    if stop_s is None:
-        raise typer.BadParameter("the SSP has no DefaultExperiment stopTime: give --stop")
+    def duration(text: str, option: str) -> float:
+        try:
+            value = parse_duration(text)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint=option)
+        if not value > 0:
+            raise typer.BadParameter(f"{text!r} must be positive", param_hint=option)
+        return value
+
+    stop_s = duration(stop, "--stop") if stop else None
+    step_s = duration(step, "--step") if step else None
+    if algorithm not in ("gauss-seidel", "jacobi"):
+        raise typer.BadParameter(f"{algorithm!r}: use gauss-seidel or jacobi", param_hint="--algorithm")
+    if not ssp.exists():
+        raise typer.BadParameter(f"{ssp} does not exist (give an .ssp archive, an unpacked SSP folder or an "
+                                 ".ssd file)", param_hint="SSP")
     overrides = {}
     for item in parameter or []:
         key, sep, value = item.partition("=")
-        if not sep:
-            raise typer.BadParameter(f"--set {item!r}: use component.variable=value")
-        overrides[key.strip()] = float(value)
-    bar = tqdm(total=stop_s / 3600.0, unit="h", unit_scale=False, desc=system.name,
-               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} h [{elapsed}<{remaining}]")
+        words = {"true": True, "false": False}
+        try:
+            overrides[key.strip()] = words[value.strip().lower()] if value.strip().lower() in words else float(value)
+        except ValueError:
+            raise typer.BadParameter(f"{item!r}: use component.variable=value with a number (or true/false) "
+                                     "as the value", param_hint="--set")
+        if not sep or not key.strip():
+            raise typer.BadParameter(f"{item!r}: use component.variable=value", param_hint="--set")
+    report: dict = {}
+    bar = None
+    scale = [3600.0]                            # s per unit of the progress bar
 
-    def progress(t: float) -> None:
-        bar.update(t / 3600.0 - bar.n)
+    def progress(t: float) -> None:             # the bar appears once the run steps (no bar on refusals)
+        nonlocal bar
+        if bar is None:
+            unit, scale[0] = ("h", 3600.0) if report["stop_time"] >= 7200.0 else ("s", 1.0)
+            bar = tqdm(total=report["stop_time"] / scale[0], unit=unit, unit_scale=False, desc=report["system"],
+                       bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} " + unit + " [{elapsed}<{remaining}]")
+        bar.update(t / scale[0] - bar.n)
 
     started = wallclock.perf_counter()
+    code = 0
     try:
-        result = simulate_ssp(ssp, stop_time=stop_s, step_size=parse_duration(step), parameters=overrides,
-                              output=output or None, algorithm=algorithm, out_dir=out, progress=progress)
+        result = simulate_ssp(ssp, stop_time=stop_s, step_size=step_s, parameters=overrides,
+                              output=output or None, algorithm=algorithm, out_dir=out, progress=progress,
+                              report=report, lenient=lenient)
         status = "finished"
+    except SimulationInterrupted as exc:
+        result, code = exc.result, 128 + exc.signal
+        status = f"interrupted ({exc.report['signal']}) at t = {human_duration(exc.report['time'])}"
     except SimulationError as exc:
-        result, status = exc.result, f"FAILED: {exc}"
+        result, status, code = exc.result, f"FAILED: {exc}", 1
+    except ValueError as exc:
+        if "stop_time must be given" in str(exc):
+            raise typer.BadParameter("the SSP has no DefaultExperiment stopTime: give --stop", param_hint="--stop")
+        raise
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     wall = wallclock.perf_counter() - started
     simulated = float(result["time"][-1] - result["time"][0]) if len(result) else 0.0
-    typer.echo(f"{system.name}: {status}")
-    typer.echo(f"  {len(result)} points recorded, {simulated / 3600.0:g} h simulated in {wall:.2f} s "
+    typer.echo(f"{report.get('system', ssp)}: {status}")
+    typer.echo(f"  {len(result)} points recorded, {human_duration(simulated)} simulated in {wall:.2f} s "
                f"(real-time factor {simulated / wall if wall > 0 else float('inf'):.3g})")
     typer.echo(f"  results: {out / 'results.csv'}, {out / 'results.npz'}, {out / 'report.json'}")
     if plot and len(result):
-        typer.echo(f"  figure: {plot_result(result, out / 'signals.png', title=system.name)}")
-    if status != "finished":
-        raise typer.Exit(1)
+        typer.echo(f"  figure: {plot_result(result, out / 'signals.png', title=str(report.get('system', '')), report=report, all_channels=plot_all)}")
+    if code:
+        raise typer.Exit(code)
 
 
 # `neurocosim check`: the compliance and misuse suite for any FMU (neurocosim/check/)
@@ -450,7 +459,10 @@ app.command("check")(_check)
 
 
 def main() -> None:
-    app()
+    """The command with short error messages and exit status 2/1 (`cli_errors`); --debug: tracebacks."""
+    from .cli_errors import run_app
+
+    raise SystemExit(run_app(app))
 
 
 if __name__ == "__main__":

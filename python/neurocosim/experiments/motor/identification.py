@@ -1,0 +1,328 @@
+"""`neurocosim identify`: NARX identification of the motor drive (S3 §3, §5.1).
+
+1. The settling time of the drive FMU (2 % band of a 5 → 7.5 V step, no load) fixes the sampling
+   time T_s = t_settle / 40 (the paper's rule; 25 ms here).
+2. A multilevel random-step signal, random in amplitude and in hold time (`motor_excitation`:
+   levels balanced over the speed range, long and short holds), seeded, drives
+   InductionMotorDrive in co-simulation (our master, Gauss–Seidel): a `Schedule` variant carries
+   the levels, an `Instruments` block adds the tachometer noise (σ = 0.3 % of 1500 rpm, white,
+   sampled at T_s). 6000 samples: the first half trains, the second validates; the dwell
+   statistics of both halves (`motor_excitation.dwell_statistics`) are recorded.
+3. Forward (4-5-1) and inverse (4-6-1) NARX nets (`nn.narx`), each trained by the paper's
+   back-propagation with momentum and by Levenberg–Marquardt; validation statistics Eqs. 15–22,
+   residual auto- and input cross-correlations with 99 % limits, for both sets. LM runs several
+   restarts and keeps the one the validation half prefers (`validation_score`: fewest failed
+   tests, then the lowest S_N); the inverse net is fitted for every horizon d and the horizon
+   with the lowest validation S_N is kept. The inverse fit carries weight decay (`INVERSE_DECAY`).
+4. The chosen nets (LM: the better validation mean square) go to fmus/models/InductionMotorDrive/
+   {forward,inverse}.onnx with the data (identification.csv) and training.json; the report to
+   docs/motor/identification.md with figures. `identify_seeds` repeats 1–3 for several seeds
+   and reports the spread (`neurocosim identify --seeds N`).
+
+Sampling convention (a DAQ card's): u[k] is the command written at t_k and held over
+(t_k, t_k+1], y[k] the speed read at t_k. In the Gauss–Seidel master a schedule's value at the end
+of a step acts on that step, so the command applied over (t_k, t_k+1] is the one recorded at
+t_k+1: u[k] = recorded[k+1].
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ...fmubuild.fmu_builder import DIST_DIR
+from ...environment import Channel
+from ...nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net,
+                       train_backprop, train_marquardt)
+from ...nn.onnx_export import OnnxPredictor, save_onnx
+from ...nn.validation import validation_summary
+from ...resources import MODELS_DIR, shown
+from ..common.ssp_files import SCHEDULE_VARIANT
+from .excitation import dwell_statistics, excitation
+from .settings import CORRELATION_PASS, HIDDEN, N_TRAIN, N_VALIDATION, PUBLISHED, VALIDATION, failed_tests  # noqa: F401
+
+MODEL_DIR = MODELS_DIR / "InductionMotorDrive"      # the committed nets (read)
+REPORT_DIR = Path("docs") / "motor"                 # the committed report, in the checkout (--update-repo)
+SEED = 1100
+SPEED_FULL_SCALE = 1500.0                   # rpm: the normalisation of docs/sources.md D12 (n / 1500 rpm)
+U_FULL_SCALE = 10.0                         # V
+NOISE_RPM = 0.003 * SPEED_FULL_SCALE        # tachometer noise σ, docs/sources.md D12
+Y_RANGE = (0.0, SPEED_FULL_SCALE)
+U_RANGE = (0.0, U_FULL_SCALE)
+BACKPROP = dict(alpha=0.01, beta=0.9, max_epochs=400, init_range=0.5, patience=20)
+# S3 §5.2: the inverse net stops at SSE < 1 in [0, 1]-normalised units; the nets scale to ±1,
+# where the same residuals have 4× the SSE
+INVERSE_SSE_GOAL = 4.0 * 1.0
+LM = dict(restarts=5, max_iterations=100, init_range=0.5)
+# Weight decay of the inverse fit (δ |w|² added to the mean square in scaled units, nn.train). The
+# regressors y(t+d), y(t), y(t−1) carry the tachometer noise: least squares then leans on the one
+# noise-free regressor, u(t−1) (u(t) = u(t−1) between switches), and the unregularised fits of
+# different seeds put very different weight on it (∂u/∂u(t−1) from 0.5 to 1.8 at the same data
+# size): the direct inverse's closed loop, which runs on exactly that balance, differed from seed
+# to seed (R1 errors 0.04–24 %). In a development sweep over δ = 1e-5 … 1e-3 on seeds 1100–1107
+# (closed loop with the drive FMU), δ = 1e-4 gave nets of one shape on every seed (∂u/∂u(t−1)
+# 0.24–0.45 at d = 5, 6); 1e-5 did not (0.48–0.93, R1 errors up to 39 %), 1e-3 over-smoothed
+# (sluggish nets around which the integral correction oscillated). Seeds 1108, 1109 were not in
+# that sweep.
+# Validation S_N does not choose δ: it prefers the least decay.
+INVERSE_DECAY = 1e-4
+# Horizons d (samples) of the inverse model u(t) = NN(y(t+d), y(t), y(t-1), u(t-1)) that are tried;
+# the one with the lowest validation mean square of u is kept. The one-step inverse of docs/sources.md D12 (d = 1)
+# is in the set, but at 25 ms one sample moves the speed by 0.67 rpm per volt under 4.5 rpm of
+# noise: u(t) is hardly identifiable from y(t+1) and the net learns persistence, u(t) ≈ u(t-1).
+INVERSE_HORIZONS = tuple(range(1, 11))
+
+
+def settling_time(fmu: Path, u0: float = 5.0, u1: float = 7.5, band: float = 0.02) -> float:
+    """2 % settling time (s) of the speed after a u0 → u1 step from the steady state at u0."""
+    import fmpy
+
+    t_step, t_end, dt = 4.0, 9.0, 0.001
+    sig = np.array([(0.0, u0, 0.0), (t_step, u0, 0.0), (t_step, u1, 0.0), (t_end, u1, 0.0)],
+                   dtype=[("time", float), ("u", float), ("tau_load", float)])
+    r = fmpy.simulate_fmu(str(fmu), stop_time=t_end, output_interval=dt, input=sig, output=["speed"])
+    t, y = r["time"], r["speed"]
+    k0 = int(np.searchsorted(t, t_step))
+    y0, y1 = y[k0 - 1], y[-1]
+    outside = np.nonzero(np.abs(y[k0:] - y1) > band * abs(y1 - y0))[0]
+    return float(t[k0 + outside[-1] + 1] - t_step) if outside.size else 0.0
+
+
+def prbs(n_samples: int, Ts: float, t_settle: float, seed: int = SEED) -> Tuple[np.ndarray, np.ndarray]:
+    """Breakpoint times (multiples of Ts) and levels of the identification input
+    (`motor_excitation.excitation`: levels balanced over the speed range, long and short holds)."""
+    ex = excitation(n_samples, Ts, t_settle, max(INVERSE_HORIZONS), seed)
+    return ex.times, ex.levels
+
+
+def identification_system(times: np.ndarray, levels: np.ndarray, Ts: float, seed: int, dist: Path = DIST_DIR):
+    from ...master import ComponentSpec, ConnectionSpec, SystemSpec
+
+    fmi2 = dist / "fmi2"
+    if len(times) > 256:
+        raise ValueError(f"{len(times)} PRBS levels do not fit the {SCHEDULE_VARIANT} build (256)")
+    schedule = Channel(list(times), list(levels)).schedule_values()
+    instruments = {"seed": seed, "sigma[1]": NOISE_RPM, "alpha[1]": 1.0, "interval[1]": Ts, "deadTime[1]": 0.0}
+    return SystemSpec("motor_identification", [
+        ComponentSpec("prbs", str(fmi2 / f"{SCHEDULE_VARIANT}.fmu"), schedule),
+        ComponentSpec("motor", str(fmi2 / "InductionMotorDrive.fmu"), {}),
+        ComponentSpec("tacho", str(fmi2 / "Instruments.fmu"), instruments),
+    ], [ConnectionSpec("prbs", "y[1]", "motor", "u"), ConnectionSpec("motor", "speed", "tacho", "u[1]")])
+
+
+def acquire(Ts: float, t_settle: float, n_samples: int = N_TRAIN + N_VALIDATION, seed: int = SEED,
+            dist: Path = DIST_DIR) -> Dict[str, np.ndarray]:
+    """Run the experiment; returns time, u (V, DAQ convention), y (measured rpm), y_true (rpm)."""
+    from ...master import simulate_system
+
+    times, levels = prbs(n_samples, Ts, t_settle, seed)
+    system = identification_system(times, levels, Ts, seed + 1, dist)
+    r = simulate_system(system, stop_time=(n_samples + 1) * Ts, step_size=Ts,
+                        output=["prbs.y[1]", "tacho.y[1]", "motor.speed"])
+    u_rec = np.asarray(r["prbs.y[1]"])
+    return {"time": np.asarray(r["time"])[:n_samples], "u": u_rec[1:n_samples + 1],
+            "y": np.asarray(r["tacho.y[1]"])[:n_samples], "y_true": np.asarray(r["motor.speed"])[:n_samples]}
+
+
+@dataclass
+class FittedNet:
+    name: str
+    method: str
+    net: object
+    seconds: float
+    epochs_or_iterations: int
+    stopped: str
+    history: list
+
+
+def _statistics(net, X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, full_scale: float) -> dict:
+    """Eqs. 15–22 and the correlation tests on residuals in normalised units (÷ full scale)."""
+    eps = (target - net.forward(X)[:, 0]) / full_scale
+    return validation_summary(eps, u_aligned / U_FULL_SCALE, **VALIDATION)
+
+
+def validation_score(X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, full_scale: float):
+    """The restart choice on the validation half: (failed tests, S_N), lower is better."""
+    def score(net) -> Tuple[int, float]:
+        st = _statistics(net, X, target, u_aligned, full_scale)
+        return failed_tests(st), float(st["S"])
+    return score
+
+
+def _lm(template, sets: Dict[str, Tuple[np.ndarray, np.ndarray]], aligned: Dict[str, np.ndarray],
+        full: float, seed: int, decay: float):
+    """LM restarts on the training half, the one the validation half scores best kept."""
+    started = time.perf_counter()
+    net, res = train_marquardt(template, *sets["training"], seed=seed, weight_decay=decay,
+                               score=validation_score(*sets["validation"], aligned["validation"], full), **LM)
+    return net, res, time.perf_counter() - started
+
+
+def _inverse_sets(y: np.ndarray, u: np.ndarray, halves: Dict[str, slice], d: int):
+    sets = {k: inverse_regressors(y[s], u[s], d) for k, s in halves.items()}
+    aligned = {k: u[s][:len(sets[k][1])] for k, s in halves.items()}     # u(t-1) beside the target u(t)
+    return sets, aligned
+
+
+def select_horizon(y: np.ndarray, u: np.ndarray, n: int, horizons=INVERSE_HORIZONS, seed: int = SEED,
+                   echo: Callable[[str], None] = print) -> Tuple[int, Dict[int, float], Dict[int, Tuple[object, object, float]]]:
+    """LM inverse nets for every horizon on the first n samples (restarts chosen on the rest);
+    (the horizon with the lowest validation S_N of u (÷ 10 V), {d: validation S_N}, {d: (net, LM
+    result, training seconds)})."""
+    template = _inverse_template()
+    halves = {"training": slice(0, n), "validation": slice(n, len(y))}
+    scan: Dict[int, float] = {}
+    fits: Dict[int, Tuple[object, object, float]] = {}
+    for d in horizons:
+        sets, aligned = _inverse_sets(y, u, halves, d)
+        fits[d] = _lm(template, sets, aligned, U_FULL_SCALE, seed, INVERSE_DECAY)
+        Xv, Tv = sets["validation"]
+        scan[d] = float(np.mean(((Tv - fits[d][0].forward(Xv)[:, 0]) / U_FULL_SCALE) ** 2))
+    best = min(scan, key=scan.get)
+    echo("  inverse horizon d (samples): validation S_N " + ", ".join(f"{d}: {v:.3g}" for d, v in scan.items())
+         + f" -> d = {best}")
+    return best, scan, fits
+
+
+def _inverse_template():
+    return narx_net(INVERSE_INPUTS, ("rpm", "rpm", "rpm", "V"), [Y_RANGE, Y_RANGE, Y_RANGE, U_RANGE],
+                    "u", "V", U_RANGE, HIDDEN["inverse"])
+
+
+def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,
+               echo: Callable[[str], None] = print, horizons=INVERSE_HORIZONS,
+               backprop: bool = True) -> Dict[str, dict]:
+    """Forward and inverse nets by LM (the inverse at the horizon the validation picks) and, with
+    `backprop`, by back-propagation; statistics on both halves."""
+    n = N_TRAIN if len(data["y"]) >= N_TRAIN + N_VALIDATION else len(data["y"]) // 2
+    y, u = data["y"], data["u"]
+    halves = {"training": slice(0, n), "validation": slice(n, len(y))}
+    horizon, scan, lm_fits = select_horizon(y, u, n, horizons, seed, echo)
+    out: Dict[str, dict] = {}
+    for kind in ("forward", "inverse"):
+        if kind == "forward":
+            sets = {k: forward_regressors(y[s], u[s]) for k, s in halves.items()}
+            # input of the residual correlations: u(t-1), the forward model's most recent input
+            aligned = {k: u[s][1:-1] for k, s in halves.items()}
+            template = narx_net(FORWARD_INPUTS, ("rpm", "rpm", "V", "V"), [Y_RANGE, Y_RANGE, U_RANGE, U_RANGE],
+                                "speed", "rpm", Y_RANGE, HIDDEN[kind])
+            full, goal = SPEED_FULL_SCALE, None
+            lm_net, lm, lm_seconds = _lm(template, sets, aligned, full, seed, 0.0)
+        else:
+            sets, aligned = _inverse_sets(y, u, halves, horizon)
+            template = _inverse_template()
+            full, goal = U_FULL_SCALE, INVERSE_SSE_GOAL
+            lm_net, lm, lm_seconds = lm_fits[horizon]
+        fits = {"marquardt": FittedNet(kind, "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
+                                       str(lm.message), [])}
+        if backprop:
+            X, T = sets["training"]
+            bp_opts = dict(BACKPROP, **({"max_epochs": backprop_epochs} if backprop_epochs else {}))
+            bp = train_backprop(template, X, T, seed=seed, sse_goal=goal, validation=sets["validation"], **bp_opts)
+            fits = {"backprop": FittedNet(kind, "backprop-momentum", bp.net, bp.seconds, bp.epochs, bp.stopped,
+                                          bp.sse_history), **fits}
+        stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], full) for k in halves} for m, f in fits.items()}
+        chosen = min(fits, key=lambda m: stats[m]["validation"]["S"])
+        out[kind] = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
+                     "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart)}
+        if kind == "inverse":
+            out[kind].update({"horizon": horizon, "horizon_scan": scan})
+        for m, f in fits.items():
+            echo(f"  {kind} 4-{HIDDEN[kind]}-1, {f.method}: {f.epochs_or_iterations} "
+                 f"{'epochs' if m == 'backprop' else 'iterations'}, {f.seconds:.1f} s, S_N train "
+                 f"{stats[m]['training']['S']:.3g} / validation {stats[m]['validation']['S']:.3g}, M_N "
+                 f"{stats[m]['validation']['M_percent']:.2f} % ({f.stopped})")
+    return out
+
+
+
+
+def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool = True,
+                       backprop_epochs: Optional[int] = None,
+                       echo: Callable[[str], None] = print) -> Tuple[Dict[str, np.ndarray], Dict[str, dict], Dict[str, object]]:
+    """Steps 1–3 for one seed: (data, fitted models, summary without file names)."""
+    fmu = dist / "fmi2" / "InductionMotorDrive.fmu"
+    t_settle = settling_time(fmu)
+    Ts = round(t_settle / 40, 3)
+    echo(f"settling time {t_settle:.3f} s (2 % band, 5 -> 7.5 V) -> sampling time {Ts * 1e3:.0f} ms")
+    data = acquire(Ts, t_settle, seed=seed, dist=dist)
+    echo(f"{len(data['y'])} samples: u {data['u'].min():.2f}-{data['u'].max():.2f} V, speed "
+         f"{data['y'].min():.0f}-{data['y'].max():.0f} rpm, noise sigma {NOISE_RPM:g} rpm")
+    n = len(data["y"]) // 2
+    dwell = {k: dwell_statistics(data["y_true"][s], data["u"][s], SPEED_FULL_SCALE, Ts, t_settle)
+             for k, s in (("training", slice(0, n)), ("validation", slice(n, None)))}
+    echo("  dwell: share of samples per 150-rpm speed bin " + "; ".join(
+        f"{k} {v['speed_share_min']:.3f}-{v['speed_share_max']:.3f}" for k, v in dwell.items()))
+    models = fit_models(data, seed, backprop_epochs, echo, backprop=backprop)
+    summary: Dict[str, object] = {"sampling_time_s": Ts, "settling_time_s": t_settle, "seed": seed,
+                                  "noise_rpm": NOISE_RPM, "n_train": N_TRAIN, "n_validation": N_VALIDATION,
+                                  "backprop": BACKPROP if backprop else None, "lm": LM, "inverse_decay": INVERSE_DECAY,
+                                  "validation_defaults": VALIDATION, "dwell": dwell}
+    return data, models, summary
+
+
+def export(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: Dict[str, object], out_dir: Path) -> Dict[str, object]:
+    """Step 4: the data, the chosen nets as ONNX and training.json into out_dir; the summary."""
+    Ts = summary["sampling_time_s"]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    np.savetxt(out_dir / "identification.csv", np.column_stack([data["time"], data["u"], data["y"], data["y_true"]]),
+               delimiter=",", header="time [s],u [V],speed_measured [rpm],speed_true [rpm]", comments="", fmt="%.17g")
+    summary = dict(summary)
+    for kind, m in models.items():
+        f = m["fits"][m["chosen"]]
+        meta = {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (S3 Eqs. 28, 30)", "method": f.method, "sampling_time_s": Ts,
+                "data": "identification.csv", "seed": summary["seed"]}
+        if kind == "inverse":
+            meta["horizon_samples"] = m["horizon"]
+        path = save_onnx(f.net, out_dir / f"{kind}.onnx", meta)
+        X = m["sets"]["validation"][0]
+        parity = float(np.max(np.abs(OnnxPredictor(path).predict(X) - f.net.forward(X))))
+        summary[kind] = {"chosen": m["chosen"], "onnx": shown(path), "onnx_vs_numpy_max_abs": parity,
+                         "stats": {meth: {k: {a: b for a, b in v.items() if not a.startswith("_")}
+                                          for k, v in st.items()} for meth, st in m["stats"].items()},
+                         "training": {meth: {"epochs_or_iterations": ff.epochs_or_iterations, "stopped": ff.stopped}
+                                      for meth, ff in m["fits"].items()},
+                         "lm_best_restart": m["best_restart"], "lm_restart_scores": m["restart_scores"]}
+        if kind == "inverse":
+            summary[kind].update({"horizon_samples": m["horizon"], "horizon_scan": m["horizon_scan"]})
+    (out_dir / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    return summary
+
+
+def identify(out_dir: Path, report_dir: Optional[Path] = None, dist: Path = DIST_DIR,
+             seed: int = SEED, backprop_epochs: Optional[int] = None,
+             echo: Callable[[str], None] = print) -> Dict[str, object]:
+    data, models, summary = run_identification(seed, dist, True, backprop_epochs, echo)
+    summary = export(data, models, summary, out_dir)
+    if report_dir is not None:
+        from .report import write_report
+        write_report(data, models, summary, report_dir)
+        echo(f"report: {report_dir / 'identification.md'}")
+    return {"data": data, "models": models, "summary": summary}
+
+
+def seed_list(first: int, count: int) -> List[int]:
+    """The identification seeds of a spread: first, first + 1, …"""
+    if count < 1:
+        raise ValueError(f"the number of seeds must be >= 1, got {count}")
+    return [first + k for k in range(count)]
+
+
+def identify_seeds(seeds: Sequence[int], out_root: Path, report_dir: Optional[Path] = None,
+                   dist: Path = DIST_DIR, echo: Callable[[str], None] = print) -> Dict[int, Dict[str, object]]:
+    """Steps 1–4 for every seed (LM only: back-propagation is never the chosen fit) into
+    out_root/<seed>/; the spread of the statistics to report_dir/identification_seeds.md."""
+    summaries: Dict[int, Dict[str, object]] = {}
+    for seed in seeds:
+        echo(f"identification seed {seed}")
+        data, models, summary = run_identification(seed, dist, False, None, echo)
+        summaries[seed] = export(data, models, summary, out_root / str(seed))
+    if report_dir is not None:
+        from .report import write_seed_report
+        path = write_seed_report(summaries, report_dir)
+        echo(f"report: {path}")
+    return summaries
