@@ -234,10 +234,10 @@ def markdown_table(items: Optional[Sequence[Component]] = None) -> str:
 
 
 def _repo_relative(path: Path) -> str:
-    from ..fmubuild.fmu_builder import REPO_ROOT
+    from ..resources import DATA_ROOT
 
     try:
-        return path.resolve().relative_to(REPO_ROOT).as_posix() + "/"
+        return path.resolve().relative_to(DATA_ROOT).as_posix() + "/"
     except ValueError:
         return path.as_posix()
 

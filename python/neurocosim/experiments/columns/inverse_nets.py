@@ -10,6 +10,7 @@ Report: docs/training/report.md and its figures.
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,16 +18,15 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ...fmubuild.fmu_builder import REPO_ROOT
 from ...nn import OnnxPredictor, hidden_size_study, nrmse, save_onnx, train_inverse_net
 from ...nn.train import wrong_sign_fraction
+from ...resources import MODELS_DIR, shown
 from ...steady.column import SPEC_NAMES, STEADY_COLUMNS, SteadyColumn, solve_design
 from ...steady.data import converged_xy, file_sha256, generate, read_csv, write_csv
 from ...steady.designs import data_designs
 from ...steady.enthalpy import BASES
 
-MODELS_DIR = REPO_ROOT / "fmus" / "models"
-REPORT_DIR = REPO_ROOT / "docs" / "training"
+REPORT_DIR = Path("docs") / "training"              # the committed report, in the checkout (--update-repo)
 HIDDEN_SIZES = (3, 4, 5, 6, 7)
 CHOSEN_HIDDEN = 5                  # the source's choice (S1 §3.4), exported whatever the study says
 # Training settings (docs/sources.md D6 where they exist)
@@ -75,7 +75,7 @@ def existing_data_set(path: Path) -> DataSet:
 
 def _shown(path: Path) -> str:
     """The path relative to the repository when inside it (committed records), else absolute."""
-    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
+    return shown(path)
 
 
 DATA_SETS = ("train", "selection", "test")
@@ -238,8 +238,8 @@ def report_markdown(data: Dict[str, Dict[str, DataSet]], summaries: Dict[str, di
     return "\n".join(lines) + "\n"
 
 
-def train_all(columns: Optional[Sequence[str]] = None, models_dir: Path = MODELS_DIR,
-              report_dir: Optional[Path] = REPORT_DIR, regenerate: bool = True,
+def train_all(columns: Optional[Sequence[str]] = None, models_dir: Path = Path("results/train"),
+              report_dir: Optional[Path] = None, regenerate: bool = True,
               workers: Optional[int] = None, echo: Callable[[str], None] = print) -> Dict[str, dict]:
     """Data (unless regenerate is False and the CSVs exist), nets, ONNX and (optionally) the report."""
     names = list(columns or STEADY_COLUMNS)
@@ -247,6 +247,11 @@ def train_all(columns: Optional[Sequence[str]] = None, models_dir: Path = MODELS
     for name in names:
         col = STEADY_COLUMNS[name]
         out = models_dir / name
+        if not regenerate and out != MODELS_DIR / name and not any((out / f"{k}.csv").exists() for k in DATA_SETS):
+            out.mkdir(parents=True, exist_ok=True)      # --reuse-data into a new folder: the committed data
+            for k in DATA_SETS:
+                if (MODELS_DIR / name / f"{k}.csv").exists():
+                    shutil.copy(MODELS_DIR / name / f"{k}.csv", out / f"{k}.csv")
         if regenerate or not all((out / f"{k}.csv").exists() for k in DATA_SETS):
             echo(f"generating the {name} data sets …")
             data[name] = generate_data(col, out, workers, echo)

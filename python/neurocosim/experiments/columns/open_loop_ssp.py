@@ -68,7 +68,7 @@ def open_loop_system(column: str, stepped: str) -> SystemDescription:
                              meta={"generationTool": "neurocosim make-ssps"})
 
 
-def write_open_loop_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+def write_open_loop_ssps(out_dir: Path, pack: bool = True) -> List[Path]:
     """ssp/<name>/SystemStructure.ssd for every column and stepped input; with `pack`, also
     ssp/<name>.ssp with the FMI 2 FMUs in resources/. Returns what was written."""
     return write_systems([(open_loop_system(column, stepped), dist_fmus(("Schedule", "Disturbances", column, "Instruments")))

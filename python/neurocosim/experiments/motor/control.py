@@ -176,7 +176,7 @@ def motor_fmus(controller: Optional[Path] = None) -> Dict[str, str]:
     return fmus
 
 
-def write_motor_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+def write_motor_ssps(out_dir: Path, pack: bool = True) -> List[Path]:
     fmus = motor_fmus()
     d, tuning = inverse_horizon(), load_tuning()
     return write_systems([(motor_system(t, v, d, tuning), fmus) for t, v in all_motor_tests()], out_dir, pack)
@@ -214,7 +214,7 @@ ZN_PROCEDURE = ("Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infin
                 "Td = Pu/8 (experiments/common/ziegler_nichols.py)")
 
 
-def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
+def tune_motor(out: Path, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
                horizon: Optional[int] = None, nets: str = "fmus/models/InductionMotorDrive/inverse.onnx") -> Path:
     import tempfile
 

@@ -2,54 +2,66 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable, List, Optional, Sequence
+from typing import Callable, List, Optional, Sequence, Tuple
 
-from ...fmubuild.fmu_builder import DIST_DIR, REPO_ROOT
-from .control import Results, inverse_horizon, load_tuning, run_tests
+from ...fmubuild.fmu_builder import DIST_DIR
+from ...resources import shown
+from .control import TUNING_FILE, Results, inverse_horizon, load_tuning, run_tests, tune_motor
+from .identification import MODEL_DIR
 
 
 def reproduce(out: Optional[Path] = None, *, reuse_nets: bool = False, seeds: Optional[int] = None,
               scheduler: Optional[str] = None, workers: Optional[int] = None,
-              echo: Callable[[str], None] = print) -> None:
-    """Identification, NARX_Inverse rebuilt around the new net, Ziegler-Nichols, SSPs, then R1-R5
-    (with seeds: the whole pipeline per identification seed). scheduler, workers: unused."""
+              echo: Callable[[str], None] = print, update_repo: bool = False) -> None:
+    """Identification, NARX_Inverse rebuilt around the new net, Ziegler-Nichols, then R1-R5 (with
+    seeds: the whole pipeline per identification seed), all under out (the new nets, build and
+    tuning in out/pipeline); update_repo: the committed nets, build, tuning, SSDs and
+    docs/motor instead. scheduler, workers: unused."""
     from ...fmubuild import build_all
-    from .control import tune_motor, write_motor_ssps
-    from .identification import SEED, identify, seed_list
+    from ...resources import repo_path
+    from .control import write_motor_ssps
+    from .identification import REPORT_DIR, SEED, identify, seed_list
 
     if seeds is not None and seeds < 1:
         raise ValueError("--seeds must be >= 1")
-    if not reuse_nets:
-        identify(echo=echo)
+    out = out or Path("results/motor")
+    docs = repo_path(str(REPORT_DIR)) if update_repo else None
+    pipeline = None
+    if not reuse_nets and update_repo:
+        identify(MODEL_DIR, docs, echo=echo)
         build_all(["NARX_Inverse"], progress=echo)
-        tune_motor(echo=echo)
-        write_motor_ssps()
-    reproduce_motor(out or Path("results/motor"), echo=echo, seeds=seed_list(SEED, seeds) if seeds else None,
-                    reuse_nets=reuse_nets)
+        tune_motor(TUNING_FILE, echo=echo)
+        write_motor_ssps(repo_path("ssp"))
+    elif not reuse_nets:
+        pipeline = rerun_pipeline(out / "pipeline", echo)
+    reproduce_motor(out, echo=echo, docs_dir=docs, seeds=seed_list(SEED, seeds) if seeds else None,
+                    reuse_nets=reuse_nets, pipeline=pipeline)
 
 
 def tune(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional[str] = None,
-         workers: Optional[int] = None, echo: Callable[[str], None] = print) -> None:
-    """Ziegler-Nichols of NARX_Inverse's parallel PID (columns, out, scheduler, workers: unused)."""
-    from .control import tune_motor
+         workers: Optional[int] = None, echo: Callable[[str], None] = print,
+         record_dir: Optional[Path] = None) -> None:
+    """Ziegler-Nichols of NARX_Inverse's parallel PID, recorded in record_dir (default: out; the
+    committed one: ssp/tuning). columns, scheduler, workers: unused."""
+    tune_motor((record_dir or out) / TUNING_FILE.name, echo=echo)
 
-    tune_motor(echo=echo)
 
-
-def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Callable[[str], None] = print,
-                    docs_dir: Optional[Path] = REPO_ROOT / "docs" / "motor", seeds: Optional[List[int]] = None,
-                    reuse_nets: bool = False) -> Results:
+def reproduce_motor(out_dir: Path = Path("results/motor"), echo: Callable[[str], None] = print,
+                    docs_dir: Optional[Path] = None, seeds: Optional[List[int]] = None,
+                    reuse_nets: bool = False, pipeline: Optional[Tuple[Path, Path, Path]] = None) -> Results:
     """Run the R1–R5 tests of the committed nets (packed into out_dir/ssp), print the metrics
     beside the paper's; with `seeds`, the whole pipeline again for every identification seed
     (experiments.motor.seeds, into out_dir/seeds; `reuse_nets`: keep nets found there). The
-    report and figure go to out_dir and docs_dir/control.md (None: not)."""
+    report and figure go to out_dir and docs_dir/control.md (None: not). `pipeline`: (inverse net,
+    NARX_Inverse FMU, tuning file) of `rerun_pipeline` to test instead of the committed ones."""
     from .control_report import write_control_report
     from .limits import drive_limits
 
     out_dir.mkdir(parents=True, exist_ok=True)
     limits = drive_limits(DIST_DIR / "fmi2" / "InductionMotorDrive.fmu")
-    d = inverse_horizon()
-    runs, results = run_tests(out_dir / "ssp", d)
+    nets, controller, tuning_file = pipeline or (MODEL_DIR / "inverse.onnx", None, TUNING_FILE)
+    d, tuning = inverse_horizon(nets), load_tuning(tuning_file)
+    runs, results = run_tests(out_dir / "ssp", d, controller, tuning)
     per_seed = None
     if seeds:
         from .seeds import run_seeds
@@ -59,5 +71,22 @@ def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Calla
             from .report import write_seed_report
 
             echo(f"report: {write_seed_report({run.seed: run.summary for run in per_seed}, docs_dir)}")
-    write_control_report(results, runs, d, load_tuning(), limits, per_seed, out_dir, docs_dir, echo)
+    label = f"The nets identified again ({shown(nets.parent)})" if pipeline else f"The committed nets ({shown(nets.parent)})"
+    write_control_report(results, runs, d, tuning, limits, per_seed, out_dir, docs_dir, echo, tuning_file, label)
     return results
+
+
+def rerun_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[Path, Path, Path]:
+    """The identification (LM and back-propagation, report) into out_dir/nets, NARX_Inverse built
+    around the new inverse net into out_dir/dist, the Ziegler–Nichols tuning of its PID into
+    out_dir/NARX_Inverse.json: (inverse net, FMU, tuning file) for `reproduce_motor(pipeline=...)`.
+    Nothing committed is touched (`reproduce motor --update-repo` rewrites those instead)."""
+    from .identification import identify
+    from .seeds import build_controller
+
+    nets = out_dir / "nets"
+    identify(nets, nets, echo=echo)
+    onnx = nets / "inverse.onnx"
+    controller = build_controller(onnx, out_dir)
+    tuning_file = tune_motor(out_dir / TUNING_FILE.name, echo, controller, inverse_horizon(onnx), nets=shown(onnx))
+    return onnx, controller, tuning_file
