@@ -28,6 +28,19 @@
  *                    Integrating r_now - y_k (not r - y_k) keeps the preview out of the integral:
  *                    on a ramp r(t+d) - y(t) is the ramp's advance, not an error.
  *
+ *   reference governor (withGovernor; beyond the sources) — the reference input r (= r(t_k+d)) is
+ *                    rate and acceleration limited before any structure sees it: the governed
+ *                    reference r_g moves at the rate v_g toward r,
+ *                      v_g,k = clamp(sign(r - r_g) min(refRateMax, sqrt(2 refAccelMax |r - r_g|)),
+ *                                    v_g,k-1 -/+ refAccelMax h),   r_g,k = r_g,k-1 + v_g,k h
+ *                    (r_g = r once it would reach or pass r; refAccelMax = 0: rate limit alone),
+ *                    r_g starting at the first measured speed, so a jump reaches the net as a ramp the
+ *                    drive can follow with its command inside the limits: the direct inverse holds no
+ *                    command at a limit it does not know about, and does not overshoot when it lets go.
+ *                    The integral correction (and the PID integral) is held while the governor limits
+ *                    and for 2 d samples after (the trajectory's preview, then the inverse's d samples
+ *                    to reach it): the errors of a transient are not integrated and returned later.
+ *
  * u_k = clamp(u_nn + u_pid, uMin, uMax) (the nets' training range) is the output held over
  * (t_k, t_k+1]. While u_k is clamped the PID integral and the correction z are not advanced in the
  * direction that pushes it further (conditional integration: no integration into a saturated
@@ -46,7 +59,8 @@
 
 /* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first */
 enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID, X_E, X_YM, X_YM_PREV, X_D_HAT,
-       X_Z, X_R_HIST, NARX_NXS = X_R_HIST + NARX_HORIZON };
+       X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, NARX_NXS = X_R_HIST + NARX_HORIZON };
+_Static_assert(NARX_NXS == MODEL_NSTATES, "state layout of narx_inverse.c and n_states of build/narx_fmu.py differ");
 
 #define P(name) (inst->v[VR_##name])
 
@@ -70,6 +84,7 @@ static void publish(ModelInstance *inst)
     inst->v[VR_error] = x[X_E];
     inst->v[VR_integral] = x[X_INT];
     inst->v[VR_correction] = x[X_Z];
+    inst->v[VR_refGoverned] = x[X_RG];
 #if NARX_HAS_FORWARD
     inst->v[VR_Y_MODEL] = x[X_YM];
     inst->v[VR_d_hat] = x[X_D_HAT];
@@ -91,7 +106,11 @@ void model_reset(ModelInstance *inst)
     double *x = inst->xs;
     x[X_Y_PREV] = x[X_YM] = x[X_YM_PREV] = inst->v[VR_Y_START];
     x[X_U_PREV] = x[X_U_PREV2] = x[X_U] = inst->v[VR_U_START];
-    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_Z] = 0.0;
+    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_Z] = x[X_STARTED] = 0.0;
+    x[X_RG] = inst->v[VR_Y_START];
+    x[X_VG] = 0.0;
+    x[X_R_IN] = inst->v[VR_Y_START];
+    x[X_GOV_AGE] = 1e9;                        /* samples since the governor last limited: none yet */
     for (int k = 0; k < NARX_HORIZON; k++) x[X_R_HIST + k] = inst->v[VR_Y_START];
     publish(inst);
 }
@@ -120,6 +139,10 @@ Status model_exit_initialization(ModelInstance *inst)
     }
     if (corrected(inst) && !(P(tauCorrection) > 0.0)) {
         logMessage(inst, Error, "logStatusError", "withIntegral needs tauCorrection > 0 s, got %g", P(tauCorrection));
+        return Error;
+    }
+    if (P(withGovernor) > 0.5 && !(P(refRateMax) > 0.0)) {
+        logMessage(inst, Error, "logStatusError", "withGovernor needs refRateMax > 0, got %g", P(refRateMax));
         return Error;
     }
     Status s = OK;
@@ -151,7 +174,30 @@ static Status net_failed(ModelInstance *inst, const char *which, double value, d
 Status model_do_step(ModelInstance *inst, double h)
 {
     double *x = inst->xs;
-    const double y = inst->v[VR_Y], r = inst->v[VR_REF];
+    const double y = inst->v[VR_Y], r_in = inst->v[VR_REF];
+    double r = r_in;
+    /* the reference governor: what the net is asked for is a trajectory the drive can follow */
+    const double rg_prev = x[X_STARTED] > 0.5 ? x[X_RG] : y;
+    double gov_age = x[X_GOV_AGE] + 1.0;
+    double vg = x[X_STARTED] > 0.5 ? x[X_VG] : 0.0;
+    if (P(withGovernor) > 0.5) {
+        const double rate = P(refRateMax), acc = P(refAccelMax), gap = r - rg_prev;
+        /* a reference that moves slower than the rate limit is followed at its own rate (the sine,
+         * the ramps); a faster move is a jump, approached from rest at r */
+        const double v_ref = x[X_STARTED] > 0.5 ? (r - x[X_R_IN]) / h : 0.0;
+        const double v_own = fabs(v_ref) <= rate ? v_ref : 0.0;
+        /* plus the fastest rate from which the trajectory can still stop at r with deceleration acc */
+        double v_to = v_own + copysign(fmin(2.0 * rate, acc > 0.0 ? sqrt(2.0 * acc * fabs(gap)) : INFINITY), gap);
+        v_to = fmin(fmax(v_to, -rate), rate);
+        if (acc > 0.0) v_to = fmin(fmax(v_to, vg - acc * h), vg + acc * h);
+        double rg = rg_prev + v_to * h;
+        if ((r - rg) * gap <= 0.0) { rg = r; v_to = v_own; }     /* arrived (or would pass r) */
+        if (rg != r) gov_age = 0.0;
+        vg = v_to;
+        r = rg;
+    }
+    /* integrators hold during a governed transient and the 2 d samples after it */
+    const int governed = gov_age <= 2.0 * NARX_HORIZON;
     double in[NN_N_IN] = {r, y, x[X_Y_PREV], x[X_U_PREV]};
     double out[NN_N_OUT], u, e = r - y, upid = 0.0, integral = x[X_INT];
     double ym = x[X_YM], d_hat = x[X_D_HAT];
@@ -178,7 +224,7 @@ Status model_do_step(ModelInstance *inst, double h)
         const double zmax = P(correctionMax);
         /* an error beyond the correction's range is a transient the inverse is still handling,
          * not a static error: the correction integrates inside that range only */
-        if (fabs(e_now) <= zmax) z = fmin(fmax(z + h / P(tauCorrection) * e_now, -zmax), zmax);
+        if (!governed && fabs(e_now) <= zmax) z = fmin(fmax(z + h / P(tauCorrection) * e_now, -zmax), zmax);
         in[0] += z;
     }
     nn_forward(in, out);
@@ -191,13 +237,18 @@ Status model_do_step(ModelInstance *inst, double h)
         if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
     }
     if (P(withPID) > 0.5) {
-        integral += e * h;
+        if (!governed) integral += e * h;
         upid = P(Kp) * (e + integral / P(Ti) + P(Td) * (e - x[X_E_PREV]) / h);
     }
     u = fmin(fmax(out[0] + upid, lo), hi);
     /* conditional integration: at a limit, the integral keeps only changes back into range */
     if (P(withPID) > 0.5 && u != out[0] + upid && (u - (out[0] + upid)) * e < 0.0) integral = x[X_INT];
     x[X_INT] = integral;
+    x[X_RG] = r;
+    x[X_VG] = vg;
+    x[X_R_IN] = r_in;
+    x[X_GOV_AGE] = fmin(gov_age, 1e9);
+    x[X_STARTED] = 1.0;
     x[X_Z] = z;
     for (int k = NARX_HORIZON - 1; k > 0; k--) x[X_R_HIST + k] = x[X_R_HIST + k - 1];
     x[X_R_HIST] = r;

@@ -23,9 +23,14 @@ from .fmu_builder import BUILD_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
 
-NARX_NXS = 13                                  # narx_inverse.c, before the d-sample reference history
+NARX_NXS = 18                                  # narx_inverse.c, before the d-sample reference history
 TAU_CORRECTION_HORIZONS = 2.0                  # default tauCorrection = 2 d T_s (see narx_variables)
 CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of the net's reference range
+# default refRateMax of the motor, rpm/s: half the breakdown acceleration T_b / J = 1.51 N.m / 0.01 kg.m2
+# (1442 rpm/s, experiments/motor_limits.py); the other half is the margin the inverter's 0.2-s lag
+# and the slip need, so a 700 -> 1390 rpm jump takes 0.96 s with the command off its limits
+GOVERNOR_RATE = 720.0
+GOVERNOR_ACCEL = 2400.0
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
 MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
@@ -50,9 +55,14 @@ class NarxController:
     pid: Dict[str, float]                      # Kp (u per y unit), Ti, Td (s)
     kp_unit: str                               # unit of Kp
     integral_unit: str                         # unit of the error's integral
+    rate_unit: str                             # unit of the reference's rate (refRateMax)
+    accel_unit: str                            # and of its acceleration (refAccelMax)
     sampling_time: float                       # s
     stop_time: float                           # s
     with_integral: bool = False                # default of withIntegral (the integral correction)
+    with_governor: bool = False                # default of withGovernor (the reference's rate limit)
+    ref_rate: float = 0.0                      # default refRateMax, y unit per s (0: no default rate)
+    ref_accel: float = 0.0                     # default refAccelMax, y unit per s² (0: no acceleration limit)
     with_forward: bool = False                 # IMC: forward net inside
     tau_filter: float = 0.0                    # s, IMC filter time constant default
     y_model: str = ""                          # IMC: the forward net's output variable
@@ -73,9 +83,13 @@ MOTOR = NarxController(
     ref="speed_ref", y="speed", u="u", y_unit="rpm", u_unit="V", y_what="speed (tachometer)",
     u_what="inverter command", y_start=("speedStart", 0.0), u_start=("uStart", 0.0), u_limits=("uMin", "uMax"),
     # a slow trim that removes the direct inverse's offset (V per rpm, s)
-    pid={"Kp": 0.002, "Ti": 0.5, "Td": 0.0}, kp_unit="V/rpm", integral_unit="rpm.s", sampling_time=0.025, stop_time=12.0,
+    pid={"Kp": 0.002, "Ti": 0.5, "Td": 0.0}, kp_unit="V/rpm", integral_unit="rpm.s",
+    rate_unit="rpm/s", accel_unit="rpm/s2", sampling_time=0.025, stop_time=12.0,
     # a naively wired speed controller should hold the speed it is given: the correction is on
-    with_integral=True)
+    with_integral=True,
+    # ... and follow a jump of it without overshoot: the reference given to the net is rate limited
+    # to what the drive can follow with its command inside the limits (GOVERNOR_RATE)
+    with_governor=True, ref_rate=GOVERNOR_RATE, ref_accel=GOVERNOR_ACCEL)
 
 CHEMOSTAT = NarxController(
     identifier="NARX_Chemostat", plant="Chemostat",
@@ -84,7 +98,8 @@ CHEMOSTAT = NarxController(
     ref="S_ref", y="S", u="D", y_unit="g/L", u_unit="1/min", y_what="substrate concentration S (measured)",
     u_what="dilution rate", y_start=("S_start", 1.0), u_start=("D_start", 0.25), u_limits=("D_min", "D_max"),
     # Ziegler-Nichols (experiments.chemostat_control.ziegler_nichols, recorded in ssp/tuning/)
-    pid={"Kp": 0.0, "Ti": 60.0, "Td": 0.0}, kp_unit="L/(g.min)", integral_unit="g.s/L", sampling_time=6.0, stop_time=6000.0,
+    pid={"Kp": 0.0, "Ti": 60.0, "Td": 0.0}, kp_unit="L/(g.min)", integral_unit="g.s/L",
+    rate_unit="g/(L.s)", accel_unit="g/(L.s2)", sampling_time=6.0, stop_time=6000.0,
     with_forward=True, tau_filter=30.0, y_model="S_model")
 
 CONTROLLERS = {c.identifier: c for c in (MOTOR, CHEMOSTAT)}
@@ -131,6 +146,16 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
                       "a static error; default 5 % of the net's reference range)"),
         V("correction", "local", "discrete", unit=yu,
           description="Integral correction z added to the net's reference input (withIntegral)"),
+        V("withGovernor", "parameter", "fixed", type="Boolean", start=float(c.with_governor),
+          description="Reference governor (beyond the sources): the reference input is rate limited to refRateMax "
+                      "before the net (and the PID, the correction) sees it, starting at the first measurement; "
+                      "the integrators hold while it limits and for 2 d samples after"),
+        V("refRateMax", "parameter", "fixed", start=c.ref_rate, unit=c.rate_unit, min=0.0,
+          description="Largest rate of the governed reference (withGovernor)"),
+        V("refAccelMax", "parameter", "fixed", start=c.ref_accel, unit=c.accel_unit, min=0.0,
+          description="Largest acceleration of the governed reference (withGovernor; 0: the rate limit alone)"),
+        V("refGoverned", "local", "discrete", unit=yu,
+          description="The reference input as the net gets it (withGovernor: rate limited)"),
         V(c.u_limits[0], "parameter", "fixed", start=lo, unit=uu, description="Lower command limit (the net's training range)"),
         V(c.u_limits[1], "parameter", "fixed", start=hi, unit=uu, description="Upper command limit (the net's training range)"),
         V(c.u_start[0], "parameter", "fixed", start=c.u_start[1], unit=uu, description="u(t-1) before the first sample"),
