@@ -57,12 +57,32 @@
 #include "fwd_net.h"
 #endif
 
-/* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first */
+/* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first;
+ * X_ZN ..: the scheduled correction's nodes, evenly over the net's reference range
+ * [NARX_REF_LO, NARX_REF_HI] */
 enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID, X_E, X_YM, X_YM_PREV, X_D_HAT,
-       X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, NARX_NXS = X_R_HIST + NARX_HORIZON };
+       X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, X_ZN = X_R_HIST + NARX_HORIZON,
+       NARX_NXS = X_ZN + NARX_CORR_NODES };
 _Static_assert(NARX_NXS == MODEL_NSTATES, "state layout of narx_inverse.c and n_states of build/narx_fmu.py differ");
 
 #define P(name) (inst->v[VR_##name])
+
+/* position of r between the correction's nodes: the weight of node *j + 1 (that of *j is 1 - it) */
+static double node_weight(double r, int *j)
+{
+    double p = (r - NARX_REF_LO) / (NARX_REF_HI - NARX_REF_LO) * (NARX_CORR_NODES - 1);
+    p = fmin(fmax(p, 0.0), NARX_CORR_NODES - 1.0);
+    *j = (int)fmin(floor(p), NARX_CORR_NODES - 2.0);
+    return p - *j;
+}
+
+/* the scheduled correction at the reference r: linear between the nodes */
+static double scheduled_correction(const double *nodes, double r)
+{
+    int j;
+    const double w = node_weight(r, &j);
+    return (1.0 - w) * nodes[j] + w * nodes[j + 1];
+}
 
 /* The integral correction acts on the direct inverse only: the PID and IMC structures remove the
  * offset themselves, and a default-on correction must not make their settings invalid. */
@@ -111,6 +131,7 @@ void model_reset(ModelInstance *inst)
     x[X_VG] = 0.0;
     x[X_R_IN] = inst->v[VR_Y_START];
     x[X_GOV_AGE] = 1e9;                        /* samples since the governor last limited: none yet */
+    for (int k = 0; k < NARX_CORR_NODES; k++) x[X_ZN + k] = 0.0;
     for (int k = 0; k < NARX_HORIZON; k++) x[X_R_HIST + k] = inst->v[VR_Y_START];
     publish(inst);
 }
@@ -219,19 +240,37 @@ Status model_do_step(ModelInstance *inst, double h)
     const double lo = inst->v[VR_U_MIN], hi = inst->v[VR_U_MAX];
     const int with_correction = corrected(inst);
     const double e_now = x[X_R_HIST + NARX_HORIZON - 1] - y;      /* r(t_k) - y_k */
-    double z = x[X_Z];
+    double z = x[X_Z], nodes[NARX_CORR_NODES];
+    const int scheduled = P(scheduledCorrection) > 0.5;
+    for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
     if (with_correction) {
-        const double zmax = P(correctionMax);
+        const double zmax = P(correctionMax), dz = h / P(tauCorrection) * e_now;
         /* an error beyond the correction's range is a transient the inverse is still handling,
          * not a static error: the correction integrates inside that range only */
-        if (!governed && fabs(e_now) <= zmax) z = fmin(fmax(z + h / P(tauCorrection) * e_now, -zmax), zmax);
+        const int integrate = !governed && fabs(e_now) <= zmax;
+        if (scheduled) {
+            /* the increment goes to the two nodes around r(t_k), the speed the error belongs to,
+             * weighted so that the correction there moves by exactly dz */
+            int j;
+            const double v1 = node_weight(x[X_R_HIST + NARX_HORIZON - 1], &j), v0 = 1.0 - v1;
+            const double norm = v0 * v0 + v1 * v1;
+            if (integrate) {
+                nodes[j] = fmin(fmax(nodes[j] + v0 / norm * dz, -zmax), zmax);
+                nodes[j + 1] = fmin(fmax(nodes[j + 1] + v1 / norm * dz, -zmax), zmax);
+            }
+            z = scheduled_correction(nodes, r);
+        } else if (integrate) {
+            z = fmin(fmax(z + dz, -zmax), zmax);
+        }
         in[0] += z;
     }
     nn_forward(in, out);
     if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
-    if (with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) && z != x[X_Z]) {
+    if (with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) &&
+        (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
         /* conditional integration: no correction into a saturated command; u with the last z */
-        z = x[X_Z];
+        for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
+        z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
         in[0] = r + z;
         nn_forward(in, out);
         if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
@@ -250,6 +289,7 @@ Status model_do_step(ModelInstance *inst, double h)
     x[X_GOV_AGE] = fmin(gov_age, 1e9);
     x[X_STARTED] = 1.0;
     x[X_Z] = z;
+    for (int k = 0; k < NARX_CORR_NODES; k++) x[X_ZN + k] = nodes[k];
     for (int k = NARX_HORIZON - 1; k > 0; k--) x[X_R_HIST + k] = x[X_R_HIST + k - 1];
     x[X_R_HIST] = r;
     x[X_U_NN] = out[0];

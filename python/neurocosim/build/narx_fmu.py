@@ -23,14 +23,16 @@ from .fmu_builder import BUILD_DIR, FmuSources, generated_dir
 from .onnx_to_c import write_c
 from .variables import FmuModel, Variable
 
-NARX_NXS = 18                                  # narx_inverse.c, before the d-sample reference history
 TAU_CORRECTION_HORIZONS = 2.0                  # default tauCorrection = 2 d T_s (see narx_variables)
+CORRECTION_NODES = 11                          # nodes of the scheduled correction over the net's reference range
+NARX_NXS = 18 + CORRECTION_NODES               # narx_inverse.c's state slots but the d-sample reference history
 CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of the net's reference range
-# default refRateMax of the motor, rpm/s: half the breakdown acceleration T_b / J = 1.51 N.m / 0.01 kg.m2
-# (1442 rpm/s, experiments/motor_limits.py); the other half is the margin the inverter's 0.2-s lag
-# and the slip need, so a 700 -> 1390 rpm jump takes 0.96 s with the command off its limits
-GOVERNOR_RATE = 720.0
-GOVERNOR_ACCEL = 2400.0
+# the motor's reference governor: refRateMax half the breakdown acceleration T_b / J = 1.51 N.m / 0.01 kg.m2
+# (1442 rpm/s, experiments/motor_limits.py), the other half the margin the inverter's lag and the slip
+# need; refAccelMax reaches that rate in 1.5 inverter time constants (0.3 s). A 700 -> 1390 rpm jump
+# becomes a 1.26-s trajectory (docs/motor/control.md measures what it buys and costs)
+GOVERNOR_RATE = 720.0                          # rpm/s
+GOVERNOR_ACCEL = GOVERNOR_RATE / (1.5 * 0.2)   # rpm/s2
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
 MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
@@ -63,6 +65,7 @@ class NarxController:
     with_governor: bool = False                # default of withGovernor (the reference's rate limit)
     ref_rate: float = 0.0                      # default refRateMax, y unit per s (0: no default rate)
     ref_accel: float = 0.0                     # default refAccelMax, y unit per s² (0: no acceleration limit)
+    scheduled_correction: bool = False         # default of scheduledCorrection
     with_forward: bool = False                 # IMC: forward net inside
     tau_filter: float = 0.0                    # s, IMC filter time constant default
     y_model: str = ""                          # IMC: the forward net's output variable
@@ -83,13 +86,13 @@ MOTOR = NarxController(
     ref="speed_ref", y="speed", u="u", y_unit="rpm", u_unit="V", y_what="speed (tachometer)",
     u_what="inverter command", y_start=("speedStart", 0.0), u_start=("uStart", 0.0), u_limits=("uMin", "uMax"),
     # a slow trim that removes the direct inverse's offset (V per rpm, s)
-    pid={"Kp": 0.002, "Ti": 0.5, "Td": 0.0}, kp_unit="V/rpm", integral_unit="rpm.s",
-    rate_unit="rpm/s", accel_unit="rpm/s2", sampling_time=0.025, stop_time=12.0,
+    pid={"Kp": 0.002, "Ti": 0.5, "Td": 0.0}, kp_unit="V/rpm", integral_unit="rpm.s", rate_unit="rpm/s",
+    accel_unit="rpm/s2", sampling_time=0.025, stop_time=12.0,
     # a naively wired speed controller should hold the speed it is given: the correction is on
     with_integral=True,
     # ... and follow a jump of it without overshoot: the reference given to the net is rate limited
     # to what the drive can follow with its command inside the limits (GOVERNOR_RATE)
-    with_governor=True, ref_rate=GOVERNOR_RATE, ref_accel=GOVERNOR_ACCEL)
+    with_governor=True, ref_rate=GOVERNOR_RATE, ref_accel=GOVERNOR_ACCEL, scheduled_correction=True)
 
 CHEMOSTAT = NarxController(
     identifier="NARX_Chemostat", plant="Chemostat",
@@ -146,6 +149,11 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
                       "a static error; default 5 % of the net's reference range)"),
         V("correction", "local", "discrete", unit=yu,
           description="Integral correction z added to the net's reference input (withIntegral)"),
+        V("scheduledCorrection", "parameter", "fixed", type="Boolean", start=float(c.scheduled_correction),
+          description=f"The integral correction scheduled over the reference (beyond the sources): {CORRECTION_NODES} "
+                      "nodes evenly over the net's reference range, the correction at r linear between them, each "
+                      "error integrated into the nodes around the reference it belongs to, so that a jump between "
+                      "operating points does not carry one point's correction to the other; off: one value"),
         V("withGovernor", "parameter", "fixed", type="Boolean", start=float(c.with_governor),
           description="Reference governor (beyond the sources): the reference input is rate limited to refRateMax "
                       "before the net (and the PID, the correction) sees it, starting at the first measurement; "
@@ -212,7 +220,9 @@ def narx_model(c: NarxController, inverse: Path, forward: Optional[Path] = None)
                                 + (f" and {Path(forward).name}" if c.with_forward else ""),
                     guid=controller_guid(c.identifier, variables, blobs), variables=variables, stop_time=c.stop_time,
                     step_size=c.sampling_time, n_states=NARX_NXS + horizon, n_work=0, sources=["narx_inverse.c"],
-                    c_defines={**_role_defines(c), "NARX_HORIZON": str(horizon)})
+                    c_defines={**_role_defines(c), "NARX_HORIZON": str(horizon), "NARX_CORR_NODES": str(CORRECTION_NODES),
+                               "NARX_REF_LO": repr(float(net.input_ranges[0][0])),
+                               "NARX_REF_HI": repr(float(net.input_ranges[0][1]))})
 
 
 def narx_sources(work_dir: Path = BUILD_DIR, onnx: Optional[Path] = None, forward: Optional[Path] = None,

@@ -42,9 +42,14 @@ SAMPLE = 0.025                  # s, the controller's sampling time (the identif
 LOAD_WINDOW = (4.0, 8.0)        # s, R5's load
 SEED = 1200
 # NARX: [S3]'s direct inverse; NARX_PID: with the parallel PID ([S2]'s structure 2); NARX_I: with the
-# integral correction of the net's reference (beyond the sources, narx_inverse.c)
-VARIANTS = {"NARX": {"withPID": False, "withIntegral": False}, "NARX_PID": {"withPID": True, "withIntegral": False},
-            "NARX_I": {"withPID": False, "withIntegral": True}}
+# integral correction of the net's reference, one value (beyond the sources, narx_inverse.c); NARX_G: the
+# FMU's defaults (beyond the sources): the reference governor and the correction scheduled over the speed
+_SOURCE = {"withGovernor": False, "scheduledCorrection": False}
+VARIANTS: Dict[str, Dict[str, bool]] = {
+    "NARX": {"withPID": False, "withIntegral": False, **_SOURCE},
+    "NARX_PID": {"withPID": True, "withIntegral": False, **_SOURCE},
+    "NARX_I": {"withPID": False, "withIntegral": True, **_SOURCE},
+    "NARX_G": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True}}
 LOW, HIGH = 700.0, 1390.0
 
 
@@ -227,7 +232,7 @@ def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print, con
 
 
 RECORD = ["reference.y[1]", "motor.speed", "tacho.y[1]", "controller.u", "controller.u_nn", "controller.correction",
-          "load.y[1]"]
+          "controller.refGoverned", "load.y[1]"]
 
 
 def run_motor_test(ssp: Path) -> np.ndarray:
@@ -256,9 +261,11 @@ Runs = Dict[Tuple[str, str], np.ndarray]
 
 
 def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
-              tuning: Optional[Dict[str, float]] = None) -> Tuple[Runs, Results]:
-    """Pack every test × variant into ssp_dir (the committed NARX_Inverse build and tuning, or
-    `controller` and `tuning`), run them; (runs, metrics)."""
+              tuning: Optional[Dict[str, float]] = None, noise: bool = True,
+              tests: Optional[List[str]] = None) -> Tuple[Runs, Results]:
+    """Pack every test (or `tests`) × variant into ssp_dir (the committed NARX_Inverse build and
+    tuning, or `controller` and `tuning`; `noise` False: the tachometer noise off), run them;
+    (runs, metrics)."""
     from ..ssp import save_ssp
 
     fmus = motor_fmus(controller)
@@ -267,7 +274,9 @@ def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
     runs: Runs = {}
     results: Results = {}
     for test, variant in all_motor_tests():
-        sd = motor_system(test, variant, horizon, tuning)
+        if tests is not None and test not in tests:
+            continue
+        sd = motor_system(test, variant, horizon, tuning, noise=noise)
         r = run_motor_test(save_ssp(sd, ssp_dir / f"{sd.name}.ssp", resources=fmus))
         runs[(test, variant)] = r
         results[(test, variant)] = metrics(test, r, horizon)
@@ -288,6 +297,8 @@ def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Calla
     limits = drive_limits(DIST_DIR / "fmi2" / "InductionMotorDrive.fmu")
     d = inverse_horizon()
     runs, results = run_tests(out_dir / "ssp", d)
+    # the same bands with the tachometer noise off: what part of them the fed-back noise is
+    _, clean = run_tests(out_dir / "ssp_noise_free", d, noise=False, tests=["R1", "R2", "R3", "R4"])
     per_seed = None
     if seeds:
         from .motor_seeds import run_seeds
@@ -297,5 +308,5 @@ def reproduce_motor(out_dir: Path = REPO_ROOT / "results" / "motor", echo: Calla
             from .motor_report import write_seed_report
 
             echo(f"report: {write_seed_report({run.seed: run.summary for run in per_seed}, docs_dir)}")
-    write_control_report(results, runs, d, load_tuning(), limits, per_seed, out_dir, docs_dir, echo)
+    write_control_report(results, runs, d, load_tuning(), limits, per_seed, out_dir, docs_dir, echo, clean)
     return results

@@ -11,7 +11,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 from ..build.fmu_builder import REPO_ROOT
-from ..build.narx_fmu import CORRECTION_SHARE, TAU_CORRECTION_HORIZONS
+from ..build.narx_fmu import CORRECTION_NODES, CORRECTION_SHARE, GOVERNOR_ACCEL, GOVERNOR_RATE, TAU_CORRECTION_HORIZONS
 from ..plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from .motor_control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
                             reference_at)
@@ -22,7 +22,8 @@ from .motor_metrics import LOAD_BAND, SETTLED_BAND, SETTLING_BAND
 R1_ERROR, R1_OVERSHOOT = 0.29, 13.0          # [S3]: 0.2878 %, < 13 %
 R5_WITHIN = 1.0                              # s: the issue's "back within ±1 % within 1 s"
 LABEL = {"NARX": "[S3] direct inverse", "NARX_PID": "+ PID ([S2] structure 2, Ziegler–Nichols)",
-         "NARX_I": "+ integral correction (ours, beyond the sources)"}
+         "NARX_I": "+ integral correction (ours, beyond the sources)",
+         "NARX_G": "+ reference governor and scheduled integral correction (ours, beyond the sources; the FMU's defaults)"}
 
 
 def r1_met(m: Dict[str, float]) -> bool:
@@ -52,32 +53,82 @@ def _after(v: float) -> str:
     return "away from jumps" if not math.isfinite(v) else f"{v:.2f} s after a jump"
 
 
-def findings(results: Results, limits: DriveLimits) -> List[str]:
+def _trajectory_s(delta: float) -> float:
+    """Duration (s) of the governed trajectory of a jump of delta rpm (rate and acceleration limits)."""
+    if delta * GOVERNOR_ACCEL <= GOVERNOR_RATE ** 2:
+        return 2.0 * math.sqrt(delta / GOVERNOR_ACCEL)
+    return delta / GOVERNOR_RATE + GOVERNOR_RATE / GOVERNOR_ACCEL
+
+
+def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = None) -> List[str]:
     """What sets the bands, in the measured numbers of the committed nets."""
-    d2, i2 = results[("R2", "NARX")], results[("R2", "NARX_I")]
+    d2, i2, g2 = results[("R2", "NARX")], results[("R2", "NARX_I")], results[("R2", "NARX_G")]
     r5d, r5i = results[("R5", "NARX")], results[("R5", "NARX_I")]
-    return [
+    lines = [
         "## What sets the numbers", "",
         f"* The Table 2 bands are set by the second after each jump, not by the steady state. After a "
         f"{LOW:g} → {HIGH:g} rpm jump the direct inverse holds the command at 10 V and lets go too late: the speed "
         f"passes the reference and the band's maximum, {d2['band_max']:+.2f} %, lies "
         f"{_after(d2['band_max_after_s'])}; the downward jump leaves {d2['band_min']:+.2f} % "
         f"{_after(d2['band_min_after_s'])}. The net answers 'which held command reaches r(t+d) in d samples' and "
-        "does not know the limit it has been held at; the drive itself could be inside ±0.3 % "
+        "does not know the limit it has been held at (its past-command input is the applied, clamped command "
+        "already: narx_inverse.c); the drive itself could be inside ±0.3 % "
         f"{limits.up['0.3 %']:.2f} s after the jump without passing the reference (above). This is the "
         "controller's, not a physical limit.",
-        f"* The integral correction does not shorten that transient: it integrates the transient's errors that lie "
-        f"inside its ±{100 * CORRECTION_SHARE:g} % range and returns them later with the other sign, so its bands "
-        f"are wider — R2 {_band(i2)} (min {_after(i2['band_min_after_s'])}, max {_after(i2['band_max_after_s'])}). "
-        "What it buys is the static accuracy whatever the fit — R1 "
-        f"{results[('R1', 'NARX_I')]['steady_state_error']:.3f} % — and the load: under the rated load the direct "
-        f"inverse dips {r5d['load_dip']:+.2f} % and stays {r5d['load_offset']:+.2f} % off (inside ±1 %: "
-        f"{_s(r5d['recovery_s'])}), the correction brings it back inside "
-        f"{_s(r5i['recovery_s'])} after the step ({limits.load_on['1 %']:.2f} s at best, the command at its "
-        f"limit) and {_s(r5i['recovery_off_s'])} after the removal.", ""]
+        f"* The integral correction alone does not shorten that transient: it integrates the transient's errors "
+        f"that lie inside its ±{100 * CORRECTION_SHARE:g} % range and returns them later with the other sign, and "
+        f"carries the correction of one speed to the other, so its bands are wider — R2 {_band(i2)} (min "
+        f"{_after(i2['band_min_after_s'])}, max {_after(i2['band_max_after_s'])}). What it buys is the static "
+        f"accuracy whatever the fit — R1 {results[('R1', 'NARX_I')]['steady_state_error']:.3f} % — and the load: "
+        f"under the rated load the direct inverse dips {r5d['load_dip']:+.2f} % and stays "
+        f"{r5d['load_offset']:+.2f} % off (inside ±1 %: {_s(r5d['recovery_s'])}), the correction brings it back "
+        f"inside {_s(r5i['recovery_s'])} after the step ({limits.load_on['1 %']:.2f} s at best, the command at "
+        f"its limit) and {_s(r5i['recovery_off_s'])} after the removal.",
+        f"* NARX_G gives the net a trajectory instead of the jump: rate ≤ {GOVERNOR_RATE:g} rpm/s (half the "
+        f"breakdown acceleration T_b / J), acceleration ≤ {GOVERNOR_ACCEL:g} rpm/s², so a {HIGH - LOW:g}-rpm jump "
+        f"takes {_trajectory_s(HIGH - LOW):.2f} s and the command stays off its limits; the correction holds "
+        f"while the governor limits (and 2 d samples after) and is scheduled over the speed ({CORRECTION_NODES} "
+        f"nodes), so a jump does not carry one speed's correction to the other. R2 {_band(g2)} (min "
+        f"{_after(g2['band_min_after_s'])}, max {_after(g2['band_max_after_s'])}), inside ±{SETTLED_BAND:g} % "
+        f"after {_s(g2['settled_s'])} — narrower than the direct inverse's {_band(d2)}, but later inside: the "
+        "trade of a slower trajectory. What is left after the trajectory ends is the net's own dynamic error: "
+        "the command stays off its limits throughout, and the drive's speed allows more (above).",
+    ]
+    if clean is not None:
+        lines.append(
+            "* The tachometer noise (above) is not what sets R2 and R4: with it off the bands stay outside Table 2 "
+            f"(NARX_G R2 {_band(clean[('R2', 'NARX_G')])}, R4 {_band(clean[('R4', 'NARX_G')])}). R3's is: noise-free, "
+            f"NARX_I's R3 band is {_band(clean[('R3', 'NARX_I')])} and NARX_G's {_band(clean[('R3', 'NARX_G')])} "
+            f"(Table 2: {PUBLISHED['R3'][0]:+.2f} … {PUBLISHED['R3'][1]:+.2f} %).")
+    return lines + [""]
 
 
-def main_table(results: Results) -> List[str]:
+def noise_lines(results: Results, clean: Results) -> List[str]:
+    """The bands with and without the tachometer noise, every variant."""
+    rows = ["## What the tachometer noise costs (the committed nets, the same runs with the noise off)", "",
+            f"σ = {NOISE_RPM:g} rpm = 0.3 % of 1500 rpm is this project's default for the tachometer ([S3] gives "
+            "no noise level; its tachometer is the real one on the rig's shaft): "
+            f"{100 * NOISE_RPM / HIGH:.2f} % of {HIGH:g} rpm, {100 * NOISE_RPM / LOW:.2f} % of {LOW:g} rpm. Every "
+            "variant feeds the measured speed back; the errors are on the true speed.", "",
+            "| test | variant | with noise | noise-free | noise-free verdict |", "|---|---|---|---|---|"]
+    for test in ("R2", "R3", "R4"):
+        for variant in VARIANTS:
+            m, c = results[(test, variant)], clean[(test, variant)]
+            rows.append(f"| {test} | {variant} | {_band(m)} | {_band(c)} | {'met' if band_met(test, c) else 'not met'} |")
+    r1 = ", ".join(f"{v} {clean[('R1', v)]['steady_state_error']:.3f} %" for v in VARIANTS)
+    return rows + ["", f"R1 noise-free (mean |error| over the last 2 s): {r1}.", ""]
+
+
+def _band_verdict(test: str, m: Dict[str, float], clean: Optional[Results], variant: str) -> str:
+    if band_met(test, m):
+        return "met"
+    if clean is None:
+        return "not met"
+    c = clean[(test, variant)]
+    return f"not met; noise-free {_band(c)} ({'met: the noise' if band_met(test, c) else 'not met'})"
+
+
+def main_table(results: Results, clean: Optional[Results] = None) -> List[str]:
     lines = ["| test | variant | ours | published | verdict |", "|---|---|---|---|---|"]
     for (test, variant), m in results.items():
         name = f"{test} {TESTS[test].description}"
@@ -92,7 +143,7 @@ def main_table(results: Results) -> List[str]:
             where = (f" (min {_after(m['band_min_after_s'])}, max {_after(m['band_max_after_s'])})"
                      if math.isfinite(m["band_min"]) and "settling_s" in m else "")
             lines.append(f"| {name} | {variant} | {_band(m)}{where}{settle} | {lo:+.2f} … {hi:+.2f} % | "
-                         f"{'met' if band_met(test, m) else 'not met'} |")
+                         f"{_band_verdict(test, m, clean, variant)} |")
         else:
             lines.append(f"| {name} | {variant} | dip {m['load_dip']:+.2f} %, {m['load_offset']:+.2f} % in the last second "
                          f"under load, inside ±1 % {_s(m['recovery_s'])} after "
@@ -126,7 +177,8 @@ def limits_lines(limits: DriveLimits, results: Results) -> List[str]:
         f"load step returns inside ±1 % only after {limits.load_on['1 %']:.2f} s (removal: "
         f"{limits.load_off['1 %']:.2f} s). [S3]'s {PAPER_LOAD_TORQUE:g} N·m is beyond the breakdown torque "
         "and would stall this 0.1-kW machine (plants/motor.py).",
-        f"* Noise floor: the tachometer's σ = {NOISE_RPM:g} rpm is {100 * NOISE_RPM / HIGH:.2f} % of {HIGH:g} rpm and "
+        f"* Noise floor: the tachometer's σ = {NOISE_RPM:g} rpm (0.3 % of 1500 rpm, our default: [S3] gives none) is "
+        f"{100 * NOISE_RPM / HIGH:.2f} % of {HIGH:g} rpm and "
         f"{100 * NOISE_RPM / LOW:.2f} % of {LOW:g} rpm; every variant feeds it back. R1's mean |error| over its last "
         "2 s, the floor it leaves on the true speed: "
         + ", ".join(f"{v} {m['steady_state_error']:.3f} %" for v, m in floor.items()) + ".",
@@ -194,7 +246,7 @@ def figure(runs: Runs, path: Path) -> Path:
 
 def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dict[str, float], limits: DriveLimits,
                          per_seed: Optional[Sequence], out_dir: Path, docs_dir: Optional[Path],
-                         echo: Callable[[str], None] = print) -> Path:
+                         echo: Callable[[str], None] = print, clean: Optional[Results] = None) -> Path:
     command = "neurocosim reproduce motor" + (f" --seeds {len(per_seed)}" if per_seed else "")
     lines = [f"# Motor tests R1–R5 (generated by `{command}`)", "",
              "Errors in % of the reference, on the true speed (the tachometer noise is the measurement, not the "
@@ -215,15 +267,20 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              f"r(t) − y(t) added to the net's reference input, time constant {TAU_CORRECTION_HORIZONS:g} d T_s = "
              f"{TAU_CORRECTION_HORIZONS * horizon * SAMPLE:.2f} s, bounded and integrated only inside "
              f"±{100 * CORRECTION_SHARE:g} % of the net's reference range, no integration into a saturated command "
-             "(fmus/controller/narx_inverse.c).", "",
-             "## The committed nets (fmus/models/InductionMotorDrive)", "", *main_table(results), "",
-             *limits_lines(limits, results), "", *findings(results, limits)]
+             "(fmus/controller/narx_inverse.c); NARX_G — beyond the sources, NARX_Inverse's defaults: NARX_I with "
+             f"a reference governor (the reference input rate limited to {GOVERNOR_RATE:g} rpm/s and acceleration "
+             f"limited to {GOVERNOR_ACCEL:g} rpm/s², the integrators held while it limits and 2 d samples after) and "
+             f"the correction scheduled over the speed ({CORRECTION_NODES} nodes over the net's reference range). The "
+             "verdicts of the bands give the same run without the tachometer noise beside them.", "",
+             "## The committed nets (fmus/models/InductionMotorDrive)", "", *main_table(results, clean), "",
+             *limits_lines(limits, results), "", *(noise_lines(results, clean) if clean is not None else []),
+             *findings(results, limits, clean)]
     if per_seed:
         lines += ["## Over identification seeds", "",
                   f"{len(per_seed)} seeds ({', '.join(str(r.seed) for r in per_seed)}), each with its own excitation, "
                   "noise and LM starts (identification_seeds.md), its own NARX_Inverse build and Ziegler–Nichols "
                   "tuning (experiments/motor_seeds.py; results/motor/seeds/<seed>/).", ""]
-        for variant in ("NARX_I", "NARX", "NARX_PID"):
+        for variant in ("NARX_G", "NARX_I", "NARX", "NARX_PID"):
             lines += seed_lines(per_seed, variant)
     for line in lines:
         echo(line)

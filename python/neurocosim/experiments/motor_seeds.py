@@ -53,7 +53,7 @@ def seed_run(seed: int, root: Path, reuse_nets: bool = False,
     _, results = run_tests(folder / "ssp", d, controller, tuning)
     echo(f"seed {seed}: d = {d}, " + ", ".join(
         f"{test}/{variant} " + " ".join(f"{k} {v:.3g}" for k, v in m.items() if k != "complete")
-        for (test, variant), m in results.items() if variant == "NARX_I"))
+        for (test, variant), m in results.items() if variant == "NARX_G"))
     return SeedRun(seed, d, summary, tuning, results)
 
 
