@@ -42,7 +42,7 @@ def test_direct_inverse_samples(paths, version):
     """u_k = clamp(NN(r, y_k, y_k-1, u_k-1)), starting from speedStart and uStart."""
     net = inverse_net()
     with FmuSession(paths[version]) as s:
-        s.initialize({"speedStart": 10.0, "uStart": 1.0, "withIntegral": False})
+        s.initialize({"speedStart": 10.0, "uStart": 1.0, "withIntegral": False, "withGovernor": False})
         assert s.get("u") == [1.0]
         u = 1.0
         y_prev = 10.0
@@ -62,7 +62,7 @@ def test_parallel_pid_samples(paths):
     Kp, Ti, Td = 0.003, 0.4, 0.01
     with FmuSession(paths[2]) as s:
         s.initialize({"withPID": True, "withIntegral": False, "Kp": Kp, "Ti": Ti, "Td": Td, "uStart": 5.0,
-                      "speedStart": 700.0})
+                      "speedStart": 700.0, "withGovernor": False})
         u, y_prev, integral, e_prev = 5.0, 700.0, 0.0, 0.0
         for r, y in ((760.0, 700.0), (760.0, 720.0)):
             s.set(speed_ref=r, speed=y)
@@ -85,15 +85,16 @@ def test_parallel_pid_samples(paths):
 
 
 def test_integral_correction_samples(paths):
-    """withIntegral (the default): z += h/tauCorrection (r(t_k) - y_k), r(t_k) the reference input of
-    d samples earlier (speedStart before the first sample), and u = clamp(NN(r + z, y, y_1, u_1))."""
+    """withIntegral (the default), one value (scheduledCorrection off), no governor: z += h/tauCorrection
+    (r(t_k) - y_k), r(t_k) the reference input of d samples earlier (speedStart before the first
+    sample), and u = clamp(NN(r + z, y, y_1, u_1))."""
     net, d = inverse_net(), horizon()
     tau = start_value(paths[2], "tauCorrection")
     assert tau == pytest.approx(2 * d * H)
     assert next(v.start for v in read_model_description(str(paths[2])).modelVariables if v.name == "withIntegral") == "true"
     refs = [1000.0 + 3.0 * k for k in range(d + 6)]
     with FmuSession(paths[2]) as s:
-        s.initialize({"speedStart": 990.0, "uStart": 6.6})
+        s.initialize({"speedStart": 990.0, "uStart": 6.6, "withGovernor": False, "scheduledCorrection": False})
         z, u, y_prev, history = 0.0, 6.6, 990.0, [990.0] * d
         for k, r in enumerate(refs):
             y = 990.0 + 0.5 * k
@@ -108,16 +109,19 @@ def test_integral_correction_samples(paths):
         assert z > 0.0                        # the delayed reference is above the speed
 
 
+@pytest.mark.parametrize("scheduled", [False, True])
 @pytest.mark.parametrize("limit", ["upper", "lower"])
-def test_correction_does_not_integrate_into_a_saturated_command(paths, limit):
+def test_correction_does_not_integrate_into_a_saturated_command(paths, limit, scheduled):
     """At a command limit the correction is held when the error pushes further into it, and
-    moves as soon as the error turns back; inside the limits the same error integrates."""
+    moves as soon as the error turns back; inside the limits the same error integrates (one value
+    or scheduled: at a constant reference both move by h/tauCorrection (r - y) a sample)."""
     d = horizon()
     up = limit == "upper"
+    mode = {"withGovernor": False, "scheduledCorrection": scheduled}
     limits = {"uMax": 2.0} if up else {"uMin": 9.0}
     r, y = (1010.0, 1000.0) if up else (990.0, 1000.0)       # |e| = 10 rpm, inside correctionMax
     with FmuSession(paths[2]) as s:
-        s.initialize({"speedStart": 1000.0, "uStart": 2.0 if up else 9.0, **limits})
+        s.initialize({"speedStart": 1000.0, "uStart": 2.0 if up else 9.0, **limits, **mode})
         for _ in range(d + 5):
             s.set(speed_ref=r, speed=y)
             s.step(H)
@@ -130,7 +134,7 @@ def test_correction_does_not_integrate_into_a_saturated_command(paths, limit):
             s.step(H)
         assert (s.get("correction")[0] < 0.0) if up else (s.get("correction")[0] > 0.0)
     with FmuSession(paths[2]) as s:
-        s.initialize({"speedStart": 1000.0, "uStart": 6.7})
+        s.initialize({"speedStart": 1000.0, "uStart": 6.7, **mode})
         for _ in range(d + 5):
             s.set(speed_ref=r, speed=y)
             s.step(H)
@@ -168,7 +172,8 @@ def test_correction_removes_a_constant_model_offset(paths):
     assert abs(y_corrected - 1000.0) < 0.05 and z > 5.0
 
 
-@pytest.mark.parametrize("settings", [{"uMin": 5.0, "uMax": 2.0}, {"withIntegral": True, "tauCorrection": 0.0}])
+@pytest.mark.parametrize("settings", [{"uMin": 5.0, "uMax": 2.0}, {"withIntegral": True, "tauCorrection": 0.0},
+                                      {"withGovernor": True, "refRateMax": 0.0}])
 def test_bad_settings_refused(paths, settings):
     assert_initialization_refused(paths[2], settings)
 
@@ -222,12 +227,14 @@ def test_non_finite_measurement_refused_with_a_message(paths):
         slave.freeInstance()
 
 
-def test_state_round_trip_covers_the_correction(paths):
-    """FMU state get/set restores the correction and the reference history: after the restore
-    the same inputs give the same commands and corrections."""
+@pytest.mark.parametrize("governed", [False, True])
+def test_state_round_trip_covers_the_correction(paths, governed):
+    """FMU state get/set restores the (scheduled) correction, the governor and the reference
+    history: after the restore the same inputs give the same commands, corrections and governed
+    references."""
     d = horizon()
     with FmuSession(paths[2]) as s:
-        s.initialize({"speedStart": 1000.0, "uStart": 6.7})
+        s.initialize({"speedStart": 1000.0, "uStart": 6.7, "withGovernor": governed})
         for k in range(d // 2 + 1):
             s.set(speed_ref=1020.0 + k, speed=1000.0 + k)
             s.step(H)
@@ -238,7 +245,7 @@ def test_state_round_trip_covers_the_correction(paths):
             for k in range(d + 3):
                 s.set(speed_ref=1040.0, speed=1002.0 + k)
                 s.step(H)
-                out.append((s.get("u")[0], s.get("correction")[0]))
+                out.append((s.get("u")[0], s.get("correction")[0], s.get("refGoverned")[0]))
             return out
 
         first = continue_run()
@@ -246,7 +253,75 @@ def test_state_round_trip_covers_the_correction(paths):
         s.time -= (d + 3) * H
         again = continue_run()
         s.fmu.freeFMUstate(state)
-    assert again == first and first[-1][1] != 0.0
+    assert again == first
+    # governed: the reference still on its way (the correction held); else the correction moved
+    assert (first[-1][1] == 0.0 and first[0][2] < first[-1][2]) if governed else first[-1][1] != 0.0
+
+
+def _governed(path, refs, speed=700.0, settings=None):
+    """refGoverned and correction after each sample for the references refs, speed held."""
+    out = []
+    with FmuSession(path) as s:
+        s.initialize({"speedStart": speed, "uStart": 4.7, **(settings or {})})
+        for r in refs:
+            s.set(speed_ref=r, speed=speed)
+            s.step(H)
+            out.append((s.get("refGoverned")[0], s.get("correction")[0]))
+    return np.array(out)
+
+
+def test_governor_keeps_the_rate_and_acceleration_limits(paths):
+    """withGovernor (the default): a 700 -> 1390 rpm jump reaches the net no faster than refRateMax
+    and, but for the samples it arrives, no more accelerated than refAccelMax; it gets there and
+    stays; a reference slower than the limits (R3's sine) passes unchanged."""
+    rate, acc = start_value(paths[2], "refRateMax"), start_value(paths[2], "refAccelMax")
+    assert rate > 0.0 and acc > 0.0
+    rg = _governed(paths[2], [1390.0] * 120)[:, 0]
+    steps = np.diff(np.concatenate([[700.0], rg]))
+    assert np.all(np.abs(steps) <= rate * H * (1 + 1e-12))
+    assert np.max(steps) == pytest.approx(rate * H, rel=1e-9)              # the rate limit is reached
+    jerk = np.abs(np.diff(steps))
+    arrived = int(np.flatnonzero(rg == 1390.0)[0])
+    # the last step lands on r (shorter than planned) and the next is none: two changes of rate
+    assert np.all(np.delete(jerk, [arrived - 1, arrived]) <= acc * H * H * (1 + 1e-9))
+    assert 0.9 < arrived * H < 1.6 and np.all(rg[arrived:] == 1390.0)
+    sine = [1045.0 - 345.0 * np.cos(2 * np.pi * k * H / 8.0) for k in range(200)]
+    followed = _governed(paths[2], sine, speed=sine[0])[:, 0]
+    np.testing.assert_allclose(followed, sine, rtol=0, atol=1e-9)
+    raw = _governed(paths[2], [1390.0] * 5, settings={"withGovernor": False})[:, 0]
+    assert np.all(raw == 1390.0)
+
+
+@pytest.mark.parametrize("scheduled", [False, True])
+def test_no_integration_while_governed(paths, scheduled):
+    """The correction holds while the governor limits and for 2 d samples after; then the same
+    error integrates."""
+    d = horizon()
+    out = _governed(paths[2], [740.0] * 60, speed=700.0, settings={"scheduledCorrection": scheduled})
+    rg, z = out[:, 0], out[:, 1]
+    last_limited = int(np.flatnonzero(rg != 740.0)[-1])
+    assert last_limited > 2
+    assert np.all(z[: last_limited + 2 * d + 1] == 0.0)
+    assert z[last_limited + 2 * d + 1] > 0.0               # then at once: r = 740 above the speed 700
+
+
+def test_scheduled_correction_keeps_each_speed(paths):
+    """scheduledCorrection (the default): the correction learnt at 700 rpm stays with 700 rpm — it
+    is not carried to 1390 rpm and is there again on the way back; one value carries it."""
+    def run(scheduled):
+        with FmuSession(paths[2]) as s:
+            s.initialize({"speedStart": 700.0, "uStart": 4.7, "withGovernor": False, "scheduledCorrection": scheduled})
+            z = []
+            for r, y, n in ((700.0, 695.0, 40), (1390.0, 1390.0, 20), (700.0, 700.0, 1)):
+                for _ in range(n):
+                    s.set(speed_ref=r, speed=y)
+                    s.step(H)
+                z.append(s.get("correction")[0])
+            return z
+    at_low, at_high, back = run(True)
+    assert at_low > 1.0 and abs(at_high) < 1e-12 and back == pytest.approx(at_low, rel=1e-12)
+    at_low, at_high, _ = run(False)
+    assert at_high == pytest.approx(at_low, rel=1e-12)
 
 
 def test_foreign_network_refused(paths, tmp_path):
@@ -304,15 +379,17 @@ def test_r1_and_r5_run_and_are_scored(built_fmus, tmp_path):
 
     fmus = mc.motor_fmus()
     m = {}
-    for test, variant in (("R1", "NARX"), ("R1", "NARX_I"), ("R5", "NARX"), ("R5", "NARX_I"), ("R5", "NARX_PID")):
+    for test, variant in (("R1", "NARX"), ("R1", "NARX_I"), ("R1", "NARX_G"), ("R5", "NARX"), ("R5", "NARX_I"),
+                          ("R5", "NARX_PID"), ("R5", "NARX_G")):
         ssp = save_ssp(mc.motor_system(test, variant), tmp_path / f"{test}_{variant}.ssp", resources=fmus)
         r = mc.run_motor_test(ssp)
         m[(test, variant)] = mc.metrics(test, r)
         assert m[(test, variant)]["complete"] == 1.0
         assert np.all(np.isfinite(r["motor.speed"]))
-    for variant in ("NARX", "NARX_I"):
+    for variant in ("NARX", "NARX_I", "NARX_G"):
         assert m[("R1", variant)]["steady_state_error"] < 0.29 and m[("R1", variant)]["overshoot"] < 13.0
     assert m[("R5", "NARX")]["load_dip"] < -1.0 and not m[("R5", "NARX")]["recovery_s"] < 1.0
-    assert m[("R5", "NARX_I")]["recovery_s"] < 1.0 and m[("R5", "NARX_I")]["recovery_off_s"] < 1.0
+    for variant in ("NARX_I", "NARX_G"):
+        assert m[("R5", variant)]["recovery_s"] < 1.0 and m[("R5", variant)]["recovery_off_s"] < 1.0
     assert abs(m[("R5", "NARX_I")]["steady_state_error"]) < 0.29
     assert m[("R5", "NARX_PID")]["load_dip"] < -1.0
