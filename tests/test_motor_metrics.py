@@ -103,3 +103,30 @@ def test_median_seed_and_band_excess():
     assert band_excess(runs[2], "NARX_I") == pytest.approx(0.3) and band_excess(runs[3], "NARX_I") == float("inf")
     assert median_seed(runs, "NARX_I").seed == 2
     assert median_seed(runs[:3], "NARX_I").seed == 3
+
+
+def test_band_verdict_names_the_noise():
+    """A band outside Table 2 whose noise-free run is inside is reported as the noise's."""
+    from neurocosim.experiments.motor_control_report import _band_verdict
+
+    noisy = {"band_min": -0.60, "band_max": 0.50}
+    assert _band_verdict("R3", {"band_min": -0.40, "band_max": 0.90}, None, "NARX_G") == "met"
+    assert _band_verdict("R3", noisy, None, "NARX_G") == "not met"
+    inside = {("R3", "NARX_G"): {"band_min": -0.30, "band_max": 0.40}}
+    outside = {("R3", "NARX_G"): {"band_min": -0.50, "band_max": 0.40}}
+    assert _band_verdict("R3", noisy, inside, "NARX_G") == "not met; noise-free -0.30 … +0.40 % (met: the noise)"
+    assert _band_verdict("R3", noisy, outside, "NARX_G").endswith("(not met)")
+
+
+def test_governed_duration_of_a_ramp():
+    """From the last sample at the old value to the first at the target; a reference that never
+    moves has none, one that never arrives takes forever."""
+    import numpy as np
+
+    from neurocosim.experiments.motor_control_report import governed_duration
+
+    t = np.arange(0.0, 2.0, 0.025)
+    rg = np.where(t < 1.0, 700.0, np.minimum(700.0 + (t - 0.975) * 800.0, 1390.0))
+    assert governed_duration({"time": t, "controller.refGoverned": rg}, 0.5, 1390.0) == pytest.approx(0.875)
+    assert np.isnan(governed_duration({"time": t, "controller.refGoverned": 0 * t + 700.0}, 0.5, 1390.0))
+    assert governed_duration({"time": t, "controller.refGoverned": np.minimum(rg, 1000.0)}, 0.5, 1390.0) == float("inf")

@@ -53,14 +53,21 @@ def _after(v: float) -> str:
     return "away from jumps" if not math.isfinite(v) else f"{v:.2f} s after a jump"
 
 
-def _trajectory_s(delta: float) -> float:
-    """Duration (s) of the governed trajectory of a jump of delta rpm (rate and acceleration limits)."""
-    if delta * GOVERNOR_ACCEL <= GOVERNOR_RATE ** 2:
-        return 2.0 * math.sqrt(delta / GOVERNOR_ACCEL)
-    return delta / GOVERNOR_RATE + GOVERNOR_RATE / GOVERNOR_ACCEL
+def governed_duration(run: np.ndarray, t_after: float, target: float) -> float:
+    """How long (s) the governed reference of a run (controller.refGoverned) takes from leaving its
+    value at t_after to reaching target."""
+    t, rg = np.asarray(run["time"]), np.asarray(run["controller.refGoverned"])
+    k0 = int(np.flatnonzero(t >= t_after)[0])
+    moving = np.flatnonzero(rg[k0:] != rg[k0])
+    if not moving.size:
+        return float("nan")
+    start = k0 + int(moving[0]) - 1
+    there = np.flatnonzero(rg[start:] == target)
+    return float(t[start + int(there[0])] - t[start]) if there.size else float("inf")
 
 
-def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = None) -> List[str]:
+def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = None,
+             runs: Optional[Runs] = None) -> List[str]:
     """What sets the bands, in the measured numbers of the committed nets."""
     d2, i2, g2 = results[("R2", "NARX")], results[("R2", "NARX_I")], results[("R2", "NARX_G")]
     r5d, r5i = results[("R5", "NARX")], results[("R5", "NARX_I")]
@@ -86,7 +93,8 @@ def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = N
         f"its limit) and {_s(r5i['recovery_off_s'])} after the removal.",
         f"* NARX_G gives the net a trajectory instead of the jump: rate ≤ {GOVERNOR_RATE:g} rpm/s (half the "
         f"breakdown acceleration T_b / J), acceleration ≤ {GOVERNOR_ACCEL:g} rpm/s², so a {HIGH - LOW:g}-rpm jump "
-        f"takes {_trajectory_s(HIGH - LOW):.2f} s and the command stays off its limits; the correction holds "
+        f"takes {governed_duration(runs[('R2', 'NARX_G')], 3.0, HIGH) if runs else float('nan'):.2f} s (R2's "
+        "governed reference) and the command stays off its limits; the correction holds "
         f"while the governor limits (and 2 d samples after) and is scheduled over the speed ({CORRECTION_NODES} "
         f"nodes), so a jump does not carry one speed's correction to the other. R2 {_band(g2)} (min "
         f"{_after(g2['band_min_after_s'])}, max {_after(g2['band_max_after_s'])}), inside ±{SETTLED_BAND:g} % "
@@ -274,7 +282,7 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              "verdicts of the bands give the same run without the tachometer noise beside them.", "",
              "## The committed nets (fmus/models/InductionMotorDrive)", "", *main_table(results, clean), "",
              *limits_lines(limits, results), "", *(noise_lines(results, clean) if clean is not None else []),
-             *findings(results, limits, clean)]
+             *findings(results, limits, clean, runs)]
     if per_seed:
         lines += ["## Over identification seeds", "",
                   f"{len(per_seed)} seeds ({', '.join(str(r.seed) for r in per_seed)}), each with its own excitation, "
