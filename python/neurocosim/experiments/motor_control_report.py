@@ -93,7 +93,7 @@ def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = N
         f"its limit) and {_s(r5i['recovery_off_s'])} after the removal.",
         f"* NARX_G gives the net a trajectory instead of the jump: rate ≤ {GOVERNOR_RATE:g} rpm/s (half the "
         f"breakdown acceleration T_b / J), acceleration ≤ {GOVERNOR_ACCEL:g} rpm/s², so a {HIGH - LOW:g}-rpm jump "
-        f"takes {governed_duration(runs[('R2', 'NARX_G')], 3.0, HIGH) if runs else float('nan'):.2f} s (R2's "
+        f"takes {governed_duration(runs[('R2', 'NARX_G')], 3.5, HIGH) if runs else float('nan'):.2f} s (R2's "
         "governed reference) and the command stays off its limits; the correction holds "
         f"while the governor limits (and 2 d samples after) and is scheduled over the speed ({CORRECTION_NODES} "
         f"nodes), so a jump does not carry one speed's correction to the other. R2 {_band(g2)} (min "
