@@ -66,6 +66,16 @@ def governed_duration(run: np.ndarray, t_after: float, target: float) -> float:
     return float(t[start + int(there[0])] - t[start]) if there.size else float("inf")
 
 
+def _at_limits(runs: Optional[Runs], variant: str) -> str:
+    """Samples of R2 after its first period with the command at 0 or 10 V."""
+    if not runs:
+        return "?"
+    r = runs[("R2", variant)]
+    t, u = np.asarray(r["time"]), np.asarray(r["controller.u"])
+    late = t >= TESTS["R2"].period
+    return str(int(np.sum(late & ((u >= 10.0) | (u <= 0.0)))))
+
+
 def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = None,
              runs: Optional[Runs] = None) -> List[str]:
     """What sets the bands, in the measured numbers of the committed nets."""
@@ -94,7 +104,8 @@ def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = N
         f"* NARX_G gives the net a trajectory instead of the jump: rate ≤ {GOVERNOR_RATE:g} rpm/s (half the "
         f"breakdown acceleration T_b / J), acceleration ≤ {GOVERNOR_ACCEL:g} rpm/s², so a {HIGH - LOW:g}-rpm jump "
         f"takes {governed_duration(runs[('R2', 'NARX_G')], 3.5, HIGH) if runs else float('nan'):.2f} s (R2's "
-        "governed reference) and the command stays off its limits; the correction holds "
+        f"governed reference) and the command stays off its limits (samples of R2 after the first period at "
+        f"0 or 10 V: NARX {_at_limits(runs, 'NARX')}, NARX_G {_at_limits(runs, 'NARX_G')}); the correction holds "
         f"while the governor limits (and 2 d samples after) and is scheduled over the speed ({CORRECTION_NODES} "
         f"nodes), so a jump does not carry one speed's correction to the other. R2 {_band(g2)} (min "
         f"{_after(g2['band_min_after_s'])}, max {_after(g2['band_max_after_s'])}), inside ±{SETTLED_BAND:g} % "
