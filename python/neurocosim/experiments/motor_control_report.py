@@ -16,7 +16,7 @@ from ..plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from .motor_control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
                             reference_at)
 from .motor_identification import NOISE_RPM
-from .motor_limits import DriveLimits
+from .motor_limits import U_MAX, U_MIN, DriveLimits
 from .motor_metrics import LOAD_BAND, SETTLED_BAND, SETTLING_BAND
 
 R1_ERROR, R1_OVERSHOOT = 0.29, 13.0          # [S3]: 0.2878 %, < 13 %
@@ -73,7 +73,7 @@ def _at_limits(runs: Optional[Runs], variant: str) -> str:
     r = runs[("R2", variant)]
     t, u = np.asarray(r["time"]), np.asarray(r["controller.u"])
     late = t >= TESTS["R2"].period
-    return str(int(np.sum(late & ((u >= 10.0) | (u <= 0.0)))))
+    return str(int(np.sum(late & ((u >= U_MAX) | (u <= U_MIN)))))
 
 
 def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = None,
