@@ -27,13 +27,21 @@
  *                      |z| <= correctionMax,  u_nn = NN_inv(r + z, y_k, y_k-1, u_k-1).
  *                    Integrating r_now - y_k (not r - y_k) keeps the preview out of the integral:
  *                    on a ramp r(t+d) - y(t) is the ramp's advance, not an error.
+ *                    scheduledCorrection (beyond the sources): z is not one value but linear between
+ *                    NARX_CORR_NODES nodes evenly over the net's reference range; each increment goes
+ *                    to the two nodes around r(t_k), weighted (w_i / sum w_j^2) so that z there moves by
+ *                    exactly h / tauCorrection (r_now - y_k), and the net gets z at its reference input:
+ *                    the net's static error differs with the speed, and one value would carry the
+ *                    correction of one speed to the next after every jump.
  *
  *   reference governor (withGovernor; beyond the sources) — the reference input r (= r(t_k+d)) is
  *                    rate and acceleration limited before any structure sees it: the governed
  *                    reference r_g moves at the rate v_g toward r,
- *                      v_g,k = clamp(sign(r - r_g) min(refRateMax, sqrt(2 refAccelMax |r - r_g|)),
- *                                    v_g,k-1 -/+ refAccelMax h),   r_g,k = r_g,k-1 + v_g,k h
- *                    (r_g = r once it would reach or pass r; refAccelMax = 0: rate limit alone),
+ *                      v_g,k = clamp(v_r + sign(r - r_g) sqrt(2 refAccelMax |r - r_g|), +/-refRateMax,
+ *                                    v_g,k-1 -/+ refAccelMax h),   r_g,k = r_g,k-1 + v_g,k h,
+ *                    v_r the reference input's own rate where it is below refRateMax (a sine, a ramp:
+ *                    followed unchanged), 0 where it is faster (a jump: approached, then stopped at r);
+ *                    r_g = r once it would reach or pass r; refAccelMax = 0: the rate limit alone;
  *                    r_g starting at the first measured speed, so a jump reaches the net as a ramp the
  *                    drive can follow with its command inside the limits: the direct inverse holds no
  *                    command at a limit it does not know about, and does not overshoot when it lets go.
