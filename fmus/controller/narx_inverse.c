@@ -27,6 +27,27 @@
  *                      |z| <= correctionMax,  u_nn = NN_inv(r + z, y_k, y_k-1, u_k-1).
  *                    Integrating r_now - y_k (not r - y_k) keeps the preview out of the integral:
  *                    on a ramp r(t+d) - y(t) is the ramp's advance, not an error.
+ *                    scheduledCorrection (beyond the sources): z is not one value but linear between
+ *                    NARX_CORR_NODES nodes evenly over the net's reference range; each increment goes
+ *                    to the two nodes around r(t_k), weighted (w_i / sum w_j^2) so that z there moves by
+ *                    exactly h / tauCorrection (r_now - y_k), and the net gets z at its reference input:
+ *                    the net's static error differs with the speed, and one value would carry the
+ *                    correction of one speed to the next after every jump.
+ *
+ *   reference governor (withGovernor; beyond the sources) — the reference input r (= r(t_k+d)) is
+ *                    rate and acceleration limited before any structure sees it: the governed
+ *                    reference r_g moves at the rate v_g toward r,
+ *                      v_g,k = clamp(v_r + sign(r - r_g) sqrt(2 refAccelMax |r - r_g|), +/-refRateMax,
+ *                                    v_g,k-1 -/+ refAccelMax h),   r_g,k = r_g,k-1 + v_g,k h,
+ *                    v_r the reference input's own rate where it is below refRateMax (a sine, a ramp:
+ *                    followed unchanged), 0 where it is faster (a jump: approached, then stopped at r);
+ *                    r_g = r once it would reach or pass r; refAccelMax = 0: the rate limit alone;
+ *                    r_g starting at the first measured speed, so a jump reaches the net as a ramp the
+ *                    drive can follow with its command inside the limits: the direct inverse holds no
+ *                    command at a limit it does not know about, and does not overshoot when it lets go.
+ *                    The integral correction (and the PID integral) is held while the governor limits
+ *                    and for 2 d samples after (the trajectory's preview, then the inverse's d samples
+ *                    to reach it): the errors of a transient are not integrated and returned later.
  *
  * u_k = clamp(u_nn + u_pid, uMin, uMax) (the nets' training range) is the output held over
  * (t_k, t_k+1]. While u_k is clamped the PID integral and the correction z are not advanced in the
@@ -44,12 +65,32 @@
 #include "fwd_net.h"
 #endif
 
-/* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first */
+/* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first;
+ * X_ZN ..: the scheduled correction's nodes, evenly over the net's reference range
+ * [NARX_REF_LO, NARX_REF_HI] */
 enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID, X_E, X_YM, X_YM_PREV, X_D_HAT,
-       X_Z, X_R_HIST, NARX_NXS = X_R_HIST + NARX_HORIZON };
+       X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, X_ZN = X_R_HIST + NARX_HORIZON,
+       NARX_NXS = X_ZN + NARX_CORR_NODES };
 _Static_assert(NARX_NXS == MODEL_NSTATES, "state layout of narx_inverse.c and n_states of fmubuild/narx_fmu.py differ");
 
 #define P(name) (inst->v[VR_##name])
+
+/* position of r between the correction's nodes: the weight of node *j + 1 (that of *j is 1 - it) */
+static double node_weight(double r, int *j)
+{
+    double p = (r - NARX_REF_LO) / (NARX_REF_HI - NARX_REF_LO) * (NARX_CORR_NODES - 1);
+    p = fmin(fmax(p, 0.0), NARX_CORR_NODES - 1.0);
+    *j = (int)fmin(floor(p), NARX_CORR_NODES - 2.0);
+    return p - *j;
+}
+
+/* the scheduled correction at the reference r: linear between the nodes */
+static double scheduled_correction(const double *nodes, double r)
+{
+    int j;
+    const double w = node_weight(r, &j);
+    return (1.0 - w) * nodes[j] + w * nodes[j + 1];
+}
 
 /* The integral correction acts on the direct inverse only: the PID and IMC structures remove the
  * offset themselves, and a default-on correction must not make their settings invalid. */
@@ -71,6 +112,7 @@ static void publish(ModelInstance *inst)
     inst->v[VR_error] = x[X_E];
     inst->v[VR_integral] = x[X_INT];
     inst->v[VR_correction] = x[X_Z];
+    inst->v[VR_refGoverned] = x[X_RG];
 #if NARX_HAS_FORWARD
     inst->v[VR_Y_MODEL] = x[X_YM];
     inst->v[VR_d_hat] = x[X_D_HAT];
@@ -92,7 +134,12 @@ void model_reset(ModelInstance *inst)
     double *x = inst->xs;
     x[X_Y_PREV] = x[X_YM] = x[X_YM_PREV] = inst->v[VR_Y_START];
     x[X_U_PREV] = x[X_U_PREV2] = x[X_U] = inst->v[VR_U_START];
-    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_Z] = 0.0;
+    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_Z] = x[X_STARTED] = 0.0;
+    x[X_RG] = inst->v[VR_Y_START];
+    x[X_VG] = 0.0;
+    x[X_R_IN] = inst->v[VR_Y_START];
+    x[X_GOV_AGE] = 1e9;                        /* samples since the governor last limited: none yet */
+    for (int k = 0; k < NARX_CORR_NODES; k++) x[X_ZN + k] = 0.0;
     for (int k = 0; k < NARX_HORIZON; k++) x[X_R_HIST + k] = inst->v[VR_Y_START];
     publish(inst);
 }
@@ -121,6 +168,10 @@ Status model_exit_initialization(ModelInstance *inst)
     }
     if (corrected(inst) && !(P(tauCorrection) > 0.0)) {
         logMessage(inst, Error, "logStatusError", "withIntegral needs tauCorrection > 0 s, got %g", P(tauCorrection));
+        return Error;
+    }
+    if (P(withGovernor) > 0.5 && !(P(refRateMax) > 0.0)) {
+        logMessage(inst, Error, "logStatusError", "withGovernor needs refRateMax > 0, got %g", P(refRateMax));
         return Error;
     }
     Status s = OK;
@@ -152,7 +203,30 @@ static Status net_failed(ModelInstance *inst, const char *which, double value, d
 Status model_do_step(ModelInstance *inst, double h)
 {
     double *x = inst->xs;
-    const double y = inst->v[VR_Y], r = inst->v[VR_REF];
+    const double y = inst->v[VR_Y], r_in = inst->v[VR_REF];
+    double r = r_in;
+    /* the reference governor: what the net is asked for is a trajectory the drive can follow */
+    const double rg_prev = x[X_STARTED] > 0.5 ? x[X_RG] : y;
+    double gov_age = x[X_GOV_AGE] + 1.0;
+    double vg = x[X_STARTED] > 0.5 ? x[X_VG] : 0.0;
+    if (P(withGovernor) > 0.5) {
+        const double rate = P(refRateMax), acc = P(refAccelMax), gap = r - rg_prev;
+        /* a reference that moves slower than the rate limit is followed at its own rate (the sine,
+         * the ramps); a faster move is a jump, approached from rest at r */
+        const double v_ref = x[X_STARTED] > 0.5 ? (r - x[X_R_IN]) / h : 0.0;
+        const double v_own = fabs(v_ref) <= rate ? v_ref : 0.0;
+        /* plus the fastest rate from which the trajectory can still stop at r with deceleration acc */
+        double v_to = v_own + copysign(fmin(2.0 * rate, acc > 0.0 ? sqrt(2.0 * acc * fabs(gap)) : INFINITY), gap);
+        v_to = fmin(fmax(v_to, -rate), rate);
+        if (acc > 0.0) v_to = fmin(fmax(v_to, vg - acc * h), vg + acc * h);
+        double rg = rg_prev + v_to * h;
+        if ((r - rg) * gap <= 0.0) { rg = r; v_to = v_own; }     /* arrived (or would pass r) */
+        if (rg != r) gov_age = 0.0;
+        vg = v_to;
+        r = rg;
+    }
+    /* integrators hold during a governed transient and the 2 d samples after it */
+    const int governed = gov_age <= 2.0 * NARX_HORIZON;
     double in[NN_N_IN] = {r, y, x[X_Y_PREV], x[X_U_PREV]};
     double out[NN_N_OUT], u, e = r - y, upid = 0.0, integral = x[X_INT];
     double ym = x[X_YM], d_hat = x[X_D_HAT];
@@ -174,32 +248,56 @@ Status model_do_step(ModelInstance *inst, double h)
     const double lo = inst->v[VR_U_MIN], hi = inst->v[VR_U_MAX];
     const int with_correction = corrected(inst);
     const double e_now = x[X_R_HIST + NARX_HORIZON - 1] - y;      /* r(t_k) - y_k */
-    double z = x[X_Z];
+    double z = x[X_Z], nodes[NARX_CORR_NODES];
+    const int scheduled = P(scheduledCorrection) > 0.5;
+    for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
     if (with_correction) {
-        const double zmax = P(correctionMax);
+        const double zmax = P(correctionMax), dz = h / P(tauCorrection) * e_now;
         /* an error beyond the correction's range is a transient the inverse is still handling,
          * not a static error: the correction integrates inside that range only */
-        if (fabs(e_now) <= zmax) z = fmin(fmax(z + h / P(tauCorrection) * e_now, -zmax), zmax);
+        const int integrate = !governed && fabs(e_now) <= zmax;
+        if (scheduled) {
+            /* the increment goes to the two nodes around r(t_k), the speed the error belongs to,
+             * weighted so that the correction there moves by exactly dz */
+            int j;
+            const double v1 = node_weight(x[X_R_HIST + NARX_HORIZON - 1], &j), v0 = 1.0 - v1;
+            const double norm = v0 * v0 + v1 * v1;
+            if (integrate) {
+                nodes[j] = fmin(fmax(nodes[j] + v0 / norm * dz, -zmax), zmax);
+                nodes[j + 1] = fmin(fmax(nodes[j + 1] + v1 / norm * dz, -zmax), zmax);
+            }
+            z = scheduled_correction(nodes, r);
+        } else if (integrate) {
+            z = fmin(fmax(z + dz, -zmax), zmax);
+        }
         in[0] += z;
     }
     nn_forward(in, out);
     if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
-    if (with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) && z != x[X_Z]) {
+    if (with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) &&
+        (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
         /* conditional integration: no correction into a saturated command; u with the last z */
-        z = x[X_Z];
+        for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
+        z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
         in[0] = r + z;
         nn_forward(in, out);
         if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
     }
     if (P(withPID) > 0.5) {
-        integral += e * h;
+        if (!governed) integral += e * h;
         upid = P(Kp) * (e + integral / P(Ti) + P(Td) * (e - x[X_E_PREV]) / h);
     }
     u = fmin(fmax(out[0] + upid, lo), hi);
     /* conditional integration: at a limit, the integral keeps only changes back into range */
     if (P(withPID) > 0.5 && u != out[0] + upid && (u - (out[0] + upid)) * e < 0.0) integral = x[X_INT];
     x[X_INT] = integral;
+    x[X_RG] = r;
+    x[X_VG] = vg;
+    x[X_R_IN] = r_in;
+    x[X_GOV_AGE] = fmin(gov_age, 1e9);
+    x[X_STARTED] = 1.0;
     x[X_Z] = z;
+    for (int k = 0; k < NARX_CORR_NODES; k++) x[X_ZN + k] = nodes[k];
     for (int k = NARX_HORIZON - 1; k > 0; k--) x[X_R_HIST + k] = x[X_R_HIST + k - 1];
     x[X_R_HIST] = r;
     x[X_U_NN] = out[0];

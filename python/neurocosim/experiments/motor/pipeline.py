@@ -62,6 +62,8 @@ def reproduce_motor(out_dir: Path = Path("results/motor"), echo: Callable[[str],
     nets, controller, tuning_file = pipeline or (MODEL_DIR / "inverse.onnx", None, TUNING_FILE)
     d, tuning = inverse_horizon(nets), load_tuning(tuning_file)
     runs, results = run_tests(out_dir / "ssp", d, controller, tuning)
+    # the same bands with the tachometer noise off: what part of them the fed-back noise is
+    _, clean = run_tests(out_dir / "ssp_noise_free", d, controller, tuning, noise=False, tests=["R1", "R2", "R3", "R4"])
     per_seed = None
     if seeds:
         from .seeds import run_seeds
@@ -72,7 +74,8 @@ def reproduce_motor(out_dir: Path = Path("results/motor"), echo: Callable[[str],
 
             echo(f"report: {write_seed_report({run.seed: run.summary for run in per_seed}, docs_dir)}")
     label = f"The nets identified again ({shown(nets.parent)})" if pipeline else f"The committed nets ({shown(nets.parent)})"
-    write_control_report(results, runs, d, tuning, limits, per_seed, out_dir, docs_dir, echo, tuning_file, label)
+    write_control_report(results, runs, d, tuning, limits, per_seed, out_dir, docs_dir, echo, tuning_file, label,
+                         clean)
     return results
 
 
