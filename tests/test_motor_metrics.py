@@ -107,7 +107,7 @@ def test_median_seed_and_band_excess():
 
 def test_band_verdict_names_the_noise():
     """A band outside Table 2 whose noise-free run is inside is reported as the noise's."""
-    from neurocosim.experiments.motor_control_report import _band_verdict
+    from neurocosim.experiments.motor.control_report import _band_verdict
 
     noisy = {"band_min": -0.60, "band_max": 0.50}
     assert _band_verdict("R3", {"band_min": -0.40, "band_max": 0.90}, None, "NARX_G") == "met"
@@ -123,7 +123,7 @@ def test_governed_duration_of_a_ramp():
     moves has none, one that never arrives takes forever."""
     import numpy as np
 
-    from neurocosim.experiments.motor_control_report import governed_duration
+    from neurocosim.experiments.motor.control_report import governed_duration
 
     t = np.arange(0.0, 2.0, 0.025)
     rg = np.where(t < 1.0, 700.0, np.minimum(700.0 + (t - 0.975) * 800.0, 1390.0))
