@@ -58,6 +58,18 @@ static Status refuse_step_count(const OdeModel *m, double span, double dt_max, d
  * RK4 x + h/6 (k1 + 2 k2 + 2 k3 + k4) with stages at x + h/2 k1, x + h/2 k2, x + h k3; the
  * projection after every substep only. */
 
+/* A stiff method that cannot go on: the state back to the step's start, and why, in the log. */
+static Status refuse_stiff_step(const OdeModel *m, const char *method, double *x, const double *save, size_t bytes,
+                                bool too_many, double t, double span, double h, double tol)
+{
+    memcpy(x, save, bytes);
+    logMessage(m->inst, Error, "logStatusError",
+               "t = %g s: the stiff integrator (%s) %s at %g of %g %s (step %g %s, tolerance %g); "
+               "state restored to the start of the step", m->inst->time, method,
+               too_many ? "exceeded the step limit" : "could not reduce its error", t, span, m->unit, h, m->unit, tol);
+    return Error;
+}
+
 static void euler_step(const OdeModel *m, const double *x, double h, double *next)
 {
     double *k1 = W_K(m, 0);
@@ -255,13 +267,7 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
         if (h >= rest * (1.0 - 1e-12)) h = rest;
         else if (h > 0.5 * rest) h = 0.5 * rest;     /* no sliver at the end */
         if (++steps > ODE_STEPS_MAX || !(h >= h_min) || rejected > RODAS3_MAX_REJECT) {
-            memcpy(x, save, bytes);
-            logMessage(m->inst, Error, "logStatusError",
-                       "t = %g s: the stiff integrator (RODAS3) %s at %g of %g %s (step %g %s, tolerance %g); "
-                       "state restored to the start of the step", m->inst->time,
-                       steps > ODE_STEPS_MAX ? "exceeded the step limit" : "could not reduce its error",
-                       t, span, m->unit, h, m->unit, tol);
-            return Error;
+            return refuse_stiff_step(m, "RODAS3", x, save, bytes, steps > ODE_STEPS_MAX, t, span, h, tol);
         }
         err = rodas3_step(m, x, h, tol, next);
         fac = isfinite(err) ? pow(err, 1.0 / 3.0) / RODAS3_SAFETY : 4.0;
@@ -396,13 +402,7 @@ static Status pw2_steps(const OdeModel *m, double span, double dt_max, double to
         const double hs = rest / ceil(rest / (h < dt_max ? h : dt_max) - 1e-9);
         double err, fac;
         if (++steps > ODE_STEPS_MAX || !(hs >= h_min) || rejected > RODAS3_MAX_REJECT) {
-            memcpy(x, save, bytes);
-            logMessage(m->inst, Error, "logStatusError",
-                       "t = %g s: the stiff integrator (ROS34PW2) %s at %g of %g %s (step %g %s, tolerance %g); "
-                       "state restored to the start of the step", m->inst->time,
-                       steps > ODE_STEPS_MAX ? "exceeded the step limit" : "could not reduce its error",
-                       t, span, m->unit, hs, m->unit, tol);
-            return Error;
+            return refuse_stiff_step(m, "ROS34PW2", x, save, bytes, steps > ODE_STEPS_MAX, t, span, hs, tol);
         }
         if (!jac) {                                  /* evaluate the Jacobian at x */
             m->rhs_jac(m->inst, x, f, W_JAC(m));
