@@ -90,10 +90,19 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
           reuse_data: bool = typer.Option(False, "--reuse-data", help="Train on the existing CSVs instead of regenerating them"),
           workers: Optional[int] = typer.Option(None, help="Processes for the data generation (default: all cores)"),
           models: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models)"),
-          report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/training)")) -> None:
+          report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/training)"),
+          forward: bool = typer.Option(False, "--forward", help="Only the forward nets (F, z, L/F, V/F) -> logit xD, "
+                                       "logit xB of NN_MBC from the existing CSVs in --models (S1 §8.4.2)")) -> None:
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (S1 Ch. II-III);
-    with --report also the report and, when the plant FMUs are built, the S1 Ch. VII mismatch study."""
+    with --report also the report and, when the plant FMUs are built, the S1 Ch. VII mismatch study;
+    with --forward the forward nets of NN_MBC instead (forward.onnx)."""
     _check_columns(column)
+    if forward:
+        from .experiments.columns.forward_nets import train_forward_all
+        from .experiments.columns.inverse_nets import MODELS_DIR as _MODELS
+
+        train_forward_all(column or None, models or _MODELS, echo=typer.echo)
+        return
     from .experiments.columns.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
 
     train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,

@@ -1,0 +1,109 @@
+"""The forward steady-state nets of the columns for the constrained NN model-based controller
+(S1 §8.4.2, Fig. 8.1): (F, z, L/F, V/F) → (ln(x_D/(1−x_D)), ln(x_B/(1−x_B))).
+
+Same design data as the inverse nets (fmus/models/<Column>/{train, selection, test}.csv, S1 §3.3),
+inputs and outputs swapped. Two transforms make one net fit both columns:
+* flow ratios L/F, V/F as inputs: at constant tray efficiency the steady state depends on the feed
+  rate only through them (S1 §8.4.7), so the net scales with F and extrapolates in F;
+* log-odds outputs: the high-purity x_B ~ 1e-3, x_D ~ 0.999 span decades; in log-odds the map is
+  near linear and a residual means the same relative error at both ends.
+Linear output neurons (no output bound: the controller limits the moves, not the net).
+
+    neurocosim train --forward [--column C] [--models DIR]    # reads DIR/<C>/*.csv, writes DIR/<C>/forward.onnx
+
+Artefacts (committed): fmus/models/<Column>/forward.onnx, forward_training.json.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Callable, Dict, Optional, Sequence
+
+import numpy as np
+
+from ...nn import nrmse, save_onnx, train_inverse_net
+from ...steady.column import STEADY_COLUMNS
+from ...steady.data import file_sha256, read_csv
+from .inverse_nets import MODELS_DIR
+
+INPUT_NAMES = ("F", "z", "LF", "VF")
+INPUT_UNITS = ("lbmol/h", "1", "1", "1")
+OUTPUT_NAMES = ("lxD", "lxB")
+OUTPUT_UNITS = ("1", "1")
+HIDDEN_SIZES = (5, 6, 8)
+# settings of the project's LM (nn.train); linear outputs, weights boxed as for the inverse nets
+TRAINING = dict(restarts=12, seed=0, max_iterations=300, validation_fraction=0.0, init_range=0.3,
+                weight_bound=10.0, output_activation="linear")
+
+
+def logit(x: np.ndarray) -> np.ndarray:
+    return np.log(x / (1.0 - x))
+
+
+def forward_xy(data: Dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(F, z, L/F, V/F) and (logit xD, logit xB) of the converged rows."""
+    ok = data["converged"] == 1
+    F = data["F"][ok]
+    X = np.column_stack([F, data["z"][ok], data["L"][ok] / F, data["V"][ok] / F])
+    Y = np.column_stack([logit(data["xD"][ok]), logit(data["xB"][ok])])
+    return X, Y
+
+
+def _ranges(A: np.ndarray) -> np.ndarray:
+    return np.column_stack([A.min(axis=0), A.max(axis=0)])
+
+
+def train_forward(column: str, data_dir: Path, out_dir: Path, echo: Callable[[str], None] = print) -> dict:
+    """Train the forward net of one column from data_dir's CSVs; write out_dir/forward.onnx and
+    forward_training.json; return the summary."""
+    col = STEADY_COLUMNS[column]
+    X, Y = forward_xy(read_csv(data_dir / "train.csv"))
+    Xs, Ys = forward_xy(read_csv(data_dir / "selection.csv"))
+    Xt, Yt = forward_xy(read_csv(data_dir / "test.csv"))
+    kwargs = dict(TRAINING, input_ranges=_ranges(X), output_ranges=_ranges(Y), input_names=INPUT_NAMES,
+                  input_units=INPUT_UNITS, output_names=OUTPUT_NAMES, output_units=OUTPUT_UNITS, selection=(Xs, Ys))
+    study = []
+    best = None
+    for h in HIDDEN_SIZES:
+        res = train_inverse_net(X, Y, n_hidden=h, **kwargs)
+        sel = nrmse(res.net.forward(Xs), Ys)[1]
+        study.append({"n_hidden": h, "nrmse_train": float(res.nrmse_train), "nrmse_selection": float(sel),
+                      "iterations": int(res.iterations)})
+        echo(f"  {column} forward 4-{h}-2: NRMSE train {res.nrmse_train:.4f}, selection {sel:.4f}")
+        if best is None or sel < best[1]:
+            best = (res, sel, h)
+    res, sel, h = best
+    P, Pt = res.net.forward(X), res.net.forward(Xt)
+    per_test, mean_test = nrmse(Pt, Yt)
+    # the error in mole fractions, what the controller's bias feedback has to absorb
+    inv = lambda l: 1.0 / (1.0 + np.exp(-l))
+    err_mf = np.abs(inv(Pt) - inv(Yt)).max(axis=0)
+    metadata = {
+        "column": column, "kind": "forward",
+        "transform": "inputs F, z, L/F, V/F (L, V in lbmol/h); outputs ln(x/(1-x)) of xD, xB",
+        "model": f"steady-state design model, Murphree {col.eta:.2f} (neurocosim.steady), data of the inverse nets",
+        "train_data": "train.csv", "train_data_sha256": file_sha256(data_dir / "train.csv"),
+        "selection_data": "selection.csv", "selection_data_sha256": file_sha256(data_dir / "selection.csv"),
+        "test_data": "test.csv", "test_data_sha256": file_sha256(data_dir / "test.csv"),
+        "n_hidden_study": study, "nrmse_selection": float(sel),
+        "nrmse_test": {"lxD": float(per_test[0]), "lxB": float(per_test[1]), "mean": float(mean_test)},
+        "max_abs_error_test_mf": {"xD": float(err_mf[0]), "xB": float(err_mf[1])},
+        "training": {**TRAINING, "method": res.method, "iterations": int(res.iterations),
+                     "best_restart": int(res.best_restart),
+                     "restart_selection": "lowest NRMSE on selection.csv; size by the same"},
+    }
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = save_onnx(res.net, out_dir / "forward.onnx", metadata)
+    summary = {"column": column, "chosen_hidden": h, "onnx": path.name, "metadata": metadata,
+               "nrmse_train": float(nrmse(P, Y)[1])}
+    (out_dir / "forward_training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    echo(f"  {column}: forward 4-{h}-2, NRMSE test {mean_test:.4f}, max |error| on test xD {err_mf[0]:.2g}, "
+         f"xB {err_mf[1]:.2g} mf -> {path}")
+    return summary
+
+
+def train_forward_all(columns: Optional[Sequence[str]] = None, data_dir: Path = MODELS_DIR,
+                      out_dir: Optional[Path] = None, echo: Callable[[str], None] = print) -> Dict[str, dict]:
+    """Forward nets of the columns from data_dir/<C>/*.csv into (out_dir or data_dir)/<C>/."""
+    out_dir = out_dir or data_dir
+    return {c: train_forward(c, data_dir / c, out_dir / c, echo) for c in (columns or STEADY_COLUMNS)}
