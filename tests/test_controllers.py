@@ -29,6 +29,7 @@ WIDE = {"Lmin": -1e30, "Lmax": 1e30, "Vmin": -1e30, "Vmax": 1e30, "dLmax": 1e30,
 def fmus(built_fmus):
     assert not built_fmus, built_fmus
     return {v: {n: fmu_path(n, v, DIST) for n in ("GMC_NN_LabColumn", "GMC_NN_HighPurityColumn", "PI_FF",
+                                                  "NN_MBC_LabColumn", "NN_MBC_HighPurityColumn",
                                                   "LabColumn", "HighPurityColumn", "Schedule")} for v in (2, 3)}
 
 
@@ -371,7 +372,9 @@ def _constant_setpoint_wiring(fmus, controller, column, params, sp, t_on_h, hour
 @pytest.mark.parametrize("controller, column, sp, tol", [
     ("GMC_NN_LabColumn", "LabColumn", (0.92, 0.025), 2e-3), ("PI_FF", "LabColumn", (0.92, 0.025), 2e-3),
     ("GMC_NN_HighPurityColumn", "HighPurityColumn", (0.999, 0.001), 2e-4),
-    ("PI_FF", "HighPurityColumn", (0.999, 0.001), 2e-4)])
+    ("PI_FF", "HighPurityColumn", (0.999, 0.001), 2e-4),
+    ("NN_MBC_LabColumn", "LabColumn", (0.92, 0.025), 2e-3),
+    ("NN_MBC_HighPurityColumn", "HighPurityColumn", (0.999, 0.001), 2e-4)])
 def test_a_constant_setpoint_is_reached_with_default_parameters(fmus, controller, column, sp, tol):
     """Issue 15: wired as a user wires them (constant setpoints from t = 0, automatic at 10 h), every
     controller FMU reaches its setpoints with its default parameters (PI_FF: the column's values)."""

@@ -85,6 +85,15 @@ for _column in ("LabColumn", "HighPurityColumn"):
         c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
         inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:gmc_variables",
         tests=TestHints(suites=("every", "memcheck"))))
+for _column in ("LabColumn", "HighPurityColumn"):
+    register(Component(
+        name=f"NN_MBC_{_column}", kind="controller", system="columns",
+        description=f"constrained NN model-based control with the forward steady-state net of the {_column} "
+                    f"(S1 §8.4.2)",
+        builder=_lazy(f"{_CTRL}:nn_mbc_sources", column=_column),
+        c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
+        inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:nn_mbc_variables",
+        tests=TestHints(suites=("every", "memcheck"))))
 register(Component(
     name="PI_FF", kind="controller", system="columns", description="two PI loops with static feedforward (S1 Ch. VI)",
     builder=_lazy(f"{_CTRL}:pi_ff_sources"), c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,

@@ -255,3 +255,94 @@ def pi_ff_parameters(column: str) -> Dict[str, float]:
            if v.causality in ("parameter", "input") and v.name != "auto" and v.name in d}
     out.update(xD_sp=d["xD"], xB_sp=d["xB"], dLmax=d["Lmax"] - d["Lmin"], dVmax=d["Vmax"] - d["Vmin"])
     return out
+
+
+# ---- NN_MBC: constrained NN model-based control (S1 §8.4.2, Fig. 8.1, Eq. 8.1)
+MBC_NXS = CTRL_NXS + 11        # nn_mbc.c
+MBC_INPUTS = ("F", "z", "LF", "VF")       # experiments/columns/forward_nets.py
+MBC_OUTPUTS = ("lxD", "lxB")
+# eta: equal weight of the two CVs' log-odds; the model lags: the average open-loop time constants
+# (the reference filters' defaults, docs/sources.md D7); moveWeight: a light move suppression.
+MBC_DEFAULTS = dict(eta=0.5, moveWeight=1e-3, maxIterations=30, netMargin=0.1, residualTol=0.05)
+
+
+def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
+    V = Variable
+    return common_variables(d) + [
+        V("xD_ss", "output", "discrete", unit="mol/mol",
+          description="Steady-state target of xD from the GMC reference law (S1 Eq. 5.14), before the bias"),
+        V("xB_ss", "output", "discrete", unit="mol/mol", description="Steady-state target of xB (S1 Eq. 5.15)"),
+        V("xD_pred", "output", "discrete", unit="mol/mol",
+          description="The forward net's xD at the moves applied, through the model lag (bias = measured - this)"),
+        V("xB_pred", "output", "discrete", unit="mol/mol", description="The forward net's xB prediction"),
+        V("solveResidual", "output", "discrete", unit="1",
+          description="Norm of the log-odds residual of Eq. 8.1 at the solution (0: targets met; > 0: unreachable "
+                      "within the limits, the constrained least-squares optimum is applied)"),
+        V("inputMultiplicity", "output", "discrete", type="Boolean",
+          description="True while det d(xD, xB)/d(L, V) of the net at the solution has the other sign than at the "
+                      "centre of its training range (input multiplicity, S1 §8.4.2; logged on the first occurrence)"),
+        V("solveIterations", "local", "discrete", unit="1", description="LM iterations used in the last interval"),
+        V("detJ", "local", "discrete", unit="1",
+          description="det of the net's Jacobian (log-odds per lbmol/h)^2 at the solution"),
+        V("intD", "local", "discrete", unit="h", description="Integral of (xD_ref - xD) dt since switch-on (mf h)"),
+        V("intB", "local", "discrete", unit="h", description="Integral of (xB_ref - xB) dt since switch-on (mf h)"),
+        V("K1D", "parameter", "fixed", start=d["K1D"], unit="1", description="GMC proportional constant, xD loop"),
+        V("K2D", "parameter", "fixed", start=d["K2D"], unit="1/h", description="GMC integral constant, xD loop"),
+        V("K1B", "parameter", "fixed", start=d["K1B"], unit="1", description="GMC proportional constant, xB loop"),
+        V("K2B", "parameter", "fixed", start=d["K2B"], unit="1/h", description="GMC integral constant, xB loop"),
+        V("tauModelD", "parameter", "fixed", start=d["tauRD"], unit="h", min=0.0,
+          description="Lag of the net's xD prediction (first-order dynamic model; the bias is measured minus it)"),
+        V("tauModelB", "parameter", "fixed", start=d["tauRB"], unit="h", min=0.0,
+          description="Lag of the net's xB prediction"),
+        V("eta", "parameter", "fixed", start=MBC_DEFAULTS["eta"], unit="1", min=0.0, max=1.0,
+          description="Weight of xD against xB in Eq. 8.1 (S1: 0 < eta < 1), on the log-odds residuals"),
+        V("moveWeight", "parameter", "fixed", start=MBC_DEFAULTS["moveWeight"], unit="1", min=0.0,
+          description="Weight of |(L, V) - previous|^2 in MV-span units against the log-odds residuals"),
+        V("maxIterations", "parameter", "fixed", type="Integer", start=float(MBC_DEFAULTS["maxIterations"]),
+          min=1, max=1000, description="LM iterations per controller interval at most (bounds the step time)"),
+        V("netMargin", "parameter", "fixed", start=MBC_DEFAULTS["netMargin"], unit="1", min=0.0,
+          description="How far (in widths of the training range of L/F, V/F) the solve may take the net outside it"),
+        V("residualTol", "parameter", "fixed", start=MBC_DEFAULTS["residualTol"], unit="1", min=0.0,
+          description="Conditional integration: an integral is held while the unmet log-odds residual of its CV "
+                      "exceeds this and its step would grow it"),
+    ]
+
+
+def forward_ranges(onnx_path: Path) -> Dict[str, Tuple[float, float]]:
+    """The training ranges of the forward net's inputs (F, z, LF, VF); refuses a net from elsewhere."""
+    model = onnx.load_model(str(onnx_path), load_external_data=False)
+    if metadata_props(model).get("format") != FORMAT:
+        raise ValueError(f"{onnx_path}: NN_MBC needs a forward net written by neurocosim train --forward "
+                         f"(its input ranges bound the solve)")
+    net, _ = from_onnx(model)
+    return {n: (float(a), float(b)) for n, (a, b) in zip(net.input_names, net.input_ranges)}
+
+
+def nn_mbc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) -> FmuModel:
+    d = CONTROLLER_DEFAULTS[column]
+    ident = identifier or f"NN_MBC_{column}"
+    r = forward_ranges(onnx_path)
+    variables = nn_mbc_variables(d)
+    files = (CTRL_DIR / "nn_mbc.c", CTRL_DIR / "ctrl_common.h", CTRL_DIR / "nn_resource.h")
+    blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in files]
+    defines = {f"MBC_{k}_{e}": repr(r[n][i]) for n, k in (("F", "F"), ("z", "Z"), ("LF", "LF"), ("VF", "VF"))
+               for i, e in ((0, "LO"), (1, "HI"))}
+    return FmuModel(identifier=ident,
+                    description=f"Constrained NN model-based control with the forward steady-state net "
+                                f"{Path(onnx_path).name} ({column}): GMC reference law, bias feedback, bounded "
+                                f"solve of S1 Eq. 8.1 over (L, V) (S1 §8.4.2)",
+                    guid=controller_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
+                    step_size=CONTROL_INTERVAL, n_states=MBC_NXS, n_work=0, c_defines=defines, sources=["nn_mbc.c"])
+
+
+def nn_mbc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: Optional[Path] = None,
+                   identifier: Optional[str] = None) -> FmuSources:
+    """NN_MBC around `onnx` (default: the committed forward net of the column)."""
+    onnx_path = Path(onnx) if onnx else MODELS_DIR / column / "forward.onnx"
+    gen_dir = generated_dir(work_dir, identifier or f"NN_MBC_{column}")
+    write_c(onnx_path, gen_dir, prefix="nn", input_names=MBC_INPUTS, output_names=MBC_OUTPUTS,
+            resource_name="forward.onnx")
+    model = nn_mbc_model(column, onnx_path, identifier)
+    return FmuSources(model=model, model_files=[CTRL_DIR / "nn_mbc.c", CTRL_DIR / "ctrl_common.h",
+                                                CTRL_DIR / "nn_resource.h"],
+                      generated_dir=gen_dir, resources={"forward.onnx": onnx_path.read_bytes()})
