@@ -65,8 +65,12 @@ def controller_text(controller: str) -> str:
     return VARIANTS[controller][2] if controller in VARIANTS else controller
 
 
+PER_COLUMN_FMUS = ("GMC_NN", "NN_MBC")       # built once per column: <controller>_<Column>
+
+
 def controller_fmu(controller: str, column: str) -> str:
-    return f"GMC_NN_{column}" if base_controller(controller) == "GMC_NN" else "PI_FF"
+    base = base_controller(controller)
+    return f"{base}_{column}" if base in PER_COLUMN_FMUS else "PI_FF"
 
 
 def recorded_tuning(column: str, controller: str) -> Dict[str, float]:
