@@ -332,8 +332,12 @@ Status model_do_step(ModelInstance *inst, double h)
         p.mw = P(moveWeight);
         p.u0[0] = x[X_L];
         p.u0[1] = x[X_V];
-        p.span[0] = P(Lmax) - P(Lmin) > 0.0 ? P(Lmax) - P(Lmin) : 1.0;
-        p.span[1] = P(Vmax) - P(Vmin) > 0.0 ? P(Vmax) - P(Vmin) : 1.0;
+        /* the scale of the unknowns: the MV range, or the net's range at this feed where narrower
+         * (wide or unbounded limits) */
+        p.span[0] = fmin(P(Lmax) - P(Lmin), F * lfw);
+        p.span[1] = fmin(P(Vmax) - P(Vmin), F * vfw);
+        if (!(p.span[0] > 0.0)) p.span[0] = F * lfw;
+        if (!(p.span[1] > 0.0)) p.span[1] = F * vfw;
         p.lo[0] = fmax(fmax(P(Lmin), x[X_L] - P(dLmax)), F * (MBC_LF_LO - m * lfw));
         p.hi[0] = fmin(fmin(P(Lmax), x[X_L] + P(dLmax)), F * (MBC_LF_HI + m * lfw));
         p.lo[1] = fmax(fmax(P(Vmin), x[X_V] - P(dVmax)), F * (MBC_VF_LO - m * vfw));

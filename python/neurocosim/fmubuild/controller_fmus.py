@@ -297,7 +297,8 @@ def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
         V("eta", "parameter", "fixed", start=MBC_DEFAULTS["eta"], unit="1", min=0.0, max=1.0,
           description="Weight of xD against xB in Eq. 8.1 (S1: 0 < eta < 1), on the log-odds residuals"),
         V("moveWeight", "parameter", "fixed", start=MBC_DEFAULTS["moveWeight"], unit="1", min=0.0,
-          description="Weight of |(L, V) - previous|^2 in MV-span units against the log-odds residuals"),
+          description="Weight of |(L, V) - previous|^2 against the log-odds residuals, the moves in units of the "
+                      "MV range or, where narrower, the net's range of L, V at the measured feed"),
         V("maxIterations", "parameter", "fixed", type="Integer", start=float(MBC_DEFAULTS["maxIterations"]),
           min=1, max=1000, description="LM iterations per controller interval at most (bounds the step time)"),
         V("netMargin", "parameter", "fixed", start=MBC_DEFAULTS["netMargin"], unit="1", min=0.0,

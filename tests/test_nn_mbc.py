@@ -1,0 +1,160 @@
+"""NN_MBC (constrained NN model-based control, S1 §8.4.2, Eq. 8.1) against onnxruntime and
+hand-computed steps of its law: the embedded forward net, the bumpless switch-on, the bounded solve
+meeting reachable targets, conditional integration at a bound, bad input, the resource check.
+(The constant-setpoint wiring of both columns is in test_controllers.py.)"""
+from __future__ import annotations
+
+import shutil
+import zipfile
+
+import numpy as np
+import onnxruntime
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from conftest import DIST, fmu_path
+from neurocosim.experiments.columns.forward_nets import forward_xy
+from neurocosim.experiments.columns.inverse_nets import MODELS_DIR
+from neurocosim.fmu_session import FmuSession
+from neurocosim.fmubuild.controller_fmus import CONTROLLER_DEFAULTS
+from neurocosim.steady.data import read_csv
+from test_controllers import _instantiate_logged
+
+H = 60.0
+DT = H / 3600.0
+WIDE = {"Lmin": 1e-6, "Lmax": 1e30, "Vmin": 1e-6, "Vmax": 1e30, "dLmax": 1e30, "dVmax": 1e30}
+
+
+@pytest.fixture(scope="module")
+def fmus(built_fmus):
+    assert not built_fmus, built_fmus
+    return {c: fmu_path(f"NN_MBC_{c}", 2, DIST) for c in ("LabColumn", "HighPurityColumn")}
+
+
+def session(path, **values):
+    s = FmuSession(path)
+    s.initialize(values)
+    return s
+
+
+def forward(column):
+    sess = onnxruntime.InferenceSession(str(MODELS_DIR / column / "forward.onnx"), providers=["CPUExecutionProvider"])
+
+    def f(F, z, L, V):
+        X = np.atleast_2d(np.column_stack([F, z, np.divide(L, F), np.divide(V, F)]))
+        return np.hstack(sess.run(["lxD", "lxB"], {n: X[:, [k]] for k, n in enumerate(("F", "z", "LF", "VF"))}))
+    return f
+
+
+def logit(x):
+    return np.log(x / (1 - x))
+
+
+@pytest.mark.parametrize("column", ["LabColumn", "HighPurityColumn"])
+def test_embedded_forward_net_equals_onnxruntime(fmus, column):
+    """With no model lag the prediction output is the net at the moves of the last interval: in
+    manual at each test point's (F, z, L, V) it equals onnxruntime's to 1e-9 (log-odds)."""
+    X, _ = forward_xy(read_csv(MODELS_DIR / column / "test.csv"))
+    ref = forward(column)(X[:, 0], X[:, 1], X[:, 2] * X[:, 0], X[:, 3] * X[:, 0])
+    got = []
+    with session(fmus[column], tauModelD=0.0, tauModelB=0.0, **WIDE) as s:
+        for F, z, LF, VF in X:
+            s.set(F=F, z=z, L_manual=LF * F, V_manual=VF * F)
+            s.step(H)                          # applies the moves
+            s.step(H)                          # predicts from them
+            got.append(logit(np.array(s.get("xD_pred", "xB_pred"))))
+    np.testing.assert_allclose(np.array(got), ref, atol=1e-9 * max(1.0, np.abs(ref).max()), rtol=0)
+
+
+def test_switch_on_is_bumpless_and_the_solve_meets_reachable_targets(fmus):
+    """Lab, wide limits, model lag off: switching on with the setpoints at the measurements keeps
+    the manual moves; after a setpoint step the moves make the net (with the bias) hit the targets
+    of the GMC reference law computed here by hand, and the residual is ~0."""
+    col = "LabColumn"
+    d = CONTROLLER_DEFAULTS[col]
+    f = forward(col)
+    F, z, L0, V0, xD, xB = 0.35, 0.3, 0.3, 0.42, 0.905, 0.03
+    with session(fmus[col], F=F, z=z, xD=xD, xB=xB, xD_sp=xD, xB_sp=xB, L_manual=L0, V_manual=V0,
+                 tauModelD=0.0, tauModelB=0.0, moveWeight=0.0, **WIDE) as s:
+        s.step(H)
+        s.step(H)
+        s.set(auto=True)
+        s.step(H)
+        np.testing.assert_allclose(s.get("L", "V"), [L0, V0], rtol=1e-7)
+        assert s.get("L_atBound", "V_atBound") == [False, False]
+        spD, spB = 0.92, 0.025
+        s.set(xD_sp=spD, xB_sp=spB)
+        s.step(H)
+        p = f(F, z, L0, V0)[0]                      # the prediction: the net at the moves applied
+        ref = np.array([xD, xB]) + DT / (np.array([d["tauRD"], d["tauRB"]]) + DT) * (np.array([spD, spB]) - [xD, xB])
+        e = ref - [xD, xB]
+        yss = np.array([xD, xB]) + np.array([d["K1D"], d["K1B"]]) * e + np.array([d["K2D"], d["K2B"]]) * e * DT
+        np.testing.assert_allclose(s.get("xD_ss", "xB_ss"), yss, rtol=1e-12)
+        target = logit(yss) - (logit(np.array([xD, xB])) - p)
+        L, V = s.get("L", "V")
+        np.testing.assert_allclose(f(F, z, L, V)[0], target, atol=1e-6)
+        assert s.get("solveResidual")[0] < 1e-6
+        assert L > L0 and s.get("solveIterations")[0] <= 30
+        assert s.get("inputMultiplicity") == [False]
+
+
+def test_integral_is_held_while_the_solve_sits_at_a_bound(fmus):
+    """Targets no move within L <= Lmax reaches: L sits at Lmax (L_atBound), the residual is the
+    unmet part, the xD integral does not wind; with the setpoint back below, it integrates again."""
+    col = "LabColumn"
+    with session(fmus[col], F=0.35, z=0.3, xD=0.90, xB=0.03, xD_sp=0.90, xB_sp=0.03, L_manual=0.3, V_manual=0.42,
+                 Lmax=0.3, tauModelD=0.0, tauModelB=0.0) as s:
+        s.step(H)
+        s.set(auto=True)
+        s.step(H)
+        s.set(xD_sp=0.95)
+        for _ in range(20):
+            s.step(H)
+        assert s.get("L")[0] == pytest.approx(0.3)
+        assert s.get("L_atBound") == [True]
+        assert s.get("solveResidual")[0] > 0.01
+        assert s.get("intD")[0] == 0.0                  # held in the direction into the bound
+        s.set(xD_sp=0.85)
+        for _ in range(40):                             # until the reference is below the measurement
+            s.step(H)
+        assert s.get("xD_ref")[0] < 0.90
+        assert s.get("intD")[0] < 0.0                   # back toward the inside: integrates at once
+        assert s.get("L")[0] < 0.3
+
+
+def test_bad_input_is_logged_and_never_crashes(fmus):
+    d = CONTROLLER_DEFAULTS["LabColumn"]
+    with session(fmus["LabColumn"], F=0.35, z=0.3, xD=0.90, xB=0.03, auto=True) as s:
+        s.step(H)
+        for values in ({"xD_sp": 1.5, "xB_sp": -0.2}, {"xD": 1.2, "xB": -0.05}, {"F": 0.0}, {"F": -1.0, "z": 2.0}):
+            s.set(**values)
+            s.step(H)
+            L, V = s.get("L", "V")
+            assert np.isfinite(L) and np.isfinite(V)
+            assert d["Lmin"] <= L <= d["Lmax"] and d["Vmin"] <= V <= d["Vmax"]
+        with pytest.raises(Exception):
+            s.set(xD=float("nan"))                      # refused by the glue, not passed on
+        s.set(F=0.35, z=0.3, xD=0.9, xB=0.03, xD_sp=0.9, xB_sp=0.03)
+        s.step(H)
+        assert np.all(np.isfinite(s.get("L", "V")))
+
+
+def test_refuses_a_foreign_or_missing_network(fmus, tmp_path):
+    path = fmus["LabColumn"]
+    unzipped = tmp_path / "fmu"
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(unzipped)
+    shutil.copy(MODELS_DIR / "HighPurityColumn" / "forward.onnx", unzipped / "resources" / "forward.onnx")
+    md = read_model_description(str(path))
+    messages = []
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
+    with pytest.raises(Exception):
+        _instantiate_logged(slave, messages)
+    assert any("SHA-256" in m and "rebuild" in m for m in messages), messages
+    (unzipped / "resources" / "forward.onnx").unlink()
+    messages.clear()
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
+    with pytest.raises(Exception):
+        _instantiate_logged(slave, messages)
+    assert any("cannot read" in m for m in messages), messages
