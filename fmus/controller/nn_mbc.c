@@ -12,7 +12,10 @@
  *       bias d = lx_measured - p: the mismatch the net does not know (S1 Fig. 8.1's feedback of
  *       measured minus predicted). With a perfect net and lag the law below is exactly GMC.
  *   reference law (S1 Eqs. 5.14/5.15, as GMC_NN): ref += dt/(tauR + dt) (sp - ref);
- *       I += (ref - x) dt;  y_SS = x + K1 (ref - x) + K2 I   (mf)
+ *       lawSpace 0: I += (ref - x) dt;  y_SS = x + K1 (ref - x) + K2 I   (mf, the source's form);
+ *       lawSpace 1 (default): the same law on the log-odds lx, lref (near a composition the same law
+ *       to first order, scaled by 1/(x(1-x)); far from it the targets stay inside (0, 1): in mf a
+ *       high-purity x_B error of a few 1e-3 drives y_SS below 0)
  *   Eq. 8.1 over (L, V), bounded: minimise
  *       eta (lt_D - NN_D(u) - d_D)^2 + (1 - eta) (lt_B - NN_B(u) - d_B)^2 + moveWeight |du / span|^2,
  *       lt = logit(y_SS), box = MV range, rate limit and the net's training range of L/F, V/F
@@ -270,7 +273,8 @@ Status model_do_step(ModelInstance *inst, double h)
     const double dt = h / 3600.0;
     const double xD = P(xD), xB = P(xB);
     Status s = ctrl_check_measurements(inst, xD, xB, P(F), P(z));
-    double F, z, e[2], ss[2], spD = P(xD_sp), spB = P(xB_sp);
+    const int log_odds = P(lawSpace) > 0.5;
+    double F, z, e[2], ss[2], lss[2], spD = P(xD_sp), spB = P(xB_sp);
 
     ctrl_filter_feed(inst, P(F), P(z), P(tauFFlead), P(tauFFlag), dt, 0);
     F = x[X_FF_F];
@@ -310,12 +314,28 @@ Status model_do_step(ModelInstance *inst, double h)
         x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], P(tauRD), dt);
         x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], P(tauRB), dt);
     }
-    e[0] = x[X_REF_D] - xD;
-    e[1] = x[X_REF_B] - xB;
+    if (log_odds) {                                    /* the law on lx = ln(x/(1-x)) */
+        lss[0] = logit(xD);
+        lss[1] = logit(xB);
+        e[0] = logit(x[X_REF_D]) - lss[0];
+        e[1] = logit(x[X_REF_B]) - lss[1];
+    } else {
+        e[0] = x[X_REF_D] - xD;
+        e[1] = x[X_REF_B] - xB;
+    }
     x[X_INT_D] += e[0] * dt;
     x[X_INT_B] += e[1] * dt;
-    ss[0] = xD + P(K1D) * e[0] + P(K2D) * x[X_INT_D];
-    ss[1] = xB + P(K1B) * e[1] + P(K2B) * x[X_INT_B];
+    if (log_odds) {
+        lss[0] += P(K1D) * e[0] + P(K2D) * x[X_INT_D];
+        lss[1] += P(K1B) * e[1] + P(K2B) * x[X_INT_B];
+        ss[0] = inv_logit(lss[0]);
+        ss[1] = inv_logit(lss[1]);
+    } else {
+        ss[0] = xD + P(K1D) * e[0] + P(K2D) * x[X_INT_D];
+        ss[1] = xB + P(K1B) * e[1] + P(K2B) * x[X_INT_B];
+        lss[0] = logit(ss[0]);
+        lss[1] = logit(ss[1]);
+    }
     x[X_SS_D] = ss[0];
     x[X_SS_B] = ss[1];
     {
@@ -349,8 +369,8 @@ Status model_do_step(ModelInstance *inst, double h)
                 p.hi[j] = fmin(j == 0 ? P(Lmax) : P(Vmax), prev + dmax);
             }
         /* targets: the reference law's y_SS in log-odds, less the bias d = lx - p */
-        p.t[0] = logit(ss[0]) - (logit(xD) - x[X_PRED_D]);
-        p.t[1] = logit(ss[1]) - (logit(xB) - x[X_PRED_B]);
+        p.t[0] = lss[0] - (logit(xD) - x[X_PRED_D]);
+        p.t[1] = lss[1] - (logit(xB) - x[X_PRED_B]);
         u[0] = ctrl_clamp(x[X_L], p.lo[0], p.hi[0]);
         u[1] = ctrl_clamp(x[X_V], p.lo[1], p.hi[1]);
         solve(&p, u, (int)P(maxIterations), grad, &iters);
@@ -367,7 +387,7 @@ Status model_do_step(ModelInstance *inst, double h)
         Ginv[1][0] = -J[1][0] / det; Ginv[1][1] = J[0][0] / det;
         for (k = 0; k < 2; k++) {
             const double r = p.t[k] - y[k];
-            if ((ss[k] >= 1.0 - XEPS && push[k] > 0.0) || (ss[k] <= XEPS && push[k] < 0.0)) hold[k] = 1;
+            if (!log_odds && ((ss[k] >= 1.0 - XEPS && push[k] > 0.0) || (ss[k] <= XEPS && push[k] < 0.0))) hold[k] = 1;
             for (j = 0; j < 2; j++)
                 if (side[j] != 0 && isfinite(Ginv[j][k]) && Ginv[j][k] * push[k] * side[j] > 0.0) hold[k] = 1;
             if (fabs(r) > P(residualTol) && r * push[k] > 0.0) hold[k] = 1;

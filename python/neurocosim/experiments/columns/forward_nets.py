@@ -49,6 +49,23 @@ def forward_xy(data: Dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return X, Y
 
 
+# the design model's gain directions (log-odds per L/F, V/F): more reflux at the same boilup makes both
+# products richer in methanol, more boilup both leaner; and det < 0 (the L-V RGA exceeds 1): the controller
+# solves the net for (L, V), so a restart whose gains or determinant have the other sign somewhere in the
+# range gives wrong-way moves there (input multiplicity, S1 §8.4.2). (output, input, sign) in
+# (F, z, LF, VF) -> (lxD, lxB).
+GAIN_SIGNS = ((0, 2, +1), (0, 3, -1), (1, 2, +1), (1, 3, -1))
+
+
+def wrong_directions(net, X: np.ndarray) -> float:
+    """Fraction of (point, gain or determinant) pairs with the other sign than GAIN_SIGNS / det < 0."""
+    J = net.input_jacobian(X)
+    wrong = [np.sign(J[:, o, i]) != sign for o, i, sign in GAIN_SIGNS]
+    det = J[:, 0, 2] * J[:, 1, 3] - J[:, 0, 3] * J[:, 1, 2]
+    wrong.append(det >= 0)
+    return float(np.mean(wrong))
+
+
 def _ranges(A: np.ndarray) -> np.ndarray:
     return np.column_stack([A.min(axis=0), A.max(axis=0)])
 
@@ -61,18 +78,23 @@ def train_forward(column: str, data_dir: Path, out_dir: Path, echo: Callable[[st
     Xs, Ys = forward_xy(read_csv(data_dir / "selection.csv"))
     Xt, Yt = forward_xy(read_csv(data_dir / "test.csv"))
     kwargs = dict(TRAINING, input_ranges=_ranges(X), output_ranges=_ranges(Y), input_names=INPUT_NAMES,
-                  input_units=INPUT_UNITS, output_names=OUTPUT_NAMES, output_units=OUTPUT_UNITS, selection=(Xs, Ys))
+                  input_units=INPUT_UNITS, output_names=OUTPUT_NAMES, output_units=OUTPUT_UNITS)
+    # restarts and sizes: fewest wrong gain directions on the training and selection points, then the
+    # lowest selection NRMSE
+    Xall = np.vstack([X, Xs])
+    score = lambda net: (round(wrong_directions(net, Xall), 6), nrmse(net.forward(Xs), Ys)[1])
     study = []
     best = None
     for h in HIDDEN_SIZES:
-        res = train_inverse_net(X, Y, n_hidden=h, **kwargs)
-        sel = nrmse(res.net.forward(Xs), Ys)[1]
+        res = train_inverse_net(X, Y, n_hidden=h, score=score, **kwargs)
+        wrong, sel = score(res.net)
         study.append({"n_hidden": h, "nrmse_train": float(res.nrmse_train), "nrmse_selection": float(sel),
-                      "iterations": int(res.iterations)})
-        echo(f"  {column} forward 4-{h}-2: NRMSE train {res.nrmse_train:.4f}, selection {sel:.4f}")
-        if best is None or sel < best[1]:
-            best = (res, sel, h)
-    res, sel, h = best
+                      "wrong_directions": wrong, "iterations": int(res.iterations)})
+        echo(f"  {column} forward 4-{h}-2: NRMSE train {res.nrmse_train:.4f}, selection {sel:.4f}, "
+             f"wrong gain directions {wrong:.3f}")
+        if best is None or (wrong, sel) < best[1]:
+            best = (res, (wrong, sel), h)
+    res, (wrong, sel), h = best
     P, Pt = res.net.forward(X), res.net.forward(Xt)
     per_test, mean_test = nrmse(Pt, Yt)
     # the error in mole fractions, what the controller's bias feedback has to absorb
@@ -85,12 +107,13 @@ def train_forward(column: str, data_dir: Path, out_dir: Path, echo: Callable[[st
         "train_data": "train.csv", "train_data_sha256": file_sha256(data_dir / "train.csv"),
         "selection_data": "selection.csv", "selection_data_sha256": file_sha256(data_dir / "selection.csv"),
         "test_data": "test.csv", "test_data_sha256": file_sha256(data_dir / "test.csv"),
-        "n_hidden_study": study, "nrmse_selection": float(sel),
+        "n_hidden_study": study, "nrmse_selection": float(sel), "wrong_directions": wrong,
         "nrmse_test": {"lxD": float(per_test[0]), "lxB": float(per_test[1]), "mean": float(mean_test)},
         "max_abs_error_test_mf": {"xD": float(err_mf[0]), "xB": float(err_mf[1])},
         "training": {**TRAINING, "method": res.method, "iterations": int(res.iterations),
                      "best_restart": int(res.best_restart),
-                     "restart_selection": "lowest NRMSE on selection.csv; size by the same"},
+                     "restart_selection": "fewest wrong gain directions (GAIN_SIGNS, det < 0) on train + selection, "
+                                          "then lowest NRMSE on selection.csv; size by the same"},
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     path = save_onnx(res.net, out_dir / "forward.onnx", metadata)
