@@ -67,16 +67,18 @@ def test_embedded_forward_net_equals_onnxruntime(fmus, column):
     np.testing.assert_allclose(np.array(got), ref, atol=1e-9 * max(1.0, np.abs(ref).max()), rtol=0)
 
 
-def test_switch_on_is_bumpless_and_the_solve_meets_reachable_targets(fmus):
+@pytest.mark.parametrize("law", [0, 1])
+def test_switch_on_is_bumpless_and_the_solve_meets_reachable_targets(fmus, law):
     """Lab, wide limits, model lag off: switching on with the setpoints at the measurements keeps
     the manual moves; after a setpoint step the moves make the net (with the bias) hit the targets
-    of the GMC reference law computed here by hand, and the residual is ~0."""
+    of the GMC reference law (law 0: on the mole fractions, 1: on their log-odds) computed here by
+    hand, and the residual is ~0."""
     col = "LabColumn"
     d = CONTROLLER_DEFAULTS[col]
     f = forward(col)
     F, z, L0, V0, xD, xB = 0.35, 0.3, 0.3, 0.42, 0.905, 0.03
     with session(fmus[col], F=F, z=z, xD=xD, xB=xB, xD_sp=xD, xB_sp=xB, L_manual=L0, V_manual=V0,
-                 tauModelD=0.0, tauModelB=0.0, moveWeight=0.0, **WIDE) as s:
+                 tauModelD=0.0, tauModelB=0.0, moveWeight=0.0, lawSpace=law, **WIDE) as s:
         s.step(H)
         s.step(H)
         s.set(auto=True)
@@ -87,11 +89,14 @@ def test_switch_on_is_bumpless_and_the_solve_meets_reachable_targets(fmus):
         s.set(xD_sp=spD, xB_sp=spB)
         s.step(H)
         p = f(F, z, L0, V0)[0]                      # the prediction: the net at the moves applied
-        ref = np.array([xD, xB]) + DT / (np.array([d["tauRD"], d["tauRB"]]) + DT) * (np.array([spD, spB]) - [xD, xB])
-        e = ref - [xD, xB]
-        yss = np.array([xD, xB]) + np.array([d["K1D"], d["K1B"]]) * e + np.array([d["K2D"], d["K2B"]]) * e * DT
+        x = np.array([xD, xB])
+        ref = x + DT / (np.array([d["tauRD"], d["tauRB"]]) + DT) * (np.array([spD, spB]) - x)
+        g = logit if law else (lambda v: v)
+        e = g(ref) - g(x)
+        lss = g(x) + np.array([d["K1D"], d["K1B"]]) * e + np.array([d["K2D"], d["K2B"]]) * e * DT
+        yss = 1 / (1 + np.exp(-lss)) if law else lss
         np.testing.assert_allclose(s.get("xD_ss", "xB_ss"), yss, rtol=1e-12)
-        target = logit(yss) - (logit(np.array([xD, xB])) - p)
+        target = logit(yss) - (logit(x) - p)
         L, V = s.get("L", "V")
         np.testing.assert_allclose(f(F, z, L, V)[0], target, atol=1e-6)
         assert s.get("solveResidual")[0] < 1e-6
