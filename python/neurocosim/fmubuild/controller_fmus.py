@@ -262,8 +262,11 @@ MBC_NXS = CTRL_NXS + 11        # nn_mbc.c
 MBC_INPUTS = ("F", "z", "LF", "VF")       # experiments/columns/forward_nets.py
 MBC_OUTPUTS = ("lxD", "lxB")
 # eta: equal weight of the two CVs' log-odds; the model lags: the average open-loop time constants
-# (the reference filters' defaults, docs/sources.md D7); moveWeight: a light move suppression.
-MBC_DEFAULTS = dict(eta=0.5, moveWeight=1e-3, maxIterations=30, netMargin=0.1, residualTol=0.05)
+# (the reference filters' defaults, docs/sources.md D7); moveWeight 10: where the lab net is near singular
+# (high x_D with high x_B) a lighter weight turns measurement noise into L + V swings of the whole range
+# (`neurocosim stress --column LabColumn --runs 20 --seed 1`: 17/20 runs in control at 1e-3 and 1, 20/20 at 10,
+# 30 and 100, the median ISE rising with it; docs/nn-mbc.md).
+MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.1, residualTol=0.05)
 
 
 def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
