@@ -163,3 +163,15 @@ def test_refuses_a_foreign_or_missing_network(fmus, tmp_path):
     with pytest.raises(Exception):
         _instantiate_logged(slave, messages)
     assert any("cannot read" in m for m in messages), messages
+
+
+def test_stress_and_the_loop_ssps_take_nn_mbc():
+    """`neurocosim stress --controllers NN_MBC[...]` runs the column's NN_MBC FMU in the loop."""
+    from neurocosim.experiments.columns.closed_loop_ssp import controller_fmu
+    from neurocosim.experiments.columns.stress import parse_controller
+
+    assert parse_controller("NN_MBC[moveWeight=1,eta=0.7]") == ("NN_MBC", {"moveWeight": 1.0, "eta": 0.7})
+    assert [controller_fmu("NN_MBC", c) for c in ("LabColumn", "HighPurityColumn")] == \
+        ["NN_MBC_LabColumn", "NN_MBC_HighPurityColumn"]
+    assert controller_fmu("GMC_NN_ratio", "LabColumn") == "GMC_NN_LabColumn"
+    assert controller_fmu("PI_FF", "HighPurityColumn") == "PI_FF"

@@ -249,8 +249,8 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
 
 @app.command()
 def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
-           controllers: str = typer.Option(",".join(("GMC_NN", "GMC_NN_ratio", "PI_FF")),
-                                           help="Comma-separated controllers (GMC_NN, GMC_NN_ratio, PI_FF), each "
+           controllers: str = typer.Option(",".join(("GMC_NN", "GMC_NN_ratio", "NN_MBC", "PI_FF")),
+                                           help="Comma-separated controllers (GMC_NN, GMC_NN_ratio, NN_MBC, PI_FF), each "
                                                 "optionally with parameter overrides: GMC_NN[targetBox=0.5]"),
            runs: int = typer.Option(50, help="Scenarios per column"),
            seed: int = typer.Option(1, help="Seed of the scenario draws"),
