@@ -755,6 +755,9 @@ HOST_START = {
     # the controllers in automatic from the first step, with a setpoint step and limits that act
     "GMC_NN_LabColumn": {"xD": 0.90, "xB": 0.04, "xD_sp": 0.93, "xB_sp": 0.03, "dLmax": 0.01, "tauFFlag": 0.2},
     "GMC_NN_HighPurityColumn": {"xD": 0.9992, "xB": 0.0012, "xD_sp": 0.999, "xB_sp": 0.001},
+    # NN_MBC: a setpoint step into a rate limit (the solve at a bound, the integral held)
+    "NN_MBC_LabColumn": {"xD": 0.90, "xB": 0.04, "xD_sp": 0.93, "xB_sp": 0.03, "dLmax": 0.01, "tauFFlag": 0.2},
+    "NN_MBC_HighPurityColumn": {"xD": 0.9992, "xB": 0.0012, "xD_sp": 0.999, "xB_sp": 0.001},
     "PI_FF": {"xD": 0.90, "xB": 0.04, "xD_sp": 0.93, "xB_sp": 0.03, "Lmax": 0.3, "tauFFlead": 0.1,
               "tauFFlag": 0.2},
     # the motor drive accelerating under load (its scenario at 1/2400 of the time: steps of 25 ms)

@@ -24,7 +24,8 @@
  *       targets give the constrained least-squares optimum.
  *   anti-windup (conditional integration, as GMC_NN): the xD (xB) integral is not advanced while
  *       its step pushes an MV further into an active bound (through the net's inverse gain at the
- *       solution), pushes y_SS outside (0, 1), or grows a part of the target the solve cannot meet.
+ *       solution), pushes y_SS beyond XEPS from 0 or 1 (the targets are clamped there), or grows a
+ *       part of the target the solve cannot meet.
  *   input multiplicity: the sign of det(dNN/d(L, V)) at the solution against the sign at the
  *       centre of the training range; a flip is reported (inputMultiplicity, logged).
  *   manual (auto false): L, V = L_manual, V_manual; the model lag runs; switch-on: reference :=
@@ -46,6 +47,7 @@ _Static_assert(MBC_NXS == MODEL_NSTATES, "state layout of nn_mbc.c and n_states 
 
 #define P(name) (inst->v[VR_##name])
 #define XEPS 1e-7                 /* compositions kept inside (XEPS, 1 - XEPS) for the log-odds */
+#define LX_MAX 16.11809549        /* logit(1 - XEPS) */
 #define WARN_SP 1.0               /* X_WARNED bits: setpoint clipped, feed <= 0, multiplicity */
 #define WARN_F 2.0
 #define WARN_MULT 4.0
@@ -275,6 +277,7 @@ Status model_do_step(ModelInstance *inst, double h)
     Status s = ctrl_check_measurements(inst, xD, xB, P(F), P(z));
     const int log_odds = P(lawSpace) > 0.5;
     double F, z, e[2], ss[2], lss[2], spD = P(xD_sp), spB = P(xB_sp);
+    int k, clamped[2];
 
     ctrl_filter_feed(inst, P(F), P(z), P(tauFFlead), P(tauFFlag), dt, 0);
     F = x[X_FF_F];
@@ -336,6 +339,17 @@ Status model_do_step(ModelInstance *inst, double h)
         lss[0] = logit(ss[0]);
         lss[1] = logit(ss[1]);
     }
+    /* the targets no further than XEPS from 0 and 1 (beyond, the log-odds say nothing more; also
+     * keeps huge steps finite); where clamped, integrating further outward is held below */
+    for (k = 0; k < 2; k++) {
+        if (log_odds) {
+            clamped[k] = lss[k] > LX_MAX ? 1 : (lss[k] < -LX_MAX ? -1 : 0);
+            lss[k] = ctrl_clamp(lss[k], -LX_MAX, LX_MAX);
+            ss[k] = inv_logit(lss[k]);
+        } else {                                       /* lss = logit(ss) is clamped already */
+            clamped[k] = ss[k] > 1.0 - XEPS ? 1 : (ss[k] < XEPS ? -1 : 0);
+        }
+    }
     x[X_SS_D] = ss[0];
     x[X_SS_B] = ss[1];
     {
@@ -344,7 +358,7 @@ Status model_do_step(ModelInstance *inst, double h)
         const double push[2] = {P(K2D) * e[0], P(K2B) * e[1]};
         Problem p;
         double u[2], grad[2], y[2], J[2][2], det, res2 = 0.0, Ginv[2][2];
-        int iters, j, k, side[2], hold[2] = {0, 0};
+        int iters, j, side[2], hold[2] = {0, 0};
         p.F = F;
         p.z = z;
         p.w[0] = P(eta);
@@ -387,7 +401,7 @@ Status model_do_step(ModelInstance *inst, double h)
         Ginv[1][0] = -J[1][0] / det; Ginv[1][1] = J[0][0] / det;
         for (k = 0; k < 2; k++) {
             const double r = p.t[k] - y[k];
-            if (!log_odds && ((ss[k] >= 1.0 - XEPS && push[k] > 0.0) || (ss[k] <= XEPS && push[k] < 0.0))) hold[k] = 1;
+            if (clamped[k] * push[k] > 0.0) hold[k] = 1;
             for (j = 0; j < 2; j++)
                 if (side[j] != 0 && isfinite(Ginv[j][k]) && Ginv[j][k] * push[k] * side[j] > 0.0) hold[k] = 1;
             if (fabs(r) > P(residualTol) && r * push[k] > 0.0) hold[k] = 1;
