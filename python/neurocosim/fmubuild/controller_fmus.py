@@ -265,8 +265,10 @@ MBC_OUTPUTS = ("lxD", "lxB")
 # (the reference filters' defaults, docs/sources.md D7); moveWeight 10: where the lab net is near singular
 # (high x_D with high x_B) a lighter weight turns measurement noise into L + V swings of the whole range
 # (`neurocosim stress --column LabColumn --runs 20 --seed 1`: 17/20 runs in control at 1e-3 and 1, 20/20 at 10,
-# 30 and 100, the median ISE rising with it; docs/nn-mbc.md).
-MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.1, residualTol=0.05)
+# 30 and 100, the median ISE rising with it); netMargin 0.3: the high-purity plant's moves lie beyond the design
+# data's V/F (HP stress, 20 runs: 3/20 in control and 75/100 windows at 0.1, 5/20 and 82 at 0.2, 4/20 and 86 at
+# 0.3; the lab the same at all three); docs/nn-mbc.md.
+MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.3, residualTol=0.05)
 
 
 def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
