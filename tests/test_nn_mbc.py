@@ -175,3 +175,22 @@ def test_stress_and_the_loop_ssps_take_nn_mbc():
         ["NN_MBC_LabColumn", "NN_MBC_HighPurityColumn"]
     assert controller_fmu("GMC_NN_ratio", "LabColumn") == "GMC_NN_LabColumn"
     assert controller_fmu("PI_FF", "HighPurityColumn") == "PI_FF"
+
+
+@pytest.mark.parametrize("column", ["LabColumn", "HighPurityColumn"])
+def test_committed_forward_nets_fit_their_data_with_the_right_gain_directions(column):
+    """The committed forward.onnx was trained on the committed CSVs (SHA-256 in its metadata), has the
+    design model's gain directions and det < 0 at every training point, and predicts the test set
+    within 0.02 mf (lab) / 1e-3 mf (high purity) — what the bias feedback has to absorb."""
+    from neurocosim.experiments.columns.forward_nets import wrong_directions
+    from neurocosim.nn import load_onnx
+    from neurocosim.steady.data import file_sha256
+
+    net, meta = load_onnx(MODELS_DIR / column / "forward.onnx")
+    assert meta["train_data_sha256"] == file_sha256(MODELS_DIR / column / "train.csv")
+    X, _ = forward_xy(read_csv(MODELS_DIR / column / "train.csv"))
+    assert wrong_directions(net, X) == 0.0
+    Xt, Yt = forward_xy(read_csv(MODELS_DIR / column / "test.csv"))
+    inv = lambda l: 1 / (1 + np.exp(-l))
+    err = np.abs(inv(net.forward(Xt)) - inv(Yt)).max()
+    assert err < (0.02 if column == "LabColumn" else 1e-3), err
