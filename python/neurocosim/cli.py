@@ -1,14 +1,51 @@
 """The `neurocosim` command."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import List, Optional
 
 import typer
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+from . import __version__
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, context_settings={"help_option_names": ["-h", "--help"]},
                   help="FMI co-simulation components for neural-network model-based process control. "
                        "Add --debug to any command to see the traceback of an error.")
+UPDATE_REPO = "Write the committed files of the source checkout instead (maintainers)"
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(f"neurocosim {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(version: bool = typer.Option(False, "--version", callback=_show_version, is_eager=True,
+                                          help="Print the version and exit"),
+             fmus: Optional[Path] = typer.Option(None, "--fmus", help="Folder of the built FMUs (fmi2/, fmi3/) that "
+                                                 "commands read and `build` writes (default: $NEUROCOSIM_FMUS, "
+                                                 "fmus/dist of the checkout, else ./fmus/dist)")) -> None:
+    """Commands write under --out (a folder under the current directory by default); --update-repo,
+    in a source checkout, rewrites its committed nets, tunings, SSDs and reports instead."""
+    if fmus is not None:            # read by neurocosim.resources, which the commands import after this
+        os.environ["NEUROCOSIM_FMUS"] = str(fmus.expanduser().resolve())
+
+
+def _written(out: Optional[Path], update_repo: bool, committed: Path | str, default: Path) -> Path:
+    """Where a command writes: --out; with --update-repo the committed location in the checkout;
+    else `default` (under the current directory)."""
+    if not update_repo:
+        return out if out is not None else default
+    from .resources import NotACheckout, repo_path
+
+    if out is not None:
+        raise typer.BadParameter("give --out or --update-repo, not both")
+    try:
+        return repo_path(str(committed))
+    except NotACheckout as exc:
+        raise typer.BadParameter(str(exc))
 
 
 def _check_columns(names: Optional[List[str]]) -> None:
@@ -23,10 +60,12 @@ def _check_columns(names: Optional[List[str]]) -> None:
 @app.command()
 def build(only: Optional[List[str]] = typer.Option(None, "--only", help="FMU name(s) to build (default: all)"),
           fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
-          dist: Path = typer.Option(None, help="Output folder (default: fmus/dist)"),
-          work: Path = typer.Option(None, help="Folder for generated sources and objects (default: build/)")) -> None:
-    """Generate, compile and pack the FMUs into fmus/dist/fmi2/ and fmus/dist/fmi3/; compile the
-    master's step loop."""
+          dist: Path = typer.Option(None, "--out", "--dist", help="Output folder (default: --fmus, i.e. fmus/dist "
+                                                                    "of the checkout, else ./fmus/dist)"),
+          work: Path = typer.Option(None, help="Folder for generated sources and objects (default: build/ of the "
+                                               "checkout, else ~/.cache/neurocosim/build)")) -> None:
+    """Generate, compile and pack the FMUs into <out>/fmi2/ and <out>/fmi3/ (fmus/dist/ by default);
+    compile the master's step loop."""
     from .fmubuild import BUILD_DIR, DIST_DIR, build_all
     from .master.native import build_library
 
@@ -41,7 +80,7 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
               column: str = typer.Option("LabColumn", help="Column whose defaults (tuning, limits) the FMU takes"),
               name: str = typer.Option("GMC_NN_Custom", help="Model identifier of the new FMU"),
               fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
-              dist: Path = typer.Option(None, help="Output folder (default: fmus/dist)")) -> None:
+              dist: Path = typer.Option(None, "--out", "--dist", help="Output folder (default: as `build`)")) -> None:
     """Rebuild the GMC_NN controller FMU around your own network; unsupported ONNX operators are refused."""
     from .fmubuild import BUILD_DIR, DIST_DIR
     from .fmubuild.controller_fmus import gmc_sources
@@ -58,21 +97,26 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
 
 
 @app.command()
-def fidelity(out: Path = typer.Option(Path("results/fidelity"), help="Folder for tables and figures"),
+def fidelity(out: Path = typer.Option(None, help="Folder for tables and figures (default: results/fidelity; "
+                                                 "--update-repo: docs/fidelity)"),
              column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn"),
              fmi: int = typer.Option(2, help="FMI version of the FMUs to run"),
-             plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures")) -> None:
+             plot: bool = typer.Option(True, help="Write the Fig. 4.2-4.9 style figures"),
+             update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """Open-loop step tests: gains (Tables 4.1/4.2), FOPDT fits (4.3/4.4), RGA (4.5/4.6) vs the source."""
     _check_columns(column)
     from .experiments.columns.open_loop import run_fidelity
 
+    out = _written(out, update_repo, "docs/fidelity", Path("results/fidelity"))
     run_fidelity(out, columns=column or None, fmi_version=fmi, plot=plot, echo=typer.echo)
 
 
 @app.command()
 def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the only column with NOT GIVEN "
                                                        "feed stage and geometry to calibrate)"),
-              out: Path = typer.Option(Path("results/calibration"), help="Folder for calibration.md and .csv")) -> None:
+              out: Path = typer.Option(None, help="Folder for calibration.md and .csv (default: results/calibration; "
+                                                  "--update-repo: docs/fidelity)"),
+              update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """Score candidate feed stages and tray/weir/holdup geometries of the lab column against the
     published open-loop data (S1 Tables 4.1, 4.3, 4.5 and the §4.4 worked example), print every
     candidate's score, the choice with its reason, and the design model beside Table 3.1."""
@@ -81,31 +125,38 @@ def calibrate(column: str = typer.Argument("lab", help="lab: the LabColumn (the 
                                  "and docs/column-model.md)")
     from .experiments.columns.calibration import calibrate as run
 
-    run(out, echo=typer.echo)
+    run(_written(out, update_repo, "docs/fidelity", Path("results/calibration")), echo=typer.echo)
 
 
 @app.command()
 def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
           report: bool = typer.Option(False, "--report", help="Also write docs/training/report.md and the parity plots"),
-          reuse_data: bool = typer.Option(False, "--reuse-data", help="Train on the existing CSVs instead of regenerating them"),
+          reuse_data: bool = typer.Option(False, "--reuse-data", help="Train on the existing CSVs (in --out, else the "
+                                                                      "committed ones) instead of regenerating them"),
           workers: Optional[int] = typer.Option(None, help="Processes for the data generation (default: all cores)"),
-          models: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models)"),
-          report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/training)"),
+          models: Path = typer.Option(None, "--out", "--models", help="Folder for data and nets (default: "
+                                                                       "results/train; --update-repo: fmus/models)"),
+          report_dir: Path = typer.Option(None, help="Folder for the report (default: --out; --update-repo: "
+                                                     "docs/training)"),
+          update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO),
           forward: bool = typer.Option(False, "--forward", help="Only the forward nets (F, z, L/F, V/F) -> logit xD, "
-                                       "logit xB of NN_MBC from the existing CSVs in --models (S1 §8.4.2)")) -> None:
+                                       "logit xB of NN_MBC, from the CSVs in --out (or the committed ones) into "
+                                       "--out/<Column>/forward.onnx (S1 §8.4.2)")) -> None:
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (S1 Ch. II-III);
     with --report also the report and, when the plant FMUs are built, the S1 Ch. VII mismatch study;
     with --forward the forward nets of NN_MBC instead (forward.onnx)."""
     _check_columns(column)
     if forward:
         from .experiments.columns.forward_nets import train_forward_all
-        from .experiments.columns.inverse_nets import MODELS_DIR as _MODELS
 
-        train_forward_all(column or None, models or _MODELS, echo=typer.echo)
+        train_forward_all(column or None, _written(models, update_repo, "fmus/models", Path("results/train")),
+                          echo=typer.echo)
         return
-    from .experiments.columns.inverse_nets import MODELS_DIR, REPORT_DIR, train_all
+    from .experiments.columns.inverse_nets import REPORT_DIR, train_all
 
-    train_all(column or None, models or MODELS_DIR, (report_dir or REPORT_DIR) if report else None,
+    models = _written(models, update_repo, "fmus/models", Path("results/train"))
+    report_dir = report_dir or _written(None, update_repo, REPORT_DIR, models)
+    train_all(column or None, models, report_dir if report else None,
               regenerate=not reuse_data, workers=workers, echo=typer.echo)
     if report:
         from .fmubuild import DIST_DIR
@@ -115,7 +166,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
         if all(p.exists() for p in fmus.values()):
             from .experiments.columns.mismatch import run_mismatch
 
-            run_mismatch(names, models or MODELS_DIR, fmus, report_dir or REPORT_DIR, echo=typer.echo)
+            run_mismatch(names, models, fmus, report_dir, echo=typer.echo)
         else:
             typer.echo("mismatch study skipped: the plant FMUs are not built (neurocosim build, then "
                        "neurocosim mismatch)")
@@ -123,14 +174,17 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
 
 @app.command()
 def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat (S2)"),
-             out: Path = typer.Option(None, help="Folder for data and nets (default: fmus/models/<plant FMU>)"),
-             report_dir: Path = typer.Option(None, help="Folder for the report (default: docs/motor, docs/chemostat)"),
+             out: Path = typer.Option(None, help="Folder for data and nets (default: results/identify/<plant FMU>; "
+                                                 "--update-repo: fmus/models/<plant FMU>)"),
+             report_dir: Path = typer.Option(None, help="Folder for the report (default: --out; --update-repo: "
+                                                        "docs/motor, docs/chemostat)"),
+             update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO),
              seed: Optional[int] = typer.Option(None, help="Seed of the PRBS (the noise uses seed + 1; default: "
                                                            "motor 1100, chemostat 1300)"),
              seeds: Optional[int] = typer.Option(None, "--seeds", help="motor: identify with this many seeds (seed, "
                                                  "seed + 1, ...) into --out (default results/motor/seeds) and report "
-                                                 "the spread (docs/motor/identification_seeds.md); the committed nets "
-                                                 "are not touched")) -> None:
+                                                 "the spread (identification_seeds.md there; --update-repo: in "
+                                                 "docs/motor); the committed nets are not touched")) -> None:
     """NARX identification. motor (S3 §3-5.1): a random-level, random-hold excitation through
     the drive FMU with tachometer noise, forward and inverse nets by back-propagation with momentum
     and by LM (restarts chosen on the validation half), validation statistics beside the paper's
@@ -148,17 +202,21 @@ def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat 
     if seeds is not None:
         if not hasattr(ident, "identify_seeds") or seeds < 1:
             raise typer.BadParameter("--seeds N (N >= 1) is for the motor")
-        ident.identify_seeds(ident.seed_list(first, seeds), out or Path("results/motor/seeds"),
-                             report_dir or ident.REPORT_DIR, echo=typer.echo)
+        out = out or Path("results/motor/seeds")
+        ident.identify_seeds(ident.seed_list(first, seeds), out,
+                             report_dir or _written(None, update_repo, ident.REPORT_DIR, out), echo=typer.echo)
         return
-    ident.identify(out or ident.MODEL_DIR, report_dir or ident.REPORT_DIR, seed=first, echo=typer.echo)
+    out = _written(out, update_repo, f"fmus/models/{ident.MODEL_DIR.name}", Path("results/identify") / ident.MODEL_DIR.name)
+    ident.identify(out, report_dir or _written(None, update_repo, ident.REPORT_DIR, out), seed=first, echo=typer.echo)
 
 
 @app.command()
 def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
              points: int = typer.Option(25, help="Test points per column (S1 §7.2: 25)"),
              full: bool = typer.Option(True, help="Also run the plant with drifts and noise"),
-             out: Path = typer.Option(None, help="Report folder (default: docs/training)")) -> None:
+             out: Path = typer.Option(None, help="Report folder (default: results/mismatch; --update-repo: "
+                                                 "docs/training)"),
+             update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """The nets' L, V on the plant FMUs (S1 §7.2) and their gain prediction (S1 §7.3), printed and plotted."""
     _check_columns(column)
     from .fmubuild import DIST_DIR
@@ -170,7 +228,8 @@ def mismatch(column: Optional[List[str]] = typer.Option(None, help="LabColumn an
     missing = [str(p) for p in fmus.values() if not p.exists()]
     if missing:
         raise typer.BadParameter(f"FMU(s) not built: {', '.join(missing)} (run `neurocosim build`)")
-    run_mismatch(names, MODELS_DIR, fmus, out or REPORT_DIR, n_points=points, full=full, echo=typer.echo)
+    out = _written(out, update_repo, REPORT_DIR, Path("results/mismatch"))
+    run_mismatch(names, MODELS_DIR, fmus, out, n_points=points, full=full, echo=typer.echo)
 
 
 @app.command()
@@ -187,7 +246,10 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
                                                                           "found under --out)"),
               seeds: Optional[int] = typer.Option(None, "--seeds", help="motor: also run the whole pipeline for this "
                                                                         "many identification seeds (1100, 1101, ...) and "
-                                                                        "report per seed")) -> None:
+                                                                        "report per seed"),
+              update_repo: bool = typer.Option(False, "--update-repo", help="Write the report to docs/<what> (docs/"
+                                               "reproduce for columns) and, motor and chemostat without --reuse-nets, "
+                                               "the nets, tuning and SSDs to the checkout's committed files")) -> None:
     """columns: Tables 6.1-6.4 with GMC_NN and PI_FF (and the GMC variants: dynamic compensation, Fig. 6.3;
     ratio feedforward around the net) on dask; Tables 6.5-6.7 side by side, figures, verdicts on findings 1-8 (docs/sources.md D10). motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
     around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse, with its parallel PID,
@@ -195,15 +257,21 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
     steady-state error, overshoot and the Table 2 error bands beside the paper's. chemostat: the
     identification (as `neurocosim identify chemostat`), NARX_Chemostat rebuilt around the new nets,
     the Ziegler-Nichols tuning of its PID, then the sine, pulse, feed-step, noise and mismatch tests
-    with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios."""
+    with direct inverse, inverse + PID and IMC: tracking ISE and the IMC/direct ratios. The new nets,
+    build and tuning of motor and chemostat go under --out (committed ones: --update-repo)."""
     from .components import resolve, systems
+
+    if update_repo:
+        if out is not None:
+            raise typer.BadParameter("give --out or --update-repo (the committed report folders), not both")
+        _written(None, True, "docs", Path())                # refused outside a checkout
 
     pipelines = {s.name: s.reproduce for s in systems() if s.reproduce}
     if what not in pipelines:
         raise typer.BadParameter(f"what must be one of {', '.join(repr(n) for n in pipelines)}")
     try:
         resolve(pipelines[what])(out, reuse_nets=reuse_nets, seeds=seeds, scheduler=scheduler, workers=workers,
-                                 echo=typer.echo)
+                                 echo=typer.echo, **({"update_repo": True} if update_repo else {}))
     except ValueError as exc:
         if "--seeds" not in str(exc):
             raise
@@ -215,18 +283,22 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
          controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, S1 §6.1), GMC_NN "
                                                       "(raise K1 to oscillation, back off; raise K2, S1 §5.2.1) or "
                                                       "NARX_Inverse / NARX_Chemostat (Ziegler-Nichols of the parallel PID, S2 Fig. 15)"),
-         out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs"),
+         out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs and the tuning record"),
          scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
-         workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
-    """Tune a controller on its column's Chapter VI tests; the result goes to ssp/tuning/ with the
-    date and every score, and `neurocosim make-ssps` writes it into the closed-loop SSPs."""
+         workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
+         update_repo: bool = typer.Option(False, "--update-repo", help="Record the tuning in the checkout's "
+                                                                       "ssp/tuning/ (the committed one)")) -> None:
+    """Tune a controller on its column's Chapter VI tests; the record (date, every score) goes to
+    --out, with --update-repo to ssp/tuning/, from where `neurocosim make-ssps` writes it into the
+    closed-loop SSPs."""
     _check_columns(column)
     from .components import resolve, systems
 
     tuners = {name: tuner for s in systems() for name, tuner in s.tuners.items()}
     if controller not in tuners:
         raise typer.BadParameter(f"controller must be one of {sorted(tuners)}")
-    resolve(tuners[controller])(column or None, out, scheduler=scheduler, workers=workers, echo=typer.echo)
+    record = {"record_dir": _written(None, True, "ssp/tuning", out)} if update_repo else {}
+    resolve(tuners[controller])(column or None, out, scheduler=scheduler, workers=workers, echo=typer.echo, **record)
 
 
 @app.command()
@@ -254,9 +326,11 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
                                                 "optionally with parameter overrides: GMC_NN[targetBox=0.5]"),
            runs: int = typer.Option(50, help="Scenarios per column"),
            seed: int = typer.Option(1, help="Seed of the scenario draws"),
-           out: Path = typer.Option(Path("results/stress"), help="Folder for report.md, scenarios, results, figures"),
+           out: Path = typer.Option(None, help="Folder for report.md, scenarios, results, figures (default: "
+                                               "results/stress; --update-repo: docs/stress)"),
            scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
-           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
+           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
+           update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """The column controllers on seeded scenarios drawn across the operating range (F, z steps,
     setpoint steps, stronger drifts and noise): share of runs in control, ISE and valve travel
     percentiles, head-to-head against PI_FF, the worst runs' figures."""
@@ -273,20 +347,23 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
         raise typer.BadParameter(str(exc))
     if runs < 1:
         raise typer.BadParameter("runs >= 1")
+    out = _written(out, update_repo, "docs/stress", Path("results/stress"))
     run(column or ["LabColumn", "HighPurityColumn"], names, runs, seed, out, scheduler=scheduler, workers=workers,
         echo=typer.echo)
 
 
 @app.command("make-ssps")
-def make_ssps(out: Path = typer.Option(None, help="Folder (default: ssp/)"),
-              pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs")) -> None:
+def make_ssps(out: Path = typer.Option(None, help="Folder (default: results/ssp; --update-repo: ssp/)"),
+              pack: bool = typer.Option(True, help="Also pack <name>.ssp with the built FMI 2 FMUs (--fmus)"),
+              update_repo: bool = typer.Option(False, "--update-repo", help="Write the checkout's committed "
+                                               "ssp/<name>/SystemStructure.ssd (and ssp/<name>.ssp, git-ignored)")) -> None:
     """Write the S1 §4.3 open-loop SSPs (both columns, steps in L, V, F, z), the S1
     closed-loop SSPs (Tables 6.1-6.4 x GMC_NN, PI_FF), the motor tests R1-R5 (S3 §5.2 x
-    NARX, NARX_PID) and the chemostat tests (S2 Figs. 18-20 x direct, PID, IMC) into ssp/."""
+    NARX, NARX_PID) and the chemostat tests (S2 Figs. 18-20 x direct, PID, IMC): <out>/<name>/
+    SystemStructure.ssd (the same as the committed ones in ssp/) and <out>/<name>.ssp."""
     from .components import resolve, systems
-    from .experiments.columns.open_loop_ssp import SSP_DIR
 
-    folder = out or SSP_DIR
+    folder = _written(out, update_repo, "ssp", Path("results/ssp"))
     for writer in [w for s in systems() for w in s.ssp_writers]:     # each system's SSPs, in registry order
         for path in resolve(writer)(folder, pack):
             typer.echo(f"  {path}")

@@ -33,10 +33,14 @@ UNITS: Dict[str, Tuple[Dict[str, int], float, float]] = {
     "Hz": ({"s": -1}, 1.0, 0.0),
     "V/rpm": ({"kg": 1, "m": 2, "s": -2, "A": -1, "rad": -1}, 60.0 / (2.0 * math.pi), 0.0),
     "rpm.s": ({"rad": 1}, 2.0 * math.pi / 60.0, 0.0),
+    "rpm/s": ({"rad": 1, "s": -2}, 2.0 * math.pi / 60.0, 0.0),
+    "rpm/s2": ({"rad": 1, "s": -3}, 2.0 * math.pi / 60.0, 0.0),
     "min": ({"s": 1}, 60.0, 0.0),
     "1/min": ({"s": -1}, 1.0 / 60.0, 0.0),
     "g/L": ({"kg": 1, "m": -3}, 1.0, 0.0),
     "g.s/L": ({"kg": 1, "m": -3, "s": 1}, 1.0, 0.0),
+    "g/(L.s)": ({"kg": 1, "m": -3, "s": -1}, 1.0, 0.0),
+    "g/(L.s2)": ({"kg": 1, "m": -3, "s": -2}, 1.0, 0.0),
     "L/(g.min)": ({"kg": -1, "m": 3, "s": -1}, 1.0 / 60.0, 0.0),
 }
 
@@ -154,15 +158,16 @@ def integrator_variables(default: int, explicit: str, dt: float, dt_min: float, 
     """The plants' integrator parameters (fmus/common/ode_solvers.h): the method, the explicit
     methods' step and RODAS3's tolerance and largest step."""
     return [
-        Variable("integrator", "parameter", "fixed", type="Integer", start=float(default), min=1, max=3,
+        Variable("integrator", "parameter", "fixed", type="Integer", start=float(default), min=1, max=4,
                  description=f"Internal method: {explicit}, 3 RODAS3 (linearly implicit, for stiff systems, "
-                             "error-controlled steps up to dtMaxStiff)"),
+                             "error-controlled steps up to dtMaxStiff), 4 ROS34PW2 (a Rosenbrock-W method like "
+                             "3, keeping its Jacobian and LU over steps)"),
         Variable("dtInternal", "parameter", "fixed", start=dt, unit=unit, min=dt_min, max=dt_max,
                  description="Internal step of the explicit methods (integrator 1, 2): each communication step "
                              "is split into equal substeps no longer than this"),
         Variable("tolStiff", "parameter", "fixed", start=STIFF_TOLERANCE, unit="1", min=1e-12, max=1.0,
-                 description="RODAS3 (integrator 3): error allowed per internal step, in units of each state's "
+                 description="RODAS3, ROS34PW2 (integrator 3, 4): error allowed per internal step, in units of each state's "
                              "scale (see the FMU's documentation)"),
         Variable("dtMaxStiff", "parameter", "fixed", start=stiff_dt, unit=unit, min=dt_min, max=1e6 * stiff_dt,
-                 description="RODAS3 (integrator 3): largest internal step"),
+                 description="RODAS3, ROS34PW2 (integrator 3, 4): largest internal step"),
     ]

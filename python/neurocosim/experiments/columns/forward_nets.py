@@ -9,7 +9,7 @@ inputs and outputs swapped. Two transforms make one net fit both columns:
   near linear and a residual means the same relative error at both ends.
 Linear output neurons (no output bound: the controller limits the moves, not the net).
 
-    neurocosim train --forward [--column C] [--models DIR]    # reads DIR/<C>/*.csv, writes DIR/<C>/forward.onnx
+    neurocosim train --forward [--column C] [--out DIR | --update-repo]   # -> DIR/<C>/forward.onnx
 
 Artefacts (committed): fmus/models/<Column>/forward.onnx, forward_training.json.
 """
@@ -24,7 +24,7 @@ import numpy as np
 from ...nn import nrmse, save_onnx, train_inverse_net
 from ...steady.column import STEADY_COLUMNS
 from ...steady.data import file_sha256, read_csv
-from .inverse_nets import MODELS_DIR
+from ...resources import MODELS_DIR
 
 INPUT_NAMES = ("F", "z", "LF", "VF")
 INPUT_UNITS = ("lbmol/h", "1", "1", "1")
@@ -125,8 +125,16 @@ def train_forward(column: str, data_dir: Path, out_dir: Path, echo: Callable[[st
     return summary
 
 
-def train_forward_all(columns: Optional[Sequence[str]] = None, data_dir: Path = MODELS_DIR,
-                      out_dir: Optional[Path] = None, echo: Callable[[str], None] = print) -> Dict[str, dict]:
-    """Forward nets of the columns from data_dir/<C>/*.csv into (out_dir or data_dir)/<C>/."""
-    out_dir = out_dir or data_dir
-    return {c: train_forward(c, data_dir / c, out_dir / c, echo) for c in (columns or STEADY_COLUMNS)}
+DATA_SETS = ("train", "selection", "test")
+
+
+def train_forward_all(columns: Optional[Sequence[str]] = None, out_dir: Path = Path("results/train"),
+                      echo: Callable[[str], None] = print) -> Dict[str, dict]:
+    """Forward nets of the columns into out_dir/<C>/, from the CSVs there if it has them (e.g. after
+    `neurocosim train --out DIR`), else from the committed ones (fmus/models/<C>/)."""
+    out = {}
+    for c in columns or STEADY_COLUMNS:
+        data = out_dir / c if all((out_dir / c / f"{k}.csv").exists() for k in DATA_SETS) else MODELS_DIR / c
+        echo(f"training the {c} forward net on {data} ...")
+        out[c] = train_forward(c, data, out_dir / c, echo)
+    return out

@@ -7,10 +7,10 @@ from typing import Dict, List, Tuple
 
 from fmpy import read_model_description
 
-from ...fmubuild.fmu_builder import DIST_DIR, REPO_ROOT
+from ...fmubuild.fmu_builder import DIST_DIR
+from ...resources import SSP_DIR  # noqa: F401 - re-exported: the committed SSDs
 from ...ssp.model import Component, Connector, Parameter, ParameterBinding, ParameterSet
 
-SSP_DIR = REPO_ROOT / "ssp"
 PARAMETER_SET = "initialValues"
 FMI_TYPES = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Int32": "Integer", "Boolean": "Boolean"}
 SCHEDULE_VARIANT = "Schedule1x256"          # one channel, up to 256 levels (the NARX identifications' PRBS)

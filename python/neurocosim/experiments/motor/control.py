@@ -5,7 +5,8 @@
     controller.u ──▶ motor ──▶ tacho (Instruments: σ 4.5 rpm) ──▶ controller.speed   (y(t))
 
 The controller is `NARX_Inverse` (direct inverse) or the same FMU with its parallel PID
-(`withPID`, S2 Fig. 15). Its inverse net has the horizon d the identification chose
+(`withPID`, S2 Fig. 15), with the integral correction alone (NARX_I) or with its defaults
+(NARX_G: the reference governor and the scheduled correction; both beyond the sources). Its inverse net has the horizon d the identification chose
 (u(t) = NN(r(t+d), y(t), y(t−1), u(t−1))), so the reference schedule runs d − 1 samples ahead:
 read at t_k as the value of t_k+1, it gives r(t_k + d·T_s). Every test starts the drive at rest. Timelines (docs/sources.md D12
 DEFAULTs): R1 a step to 1390 rpm (10 s); R2 a square wave 1390/700 rpm, period 4 s (16 s); R3 a
@@ -41,9 +42,14 @@ SAMPLE = 0.025                  # s, the controller's sampling time (the identif
 LOAD_WINDOW = (4.0, 8.0)        # s, R5's load
 SEED = 1200
 # NARX: [S3]'s direct inverse; NARX_PID: with the parallel PID ([S2]'s structure 2); NARX_I: with the
-# integral correction of the net's reference (beyond the sources, narx_inverse.c)
-VARIANTS = {"NARX": {"withPID": False, "withIntegral": False}, "NARX_PID": {"withPID": True, "withIntegral": False},
-            "NARX_I": {"withPID": False, "withIntegral": True}}
+# integral correction of the net's reference, one value (beyond the sources, narx_inverse.c); NARX_G: the
+# FMU's defaults (beyond the sources): the reference governor and the correction scheduled over the speed
+_SOURCE = {"withGovernor": False, "scheduledCorrection": False}
+VARIANTS: Dict[str, Dict[str, bool]] = {
+    "NARX": {"withPID": False, "withIntegral": False, **_SOURCE},
+    "NARX_PID": {"withPID": True, "withIntegral": False, **_SOURCE},
+    "NARX_I": {"withPID": False, "withIntegral": True, **_SOURCE},
+    "NARX_G": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True}}
 LOW, HIGH = 700.0, 1390.0
 
 
@@ -176,7 +182,7 @@ def motor_fmus(controller: Optional[Path] = None) -> Dict[str, str]:
     return fmus
 
 
-def write_motor_ssps(out_dir: Path = SSP_DIR, pack: bool = True) -> List[Path]:
+def write_motor_ssps(out_dir: Path, pack: bool = True) -> List[Path]:
     fmus = motor_fmus()
     d, tuning = inverse_horizon(), load_tuning()
     return write_systems([(motor_system(t, v, d, tuning), fmus) for t, v in all_motor_tests()], out_dir, pack)
@@ -214,7 +220,7 @@ ZN_PROCEDURE = ("Ziegler-Nichols ultimate gain of the inverse + P loop (Ti infin
                 "Td = Pu/8 (experiments/common/ziegler_nichols.py)")
 
 
-def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
+def tune_motor(out: Path, echo: Callable[[str], None] = print, controller: Optional[Path] = None,
                horizon: Optional[int] = None, nets: str = "fmus/models/InductionMotorDrive/inverse.onnx") -> Path:
     import tempfile
 
@@ -226,7 +232,7 @@ def tune_motor(out: Path = TUNING_FILE, echo: Callable[[str], None] = print, con
 
 
 RECORD = ["reference.y[1]", "motor.speed", "tacho.y[1]", "controller.u", "controller.u_nn", "controller.correction",
-          "load.y[1]"]
+          "controller.refGoverned", "load.y[1]"]
 
 
 def run_motor_test(ssp: Path) -> np.ndarray:
@@ -255,9 +261,11 @@ Runs = Dict[Tuple[str, str], np.ndarray]
 
 
 def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
-              tuning: Optional[Dict[str, float]] = None) -> Tuple[Runs, Results]:
-    """Pack every test × variant into ssp_dir (the committed NARX_Inverse build and tuning, or
-    `controller` and `tuning`), run them; (runs, metrics)."""
+              tuning: Optional[Dict[str, float]] = None, noise: bool = True,
+              tests: Optional[List[str]] = None) -> Tuple[Runs, Results]:
+    """Pack every test (or `tests`) × variant into ssp_dir (the committed NARX_Inverse build and
+    tuning, or `controller` and `tuning`; `noise` False: the tachometer noise off), run them;
+    (runs, metrics)."""
     from ...ssp import save_ssp
 
     fmus = motor_fmus(controller)
@@ -266,7 +274,9 @@ def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
     runs: Runs = {}
     results: Results = {}
     for test, variant in all_motor_tests():
-        sd = motor_system(test, variant, horizon, tuning)
+        if tests is not None and test not in tests:
+            continue
+        sd = motor_system(test, variant, horizon, tuning, noise=noise)
         r = run_motor_test(save_ssp(sd, ssp_dir / f"{sd.name}.ssp", resources=fmus))
         runs[(test, variant)] = r
         results[(test, variant)] = metrics(test, r, horizon)
