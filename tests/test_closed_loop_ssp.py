@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neurocosim.experiments.columns.closed_loop_ssp import (CONTROLLERS, SSP_DIR, VARIANT_TESTS, all_tests,
+from neurocosim.experiments.columns.closed_loop_ssp import (CONTROLLERS, SSP_DIR, TABLE_COLUMN, VARIANT_TESTS, VARIANTS, all_tests,
                                                      closed_loop_system, fmus_of, system_name)
 from neurocosim.master import simulate_ssp
 from neurocosim.ssp import save_ssp, ssd_bytes
@@ -57,7 +57,7 @@ def test_both_controllers_see_the_same_disturbances(lab_runs):
     assert np.ptp(a["disturbances.y[1]"]) > 0                         # the drifts are on
 
 
-@pytest.mark.parametrize("table, variant", VARIANT_TESTS)
+@pytest.mark.parametrize("table, variant", [(t, v) for t, v in VARIANT_TESTS if v in VARIANTS])
 def test_variants_differ_from_the_gmc_only_in_their_parameter(table, variant):
     """Fig. 6.3 (tauFFlag 0.283 h) and the ratio variant (F_ref = the nominal feed): the same system
     as the table's GMC_NN test but for that start value of the controller."""
@@ -69,6 +69,14 @@ def test_variants_differ_from_the_gmc_only_in_their_parameter(table, variant):
     expected = {"GMC_NN_compensated": ("tauFFlag", 0.283),
                 "GMC_NN_ratio": ("F_ref", 0.35 if table == "6.1" else 800.0)}[variant]
     assert (expected[0], other.pop(expected[0])) == expected and expected[0] not in plain and other == plain
+
+
+@pytest.mark.parametrize("table", ["6.1", "6.2", "6.3", "6.4"])
+def test_nn_mbc_tests_run_the_columns_own_nn_mbc_fmu(table):
+    """NN_MBC (S1 §8.4.2) runs every table beside the two controllers, with its per-column FMU."""
+    assert (table, "NN_MBC") in VARIANT_TESTS
+    c = next(e for e in closed_loop_system(table, "NN_MBC").system.elements if e.name == "controller")
+    assert c.source == f"resources/NN_MBC_{TABLE_COLUMN[table]}.fmu"
 
 
 def test_unknown_variant_tests_are_refused():

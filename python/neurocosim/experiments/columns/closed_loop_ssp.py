@@ -45,8 +45,11 @@ VARIANTS: Dict[str, Tuple[str, Dict[str, Dict[str, float]], str]] = {
     "GMC_NN_ratio": ("GMC_NN", {c: {"F_ref": CONTROLLER_DEFAULTS[c]["F0"]} for c in ("LabColumn", "HighPurityColumn")},
                      "GMC_NN with ratio feedforward around the net (F_ref = nominal F)"),
 }
+# the tests beside the two controllers: the GMC variants, and NN_MBC (S1 §8.4.2's constrained
+# model-based control, proposed there, not tested: beyond the source's tables) on every table
 VARIANT_TESTS: Tuple[Tuple[str, str], ...] = (("6.1", "GMC_NN_compensated"), ("6.1", "GMC_NN_ratio"),
-                                              ("6.2", "GMC_NN_ratio"), ("6.3", "GMC_NN_ratio"), ("6.4", "GMC_NN_ratio"))
+                                              ("6.2", "GMC_NN_ratio"), ("6.3", "GMC_NN_ratio"), ("6.4", "GMC_NN_ratio"),
+                                              ("6.1", "NN_MBC"), ("6.2", "NN_MBC"), ("6.3", "NN_MBC"), ("6.4", "NN_MBC"))
 # one seed pair per table, the same for both controllers (S1 §6.1: identical sequences)
 SEEDS = {"6.1": 6100, "6.2": 6200, "6.3": 6300, "6.4": 6400}
 TUNING_DIR = SSP_DIR / "tuning"               # recorded tunings (neurocosim tune), committed

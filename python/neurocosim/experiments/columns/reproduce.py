@@ -100,8 +100,10 @@ def metrics_of(runs: Dict[Tuple[str, str], dict]) -> Dict[Tuple[str, str], List[
 
 def _table(table: str, controller: str, ours: List[dict]) -> List[str]:
     base = base_controller(controller)
+    if (table, base) not in PERFORMANCE:           # NN_MBC: the source's NN model-based controller's table
+        base = "GMC_NN"
     published = {row[0]: dict(zip(METRICS, row[1:])) for row in PERFORMANCE[(table, base)]}
-    against = "" if base == controller else f" (published: {base}, no table for this variant)"
+    against = "" if base == controller else f" (published: {base}, no table for this controller)"
     lines = [f"#### Table {table} — {controller_text(controller)} ({TEST_NAMES[table]}): ours / published{against} "
              f"(per-sample sums, 1-min samples)", "", "| t_end (h) | " + " | ".join(METRICS) + " |",
              "|---" * (len(METRICS) + 1) + "|"]
@@ -202,7 +204,13 @@ def series_verdicts(runs: Dict[Tuple[str, str], dict], metrics: Dict[Tuple[str, 
 
 PANELS = (("instruments.y[1]", "xD measured (mf)"), ("instruments.y[2]", "xB measured (mf)"),
           ("controller.L", "L (lbmol/h)"), ("controller.V", "V (lbmol/h)"))
-PLOTTED = (*CONTROLLERS, "GMC_NN_ratio")          # the controllers in the Figs. 6.1-6.10 layout
+PLOTTED = (*CONTROLLERS, "GMC_NN_ratio", "NN_MBC")   # the controllers in the Figs. 6.1-6.10 layout
+# the controllers beyond the source that findings 1-6 are judged again with, and what they are
+BEYOND = {"GMC_NN_ratio": "the net at the nominal feed, its moves scaled by F_f/F_ref — ratio feedforward, "
+                          "exact for the plant (docs/training/mismatch.md, last section).",
+          "NN_MBC": "S1 §8.4.2's constrained model-based control (proposed there, not tested): a forward net "
+                    "(F, z, L/F, V/F) → (x_D, x_B), bias feedback, the GMC reference law and a bounded solve of "
+                    "Eq. 8.1 over L, V each interval (docs/nn-mbc.md)."}
 
 
 def _data_limits(ax, after: float) -> None:
@@ -286,21 +294,22 @@ def reproduce(out_dir: Path, scheduler: Optional[str] = None, workers: Optional[
         lines += _table(table, controller, metrics[(table, controller)])
     lines += ["## Findings (S1 Ch. VI; docs/sources.md D10)", ""]
     found = (verdicts(metrics) if set(all_tests()) <= set(runs) else []) + series_verdicts(runs, metrics)
-    ratio_tests = {(t, "GMC_NN_ratio") for t in TABLE_COLUMN} | {(t, "PI_FF") for t in TABLE_COLUMN}
-    beyond = verdicts(metrics, "GMC_NN_ratio") if ratio_tests <= set(runs) else []
+    # findings 1-6 again with a controller beyond the source's in place of GMC_NN, where all its tables ran
+    beyond = {c: verdicts(metrics, c) for c in BEYOND
+              if {(t, c) for t in TABLE_COLUMN} | {(t, "PI_FF") for t in TABLE_COLUMN} <= set(runs)}
     bullet = lambda v: f"* **{v[0]}: {'holds' if v[1] else 'does not hold'}** — {v[2]}"     # noqa: E731
     lines += [bullet(v) for v in found]
-    if beyond:
-        lines += ["", "### Beyond the source: findings 1–6 with GMC_NN_ratio in place of GMC_NN", "",
-                  f"{controller_text('GMC_NN_ratio')}: the net at the nominal feed, its moves scaled by "
-                  "F_f/F_ref — ratio feedforward, exact for the plant (docs/training/mismatch.md, last section).", ""]
-        lines += [bullet(v) for v in beyond]
+    for controller, group in beyond.items():
+        lines += ["", f"### Beyond the source: findings 1–6 with {controller} in place of GMC_NN", "",
+                  f"{controller_text(controller)}: {BEYOND[controller]}", ""]
+        lines += [bullet(v) for v in group]
     lines += ["", *[f"![{p.stem}]({p.name})" for p in figures(runs, out_dir) + compensation_figure(runs, out_dir)], ""]
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
     (out_dir / "metrics.json").write_text(json.dumps(          # in the order of the tests, not of completion
         {system_name(*k): metrics[k] for k in tests}, indent=1) + "\n")
-    for prefix, group in (("", found), ("with GMC_NN_ratio, ", beyond)):
+    for prefix, group in (("", found), *((f"with {c}, ", g) for c, g in beyond.items())):
         for text, holds, numbers in group:
             echo(f"{prefix}{'HOLDS' if holds else 'does not hold'}: {text} — {numbers}")
     echo(f"report: {out_dir / 'report.md'} ({time.perf_counter() - started:.1f} s)")
-    return {"runs": runs, "metrics": metrics, "verdicts": found, "ratio_verdicts": beyond}
+    return {"runs": runs, "metrics": metrics, "verdicts": found, "ratio_verdicts": beyond.get("GMC_NN_ratio", []),
+            "mbc_verdicts": beyond.get("NN_MBC", [])}
