@@ -17,15 +17,7 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "python"
 PKG = SRC / "neurocosim"
-# Known circles outside the layout this test guards: a package __init__ re-exporting its
-# submodules while they import the package's names. Listed so that a new circle still fails.
-KNOWN = [
-    {"neurocosim.ssp", "neurocosim.ssp.api", "neurocosim.ssp.flat_variant", "neurocosim.ssp.flatten",
-     "neurocosim.ssp.reader", "neurocosim.ssp.writer"},
-    {"neurocosim.check.cases_calls", "neurocosim.check.cases_runs", "neurocosim.check.cases_state",
-     "neurocosim.check.cases_values", "neurocosim.check.registry", "neurocosim.check.static",
-     "neurocosim.check.valgrind"},
-]
+KNOWN: List[Set[str]] = []        # none: every circle fails
 
 
 def module_name(path: Path) -> str:

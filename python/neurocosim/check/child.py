@@ -19,7 +19,7 @@ from fmpy import read_model_description
 
 from .instance import MissingFunction
 from .probe import Abort, CaseContext, Skip, outcome
-from .registry import all_cases
+from .catalogue import all_cases
 
 
 def main(argv) -> int:

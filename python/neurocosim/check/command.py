@@ -50,7 +50,8 @@ def check(fmus: Optional[List[Path]] = typer.Argument(None, help="FMI 2.0 / 3.0 
 def run(fmus: List[Path], junit: Optional[Path], out: Optional[Path], timeout: float, steps: int,
         step_size: Optional[float], only: Optional[List[str]], skip: List[str], valgrind: bool, jobs: int,
         fmi_type: str, verbose: bool, list_cases: bool, echo=typer.echo) -> int:
-    from .registry import OPTIONAL, all_cases
+    from .catalogue import all_cases
+    from .registry import OPTIONAL
     from .report import case_line, fmu_footer, total_line, write_json, write_junit
     from .runner import check_fmus
 

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Dict, List
+from typing import Callable, Dict
 
 ORDER = ["xsd", "fmpy-validate", "binary", "model-description",                 # static (parent)
          "lifecycle", "declared-values", "calls-instantiated", "calls-initialization",
@@ -31,11 +31,3 @@ def case(name: str, doc: str, kind: str = "child"):
         CASES[name] = Case(name, doc, kind, fn)
         return fn
     return register
-
-
-def all_cases() -> List[Case]:
-    from . import cases_calls, cases_runs, cases_state, cases_values, static, valgrind  # noqa: F401 - register
-
-    missing = [n for n in ORDER if n not in CASES]
-    assert not missing, f"cases without an implementation: {missing}"
-    return [CASES[n] for n in ORDER]

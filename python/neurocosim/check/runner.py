@@ -16,7 +16,8 @@ from typing import Callable, Iterable, List, Optional
 
 from .fmu_file import FmuUnderTest, open_fmu, unpack
 from .probe import Findings, Skip, outcome
-from .registry import OPTIONAL, ORDER, Case, all_cases
+from .catalogue import all_cases
+from .registry import OPTIONAL, ORDER, Case
 from .results import CaseResult, CheckOptions, FmuReport, Status, UsageError
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]      # the folder that holds `neurocosim`

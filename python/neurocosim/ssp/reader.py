@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Union
 
-from . import schema as _schema
+from .schema import NS, validate as _xsd_validate
 from .errors import SSPError, UnsupportedFeatureError, XMLSyntaxError
 from .model import (META_ATTRIBUTES, SSM_MIME, SSV_MIME, TYPES, BaseUnit, Component, Connection,
                     Connector, DefaultExperiment, Enumeration, EnumerationItem,
@@ -21,7 +21,6 @@ from .model import (META_ATTRIBUTES, SSM_MIME, SSV_MIME, TYPES, BaseUnit, Compon
 from .paths import resolve_uri
 from .xml_safe import parse_xml_file
 
-NS = _schema.NS
 SSC, SSD, SSV, SSM = (f"{{{NS[k]}}}" for k in ("ssc", "ssd", "ssv", "ssm"))
 
 
@@ -145,7 +144,7 @@ def _read_root(path: Path, display_name: Optional[str], validate: bool, expected
     name = display_name or str(path)
     tree = parse_xml_file(path, name)
     if validate:
-        _schema.validate(tree, name)
+        _xsd_validate(tree, name)
     root = tree.getroot()
     if root.tag != expected:
         raise XMLSyntaxError(f"root element is {root.tag!r}, expected {expected!r}", file=name,

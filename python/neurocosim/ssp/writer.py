@@ -16,13 +16,12 @@ from typing import Any, Iterable, List, Optional, Sequence, Tuple, Union
 
 from lxml import etree
 
-from . import schema as _schema
+from .schema import NS, validate as _xsd_validate
 from .model import (BASE_UNIT_EXPONENTS, FMU_MIME, META_ATTRIBUTES, SSM_MIME, SSV_MIME, Component,
                     Connection, Connector, Enumeration, LinearTransformation, MappingTransformation,
                     ParameterBinding, ParameterMapping, ParameterSet, System,
                     SystemDescription, Transformation, Unit)
 
-NS = _schema.NS
 XML_DECLARATION = b'<?xml version="1.0" encoding="UTF-8"?>\n'
 
 
@@ -302,7 +301,7 @@ def _finish(root, validate: bool, what: str) -> bytes:
     if validate:
         from .xml_safe import parse_xml
 
-        _schema.validate(parse_xml(data, f"<{what} being written>"), f"<{what} being written>")
+        _xsd_validate(parse_xml(data, f"<{what} being written>"), f"<{what} being written>")
     return data
 
 
