@@ -108,6 +108,17 @@ static inline int ctrl_manual(ModelInstance *inst, int is_auto, double L_manual,
     return 1;
 }
 
+/* The outputs GMC_NN and NN_MBC share (the moves and the GMC reference law's targets, references,
+ * setpoints in effect and integrals): a macro, since each model file has its own value references
+ * and state slots under the same names. */
+#define CTRL_PUBLISH_GMC_LAW(inst, x) do {                                          \
+        (inst)->v[VR_L] = (x)[X_L];         (inst)->v[VR_V] = (x)[X_V];             \
+        (inst)->v[VR_xD_ss] = (x)[X_SS_D];  (inst)->v[VR_xB_ss] = (x)[X_SS_B];      \
+        (inst)->v[VR_xD_ref] = (x)[X_REF_D]; (inst)->v[VR_xB_ref] = (x)[X_REF_B];   \
+        (inst)->v[VR_xD_op] = (x)[X_OP_D];  (inst)->v[VR_xB_op] = (x)[X_OP_B];      \
+        (inst)->v[VR_intD] = (x)[X_INT_D];  (inst)->v[VR_intB] = (x)[X_INT_B];      \
+    } while (0)
+
 /* The MV ranges must not be empty (checked at the exit of initialization). */
 static inline Status ctrl_check_ranges(ModelInstance *inst, double Lmin, double Lmax, double Vmin, double Vmax)
 {

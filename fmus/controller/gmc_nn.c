@@ -152,16 +152,7 @@ static double startup_targets(const ModelInstance *inst, double F, double z, dou
 static void publish(ModelInstance *inst)
 {
     const double *x = inst->xs;
-    inst->v[VR_L] = x[X_L];
-    inst->v[VR_V] = x[X_V];
-    inst->v[VR_xD_ss] = x[X_SS_D];
-    inst->v[VR_xB_ss] = x[X_SS_B];
-    inst->v[VR_xD_ref] = x[X_REF_D];
-    inst->v[VR_xB_ref] = x[X_REF_B];
-    inst->v[VR_xD_op] = x[X_OP_D];
-    inst->v[VR_xB_op] = x[X_OP_B];
-    inst->v[VR_intD] = x[X_INT_D];
-    inst->v[VR_intB] = x[X_INT_B];
+    CTRL_PUBLISH_GMC_LAW(inst, x);
     inst->v[VR_biasD] = x[X_BIAS_D];
     inst->v[VR_biasB] = x[X_BIAS_B];
     inst->v[VR_L_atBound] = x[X_SAT_L] != 0.0;
