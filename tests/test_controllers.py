@@ -241,23 +241,25 @@ def assert_fmu_evaluates(fmu, onnx_file, column):
 
 def test_gmc_refuses_a_foreign_network(fmus, tmp_path):
     """The FMU checks resources/inverse.onnx against the net it was built for."""
-    path = fmus[2]["GMC_NN_LabColumn"]
+    assert_refuses_foreign_and_missing_net(fmus[2]["GMC_NN_LabColumn"], "inverse.onnx", tmp_path)
+
+
+def assert_refuses_foreign_and_missing_net(path, resource, tmp_path):
+    """Instantiating the FMU with resources/<resource> swapped for the high-purity column's net
+    fails with a log naming the SHA-256 and the rebuild; with the file gone, naming the read."""
     unzipped = tmp_path / "fmu"
     with zipfile.ZipFile(path) as zf:
         zf.extractall(unzipped)
-    shutil.copy(MODELS_DIR / "HighPurityColumn" / "inverse.onnx", unzipped / "resources" / "inverse.onnx")
+    shutil.copy(MODELS_DIR / "HighPurityColumn" / resource, unzipped / "resources" / resource)
     md = read_model_description(str(path))
-    messages = []
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
-    with pytest.raises(Exception):
-        _instantiate_logged(slave, messages)
-    assert any("SHA-256" in m and "rebuild" in m for m in messages), messages
-    (unzipped / "resources" / "inverse.onnx").unlink()
-    messages.clear()
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
-    with pytest.raises(Exception):
-        _instantiate_logged(slave, messages)
-    assert any("cannot read" in m for m in messages), messages
+    for expected in (("SHA-256", "rebuild"), ("cannot read",)):
+        if expected == ("cannot read",):
+            (unzipped / "resources" / resource).unlink()
+        messages = []
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
+        with pytest.raises(Exception):
+            _instantiate_logged(slave, messages)
+        assert any(all(w in m for w in expected) for m in messages), messages
 
 
 def _instantiate_logged(slave, messages):

@@ -4,14 +4,10 @@ meeting reachable targets, conditional integration at a bound, bad input, the re
 (The constant-setpoint wiring of both columns is in test_controllers.py.)"""
 from __future__ import annotations
 
-import shutil
-import zipfile
 
 import numpy as np
 import onnxruntime
 import pytest
-from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave
 
 from conftest import DIST, fmu_path
 from neurocosim.experiments.columns.forward_nets import forward_xy
@@ -19,7 +15,7 @@ from neurocosim.experiments.columns.inverse_nets import MODELS_DIR
 from neurocosim.fmu_session import FmuSession
 from neurocosim.fmubuild.controller_fmus import CONTROLLER_DEFAULTS
 from neurocosim.steady.data import read_csv
-from test_controllers import _instantiate_logged
+from test_controllers import assert_refuses_foreign_and_missing_net
 
 H = 60.0
 DT = H / 3600.0
@@ -146,23 +142,7 @@ def test_bad_input_is_logged_and_never_crashes(fmus):
 
 
 def test_refuses_a_foreign_or_missing_network(fmus, tmp_path):
-    path = fmus["LabColumn"]
-    unzipped = tmp_path / "fmu"
-    with zipfile.ZipFile(path) as zf:
-        zf.extractall(unzipped)
-    shutil.copy(MODELS_DIR / "HighPurityColumn" / "forward.onnx", unzipped / "resources" / "forward.onnx")
-    md = read_model_description(str(path))
-    messages = []
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
-    with pytest.raises(Exception):
-        _instantiate_logged(slave, messages)
-    assert any("SHA-256" in m and "rebuild" in m for m in messages), messages
-    (unzipped / "resources" / "forward.onnx").unlink()
-    messages.clear()
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
-    with pytest.raises(Exception):
-        _instantiate_logged(slave, messages)
-    assert any("cannot read" in m for m in messages), messages
+    assert_refuses_foreign_and_missing_net(fmus["LabColumn"], "forward.onnx", tmp_path)
 
 
 def test_stress_and_the_loop_ssps_take_nn_mbc():
