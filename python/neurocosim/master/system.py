@@ -55,14 +55,10 @@ class SystemSpec:
     def default_step_size(self, fallback: float = 60.0) -> float:
         """The smallest DefaultExperiment stepSize the system's FMUs declare (s): the step every
         component was made for (a column 60 s, the motor drive 0.025 s); `fallback` if none does."""
-        from fmpy import read_model_description
+        from ..ssp.fmu_info import read_fmu_info      # cached: the SSP checks have read them already
 
-        steps = []
-        for c in self.components:
-            de = read_model_description(str(c.fmu)).defaultExperiment
-            if de is not None and de.stepSize is not None and float(de.stepSize) > 0:
-                steps.append(float(de.stepSize))
-        return min(steps, default=fallback)
+        steps = [read_fmu_info(c.fmu).default_step for c in self.components]
+        return min((h for h in steps if h is not None), default=fallback)
 
     def component(self, name: str) -> ComponentSpec:
         for c in self.components:

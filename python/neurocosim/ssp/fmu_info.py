@@ -72,6 +72,7 @@ class FmuInfo:
     model_name: str
     variables: Dict[str, FmuVariable] = field(default_factory=dict)
     units: List[Unit] = field(default_factory=list)
+    default_step: Optional[float] = None   # s, the DefaultExperiment's stepSize if it declares one
 
     @property
     def inputs(self) -> List[FmuVariable]:
@@ -92,7 +93,9 @@ def _read(path: str, size: int, mtime: float) -> FmuInfo:
     from fmpy import read_model_description
 
     md = read_model_description(path, validate=False)
-    info = FmuInfo(Path(path), md.fmiVersion, md.modelName)
+    de = md.defaultExperiment
+    step = float(de.stepSize) if de is not None and de.stepSize is not None else None
+    info = FmuInfo(Path(path), md.fmiVersion, md.modelName, default_step=step if step and step > 0 else None)
     for u in md.unitDefinitions or []:
         info.units.append(from_fmpy(u))
     for v in md.modelVariables:
