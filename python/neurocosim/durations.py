@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import re
+from typing import Tuple
 
 UNITS_S = {"ms": 1e-3, "s": 1.0, "min": 60.0, "m": 60.0, "h": 3600.0, "d": 86400.0}
 PATTERN = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*([a-z]*)\s*$")
@@ -14,9 +15,13 @@ def parse_duration(text: str) -> float:
     return float(m.group(1)) * UNITS_S.get(m.group(2) or "s", 1.0)
 
 
+def time_unit(seconds: float) -> Tuple[str, float]:
+    """(unit, seconds per unit) that suits a duration: s up to 2 min, min up to 2 h, then h."""
+    span = abs(seconds)
+    return ("s", 1.0) if span <= 120.0 else ("min", 60.0) if span <= 7200.0 else ("h", 3600.0)
+
+
 def human_duration(seconds: float) -> str:
     """A duration in the unit that suits it: 36 h, 12 min, 12.5 s."""
-    for unit, size in (("h", 3600.0), ("min", 60.0)):
-        if abs(seconds) >= 2 * size:
-            return f"{seconds / size:g} {unit}"
-    return f"{seconds:g} s"
+    unit, size = time_unit(seconds)
+    return f"{seconds / size:g} {unit}"

@@ -16,6 +16,8 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .durations import time_unit
+
 _CHANNEL = re.compile(r"^(u|nominal)\[(\d+)\]$")
 SETPOINT_SUFFIXES = ("_sp", "_ref")     # an input X_sp / X_ref is the setpoint of the input X
 MAX_MARKS = 30          # more changes than this are a ramp or a sine, not steps
@@ -133,7 +135,7 @@ def figure(result: np.ndarray, title: str = "", signals: Optional[Sequence[str]]
     fig, axes = plt.subplots(len(groups), 1, figsize=(8.0, 1.2 + 1.8 * len(groups)), sharex=True, squeeze=False,
                              layout="constrained")           # the suptitle above the panels, not over one
     span = float(result["time"][-1] - result["time"][0]) if len(result) else 0.0
-    t_unit, t_scale = ("s", 1.0) if span <= 120.0 else ("min", 60.0) if span <= 7200.0 else ("h", 3600.0)
+    t_unit, t_scale = time_unit(span)
     t_h = result["time"] / t_scale
     marks = [t / t_scale for t in schedule_steps(result, info)]
     everything = sorted(set(names) | {n for c in connections for n in c})

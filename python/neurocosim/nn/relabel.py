@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
-import numpy as np
 import onnx
 from onnx import numpy_helper
 
@@ -61,5 +60,4 @@ def main(argv: Optional[List[str]] = None) -> int:
 
 
 if __name__ == "__main__":
-    np.seterr(all="raise")
     sys.exit(main())
