@@ -131,10 +131,15 @@ static inline Status ctrl_check_ranges(ModelInstance *inst, double Lmin, double 
 /* Measured values outside their physical domain (compositions outside [0, 1], negative feed)
  * are used as they are — the net's outputs are bounded (S1 §2.2, tanh), the PI's limited — but logged
  * as a warning when they first appear. Returns Warning on that step. */
+static inline int ctrl_meaningless(double xD, double xB, double F, double z)
+{
+    return !(xD >= 0.0 && xD <= 1.0 && xB >= 0.0 && xB <= 1.0 && z >= 0.0 && z <= 1.0 && F >= 0.0);
+}
+
 static inline Status ctrl_check_measurements(ModelInstance *inst, double xD, double xB, double F,
                                              double z)
 {
-    int garbage = !(xD >= 0.0 && xD <= 1.0 && xB >= 0.0 && xB <= 1.0 && z >= 0.0 && z <= 1.0 && F >= 0.0);
+    int garbage = ctrl_meaningless(xD, xB, F, z);
     Status s = OK;
     if (garbage && inst->xs[X_GARBAGE] < 0.5) {
         logMessage(inst, Warning, "logStatusWarning",

@@ -27,7 +27,7 @@ from .variables import FmuModel, Variable
 CTRL_DIR = FMUS_DIR / "controller"
 MODELS_DIR = FMUS_DIR / "models"
 CTRL_NXS = 14                  # ctrl_common.h (gmc_nn.c and pi_ff.c _Static_assert the totals)
-GMC_NXS = CTRL_NXS + 8         # gmc_nn.c
+GMC_NXS = CTRL_NXS + 8         # gmc_law.h (gmc_nn.c)
 PI_NXS = CTRL_NXS + 4          # pi_ff.c
 CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communication step)
 
@@ -199,14 +199,16 @@ def _c_double(v: float) -> str:
     return repr(float(v)) if math.isfinite(v) else ("(-INFINITY)" if v < 0 else "INFINITY")
 
 
+GMC_FILES = (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_common.h", CTRL_DIR / "nn_resource.h")
+
+
 def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) -> FmuModel:
     d = CONTROLLER_DEFAULTS[column]
     ident = identifier or f"GMC_NN_{column}"
     (xd_lo, xd_hi), (xb_lo, xb_hi), named = target_ranges(onnx_path, column)
     (l_lo, l_hi), (v_lo, v_hi) = output_bounds(onnx_path)
     variables = gmc_variables(d)
-    blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
-                                                                         CTRL_DIR / "nn_resource.h")]
+    blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in GMC_FILES]
     return FmuModel(identifier=ident,
                     description=f"Generic Model Control with the steady-state inverse net {Path(onnx_path).name} "
                                 f"({named}), xD-L / xB-V (S1 §5.2)",
@@ -226,8 +228,7 @@ def gmc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: Opt
     gen_dir = generated_dir(work_dir, identifier or f"GMC_NN_{column}")
     write_c(onnx_path, gen_dir, prefix="nn", resource_name="inverse.onnx")    # refuses a net it cannot run
     model = gmc_model(column, onnx_path, identifier)
-    return FmuSources(model=model, model_files=[CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
-                                                CTRL_DIR / "nn_resource.h"],
+    return FmuSources(model=model, model_files=list(GMC_FILES),
                       generated_dir=gen_dir, resources={"inverse.onnx": onnx_path.read_bytes()})
 
 
@@ -356,3 +357,83 @@ def nn_mbc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: 
     return FmuSources(model=model, model_files=[CTRL_DIR / "nn_mbc.c", CTRL_DIR / "ctrl_common.h",
                                                 CTRL_DIR / "nn_resource.h"],
                       generated_dir=gen_dir, resources={"forward.onnx": onnx_path.read_bytes()})
+
+
+# ---- GMC_ETA: the efficiency-adaptive GMC (S1 §8.4.8): GMC_NN's law (gmc_law.h) around net B
+# (F, z, xD, xB, eta) -> (L, V), the efficiency estimated on line by net A (F, z, xD, xB, L, V) -> eta
+ETA_NXS = GMC_NXS + 3          # gmc_eta.c
+ETA_A_INPUTS, ETA_A_OUTPUTS = ("F", "z", "xD", "xB", "L", "V"), ("eta",)     # experiments/columns/eta_nets.py
+ETA_B_INPUTS, ETA_B_OUTPUTS = ("F", "z", "xD", "xB", "eta"), ("L", "V")
+ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_common.h", CTRL_DIR / "nn_resource.h")
+# tauEta: a few times the columns' slowest open-loop time constant (the reference filters' defaults,
+# docs/sources.md D7), so that the estimate follows the drift (AR(1), 2 h) but not the transients, in
+# which net A sees moves and compositions that are not a steady state; eta0: the design model's 0.75
+ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75), "HighPurityColumn": dict(tauEta=2.0, eta0=0.75)}
+
+
+def gmc_eta_variables(d: Dict[str, float], column: str = "LabColumn") -> List[Variable]:
+    V = Variable
+    e = ETA_DEFAULTS[column]
+    return gmc_variables(d) + [
+        V("etaHat", "output", "discrete", unit="1",
+          description="Estimated Murphree tray efficiency given to the inverse net (net A through the tauEta filter)"),
+        V("etaRaw", "local", "discrete", unit="1",
+          description="Net A's efficiency at the measurements and the moves of the last interval, clipped to the "
+                      "nets' range (before the filter)"),
+        V("tauEta", "parameter", "fixed", start=e["tauEta"], unit="h", min=0.0,
+          description="Time constant of the first-order filter of the efficiency estimate (0: net A's value as is)"),
+        V("eta0", "parameter", "fixed", start=e["eta0"], unit="1", min=0.0, max=1.0,
+          description="Start of the efficiency estimate (default: the design model's 0.75)"),
+    ]
+
+
+def eta_nets(column: str, estimator: Optional[Path] = None, inverse: Optional[Path] = None) -> Tuple[Path, Path]:
+    """The nets A and B of GMC_ETA (default: the committed ones of the column)."""
+    return (Path(estimator) if estimator else MODELS_DIR / column / "eta_estimator.onnx",
+            Path(inverse) if inverse else MODELS_DIR / column / "inverse_eta.onnx")
+
+
+def eta_range(estimator: Path) -> Tuple[float, float]:
+    """The efficiency range the nets were trained on (net A's metadata); refuses a net from elsewhere."""
+    model = onnx.load_model(str(estimator), load_external_data=False)
+    if metadata_props(model).get("format") != FORMAT:
+        raise ValueError(f"{estimator}: GMC_ETA needs the efficiency estimator written by neurocosim train --eta "
+                         f"(its efficiency range bounds the estimate)")
+    lo, hi = from_onnx(model)[1]["eta_range"]
+    return float(lo), float(hi)
+
+
+def gmc_eta_model(column: str, estimator: Path, inverse: Path, identifier: Optional[str] = None) -> FmuModel:
+    d = CONTROLLER_DEFAULTS[column]
+    ident = identifier or f"GMC_ETA_{column}"
+    (xd_lo, xd_hi), (xb_lo, xb_hi), _ = target_ranges(inverse, column)
+    (l_lo, l_hi), (v_lo, v_hi) = output_bounds(inverse)
+    e_lo, e_hi = eta_range(estimator)
+    variables = gmc_eta_variables(d, column)
+    blobs = [Path(estimator).read_bytes(), Path(inverse).read_bytes()] + [p.read_bytes() for p in ETA_FILES]
+    return FmuModel(identifier=ident,
+                    description=f"Efficiency-adaptive GMC ({column}): the efficiency estimated on line by "
+                                f"{Path(estimator).name}, the moves from {Path(inverse).name} at the GMC targets and "
+                                f"that efficiency, xD-L / xB-V (S1 §8.4.8, §5.2)",
+                    guid=controller_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
+                    step_size=CONTROL_INTERVAL, n_states=ETA_NXS, n_work=0,
+                    c_defines={"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
+                               "GMC_XB_LO": repr(float(xb_lo)), "GMC_XB_HI": repr(float(xb_hi)),
+                               "GMC_L_LO": _c_double(l_lo), "GMC_L_HI": _c_double(l_hi),
+                               "GMC_V_LO": _c_double(v_lo), "GMC_V_HI": _c_double(v_hi),
+                               "ETA_LO": repr(e_lo), "ETA_HI": repr(e_hi)},
+                    sources=["gmc_eta.c"])
+
+
+def gmc_eta_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", estimator: Optional[Path] = None,
+                    inverse: Optional[Path] = None, identifier: Optional[str] = None) -> FmuSources:
+    """GMC_ETA around the nets A (estimator) and B (inverse; default: the committed ones of the column)."""
+    a, b = eta_nets(column, estimator, inverse)
+    gen_dir = generated_dir(work_dir, identifier or f"GMC_ETA_{column}")
+    write_c(b, gen_dir, prefix="nn", input_names=ETA_B_INPUTS, output_names=ETA_B_OUTPUTS,
+            resource_name="inverse_eta.onnx")
+    write_c(a, gen_dir, prefix="eta", input_names=ETA_A_INPUTS, output_names=ETA_A_OUTPUTS,
+            resource_name="eta_estimator.onnx")
+    model = gmc_eta_model(column, a, b, identifier)
+    return FmuSources(model=model, model_files=list(ETA_FILES), generated_dir=gen_dir,
+                      resources={"inverse_eta.onnx": b.read_bytes(), "eta_estimator.onnx": a.read_bytes()})

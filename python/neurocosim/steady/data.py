@@ -68,24 +68,26 @@ def generate(col: SteadyColumn, design: np.ndarray, workers: Optional[int] = Non
     return [row for run in results for row in run]
 
 
-def write_csv(rows: Sequence[dict], path: Path) -> Path:
+def write_csv(rows: Sequence[dict], path: Path, columns: Sequence[Tuple[str, str]] = COLUMNS_UNITS) -> Path:
+    """rows as CSV with (name, unit) `columns` (default the design data's; the efficiency-adaptive
+    nets' data add the efficiency, experiments/columns/eta_nets.py)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(HEADER)
+        w.writerow([f"{n} [{u}]" if u else n for n, u in columns])
         for r in rows:
             w.writerow([repr(float(r[n])) if isinstance(r[n], float) else int(r[n]) if isinstance(r[n], bool)
-                        else r[n] for n, _ in COLUMNS_UNITS])
+                        else r[n] for n, _ in columns])
     return path
 
 
-def read_csv(path: Path) -> Dict[str, np.ndarray]:
+def read_csv(path: Path, columns: Sequence[Tuple[str, str]] = COLUMNS_UNITS) -> Dict[str, np.ndarray]:
     """Columns by bare name (units stripped from the header); 'message' as strings."""
     with open(path, newline="") as f:
         reader = csv.reader(f)
         header = next(reader)
         names = [h.split(" [")[0] for h in header]
-        if names != [n for n, _ in COLUMNS_UNITS]:
+        if names != [n for n, _ in columns]:
             raise ValueError(f"{path}: unexpected header {header}")
         rows = list(reader)
     data: Dict[str, np.ndarray] = {}

@@ -1,0 +1,296 @@
+/* The GMC law of the column controllers with a steady-state inverse net, GMC_NN (gmc_nn.c) and
+ * GMC_ETA (gmc_eta.c): Generic Model Control (S1 §5.2, Eqs. 5.10-5.15), xD-L and xB-V. Included by
+ * the model file after it defines
+ *   static void gmc_net(const ModelInstance *inst, double F, double z, double xD, double xB, double out[2])
+ * (the inverse net: the moves (L, V) at feed F, z and targets xD, xB) and, optionally,
+ * GMC_PUBLISH_EXTRA(inst) (its own outputs); the model file's model_* functions call the gmc_*
+ * ones here. The law's state slots follow CTRL_NXS up to GMC_LAW_NXS.
+ *
+ * Every controller interval dt (= the communication step, in h), from the measured xD, xB, F, z:
+ *   manual (auto false): L, V = L_manual, V_manual; xD_ss, xB_ss = the targets for which the net
+ *       gives those L, V (start-up targets, solved every interval so they are ready at switch-on);
+ *   switch-on (auto false -> true): reference := measured, integrals := 0,
+ *       bias b = x_ss0 - x (Eqs. 5.12/5.13, once), x_ss0 the start-up targets: the first move is
+ *       the current L, V (bumpless);
+ *   automatic: ref += dt/(tauR + dt) (sp - ref);  I += (ref - x) dt;
+ *       x_ss = b + x + K1 (ref - x) + K2 I        (Eqs. 5.14/5.15, not clipped)
+ *       (L, V) = NN(F_f, z_f, xD_ss, xB_ss)       (F_f, z_f: F, z through the optional lead-lag;
+ *                                                 with F_ref > 0: (F_f / F_ref) NN(F_ref, z_f, ...))
+ *       (+ constant MV offsets when no targets reproduce the moves at switch-on, see there)
+ *       rate and range limits on L, V. Anti-windup (conditional integration): the xD (xB)
+ *       integral is not advanced while its step would push L (V) further into a bound — the MV's
+ *       range or rate limit, or the net's own output bound (a tanh net cannot give more than its
+ *       output range: a saturated net output is a saturated MV) — nor while it pushes the target
+ *       into a region where the net has lost its gain (below gainFloor of the gain at the centre
+ *       of its training range). Back toward the inside it integrates at once, so the targets come
+ *       back as soon as the upset lets them. L_atBound / V_atBound report the bounds.
+ *   setpoints: in automatic the inputs xD_sp, xB_sp rule; the reference trajectory starts at the
+ *       measurements at switch-on (bumpless) and moves toward them (ctrl_common.h).
+ * Measurements are not clipped (the net's outputs are bounded, tanh: S1 §2.2); meaningless ones are
+ * logged once (ctrl_common.h).
+ */
+#ifndef NEUROCOSIM_GMC_LAW_H
+#define NEUROCOSIM_GMC_LAW_H
+
+#include <math.h>
+
+#include "model.h"
+#include "ctrl_common.h"
+
+#ifndef GMC_PUBLISH_EXTRA
+#define GMC_PUBLISH_EXTRA(inst) ((void)(inst))
+#endif
+
+enum { X_INT_D = CTRL_NXS, X_INT_B, X_BIAS_D, X_BIAS_B, X_SS_D, X_SS_B, X_OFF_L, X_OFF_V, GMC_LAW_NXS };
+
+/* the net's output bounds (lbmol/h; the training outputs' range of a tanh output layer; +-inf for
+ * a net without our metadata), and how close to one counts as at it (fraction of the range) */
+static const double NET_OUT_LO[2] = {GMC_L_LO, GMC_V_LO}, NET_OUT_HI[2] = {GMC_L_HI, GMC_V_HI};
+#define NET_BOUND_MARGIN 0.01
+
+#define P(name) (inst->v[VR_##name])
+
+/* The moves the net asks for at feed F, z and targets xD, xB. With F_ref > 0 the net is taken at
+ * F_ref and its moves scaled by F / F_ref: ratio feedforward around the net, exact wherever the
+ * tray efficiency does not depend on the loading (L/F, V/F depend on z, xD, xB only; S1 §8.4.7,
+ * the source's 8.4.7), also where the targets lie outside the training range and the net's own
+ * F-dependence has no data behind it. F_ref = 0: the net takes F itself (the source's form).
+ * gmc_net is the including model file's net (GMC_NN: NN(F, z, xD, xB); GMC_ETA: with the estimate). */
+static void net(const ModelInstance *inst, double F, double z, double xD, double xB, double out[2])
+{
+    const double Fref = P(F_ref);
+    gmc_net(inst, Fref > 0.0 ? Fref : F, z, xD, xB, out);
+    if (Fref > 0.0) {
+        out[0] *= F / Fref;
+        out[1] *= F / Fref;
+    }
+}
+
+/* The net's diagonal gain dout[k]/dtarget[k] at the targets s (k = 0: dL/dxD_ss, 1: dV/dxB_ss),
+ * by a forward difference of 1e-6 training-range widths */
+static double diagonal_gain(const ModelInstance *inst, double F, double z, const double s[2], int k)
+{
+    const double width[2] = {GMC_XD_HI - GMC_XD_LO, GMC_XB_HI - GMC_XB_LO};
+    double e = 1e-6 * width[k], sp[2] = {s[0], s[1]}, y0[2], y1[2];
+    net(inst, F, z, s[0], s[1], y0);
+    sp[k] += e;
+    net(inst, F, z, sp[0], sp[1], y1);
+    return (y1[k] - y0[k]) / e;
+}
+
+/* Conditional integration for the net: the integral of loop k is held while its change dv moves
+ * target s[k] away from the centre of the training range into a region where the net has lost
+ * its gain — below `floor` times (or of the other sign than) the diagonal gain at the centre, for
+ * the same F, z. There the saturated tanh net no longer answers and integrating only winds up;
+ * back toward the centre, and wherever the net still answers (S1 §5.2.1: the targets are not
+ * clipped), integration goes on. */
+static int stalled(const ModelInstance *inst, double F, double z, const double s[2], int k, double dv, double floor)
+{
+    const double centre[2] = {0.5 * (GMC_XD_LO + GMC_XD_HI), 0.5 * (GMC_XB_LO + GMC_XB_HI)};
+    double g0, g;
+    if (dv == 0.0 || (s[k] - centre[k]) * dv <= 0.0) return 0;       /* not moving away */
+    g0 = diagonal_gain(inst, F, z, centre, k);
+    g = diagonal_gain(inst, F, z, s, k);
+    return !(g / g0 >= floor);
+}
+
+/* The targets s = (xD_ss, xB_ss) with NN(F, z, s) = (L, V): Levenberg-Marquardt on the 2x2 system
+ * with finite-difference Jacobians in variables scaled by the operating ranges. Starts from s
+ * (in/out). Returns the remaining relative residual max |NN - (L, V)| / (L, V). */
+static double startup_targets(const ModelInstance *inst, double F, double z, double L, double V, double margin,
+                              double s[2])
+{
+    /* the training ranges (build-time) scale the unknowns; the search stays within `margin`
+     * range widths outside them, where the tanh net still extrapolates smoothly (beyond,
+     * saturated units give spurious inverse solutions with wrong-signed gains) */
+    const double scale[2] = {GMC_XD_HI - GMC_XD_LO, GMC_XB_HI - GMC_XB_LO};
+    const double lo[2] = {GMC_XD_LO - margin * scale[0], GMC_XB_LO - margin * scale[1]};
+    const double hi[2] = {GMC_XD_HI + margin * scale[0], GMC_XB_HI + margin * scale[1]};
+    double lambda = 1e-3, r[2], y[2], res;
+    int it;
+    net(inst, F, z, s[0], s[1], y);
+    r[0] = (y[0] - L) / L;
+    r[1] = (y[1] - V) / V;
+    res = fmax(fabs(r[0]), fabs(r[1]));
+    for (it = 0; it < 60 && res > 1e-12; it++) {
+        double J[2][2], a, b, c, d, g0, g1, det, d0, d1, trial[2], yt[2], rt[2], rest;
+        int k;
+        for (k = 0; k < 2; k++) {
+            double e = 1e-7 * scale[k], sp[2] = {s[0], s[1]}, yp[2];
+            sp[k] += e;
+            net(inst, F, z, sp[0], sp[1], yp);
+            J[0][k] = (yp[0] - y[0]) / L / e * scale[k];
+            J[1][k] = (yp[1] - y[1]) / V / e * scale[k];
+        }
+        a = J[0][0] * J[0][0] + J[1][0] * J[1][0];
+        b = J[0][0] * J[0][1] + J[1][0] * J[1][1];
+        d = J[0][1] * J[0][1] + J[1][1] * J[1][1];
+        g0 = J[0][0] * r[0] + J[1][0] * r[1];
+        g1 = J[0][1] * r[0] + J[1][1] * r[1];
+        for (;;) {
+            double a2 = a * (1 + lambda), d2 = d * (1 + lambda);
+            c = b;
+            det = a2 * d2 - b * c;
+            if (!(fabs(det) > 0)) { lambda *= 10; if (lambda > 1e12) return res; continue; }
+            d0 = -(d2 * g0 - b * g1) / det;
+            d1 = -(a2 * g1 - c * g0) / det;
+            trial[0] = ctrl_clamp(s[0] + d0 * scale[0], lo[0], hi[0]);
+            trial[1] = ctrl_clamp(s[1] + d1 * scale[1], lo[1], hi[1]);
+            net(inst, F, z, trial[0], trial[1], yt);
+            rt[0] = (yt[0] - L) / L;
+            rt[1] = (yt[1] - V) / V;
+            rest = fmax(fabs(rt[0]), fabs(rt[1]));
+            if (rt[0] * rt[0] + rt[1] * rt[1] < r[0] * r[0] + r[1] * r[1]) {
+                s[0] = trial[0]; s[1] = trial[1];
+                y[0] = yt[0]; y[1] = yt[1];
+                r[0] = rt[0]; r[1] = rt[1];
+                res = rest;
+                lambda = fmax(lambda / 10, 1e-12);
+                break;
+            }
+            lambda *= 10;
+            if (lambda > 1e12) return res;     /* no descent: (L, V) outside the net's range */
+        }
+    }
+    return res;
+}
+
+static void publish(ModelInstance *inst)
+{
+    const double *x = inst->xs;
+    CTRL_PUBLISH_GMC_LAW(inst, x);
+    inst->v[VR_biasD] = x[X_BIAS_D];
+    inst->v[VR_biasB] = x[X_BIAS_B];
+    inst->v[VR_L_atBound] = x[X_SAT_L] != 0.0;
+    inst->v[VR_V_atBound] = x[X_SAT_V] != 0.0;
+    GMC_PUBLISH_EXTRA(inst);
+    inst->outputsDirty = false;
+}
+
+/* manual moves and the targets closest to reproducing them; returns the remaining relative
+ * residual (0 when the net reproduces the moves exactly) */
+static double track_manual(ModelInstance *inst, double F, double z)
+{
+    double *x = inst->xs, s[2] = {P(xD_ss_guess), P(xB_ss_guess)};     /* same start every time */
+    double res;
+    x[X_L] = P(L_manual);
+    x[X_V] = P(V_manual);
+    res = startup_targets(inst, F, z, x[X_L], x[X_V], P(targetMargin), s);
+    x[X_SS_D] = s[0];
+    x[X_SS_B] = s[1];
+    return res;
+}
+
+static void gmc_reset(ModelInstance *inst)
+{
+    double *x = inst->xs;
+    x[X_L] = P(L_manual);
+    x[X_V] = P(V_manual);
+    x[X_SS_D] = P(xD_ss_guess);
+    x[X_SS_B] = P(xB_ss_guess);
+    publish(inst);
+}
+
+static void gmc_update_outputs(ModelInstance *inst)
+{
+    if (inst->state == InitializationMode) {         /* manual until the first controller step */
+        inst->xs[X_L] = P(L_manual);
+        inst->xs[X_V] = P(V_manual);
+    }
+    publish(inst);
+}
+
+static Status gmc_exit_initialization(ModelInstance *inst)
+{
+    double *x = inst->xs;
+    if (ctrl_check_ranges(inst, P(Lmin), P(Lmax), P(Vmin), P(Vmax)) != OK) return Error;
+    x[X_SS_D] = P(xD_ss_guess);
+    x[X_SS_B] = P(xB_ss_guess);
+    ctrl_filter_feed(inst, P(F), P(z), P(tauFFlead), P(tauFFlag), 0.0, 1);
+    track_manual(inst, x[X_FF_F], x[X_FF_Z]);
+    x[X_REF_D] = x[X_OP_D] = P(xD);                  /* manual: the setpoints track the measurements */
+    x[X_REF_B] = x[X_OP_B] = P(xB);
+    publish(inst);
+    return OK;
+}
+
+static Status gmc_do_step(ModelInstance *inst, double h)
+{
+    double *x = inst->xs;
+    const double dt = h / 3600.0;
+    const double xD = P(xD), xB = P(xB);
+    Status s = ctrl_check_measurements(inst, xD, xB, P(F), P(z));
+    double out[2], eD, eB, res;
+
+    ctrl_filter_feed(inst, P(F), P(z), P(tauFFlead), P(tauFFlag), dt, 0);
+    if (ctrl_manual(inst, P(auto) > 0.5, P(L_manual), P(V_manual), xD, xB)) {
+        track_manual(inst, x[X_FF_F], x[X_FF_Z]);
+        publish(inst);
+        return s;
+    }
+    if (x[X_AUTO] < 0.5) {                             /* switch-on: Eqs. 5.12/5.13, once */
+        res = track_manual(inst, x[X_FF_F], x[X_FF_Z]);  /* targets of the moves being applied */
+        x[X_OFF_L] = x[X_OFF_V] = 0.0;
+        if (res > 1e-6) {
+            /* no targets reproduce the current moves: keep the rest as a constant MV offset, so
+             * that the switch-on stays bumpless (an extension of Eqs. 5.12/5.13, logged) */
+            net(inst, x[X_FF_F], x[X_FF_Z], x[X_SS_D], x[X_SS_B], out);
+            x[X_OFF_L] = x[X_L] - out[0];
+            x[X_OFF_V] = x[X_V] - out[1];
+            logMessage(inst, Warning, "logStatusWarning",
+                       "t = %g s, switch-on: the net reproduces the current L = %g, V = %g lbmol/h only to "
+                       "%.2g (relative) at F = %g, z = %g (outside its range); bias from the closest targets "
+                       "xD_ss = %g, xB_ss = %g and the rest, %g / %g lbmol/h, kept as MV offsets",
+                       inst->time, x[X_L], x[X_V], res, x[X_FF_F], x[X_FF_Z], x[X_SS_D], x[X_SS_B],
+                       x[X_OFF_L], x[X_OFF_V]);
+            s = Warning;
+        }
+        x[X_BIAS_D] = x[X_SS_D] - xD;
+        x[X_BIAS_B] = x[X_SS_B] - xB;
+        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
+        x[X_REF_D] = xD;                               /* bumpless: the reference starts at the PV */
+        x[X_REF_B] = xB;
+        x[X_INT_D] = x[X_INT_B] = 0.0;
+        x[X_AUTO] = 1.0;
+    } else {
+        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
+        x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], P(tauRD), dt);
+        x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], P(tauRB), dt);
+    }
+    eD = x[X_REF_D] - xD;
+    eB = x[X_REF_B] - xB;
+    x[X_INT_D] += eD * dt;
+    x[X_INT_B] += eB * dt;
+    x[X_SS_D] = x[X_BIAS_D] + xD + P(K1D) * eD + P(K2D) * x[X_INT_D];
+    x[X_SS_B] = x[X_BIAS_B] + xB + P(K1B) * eB + P(K2B) * x[X_INT_B];
+    {
+        const double push[2] = {P(K2D) * eD, P(K2B) * eB};     /* where this step's integration moves the targets */
+        const double floor = P(gainFloor);
+        const double ss[2] = {x[X_SS_D], x[X_SS_B]};
+        double want[2], mv[2];
+        int lim, k;
+        net(inst, x[X_FF_F], x[X_FF_Z], ss[0], ss[1], out);
+        want[0] = out[0] + x[X_OFF_L];
+        want[1] = out[1] + x[X_OFF_V];
+        mv[0] = ctrl_limit(want[0], x[X_L], P(dLmax), P(Lmin), P(Lmax), &lim);
+        mv[1] = ctrl_limit(want[1], x[X_V], P(dVmax), P(Vmin), P(Vmax), &lim);
+        for (k = 0; k < 2; k++) {
+            /* +1: held at an upper bound (MV limit below the net's move, or the net at its top),
+             * -1: at a lower one, 0: free */
+            const double span = NET_OUT_HI[k] - NET_OUT_LO[k];
+            int side = ctrl_side(mv[k], want[k]);
+            if (side == 0 && out[k] >= NET_OUT_HI[k] - NET_BOUND_MARGIN * span) side = 1;
+            if (side == 0 && out[k] <= NET_OUT_LO[k] + NET_BOUND_MARGIN * span) side = -1;
+            x[k == 0 ? X_SAT_L : X_SAT_V] = side;
+            if ((side != 0 && push[k] * diagonal_gain(inst, x[X_FF_F], x[X_FF_Z], ss, k) * side > 0)
+                || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, k, push[k], floor))
+                x[k == 0 ? X_INT_D : X_INT_B] -= (k == 0 ? eD : eB) * dt;       /* conditional integration */
+        }
+        x[X_L] = mv[0];
+        x[X_V] = mv[1];
+    }
+    publish(inst);
+    return s;
+}
+
+#endif
