@@ -141,11 +141,21 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
           update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO),
           forward: bool = typer.Option(False, "--forward", help="Only the forward nets (F, z, L/F, V/F) -> logit xD, "
                                        "logit xB of NN_MBC, from the CSVs in --out (or the committed ones) into "
-                                       "--out/<Column>/forward.onnx (S1 §8.4.2)")) -> None:
+                                       "--out/<Column>/forward.onnx (S1 §8.4.2)"),
+          eta: bool = typer.Option(False, "--eta", help="Only the efficiency-adaptive GMC's nets (S1 §8.4.8): design "
+                                   "data over a range of tray efficiencies, net A (F, z, xD, xB, L, V) -> eta and "
+                                   "net B (F, z, xD, xB, eta) -> L, V into --out/<Column>/eta_estimator.onnx, "
+                                   "inverse_eta.onnx")) -> None:
     """Steady-state design data (NRTL, 75 %), LM training of the inverse nets, ONNX export (S1 Ch. II-III);
     with --report also the report and, when the plant FMUs are built, the S1 Ch. VII mismatch study;
-    with --forward the forward nets of NN_MBC instead (forward.onnx)."""
+    with --forward the forward nets of NN_MBC instead (forward.onnx), with --eta the two nets of GMC_ETA."""
     _check_columns(column)
+    if eta:
+        from .experiments.columns.eta_nets import train_eta_all
+
+        train_eta_all(column or None, _written(models, update_repo, "fmus/models", Path("results/train")),
+                      workers=workers, regenerate=not reuse_data, echo=typer.echo)
+        return
     if forward:
         from .experiments.columns.forward_nets import train_forward_all
 
@@ -321,8 +331,9 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
 
 @app.command()
 def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
-           controllers: str = typer.Option(",".join(("GMC_NN", "GMC_NN_ratio", "NN_MBC", "PI_FF")),
-                                           help="Comma-separated controllers (GMC_NN, GMC_NN_ratio, NN_MBC, PI_FF), each "
+           controllers: str = typer.Option(",".join(("GMC_NN", "GMC_NN_ratio", "NN_MBC", "GMC_ETA", "PI_FF")),
+                                           help="Comma-separated controllers (GMC_NN, GMC_NN_ratio, NN_MBC, GMC_ETA, "
+                                                "PI_FF), each "
                                                 "optionally with parameter overrides: GMC_NN[targetBox=0.5]"),
            runs: int = typer.Option(50, help="Scenarios per column"),
            seed: int = typer.Option(1, help="Seed of the scenario draws"),

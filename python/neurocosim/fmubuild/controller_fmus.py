@@ -361,20 +361,24 @@ def nn_mbc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: 
 
 # ---- GMC_ETA: the efficiency-adaptive GMC (S1 §8.4.8): GMC_NN's law (gmc_law.h) around net B
 # (F, z, xD, xB, eta) -> (L, V), the efficiency estimated on line by net A (F, z, xD, xB, L, V) -> eta
-ETA_NXS = GMC_NXS + 3          # gmc_eta.c
+ETA_NXS = GMC_NXS + 4          # gmc_eta.c
 ETA_A_INPUTS, ETA_A_OUTPUTS = ("F", "z", "xD", "xB", "L", "V"), ("eta",)     # experiments/columns/eta_nets.py
 ETA_B_INPUTS, ETA_B_OUTPUTS = ("F", "z", "xD", "xB", "eta"), ("L", "V")
 ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_common.h", CTRL_DIR / "nn_resource.h")
 # tauEta: a few times the columns' slowest open-loop time constant (the reference filters' defaults,
 # docs/sources.md D7), so that the estimate follows the drift (AR(1), 2 h) but not the transients, in
-# which net A sees moves and compositions that are not a steady state; eta0: the design model's 0.75
-ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75), "HighPurityColumn": dict(tauEta=2.0, eta0=0.75)}
+# which net A sees moves and compositions that are not a steady state; eta0: the design model's 0.75;
+# etaGate: half the stress suite's in-control limit (lab 0.01, high purity 0.001 mf); gainFloor 0.1 (GMC_NN:
+# 0.25): net B's diagonal gain over its 5-D range is less even than the 4-input net's — with 0.25 the lab's
+# constant-setpoint wiring stalls the xB integral 0.013 mf short of the setpoint (tests/test_gmc_eta.py)
+ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1),
+                "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1)}
 
 
 def gmc_eta_variables(d: Dict[str, float], column: str = "LabColumn") -> List[Variable]:
     V = Variable
     e = ETA_DEFAULTS[column]
-    return gmc_variables(d) + [
+    return gmc_variables({**d, "gainFloor": e["gainFloor"]}) + [
         V("etaHat", "output", "discrete", unit="1",
           description="Estimated Murphree tray efficiency given to the inverse net (net A through the tauEta filter)"),
         V("etaRaw", "local", "discrete", unit="1",
@@ -384,6 +388,12 @@ def gmc_eta_variables(d: Dict[str, float], column: str = "LabColumn") -> List[Va
           description="Time constant of the first-order filter of the efficiency estimate (0: net A's value as is)"),
         V("eta0", "parameter", "fixed", start=e["eta0"], unit="1", min=0.0, max=1.0,
           description="Start of the efficiency estimate (default: the design model's 0.75)"),
+        V("etaGate", "parameter", "fixed", start=e["etaGate"], unit="mol/mol", min=0.0,
+          description="In automatic the estimate is updated only while both compositions are within this of "
+                      "their setpoints in effect and no MV sat at a bound (near steady state, S1 §8.4.8)"),
+        V("etaHeld", "output", "discrete", type="Boolean",
+          description="True while the efficiency estimate is held (away from the setpoints, at a bound, or "
+                      "meaningless measurements)"),
     ]
 
 

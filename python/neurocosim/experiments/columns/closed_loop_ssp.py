@@ -49,7 +49,9 @@ VARIANTS: Dict[str, Tuple[str, Dict[str, Dict[str, float]], str]] = {
 # model-based control, proposed there, not tested: beyond the source's tables) on every table
 VARIANT_TESTS: Tuple[Tuple[str, str], ...] = (("6.1", "GMC_NN_compensated"), ("6.1", "GMC_NN_ratio"),
                                               ("6.2", "GMC_NN_ratio"), ("6.3", "GMC_NN_ratio"), ("6.4", "GMC_NN_ratio"),
-                                              ("6.1", "NN_MBC"), ("6.2", "NN_MBC"), ("6.3", "NN_MBC"), ("6.4", "NN_MBC"))
+                                              ("6.1", "NN_MBC"), ("6.2", "NN_MBC"), ("6.3", "NN_MBC"), ("6.4", "NN_MBC"),
+                                              # GMC_ETA: S1 §8.4.8's efficiency-adaptive scheme (proposed, not tested)
+                                              ("6.1", "GMC_ETA"), ("6.2", "GMC_ETA"), ("6.3", "GMC_ETA"), ("6.4", "GMC_ETA"))
 # one seed pair per table, the same for both controllers (S1 §6.1: identical sequences)
 SEEDS = {"6.1": 6100, "6.2": 6200, "6.3": 6300, "6.4": 6400}
 TUNING_DIR = SSP_DIR / "tuning"               # recorded tunings (neurocosim tune), committed
@@ -68,7 +70,7 @@ def controller_text(controller: str) -> str:
     return VARIANTS[controller][2] if controller in VARIANTS else controller
 
 
-PER_COLUMN_FMUS = ("GMC_NN", "NN_MBC")       # built once per column: <controller>_<Column>
+PER_COLUMN_FMUS = ("GMC_NN", "NN_MBC", "GMC_ETA")       # built once per column: <controller>_<Column>
 
 
 def controller_fmu(controller: str, column: str) -> str:

@@ -210,7 +210,10 @@ BEYOND = {"GMC_NN_ratio": "the net at the nominal feed, its moves scaled by F_f/
                           "exact for the plant (docs/training/mismatch.md, last section).",
           "NN_MBC": "S1 §8.4.2's constrained model-based control (proposed there, not tested): a forward net "
                     "(F, z, L/F, V/F) → (x_D, x_B), bias feedback, the GMC reference law and a bounded solve of "
-                    "Eq. 8.1 over L, V each interval (docs/nn-mbc.md)."}
+                    "Eq. 8.1 over L, V each interval (docs/nn-mbc.md).",
+          "GMC_ETA": "S1 §8.4.8's efficiency-adaptive GMC (proposed there, not tested): one net estimates the tray "
+                     "efficiency on line, an efficiency-aware inverse net gives L, V at the GMC targets and that "
+                     "estimate (docs/gmc-eta.md)."}
 
 
 def _data_limits(ax, after: float) -> None:

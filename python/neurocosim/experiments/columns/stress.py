@@ -43,7 +43,7 @@ OPEN_LOOP = {"LabColumn": {"L": 0.26, "V": 0.37, "eta": 0.80},           # S1 Ta
 F_REL, Z_REL, SP_WIDEN = 0.30, 0.40, 0.10
 SCALE = (1.0, 2.0)                                   # drift and noise scale factors drawn from
 KINDS = ("F", "z", "Fz", "sp")
-CONTROLLERS = ("GMC_NN", "GMC_NN_ratio", "NN_MBC", "PI_FF")   # NN_MBC: S1 §8.4.2 (nn_mbc.c)
+CONTROLLERS = ("GMC_NN", "GMC_NN_ratio", "NN_MBC", "GMC_ETA", "PI_FF")   # NN_MBC: S1 §8.4.2, GMC_ETA: §8.4.8
 RECORD = ["instruments.y[1]", "instruments.y[2]", "controller.xD_op", "controller.xB_op", "controller.L",
           "controller.V", "controller.L_atBound", "controller.V_atBound", "column.xD", "column.xB",
           "disturbances.y[1]", "disturbances.y[2]", "disturbances.y[3]"]
