@@ -17,7 +17,7 @@ COMPONENTS = registry.components()
 
 def test_the_project_registers_all_its_fmus():
     names = [c.name for c in COMPONENTS]
-    assert len(names) == len(set(names)) == 15
+    assert len(names) == len(set(names)) == 17
     assert {c.kind for c in COMPONENTS} == set(registry.KINDS)
     assert {s.name for s in registry.systems()} == {"columns", "motor", "chemostat"}
     assert {c.system for c in COMPONENTS} <= {"columns", "motor", "chemostat", "shared"}

@@ -94,6 +94,15 @@ for _column in ("LabColumn", "HighPurityColumn"):
         c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
         inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:nn_mbc_variables",
         tests=TestHints(suites=("every", "memcheck"))))
+for _column in ("LabColumn", "HighPurityColumn"):
+    register(Component(
+        name=f"GMC_ETA_{_column}", kind="controller", system="columns",
+        description=f"efficiency-adaptive GMC of the {_column}: tray efficiency estimated on line by one net, the "
+                    f"moves from an efficiency-aware inverse net (S1 §8.4.8)",
+        builder=_lazy(f"{_CTRL}:gmc_eta_sources", column=_column),
+        c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
+        inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:gmc_eta_variables",
+        tests=TestHints(suites=("every", "memcheck"))))
 register(Component(
     name="PI_FF", kind="controller", system="columns", description="two PI loops with static feedforward (S1 Ch. VI)",
     builder=_lazy(f"{_CTRL}:pi_ff_sources"), c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
