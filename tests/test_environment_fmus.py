@@ -758,6 +758,9 @@ HOST_START = {
     # NN_MBC: a setpoint step into a rate limit (the solve at a bound, the integral held)
     "NN_MBC_LabColumn": {"xD": 0.90, "xB": 0.04, "xD_sp": 0.93, "xB_sp": 0.03, "dLmax": 0.01, "tauFFlag": 0.2},
     "NN_MBC_HighPurityColumn": {"xD": 0.9992, "xB": 0.0012, "xD_sp": 0.999, "xB_sp": 0.001},
+    # GMC_ETA: the same setpoint step into a rate limit, the estimate filtered (then held off its setpoints)
+    "GMC_ETA_LabColumn": {"xD": 0.90, "xB": 0.04, "xD_sp": 0.93, "xB_sp": 0.03, "dLmax": 0.01, "tauEta": 0.5},
+    "GMC_ETA_HighPurityColumn": {"xD": 0.9992, "xB": 0.0012, "xD_sp": 0.999, "xB_sp": 0.001},
     "PI_FF": {"xD": 0.90, "xB": 0.04, "xD_sp": 0.93, "xB_sp": 0.03, "Lmax": 0.3, "tauFFlead": 0.1,
               "tauFFlag": 0.2},
     # the motor drive accelerating under load (its scenario at 1/2400 of the time: steps of 25 ms)
