@@ -41,7 +41,8 @@ ETA_SELECTION = (0.55, 0.75, 0.95)
 ETA_TEST = (0.65, 0.85)
 ETA_COLUMNS = list(COLUMNS_UNITS) + [("eta", "1")]     # the design data's columns and the efficiency
 DATA_SETS = ("eta_train", "eta_selection", "eta_test")
-A_INPUTS, A_UNITS, A_OUTPUTS = ("F", "z", "xD", "xB", "L", "V"), ("lbmol/h", "1", "1", "1", "lbmol/h", "lbmol/h"), ("eta",)
+A_INPUTS, A_OUTPUTS = ("F", "z", "xD", "xB", "L", "V"), ("eta",)
+A_UNITS = ("lbmol/h", "1", "1", "1", "lbmol/h", "lbmol/h")
 B_INPUTS, B_UNITS, B_OUTPUTS = ("F", "z", "xD", "xB", "eta"), ("lbmol/h", "1", "1", "1", "1"), ("L", "V")
 # hidden sizes studied (the high-purity data are 5 times the lab's: fewer sizes)
 A_HIDDEN = {"LabColumn": (4, 6, 8), "HighPurityColumn": (4, 6)}
@@ -172,7 +173,8 @@ def train_eta(column: str, data_dir: Path, out_dir: Path, echo: Callable[[str], 
               "n_hidden_study": study_a, "max_abs_error_test": float(eta_err.max()),
               "mean_abs_error_test": float(eta_err.mean()), "best_restart": int(net_a.best_restart)}
     meta_b = {**common, "kind": "inverse_eta", "source": "S1 §8.4.8, network B: (F, z, xD, xB, eta) -> (L, V)",
-              "n_hidden_study": study_b, "nrmse_test": {"L": float(per_b[0]), "V": float(per_b[1]), "mean": float(mean_b)},
+              "n_hidden_study": study_b,
+              "nrmse_test": {"L": float(per_b[0]), "V": float(per_b[1]), "mean": float(mean_b)},
               "max_rel_error_test": {"L": float(rel_b[0]), "V": float(rel_b[1])},
               "wrong_sign_gains_test": wrong_sign_fraction(net_b.net, XBt, B_GAIN_SIGNS),
               "wrong_directions_test": wrong_directions(net_b.net, XBt),
@@ -184,8 +186,7 @@ def train_eta(column: str, data_dir: Path, out_dir: Path, echo: Callable[[str], 
     for k, n in (("eta_train", len(XA)), ("eta_selection", len(XAs)), ("eta_test", len(XAt))):
         stats[k]["in_mv_ranges"] = int(n)
     summary = {"column": column, "data": stats, "net_A": {"onnx": pa.name, "hidden": ha, **meta_a},
-               "net_B": {"onnx": pb.name, "hidden": hb, **meta_b},
-               }
+               "net_B": {"onnx": pb.name, "hidden": hb, **meta_b}}
     (out_dir / "eta_training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     echo(f"  {column}: net A 6-{ha}-1, |eta error| on test max {eta_err.max():.3f}, mean {eta_err.mean():.4f}; "
          f"net B 5-{hb}-2, NRMSE test {mean_b:.4f}, max rel. error L {rel_b[0]:.3f}, V {rel_b[1]:.3f} -> {out_dir}")
