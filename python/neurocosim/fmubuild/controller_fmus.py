@@ -1,5 +1,6 @@
 """Interfaces of the column controller FMUs: GMC_NN (Generic Model Control with the steady-state
-inverse net, S1 Ch. V) and PI_FF (two PI loops with static feedforward, S1 §6.1). Model files in
+inverse net, S1 Ch. V), PI_FF (two PI loops with static feedforward, S1 §6.1), NN_MBC (S1 §8.4.2)
+and GMC_ETA (the efficiency-adaptive GMC, S1 §8.4.8: nets eta_estimator.onnx, inverse_eta.onnx). Model files in
 fmus/controller; the net's C is generated from the ONNX file, which also travels in
 resources/inverse.onnx (checked by SHA-256 at instantiation).
 
