@@ -103,6 +103,28 @@ def test_sweep_over_seeds(built_fmus, tmp_path):
     assert json.loads((tmp_path / "sweep_6_1_PI_FF.json").read_text())["windows"] == rows
 
 
+def test_nn_mbc_in_tune_and_sweep(built_fmus, tmp_path):
+    """NN_MBC is tuned by GMC_NN's procedure (its own record) and swept against the GMC_NN's
+    published rows (Ch. VI has none for it); sweep --all's report carries every sweep it ran."""
+    assert not built_fmus, built_fmus
+    import json
+
+    from neurocosim.experiments.columns.sweep import all_sweeps, sweep_all
+    from neurocosim.experiments.columns.tuning import tune_gmc
+
+    rec = tune_gmc("LabColumn", tmp_path, workers=1, k1_grid=(1.0,), k2t_grid=(1.0,), record_dir=tmp_path / "rec",
+                   echo=lambda s: None, controller="NN_MBC")
+    assert rec["controller"] == "NN_MBC" and rec["best"]["K1D"] == 1.0
+    assert json.loads((tmp_path / "rec" / "LabColumn_NN_MBC.json").read_text()) == rec
+    assert ("6.4", "NN_MBC") in all_sweeps() and ("6.1", "PI_FF") in all_sweeps()
+    md = sweep_all(2, tmp_path / "sweep", workers=1, tests=[("6.1", "NN_MBC")], echo=lambda s: None).read_text()
+    assert "## Table 6.1, NN_MBC" in md and "(published: GMC_NN)" in md
+    data = json.loads((tmp_path / "sweep" / "sweep_6_1_NN_MBC.json").read_text())
+    assert data["published_of"] == "GMC_NN"
+    assert data["windows"][0]["ISE_xB"]["published"] == PERFORMANCE[("6.1", "GMC_NN")][0][1]
+    assert f"{data['windows'][0]['ISE_xB']['published']:.3g}" in md
+
+
 def _series(hours: float = 60.0, **columns) -> np.ndarray:
     t = np.arange(0.0, hours * 3600.0 + 1.0, 60.0)
     names = ["time", *columns]

@@ -281,7 +281,8 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
 @app.command()
 def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
          controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, S1 §6.1), GMC_NN "
-                                                      "(raise K1 to oscillation, back off; raise K2, S1 §5.2.1) or "
+                                                      "(raise K1 to oscillation, back off; raise K2, S1 §5.2.1), NN_MBC "
+                                                      "(its GMC law, the same procedure) or "
                                                       "NARX_Inverse / NARX_Chemostat (Ziegler-Nichols of the parallel PID, S2 Fig. 15)"),
          out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs and the tuning record"),
          scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
@@ -303,20 +304,39 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
 
 @app.command()
 def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 or 6.4"),
-          controller: str = typer.Option("GMC_NN", help="GMC_NN, PI_FF or a GMC variant (GMC_NN_ratio, "
-                                                        "GMC_NN_compensated for 6.1)"),
+          controller: str = typer.Option("GMC_NN", help="GMC_NN, PI_FF, NN_MBC or a GMC variant "
+                                                        "(GMC_NN_ratio, GMC_NN_compensated for 6.1)"),
           seeds: int = typer.Option(20, help="Number of disturbance/noise seeds"),
-          out: Path = typer.Option(Path("results/sweep"), help="Folder for the packed SSP and the summary"),
+          all_tests: bool = typer.Option(False, "--all", help="Every test `reproduce` runs (all tables, controllers "
+                                                              "and variants), and sweep.md with all of them"),
+          out: Optional[Path] = typer.Option(None, help="Folder for the packed SSPs and the summaries "
+                                                        "(default: results/sweep)"),
+          update_repo: bool = typer.Option(False, "--update-repo", help="With --all: sweep.md into the checkout's "
+                                                                        "docs/reproduce/ (the committed one)"),
           scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
           workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)")) -> None:
     """One Chapter VI test over many seeds on dask: mean ± std of every metric per window."""
-    from .experiments.columns.closed_loop_ssp import CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS
-    from .experiments.columns.sweep import sweep as run
+    from .experiments.columns.sweep import all_sweeps, sweep as run, sweep_all
 
-    known = [(t, c) for t in TABLE_COLUMN for c in CONTROLLERS] + list(VARIANT_TESTS)
-    if (test, controller) not in known or seeds < 1:
-        raise typer.BadParameter(f"(test, controller) one of {known}; seeds >= 1")
-    run(test, controller, seeds, out, scheduler=scheduler, workers=workers, echo=typer.echo)
+    if seeds < 1:
+        raise typer.BadParameter("seeds >= 1", param_hint="--seeds")
+    if update_repo and not all_tests:
+        raise typer.BadParameter("--update-repo writes docs/reproduce/sweep.md: give --all with it")
+    if all_tests:
+        folder = _written(out, update_repo, "docs/reproduce", Path("results/sweep"))
+        if not update_repo:
+            sweep_all(seeds, folder, scheduler=scheduler, workers=workers, echo=typer.echo)
+            return
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as runs:   # the committed folder gets sweep.md only
+            sweep_all(seeds, Path(runs), scheduler=scheduler, workers=workers, echo=typer.echo,
+                      md_path=folder / "sweep.md")
+        return
+    known = all_sweeps()
+    if (test, controller) not in known:
+        raise typer.BadParameter(f"(test, controller) one of {known}")
+    run(test, controller, seeds, out or Path("results/sweep"), scheduler=scheduler, workers=workers, echo=typer.echo)
 
 
 @app.command()

@@ -42,3 +42,14 @@ def tune_gmc(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional
     from .tuning import tune_gmc as tuner
 
     _tune(tuner, columns, out, scheduler, workers, echo, record_dir)
+
+
+def tune_nn_mbc(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional[str] = None,
+                workers: Optional[int] = None, echo: Callable[[str], None] = print,
+                record_dir: Optional[Path] = None) -> None:
+    """NN_MBC's K1, K2 (its GMC reference law) by GMC_NN's procedure (S1 §5.2.1)."""
+    from functools import partial
+
+    from .tuning import tune_gmc as tuner
+
+    _tune(partial(tuner, controller="NN_MBC"), columns, out, scheduler, workers, echo, record_dir)

@@ -111,3 +111,11 @@ PERFORMANCE: Dict[Tuple[str, str], list] = {
 # accumulation windows (h): they start at switch-on (10 h) and end at the listed times (docs/sources.md D10)
 WINDOWS = {"LabColumn": [(t - 5, t) for t in range(15, 65, 5)],
            "HighPurityColumn": [(10, 15), (15, 25), (25, 35), (35, 45), (45, 55)]}
+
+
+def published_for(table: str, controller: str) -> Tuple[str, Dict[int, Dict[str, float]]]:
+    """The published rows a controller is compared with: its own table, or — for a controller the
+    source did not test (NN_MBC: S1 §8.4.2 proposes it, Ch. VI has no table for it) — the GMC_NN's.
+    (controller the rows are of, {t_end: {metric: value}})."""
+    base = controller if (table, controller) in PERFORMANCE else "GMC_NN"
+    return base, {row[0]: dict(zip(METRIC_COLUMNS, row[1:])) for row in PERFORMANCE[(table, base)]}

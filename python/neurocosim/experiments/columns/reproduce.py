@@ -16,7 +16,7 @@ import numpy as np
 from .closed_loop_ssp import (CONTROLLERS, TABLE_COLUMN, VARIANT_TESTS, all_tests, base_controller, closed_loop_system,
                               controller_text, fmus_of, system_name)
 from .metrics import METRICS, run_metrics
-from .published import PERFORMANCE, WINDOWS
+from .published import WINDOWS, published_for
 
 RECORD = ["instruments.y[1]", "instruments.y[2]", "controller.xD_op", "controller.xB_op", "controller.L",
           "controller.V", "column.xD", "column.xB"]
@@ -99,10 +99,7 @@ def metrics_of(runs: Dict[Tuple[str, str], dict]) -> Dict[Tuple[str, str], List[
 
 
 def _table(table: str, controller: str, ours: List[dict]) -> List[str]:
-    base = base_controller(controller)
-    if (table, base) not in PERFORMANCE:           # NN_MBC: the source's NN model-based controller's table
-        base = "GMC_NN"
-    published = {row[0]: dict(zip(METRICS, row[1:])) for row in PERFORMANCE[(table, base)]}
+    base, published = published_for(table, base_controller(controller))
     against = "" if base == controller else f" (published: {base}, no table for this controller)"
     lines = [f"#### Table {table} — {controller_text(controller)} ({TEST_NAMES[table]}): ours / published{against} "
              f"(per-sample sums, 1-min samples)", "", "| t_end (h) | " + " | ".join(METRICS) + " |",

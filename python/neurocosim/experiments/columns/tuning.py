@@ -9,7 +9,7 @@ references are the metrics of the D8 starting point f = 0.5, m = 1. Tunings are 
 number of windows in which a test leaves control first, then by that score. Every run is a dask job (closed-loop SSPs with the tuning as
 parameter overrides). The result is written with the date, the grid and every score.
 
-GMC_NN (S1 §5.2.1, the source's procedure automated): with K2 = 0, raise the common K1 along
+GMC_NN (S1 §5.2.1, the source's procedure automated; NN_MBC's GMC reference law by the same): with K2 = 0, raise the common K1 along
 K1_GRID. Below some K1 the loops do not work at all — the law x_SS = b + (1 − K1)·x + K1·x_SP
 feeds (1 − K1)·x back positively, which a plant with more gain than the net (M) turns into a
 drift to the limits unless K1 > 1 − 1/M — so the search starts at the first *working* K1 (no MV
@@ -165,8 +165,10 @@ def _summary(tables: Sequence[str], results: Dict[tuple, dict], key: tuple) -> D
 
 def tune_gmc(column: str, out_dir: Path, scheduler: Optional[str] = None, workers: Optional[int] = None,
              k1_grid: Sequence[float] = K1_GRID, k2t_grid: Sequence[float] = K2T_GRID,
-             record_dir: Optional[Path] = None, echo: Callable[[str], None] = print) -> dict:
-    controller = "GMC_NN"
+             record_dir: Optional[Path] = None, echo: Callable[[str], None] = print,
+             controller: str = "GMC_NN") -> dict:
+    """controller: GMC_NN, or NN_MBC — its targets come from the same GMC reference law (S1 Eqs.
+    5.14/5.15, on log-odds by default), so the same procedure tunes its K1, K2."""
     # 1. K2 = 0: raise K1 to oscillation, back off
     tables, res1 = _run_candidates(column, controller, {(k1, 0.0): gmc_tuning(column, k1, 0.0) for k1 in k1_grid},
                                    out_dir, scheduler, workers, f"GMC K1 ({column})")
@@ -204,8 +206,8 @@ def tune_gmc(column: str, out_dir: Path, scheduler: Optional[str] = None, worker
               "tests": [f"Table {t}" for t in tables], "T_h": list(T_AVERAGE[column]),
               "found": found, "K1_phase": phase1, "K2_phase": phase2,
               "best": {"K1": K1, "K2T": chosen["K2T"], **gmc_tuning(column, K1, chosen["K2T"])}}
-    path = _record(record, record_dir or out_dir, f"{column}_GMC_NN.json")
-    echo(f"{column} GMC_NN: K1 = {K1:g}, K2 = {chosen['K2T']:g}/T "
+    path = _record(record, record_dir or out_dir, f"{column}_{controller}.json")
+    echo(f"{column} {controller}: K1 = {K1:g}, K2 = {chosen['K2T']:g}/T "
          f"({'offset removed without oscillation' if found else 'NO tuning removed the offset without oscillation'}"
          f"; first oscillating K1: {phase1[first_osc]['K1'] if first_osc < len(phase1) else 'none'}) -> {path}")
     return record
