@@ -18,7 +18,8 @@
  * §8.4.8's "periodically (i.e., at steady-state conditions)". Updated in a transient it runs away:
  * A(x, B(x, eta)) = eta, so the estimate has no restoring force of its own, and the moves a
  * transient brings with compositions not yet moved read as an ever lower efficiency (lab, plant
- * efficiency 0.80 -> 0.65 without the gate: etaHat to 0.5, L and V to the net's bound, xB 0.26).
+ * efficiency 0.80 -> 0.65 with etaGate 1, i.e. off: etaHat 0.80 -> 0.70 within the hour, L and V to
+ * the net's bound, xB 0.27; with the default gate the setpoints are held, tests/test_gmc_eta.py).
  * The GMC law then asks
  * net B for the moves at its targets and etaHat: (L, V) = B(F, z, xD_ss, xB_ss, etaHat). The
  * integral terms remove what the estimate leaves (S1 §8.4.8: the integral absorbs the mismatch).
