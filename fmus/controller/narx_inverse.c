@@ -64,6 +64,9 @@
 #if NARX_HAS_FORWARD
 #include "fwd_net.h"
 #endif
+#if NARX_HAS_PREDICTIVE && !NARX_HAS_FORWARD
+#error "the predictive mode needs the forward net (NARX_HAS_FORWARD)"
+#endif
 
 /* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first;
  * X_ZN ..: the scheduled correction's nodes, evenly over the net's reference range
@@ -92,6 +95,91 @@ static double scheduled_correction(const double *nodes, double r)
     return (1.0 - w) * nodes[j] + w * nodes[j + 1];
 }
 
+/* one sample of the reference governor: r_g moves from rg_prev toward r at the rate *vg (updated) */
+static double governor_step(const ModelInstance *inst, double rg_prev, double *vg, double r, double v_own, double h)
+{
+    const double rate = P(refRateMax), acc = P(refAccelMax), gap = r - rg_prev;
+    /* v_own plus the fastest rate from which the trajectory can still stop at r with deceleration acc */
+    double v_to = v_own + copysign(fmin(2.0 * rate, acc > 0.0 ? sqrt(2.0 * acc * fabs(gap)) : INFINITY), gap);
+    v_to = fmin(fmax(v_to, -rate), rate);
+    if (acc > 0.0) v_to = fmin(fmax(v_to, *vg - acc * h), *vg + acc * h);
+    double rg = rg_prev + v_to * h;
+    if ((r - rg) * gap <= 0.0) { rg = r; v_to = v_own; }     /* arrived (or would pass r) */
+    *vg = v_to;
+    return rg;
+}
+
+#if NARX_HAS_PREDICTIVE
+/* The predictive mode (beyond the sources): what the forward net predicts for the two move blocks
+ * (u1 over the first `block` samples, u2 after), from the model's own states (IMC: the parallel model,
+ * noise-free) plus the filtered model-plant difference d_hat; eps[j] = prediction - reference at t_k+j+1. */
+typedef struct {
+    double y0, y1, u_prev, d_hat, lambda;        /* model outputs ym_k, ym_k-1; u_k-1; the bias; move weight */
+    int n, block;
+    const double *ref;                           /* r_g(t_k+1 .. t_k+n) */
+} MpcProblem;
+
+static double mpc_residuals(const MpcProblem *q, double u1, double u2, double *eps)
+{
+    double ya = q->y0, yb = q->y1, up = q->u_prev, cost = 0.0;
+    for (int j = 0; j < q->n; j++) {
+        const double u = j < q->block ? u1 : u2;
+        const double fin[FWD_N_IN] = {ya, yb, u, up};
+        double fout[FWD_N_OUT];
+        fwd_forward(fin, fout);
+        yb = ya;
+        ya = fout[0] + q->d_hat;
+        up = u;
+        eps[j] = ya - q->ref[j];
+        cost += eps[j] * eps[j];
+    }
+    return cost + q->lambda * ((u1 - q->u_prev) * (u1 - q->u_prev) + (u2 - u1) * (u2 - u1));
+}
+
+/* min over lo <= u1, u2 <= hi of sum eps^2 + lambda ((u1 - u_k-1)^2 + (u2 - u1)^2): projected Gauss-Newton
+ * with forward-difference sensitivities and step halving, a fixed budget of iterations; from the better
+ * of the two starts (the last command held, the inverse net's command held). Returns the cost (NaN: the
+ * forward net gave a non-finite value), the blocks in *u1, *u2. */
+static double mpc_solve(const MpcProblem *q, double lo, double hi, double u_guess, int iterations,
+                        double *u1, double *u2)
+{
+    double eps[NARX_MPC_MAX], e1[NARX_MPC_MAX], e2[NARX_MPC_MAX];
+    const double du = 1e-4 * (hi - lo);
+    double a = fmin(fmax(q->u_prev, lo), hi), b = a;
+    double cost = mpc_residuals(q, a, b, eps);
+    const double g = fmin(fmax(u_guess, lo), hi), cost_g = isfinite(g) ? mpc_residuals(q, g, g, e1) : INFINITY;
+    if (cost_g < cost) { a = b = g; cost = mpc_residuals(q, a, b, eps); }
+    if (!isfinite(cost)) return NAN;
+    for (int it = 0; it < iterations; it++) {
+        /* sensitivities, the step away from the limit the variable sits at */
+        const double da = a + du <= hi ? du : -du, db = b + du <= hi ? du : -du;
+        mpc_residuals(q, a + da, b, e1);
+        mpc_residuals(q, a, b + db, e2);
+        double h11 = 2.0 * q->lambda, h12 = -q->lambda, h22 = q->lambda;
+        double g1 = q->lambda * ((a - q->u_prev) - (b - a)), g2 = q->lambda * (b - a);
+        for (int j = 0; j < q->n; j++) {
+            const double s1 = (e1[j] - eps[j]) / da, s2 = (e2[j] - eps[j]) / db;
+            h11 += s1 * s1; h12 += s1 * s2; h22 += s2 * s2;
+            g1 += s1 * eps[j]; g2 += s2 * eps[j];
+        }
+        h11 += 1e-9 * (1.0 + h11); h22 += 1e-9 * (1.0 + h22);     /* a block without effect stays put */
+        const double det = h11 * h22 - h12 * h12;
+        if (!(det > 0.0)) break;
+        double sa = -(h22 * g1 - h12 * g2) / det, sb = -(h11 * g2 - h12 * g1) / det;
+        int improved = 0;
+        for (int half = 0; half < 4 && !improved; half++, sa *= 0.5, sb *= 0.5) {
+            const double na = fmin(fmax(a + sa, lo), hi), nb = fmin(fmax(b + sb, lo), hi);
+            const double c = mpc_residuals(q, na, nb, e1);
+            if (c < cost) { a = na; b = nb; cost = c; improved = 1; for (int j = 0; j < q->n; j++) eps[j] = e1[j]; }
+        }
+        if (!improved) break;
+    }
+    *u1 = a;
+    *u2 = b;
+    return cost;
+}
+#endif
+
 /* The integral correction acts on the direct inverse only: the PID and IMC structures remove the
  * offset themselves, and a default-on correction must not make their settings invalid. */
 static int corrected(const ModelInstance *inst)
@@ -100,7 +188,20 @@ static int corrected(const ModelInstance *inst)
 #if NARX_HAS_FORWARD
            && P(withIMC) < 0.5
 #endif
+#if NARX_HAS_PREDICTIVE
+           && P(predictive) < 0.5
+#endif
         ;
+}
+
+static int predictive(const ModelInstance *inst)
+{
+#if NARX_HAS_PREDICTIVE
+    return P(predictive) > 0.5;
+#else
+    (void)inst;
+    return 0;
+#endif
 }
 
 static void publish(ModelInstance *inst)
@@ -141,6 +242,9 @@ void model_reset(ModelInstance *inst)
     x[X_GOV_AGE] = 1e9;                        /* samples since the governor last limited: none yet */
     for (int k = 0; k < NARX_CORR_NODES; k++) x[X_ZN + k] = 0.0;
     for (int k = 0; k < NARX_HORIZON; k++) x[X_R_HIST + k] = inst->v[VR_Y_START];
+#if NARX_HAS_PREDICTIVE
+    inst->v[VR_mpcCost] = 0.0;
+#endif
     publish(inst);
 }
 
@@ -174,10 +278,30 @@ Status model_exit_initialization(ModelInstance *inst)
         logMessage(inst, Error, "logStatusError", "withGovernor needs refRateMax > 0, got %g", P(refRateMax));
         return Error;
     }
+#if NARX_HAS_PREDICTIVE
+    if (P(predictive) > 0.5) {
+        if (P(withPID) > 0.5 || P(withIMC) > 0.5) {
+            logMessage(inst, Error, "logStatusError", "predictive excludes withPID and withIMC (it is a structure of its own)");
+            return Error;
+        }
+        if (!(P(mpcHorizon) >= 1.0 && P(mpcHorizon) <= NARX_MPC_MAX && P(mpcBlock) >= 1.0 && P(mpcIterations) >= 1.0 &&
+              P(mpcMoveScale) >= 0.0 && P(tauFilter) >= 0.0 && P(mpcObserverGain) >= 0.0 && P(mpcObserverGain) <= 1.0)) {
+            logMessage(inst, Error, "logStatusError", "predictive needs 1 <= mpcHorizon <= %d, mpcBlock >= 1, "
+                       "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0 and 0 <= mpcObserverGain <= 1, got %g, %g, "
+                       "%g, %g, %g, %g", NARX_MPC_MAX, P(mpcHorizon), P(mpcBlock), P(mpcIterations), P(mpcMoveScale),
+                       P(tauFilter), P(mpcObserverGain));
+            return Error;
+        }
+    }
+#endif
     Status s = OK;
     if (P(withIntegral) > 0.5 && !corrected(inst)) {
         logMessage(inst, Warning, "logStatusWarning", "withIntegral is set but %s removes the offset itself: the "
-                   "integral correction is off", P(withPID) > 0.5 ? "withPID" : "withIMC");
+                   "integral correction is off", P(withPID) > 0.5 ? "withPID" :
+#if NARX_HAS_PREDICTIVE
+                   P(predictive) > 0.5 ? "predictive" :
+#endif
+                   "withIMC");
         s = Warning;
     }
 #if NARX_HAS_FORWARD
@@ -209,20 +333,13 @@ Status model_do_step(ModelInstance *inst, double h)
     const double rg_prev = x[X_STARTED] > 0.5 ? x[X_RG] : y;
     double gov_age = x[X_GOV_AGE] + 1.0;
     double vg = x[X_STARTED] > 0.5 ? x[X_VG] : 0.0;
+    /* a reference that moves slower than the rate limit is followed at its own rate (the sine,
+     * the ramps); a faster move is a jump, approached from rest at r */
+    const double v_ref = x[X_STARTED] > 0.5 ? (r - x[X_R_IN]) / h : 0.0;
+    const double v_own = fabs(v_ref) <= P(refRateMax) ? v_ref : 0.0;
     if (P(withGovernor) > 0.5) {
-        const double rate = P(refRateMax), acc = P(refAccelMax), gap = r - rg_prev;
-        /* a reference that moves slower than the rate limit is followed at its own rate (the sine,
-         * the ramps); a faster move is a jump, approached from rest at r */
-        const double v_ref = x[X_STARTED] > 0.5 ? (r - x[X_R_IN]) / h : 0.0;
-        const double v_own = fabs(v_ref) <= rate ? v_ref : 0.0;
-        /* plus the fastest rate from which the trajectory can still stop at r with deceleration acc */
-        double v_to = v_own + copysign(fmin(2.0 * rate, acc > 0.0 ? sqrt(2.0 * acc * fabs(gap)) : INFINITY), gap);
-        v_to = fmin(fmax(v_to, -rate), rate);
-        if (acc > 0.0) v_to = fmin(fmax(v_to, vg - acc * h), vg + acc * h);
-        double rg = rg_prev + v_to * h;
-        if ((r - rg) * gap <= 0.0) { rg = r; v_to = v_own; }     /* arrived (or would pass r) */
+        const double rg = governor_step(inst, rg_prev, &vg, r, v_own, h);
         if (rg != r) gov_age = 0.0;
-        vg = v_to;
         r = rg;
     }
     /* integrators hold during a governed transient and the 2 d samples after it */
@@ -243,6 +360,19 @@ Status model_do_step(ModelInstance *inst, double h)
         in[0] = r - d_hat;
         in[1] = ym;
         in[2] = x[X_YM];
+    }
+#endif
+#if NARX_HAS_PREDICTIVE
+    if (predictive(inst)) {
+        /* the predictor's observer: the forward net plus the bias d_hat, its state corrected toward the
+         * measurement by mpcObserverGain, the bias integrating what is left (time constant tauFilter) */
+        const double fin[FWD_N_IN] = {x[X_YM], x[X_YM_PREV], x[X_U_PREV], x[X_U_PREV2]};
+        double fout[FWD_N_OUT];
+        fwd_forward(fin, fout);
+        if (!isfinite(fout[0])) return net_failed(inst, "forward", fout[0], r, y);
+        const double innovation = y - (fout[0] + d_hat);
+        ym = fout[0] + d_hat + P(mpcObserverGain) * innovation;
+        d_hat += (P(tauFilter) > 0.0 ? -expm1(-h / P(tauFilter)) : 1.0) * innovation;
     }
 #endif
     const double lo = inst->v[VR_U_MIN], hi = inst->v[VR_U_MAX];
@@ -288,6 +418,31 @@ Status model_do_step(ModelInstance *inst, double h)
         upid = P(Kp) * (e + integral / P(Ti) + P(Td) * (e - x[X_E_PREV]) / h);
     }
     u = fmin(fmax(out[0] + upid, lo), hi);
+#if NARX_HAS_PREDICTIVE
+    if (predictive(inst)) {
+        /* the governed reference over the horizon: r_g(t_k+1 .. t_k+d) is known (the history and r),
+         * beyond it the governor goes on with the reference input extrapolated at its own rate */
+        const int n = (int)P(mpcHorizon);
+        double ref[NARX_MPC_MAX], rg = r, vg_e = vg, r_e = r_in, u1, u2;
+        for (int j = 1; j <= n; j++) {
+            if (j < NARX_HORIZON) {
+                ref[j - 1] = x[X_R_HIST + NARX_HORIZON - 1 - j];
+            } else if (j == NARX_HORIZON) {
+                ref[j - 1] = r;
+            } else {
+                r_e += v_own * h;
+                rg = P(withGovernor) > 0.5 ? governor_step(inst, rg, &vg_e, r_e, v_own, h) : r_e;
+                ref[j - 1] = rg;
+            }
+        }
+        const double scale = P(mpcMoveScale), lambda = scale > 0.0 ? 1.0 / (scale * scale) : 0.0;
+        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], d_hat, lambda, n, (int)P(mpcBlock), ref};
+        const double cost = mpc_solve(&q, lo, hi, out[0], (int)P(mpcIterations), &u1, &u2);
+        if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
+        u = u1;
+        inst->v[VR_mpcCost] = cost;
+    }
+#endif
     /* conditional integration: at a limit, the integral keeps only changes back into range */
     if (P(withPID) > 0.5 && u != out[0] + upid && (u - (out[0] + upid)) * e < 0.0) integral = x[X_INT];
     x[X_INT] = integral;

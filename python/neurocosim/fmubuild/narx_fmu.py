@@ -33,6 +33,11 @@ CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of t
 # becomes a 1.26-s trajectory (docs/motor/control.md measures what it buys and costs)
 GOVERNOR_RATE = 720.0                          # rpm/s
 GOVERNOR_ACCEL = GOVERNOR_RATE / (1.5 * 0.2)   # rpm/s2
+# the predictive mode (beyond the sources; narx_inverse.c): horizon and first move block in samples, the
+# move scale (u unit per y unit: a move of 0.1 V costs as much as 1 rpm of error on one sample), the
+# Gauss-Newton budget, the filter of the model-plant difference (s)
+MPC_MAX = 80                                   # largest horizon (the C's buffers)
+MPC_HORIZON, MPC_BLOCK, MPC_MOVE_SCALE, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 30, 6, 0.1, 8, 0.1, 0.5
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
 MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
@@ -70,6 +75,7 @@ class NarxController:
     tau_filter: float = 0.0                    # s, IMC filter time constant default
     y_model: str = ""                          # IMC: the forward net's output variable
     forward_output: Optional[str] = None       # graph output name of forward.onnx (None: any single one)
+    with_predictive: bool = False              # the predictive mode with the forward net (needs with_forward)
     extra: Dict[str, str] = field(default_factory=dict)
 
     def onnx(self, kind: str) -> Path:
@@ -92,7 +98,9 @@ MOTOR = NarxController(
     with_integral=True,
     # ... and follow a jump of it without overshoot: the reference given to the net is rate limited
     # to what the drive can follow with its command inside the limits (GOVERNOR_RATE)
-    with_governor=True, ref_rate=GOVERNOR_RATE, ref_accel=GOVERNOR_ACCEL, scheduled_correction=True)
+    with_governor=True, ref_rate=GOVERNOR_RATE, ref_accel=GOVERNOR_ACCEL, scheduled_correction=True,
+    # the forward net travels too: IMC and the predictive mode (beyond the sources) run it
+    with_forward=True, tau_filter=MPC_FILTER, y_model="speed_model", with_predictive=True)
 
 CHEMOSTAT = NarxController(
     identifier="NARX_Chemostat", plant="Chemostat",
@@ -183,6 +191,32 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
             V("tauFilter", "parameter", "fixed", start=c.tau_filter, unit="s", min=0.0,
               description="Time constant of the IMC filter on the model-plant difference (0: none)"),
         ]
+    if c.with_predictive:
+        if not c.with_forward:
+            raise ValueError(f"{c.identifier}: the predictive mode needs the forward net (with_forward)")
+        vs += [
+            V("predictive", "parameter", "fixed", type="Boolean", start=0.0,
+              description="Predictive control with the forward net (beyond the sources): at every sample the command "
+                          "of the first of two move blocks that minimises the squared error of the forward net's "
+                          "prediction (parallel model + d_hat, as IMC) to the governed reference over mpcHorizon "
+                          "samples plus the weighted squared moves; excludes withPID and withIMC, the integral "
+                          "correction is off"),
+            V("mpcHorizon", "parameter", "fixed", type="Integer", start=float(MPC_HORIZON), min=1, max=MPC_MAX,
+              description=f"Prediction horizon N, samples (at most {MPC_MAX})"),
+            V("mpcBlock", "parameter", "fixed", type="Integer", start=float(MPC_BLOCK), min=1,
+              description="Length of the first move block, samples (the second holds to the horizon's end; "
+                          ">= mpcHorizon: one block)"),
+            V("mpcMoveScale", "parameter", "fixed", start=MPC_MOVE_SCALE, unit=c.kp_unit, min=0.0,
+              description=f"The command move ({uu}) that costs as much as 1 {yu} of predicted error on one sample: "
+                          "the moves (u1 - u(t-1))^2 + (u2 - u1)^2 are weighted by 1 / mpcMoveScale^2 (0: no weight)"),
+            V("mpcIterations", "parameter", "fixed", type="Integer", start=float(MPC_ITERATIONS), min=1, max=50,
+              description="Gauss-Newton iterations per sample (a fixed budget)"),
+            V("mpcObserverGain", "parameter", "fixed", start=MPC_OBSERVER_GAIN, unit="1", min=0.0, max=1.0,
+              description="Share of the forward net's one-step error by which the predictor's state is moved to the "
+                          "measurement (0: the parallel model of IMC, 1: the measured speeds); the rest is integrated "
+                          "into the bias d_hat with the time constant tauFilter"),
+            V("mpcCost", "local", "discrete", description=f"The cost of the chosen commands (predictive), {yu} squared"),
+        ]
     return vs
 
 
@@ -196,6 +230,8 @@ def _role_defines(c: NarxController) -> Dict[str, str]:
         roles["VR_Y_MODEL"] = c.y_model
     out = {k: f"VR_{c_identifier(v)}" for k, v in roles.items()}
     out["NARX_HAS_FORWARD"] = "1" if c.with_forward else "0"
+    out["NARX_HAS_PREDICTIVE"] = "1" if c.with_predictive else "0"
+    out["NARX_MPC_MAX"] = str(MPC_MAX)
     out["NN_REBUILD_HINT"] = f'"{c.rebuild_hint}"'
     return out
 

@@ -49,7 +49,9 @@ VARIANTS: Dict[str, Dict[str, bool]] = {
     "NARX": {"withPID": False, "withIntegral": False, **_SOURCE},
     "NARX_PID": {"withPID": True, "withIntegral": False, **_SOURCE},
     "NARX_I": {"withPID": False, "withIntegral": True, **_SOURCE},
-    "NARX_G": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True}}
+    "NARX_G": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True},
+    "NARX_MPC": {"withPID": False, "withIntegral": False, "withGovernor": True, "scheduledCorrection": False,
+                 "predictive": True}}
 LOW, HIGH = 700.0, 1390.0
 
 

@@ -31,7 +31,8 @@ def build_controller(onnx: Path, folder: Path) -> Path:
     from ...fmubuild.fmu_builder import build_fmu
     from ...fmubuild.narx_fmu import narx_sources
 
-    return build_fmu(narx_sources(folder / "build", onnx=onnx), 2, folder / "dist", folder / "build")
+    return build_fmu(narx_sources(folder / "build", onnx=onnx, forward=Path(onnx).parent / "forward.onnx"), 2,
+                     folder / "dist", folder / "build")
 
 
 def seed_run(seed: int, root: Path, reuse_nets: bool = False,
