@@ -110,72 +110,123 @@ static double governor_step(const ModelInstance *inst, double rg_prev, double *v
 }
 
 #if NARX_HAS_PREDICTIVE
-/* The predictive mode (beyond the sources): what the forward net predicts for the two move blocks
- * (u1 over the first `block` samples, u2 after), from the model's own states (IMC: the parallel model,
- * noise-free) plus the filtered model-plant difference d_hat; eps[j] = prediction - reference at t_k+j+1. */
+/* The predictive mode (beyond the sources): what the forward net predicts for `blocks` held commands
+ * (u[0] over the first `block` samples, u[1] over the next `block`, ..., the last to the horizon's end),
+ * from the predictor's state (y0, y1) with the bias d_hat inside the recursion;
+ * eps[j] = prediction - reference at t_k+j+1. */
 typedef struct {
-    double y0, y1, u_prev, d_hat, lambda;        /* model outputs ym_k, ym_k-1; u_k-1; the bias; move weight */
-    int n, block;
+    double y0, y1, u_prev, d_hat, lambda;        /* predictor's outputs at t_k, t_k-1; u_k-1; the bias; move weight */
+    int n, block, blocks;
     const double *ref;                           /* r_g(t_k+1 .. t_k+n) */
 } MpcProblem;
 
-static double mpc_residuals(const MpcProblem *q, double u1, double u2, double *eps)
+static double mpc_residuals(const MpcProblem *q, const double *u, double *eps)
 {
     double ya = q->y0, yb = q->y1, up = q->u_prev, cost = 0.0;
     for (int j = 0; j < q->n; j++) {
-        const double u = j < q->block ? u1 : u2;
-        const double fin[FWD_N_IN] = {ya, yb, u, up};
+        const int b = j / q->block;
+        const double uj = u[b < q->blocks ? b : q->blocks - 1];
+        const double fin[FWD_N_IN] = {ya, yb, uj, up};
         double fout[FWD_N_OUT];
         fwd_forward(fin, fout);
         yb = ya;
         ya = fout[0] + q->d_hat;
-        up = u;
+        up = uj;
         eps[j] = ya - q->ref[j];
         cost += eps[j] * eps[j];
     }
-    return cost + q->lambda * ((u1 - q->u_prev) * (u1 - q->u_prev) + (u2 - u1) * (u2 - u1));
+    for (int b = 0; b < q->blocks; b++) {
+        const double m = u[b] - (b > 0 ? u[b - 1] : q->u_prev);
+        cost += q->lambda * m * m;
+    }
+    return cost;
 }
 
-/* min over lo <= u1, u2 <= hi of sum eps^2 + lambda ((u1 - u_k-1)^2 + (u2 - u1)^2): projected Gauss-Newton
- * with forward-difference sensitivities and step halving, a fixed budget of iterations; from the better
- * of the two starts (the last command held, the inverse net's command held). Returns the cost (NaN: the
- * forward net gave a non-finite value), the blocks in *u1, *u2. */
-static double mpc_solve(const MpcProblem *q, double lo, double hi, double u_guess, int iterations,
-                        double *u1, double *u2)
+/* solve the symmetric positive definite A s = g in place (Cholesky; A, g of order m); 0 if not definite */
+static int spd_solve(double A[NARX_MPC_BLOCKS][NARX_MPC_BLOCKS], double *g, int m)
 {
-    double eps[NARX_MPC_MAX], e1[NARX_MPC_MAX], e2[NARX_MPC_MAX];
-    const double du = 1e-4 * (hi - lo);
-    double a = fmin(fmax(q->u_prev, lo), hi), b = a;
-    double cost = mpc_residuals(q, a, b, eps);
-    const double g = fmin(fmax(u_guess, lo), hi), cost_g = isfinite(g) ? mpc_residuals(q, g, g, e1) : INFINITY;
-    if (cost_g < cost) { a = b = g; cost = mpc_residuals(q, a, b, eps); }
+    for (int i = 0; i < m; i++) {
+        for (int k = 0; k < i; k++) {
+            double v = A[i][k];
+            for (int l = 0; l < k; l++) v -= A[i][l] * A[k][l];
+            A[i][k] = v / A[k][k];
+        }
+        double v = A[i][i];
+        for (int l = 0; l < i; l++) v -= A[i][l] * A[i][l];
+        if (!(v > 0.0)) return 0;
+        A[i][i] = sqrt(v);
+    }
+    for (int i = 0; i < m; i++) {                /* L z = g, then L^T s = z */
+        for (int l = 0; l < i; l++) g[i] -= A[i][l] * g[l];
+        g[i] /= A[i][i];
+    }
+    for (int i = m - 1; i >= 0; i--) {
+        for (int l = i + 1; l < m; l++) g[i] -= A[l][i] * g[l];
+        g[i] /= A[i][i];
+    }
+    return 1;
+}
+
+/* min over lo <= u[b] <= hi of sum eps^2 + lambda sum_b (u[b] - u[b-1])^2 (u[-1] = u_k-1): projected
+ * Gauss-Newton with forward-difference sensitivities and step halving, a fixed budget of iterations, from
+ * the better of two starts (the last command held, the inverse net's command held). Returns the cost
+ * (NaN: the forward net gave a non-finite value), the commands in u. */
+static double mpc_solve(const MpcProblem *q, double lo, double hi, double u_guess, int iterations, double *u)
+{
+    double eps[NARX_MPC_MAX], e1[NARX_MPC_MAX], s[NARX_MPC_BLOCKS * NARX_MPC_MAX];
+    double A[NARX_MPC_BLOCKS][NARX_MPC_BLOCKS], g[NARX_MPC_BLOCKS], trial[NARX_MPC_BLOCKS];
+    const int m = q->blocks;
+    const double du = 1e-4 * (hi - lo), start = fmin(fmax(q->u_prev, lo), hi), guess = fmin(fmax(u_guess, lo), hi);
+    for (int b = 0; b < m; b++) { u[b] = start; trial[b] = guess; }
+    double cost = mpc_residuals(q, u, eps);
+    if (isfinite(guess)) {
+        const double c = mpc_residuals(q, trial, e1);
+        if (c < cost) { for (int b = 0; b < m; b++) u[b] = guess; cost = mpc_residuals(q, u, eps); }
+    }
     if (!isfinite(cost)) return NAN;
     for (int it = 0; it < iterations; it++) {
-        /* sensitivities, the step away from the limit the variable sits at */
-        const double da = a + du <= hi ? du : -du, db = b + du <= hi ? du : -du;
-        mpc_residuals(q, a + da, b, e1);
-        mpc_residuals(q, a, b + db, e2);
-        double h11 = 2.0 * q->lambda, h12 = -q->lambda, h22 = q->lambda;
-        double g1 = q->lambda * ((a - q->u_prev) - (b - a)), g2 = q->lambda * (b - a);
-        for (int j = 0; j < q->n; j++) {
-            const double s1 = (e1[j] - eps[j]) / da, s2 = (e2[j] - eps[j]) / db;
-            h11 += s1 * s1; h12 += s1 * s2; h22 += s2 * s2;
-            g1 += s1 * eps[j]; g2 += s2 * eps[j];
+        /* A = S^T S + lambda D^T D, g = S^T eps + lambda D^T (D u - u_prev e_1): S the sensitivities (each
+         * step away from the limit the command sits at), D the moves' difference operator */
+        for (int b = 0; b < m; b++) {
+            for (int c = 0; c < m; c++) A[b][c] = 0.0;
+            g[b] = 0.0;
         }
-        h11 += 1e-9 * (1.0 + h11); h22 += 1e-9 * (1.0 + h22);     /* a block without effect stays put */
-        const double det = h11 * h22 - h12 * h12;
-        if (!(det > 0.0)) break;
-        double sa = -(h22 * g1 - h12 * g2) / det, sb = -(h11 * g2 - h12 * g1) / det;
+        for (int b = 0; b < m; b++) {
+            const double step = u[b] + du <= hi ? du : -du;
+            for (int c = 0; c < m; c++) trial[c] = u[c];
+            trial[b] += step;
+            mpc_residuals(q, trial, e1);
+            for (int j = 0; j < q->n; j++) s[b * q->n + j] = (e1[j] - eps[j]) / step;
+        }
+        for (int b = 0; b < m; b++) {
+            for (int c = 0; c <= b; c++) {
+                double v = 0.0;
+                for (int j = 0; j < q->n; j++) v += s[b * q->n + j] * s[c * q->n + j];
+                A[b][c] = A[c][b] = v;
+            }
+            for (int j = 0; j < q->n; j++) g[b] += s[b * q->n + j] * eps[j];
+            const double move = u[b] - (b > 0 ? u[b - 1] : q->u_prev);
+            A[b][b] += q->lambda;
+            g[b] += q->lambda * move;
+            if (b > 0) { A[b][b - 1] -= q->lambda; A[b - 1][b] -= q->lambda; A[b - 1][b - 1] += q->lambda;
+                         g[b - 1] -= q->lambda * move; }
+        }
+        for (int b = 0; b < m; b++) A[b][b] += 1e-9 * (1.0 + A[b][b]);   /* a command without effect stays put */
+        if (!spd_solve(A, g, m)) break;
         int improved = 0;
-        for (int half = 0; half < 4 && !improved; half++, sa *= 0.5, sb *= 0.5) {
-            const double na = fmin(fmax(a + sa, lo), hi), nb = fmin(fmax(b + sb, lo), hi);
-            const double c = mpc_residuals(q, na, nb, e1);
-            if (c < cost) { a = na; b = nb; cost = c; improved = 1; for (int j = 0; j < q->n; j++) eps[j] = e1[j]; }
+        for (int half = 0; half < 4 && !improved; half++) {
+            const double f = ldexp(1.0, -half);
+            for (int b = 0; b < m; b++) trial[b] = fmin(fmax(u[b] - f * g[b], lo), hi);
+            const double c = mpc_residuals(q, trial, e1);
+            if (c < cost) {
+                cost = c;
+                improved = 1;
+                for (int b = 0; b < m; b++) u[b] = trial[b];
+                for (int j = 0; j < q->n; j++) eps[j] = e1[j];
+            }
         }
         if (!improved) break;
     }
-    *u1 = a;
-    *u2 = b;
     return cost;
 }
 #endif
@@ -194,15 +245,12 @@ static int corrected(const ModelInstance *inst)
         ;
 }
 
+#if NARX_HAS_PREDICTIVE
 static int predictive(const ModelInstance *inst)
 {
-#if NARX_HAS_PREDICTIVE
     return P(predictive) > 0.5;
-#else
-    (void)inst;
-    return 0;
-#endif
 }
+#endif
 
 static void publish(ModelInstance *inst)
 {
@@ -284,11 +332,12 @@ Status model_exit_initialization(ModelInstance *inst)
             logMessage(inst, Error, "logStatusError", "predictive excludes withPID and withIMC (it is a structure of its own)");
             return Error;
         }
-        if (!(P(mpcHorizon) >= 1.0 && P(mpcHorizon) <= NARX_MPC_MAX && P(mpcBlock) >= 1.0 && P(mpcIterations) >= 1.0 &&
+        if (!(P(mpcHorizon) >= 1.0 && P(mpcHorizon) <= NARX_MPC_MAX && P(mpcBlock) >= 1.0 && P(mpcBlocks) >= 1.0 && P(mpcBlocks) <= NARX_MPC_BLOCKS &&
+              P(mpcIterations) >= 1.0 &&
               P(mpcMoveScale) >= 0.0 && P(tauFilter) >= 0.0 && P(mpcObserverGain) >= 0.0 && P(mpcObserverGain) <= 1.0)) {
-            logMessage(inst, Error, "logStatusError", "predictive needs 1 <= mpcHorizon <= %d, mpcBlock >= 1, "
-                       "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0 and 0 <= mpcObserverGain <= 1, got %g, %g, "
-                       "%g, %g, %g, %g", NARX_MPC_MAX, P(mpcHorizon), P(mpcBlock), P(mpcIterations), P(mpcMoveScale),
+            logMessage(inst, Error, "logStatusError", "predictive needs 1 <= mpcHorizon <= %d, mpcBlock >= 1, 1 <= mpcBlocks <= %d, "
+                       "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0 and 0 <= mpcObserverGain <= 1, got %g, %g, %g, "
+                       "%g, %g, %g, %g", NARX_MPC_MAX, NARX_MPC_BLOCKS, P(mpcHorizon), P(mpcBlock), P(mpcBlocks), P(mpcIterations), P(mpcMoveScale),
                        P(tauFilter), P(mpcObserverGain));
             return Error;
         }
@@ -423,7 +472,7 @@ Status model_do_step(ModelInstance *inst, double h)
         /* the governed reference over the horizon: r_g(t_k+1 .. t_k+d) is known (the history and r),
          * beyond it the governor goes on with the reference input extrapolated at its own rate */
         const int n = (int)P(mpcHorizon);
-        double ref[NARX_MPC_MAX], rg = r, vg_e = vg, r_e = r_in, u1, u2;
+        double ref[NARX_MPC_MAX], rg = r, vg_e = vg, r_e = r_in;
         for (int j = 1; j <= n; j++) {
             if (j < NARX_HORIZON) {
                 ref[j - 1] = x[X_R_HIST + NARX_HORIZON - 1 - j];
@@ -436,10 +485,11 @@ Status model_do_step(ModelInstance *inst, double h)
             }
         }
         const double scale = P(mpcMoveScale), lambda = scale > 0.0 ? 1.0 / (scale * scale) : 0.0;
-        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], d_hat, lambda, n, (int)P(mpcBlock), ref};
-        const double cost = mpc_solve(&q, lo, hi, out[0], (int)P(mpcIterations), &u1, &u2);
+        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], d_hat, lambda, n, (int)P(mpcBlock), (int)P(mpcBlocks), ref};
+        double moves[NARX_MPC_BLOCKS];
+        const double cost = mpc_solve(&q, lo, hi, out[0], (int)P(mpcIterations), moves);
         if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
-        u = u1;
+        u = moves[0];
         inst->v[VR_mpcCost] = cost;
     }
 #endif

@@ -36,8 +36,9 @@ GOVERNOR_ACCEL = GOVERNOR_RATE / (1.5 * 0.2)   # rpm/s2
 # the predictive mode (beyond the sources; narx_inverse.c): horizon and first move block in samples, the
 # move scale (u unit per y unit: a move of 0.1 V costs as much as 1 rpm of error on one sample), the
 # Gauss-Newton budget, the filter of the model-plant difference (s)
-MPC_MAX = 80                                   # largest horizon (the C's buffers)
-MPC_HORIZON, MPC_BLOCK, MPC_MOVE_SCALE, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 30, 6, 0.1, 8, 0.1, 0.5
+MPC_MAX, MPC_MAX_BLOCKS = 80, 6               # largest horizon and number of move blocks (the C's buffers)
+MPC_BLOCKS = 2
+MPC_HORIZON, MPC_BLOCK, MPC_MOVE_SCALE, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 0.03, 8, 0.2, 1.0
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
 MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
@@ -204,8 +205,9 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
             V("mpcHorizon", "parameter", "fixed", type="Integer", start=float(MPC_HORIZON), min=1, max=MPC_MAX,
               description=f"Prediction horizon N, samples (at most {MPC_MAX})"),
             V("mpcBlock", "parameter", "fixed", type="Integer", start=float(MPC_BLOCK), min=1,
-              description="Length of the first move block, samples (the second holds to the horizon's end; "
-                          ">= mpcHorizon: one block)"),
+              description="Length of each move block but the last, samples (the last holds to the horizon's end)"),
+            V("mpcBlocks", "parameter", "fixed", type="Integer", start=float(MPC_BLOCKS), min=1, max=MPC_MAX_BLOCKS,
+              description=f"Number of move blocks, each a held command the solver chooses (at most {MPC_MAX_BLOCKS})"),
             V("mpcMoveScale", "parameter", "fixed", start=MPC_MOVE_SCALE, unit=c.kp_unit, min=0.0,
               description=f"The command move ({uu}) that costs as much as 1 {yu} of predicted error on one sample: "
                           "the moves (u1 - u(t-1))^2 + (u2 - u1)^2 are weighted by 1 / mpcMoveScale^2 (0: no weight)"),
@@ -232,6 +234,7 @@ def _role_defines(c: NarxController) -> Dict[str, str]:
     out["NARX_HAS_FORWARD"] = "1" if c.with_forward else "0"
     out["NARX_HAS_PREDICTIVE"] = "1" if c.with_predictive else "0"
     out["NARX_MPC_MAX"] = str(MPC_MAX)
+    out["NARX_MPC_BLOCKS"] = str(MPC_MAX_BLOCKS)
     out["NN_REBUILD_HINT"] = f'"{c.rebuild_hint}"'
     return out
 

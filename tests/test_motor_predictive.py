@@ -1,0 +1,168 @@
+"""NARX_Inverse's predictive mode (beyond the sources; fmus/controller/narx_inverse.c): the cost it
+minimises against one computed here from the forward net, bounded commands, refused settings and
+inputs, the forward net's resource check, and the static error on the motor FMU."""
+from __future__ import annotations
+
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from conftest import DIST, assert_initialization_refused, fmu_path
+from neurocosim.experiments.motor.identification import MODEL_DIR
+from neurocosim.fmu_session import FmuSession
+from neurocosim.nn import load_onnx
+
+H = 0.025
+MPC = {"predictive": True, "withIntegral": False}
+
+
+@pytest.fixture(scope="module")
+def path(built_fmus):
+    assert not built_fmus, built_fmus
+    return fmu_path("NARX_Inverse", 2, DIST)
+
+
+def start(path, name):
+    return float(next(v.start for v in read_model_description(str(path)).modelVariables if v.name == name))
+
+
+def test_off_by_default(path):
+    """The FMU's defaults stay NARX_G: the predictive mode is a setting."""
+    md = read_model_description(str(path))
+    assert next(v.start for v in md.modelVariables if v.name == "predictive") == "false"
+
+
+def test_first_sample_minimises_the_stated_cost(path):
+    """One held command (mpcBlocks = 1), no governor, at the first sample: the predictor's state is the
+    measurement (mpcObserverGain 1), d_hat = (1 - exp(-h / tauFilter)) (y - f(yS, yS, uS, uS)), the
+    reference over the horizon speedStart for the d - 1 samples before r; mpcCost is the cost
+    sum (f-recursion + d_hat - ref)^2 + (u - uStart)^2 / mpcMoveScale^2 of the command given, and no
+    command nearby costs less."""
+    fwd = load_onnx(MODEL_DIR / "forward.onnx")[0]
+    d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
+    n, scale, tau = int(start(path, "mpcHorizon")), start(path, "mpcMoveScale"), start(path, "tauFilter")
+    y_start, u_start, y, r = 1000.0, 6.6, 1003.0, 1100.0
+    f = lambda a, b, u1, u2: float(fwd.forward([[a, b, u1, u2]])[0, 0])
+    d_hat = -np.expm1(-H / tau) * (y - f(y_start, y_start, u_start, u_start))
+    ref = [y_start] * (d - 1) + [r] * (n - d + 1)
+
+    def cost(u):
+        ya, yb, up, c = y, y_start, u_start, 0.0
+        for j in range(n):
+            ya, yb, up = f(ya, yb, u, up) + d_hat, ya, u
+            c += (ya - ref[j]) ** 2
+        return c + ((u - u_start) / scale) ** 2
+
+    with FmuSession(path) as s:
+        s.initialize({**MPC, "withGovernor": False, "mpcBlocks": 1, "speedStart": y_start, "uStart": u_start})
+        s.set(speed_ref=r, speed=y)
+        s.step(H)
+        u = s.get("u")[0]
+        assert s.get("d_hat")[0] == pytest.approx(d_hat, rel=1e-9)
+        assert s.get("mpcCost")[0] == pytest.approx(cost(u), rel=1e-9)
+    assert u_start < u < 10.0                                   # the speed is to rise
+    for du in (-1e-2, -1e-3, 1e-3, 1e-2):
+        assert cost(u + du) >= cost(u) * (1.0 - 1e-6)
+
+
+@pytest.mark.parametrize("limits", [{}, {"uMin": 2.0, "uMax": 6.0}])
+def test_command_stays_inside_its_limits(path, limits):
+    lo, hi = limits.get("uMin", 0.0), limits.get("uMax", 10.0)
+    with FmuSession(path) as s:
+        s.initialize({**MPC, "speedStart": 700.0, "uStart": 4.7, **limits})
+        seen = []
+        for r, y in [(3000.0, 700.0)] * 20 + [(-500.0, 1400.0)] * 20 + [(700.0, 700.0)] * 10:
+            s.set(speed_ref=r, speed=y)
+            s.step(H)
+            seen.append(s.get("u")[0])
+    assert min(seen) >= lo and max(seen) <= hi
+    assert max(seen) == hi and min(seen) == lo                  # both limits reached, neither passed
+
+
+@pytest.mark.parametrize("settings", [{"withPID": True}, {"withIMC": True}, {"mpcBlocks": 7},
+                                      {"mpcHorizon": 81}, {"mpcObserverGain": 1.5}, {"mpcIterations": 0}])
+def test_bad_settings_refused(path, settings):
+    assert_initialization_refused(path, {**MPC, **settings})
+
+
+def test_non_finite_reference_refused_with_a_message(path):
+    from neurocosim.master.component import fmi2_callbacks
+
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    records = []
+    with FmuSession(path) as s:
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=s.unzip_dir, modelIdentifier=md.coSimulation.modelIdentifier)
+        slave.instantiate(callbacks=fmi2_callbacks(records))
+        slave.setupExperiment(startTime=0.0)
+        slave.setBoolean([vr["predictive"], vr["withIntegral"]], [True, False])
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        for bad in (float("nan"), float("inf")):
+            with pytest.raises(Exception):
+                slave.setReal([vr["speed_ref"]], [bad])
+        assert sum("speed_ref" in r.message for r in records) >= 2
+        slave.setReal([vr["speed_ref"], vr["speed"]], [1000.0, 990.0])
+        slave.doStep(0.0, H)                                    # still usable, the command finite
+        assert 0.0 <= slave.getReal([vr["u"]])[0] <= 10.0
+        slave.terminate()
+        slave.freeInstance()
+
+
+def test_missing_forward_net_refused(path, tmp_path):
+    from neurocosim.master.component import fmi2_callbacks
+
+    unzipped = tmp_path / "fmu"
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(unzipped)
+    (unzipped / "resources" / "forward.onnx").unlink()
+    md = read_model_description(str(path))
+    records = []
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
+    with pytest.raises(Exception):
+        slave.instantiate(callbacks=fmi2_callbacks(records))
+    assert any("forward.onnx" in r.message for r in records)
+
+
+def test_foreign_forward_net_refused(path, tmp_path):
+    from neurocosim.master.component import fmi2_callbacks
+
+    unzipped = tmp_path / "fmu"
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(unzipped)
+    shutil.copy(MODEL_DIR / "inverse.onnx", unzipped / "resources" / "forward.onnx")
+    md = read_model_description(str(path))
+    records = []
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
+    with pytest.raises(Exception):
+        slave.instantiate(callbacks=fmi2_callbacks(records))
+    assert any("SHA-256" in r.message for r in records)
+
+
+@pytest.mark.parametrize("speed, load", [(1000.0, 0.0), (800.0, 0.3)])
+def test_no_static_error_on_the_motor(path, speed, load):
+    """On the motor FMU (noise-free) at a constant reference, with and without a load the nets were not
+    identified with, the speed ends within 0.05 rpm (0.005 %) of the reference; the direct inverse
+    under the load does not (the model offset the bias d_hat removes)."""
+    motor = fmu_path("InductionMotorDrive", 2, DIST)
+
+    def last_speed(settings):
+        with FmuSession(path) as c, FmuSession(motor) as m:
+            c.initialize(settings)
+            m.initialize({})
+            y = m.get("speed")[0]
+            for _ in range(int(round(8.0 / H))):
+                c.set(speed_ref=speed, speed=y)
+                c.step(H)
+                m.set(u=c.get("u")[0], tau_load=load)
+                m.step(H)
+                y = m.get("speed")[0]
+            return y
+
+    assert abs(last_speed(MPC) - speed) < 0.05
+    if load > 0.0:
+        assert abs(last_speed({"withIntegral": False, "withGovernor": False}) - speed) > 5.0
