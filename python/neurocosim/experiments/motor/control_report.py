@@ -10,8 +10,9 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ...fmubuild.narx_fmu import (CORRECTION_NODES, CORRECTION_SHARE, GOVERNOR_ACCEL, GOVERNOR_RATE,
-                                  TAU_CORRECTION_HORIZONS)
+from ...fmubuild.narx_fmu import (CORRECTION_NODES, CORRECTION_SHARE, GOVERNOR_ACCEL, GOVERNOR_RATE, MPC_BLOCK,
+                                  MPC_BLOCKS, MPC_FILTER, MPC_HORIZON, MPC_ITERATIONS, MPC_MOVE_SCALE,
+                                  MPC_OBSERVER_GAIN, TAU_CORRECTION_HORIZONS)
 from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from ...resources import shown
 from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
@@ -24,7 +25,10 @@ R1_ERROR, R1_OVERSHOOT = 0.29, 13.0          # [S3]: 0.2878 %, < 13 %
 R5_WITHIN = 1.0                              # s: the issue's "back within ±1 % within 1 s"
 LABEL = {"NARX": "[S3] direct inverse", "NARX_PID": "+ PID ([S2] structure 2, Ziegler–Nichols)",
          "NARX_I": "+ integral correction (ours, beyond the sources)",
-         "NARX_G": "+ reference governor and scheduled integral correction (ours, beyond the sources; the FMU's defaults)"}
+         "NARX_G": "+ reference governor and scheduled integral correction (ours, beyond the sources; the FMU's defaults)",
+         "NARX_MPC": "predictive control with the forward net behind the reference governor (ours, beyond the sources)"}
+# the variants' order in the per-seed sections: ours first
+SEED_ORDER = ("NARX_MPC", "NARX_G", "NARX_I", "NARX", "NARX_PID")
 
 
 def r1_met(m: Dict[str, float]) -> bool:
@@ -114,6 +118,8 @@ def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = N
         "trade of a slower trajectory. What is left after the trajectory ends is the net's own dynamic error: "
         "the command stays off its limits throughout, and the drive's speed allows more (above).",
     ]
+    if ("R2", "NARX_MPC") in results:
+        lines.append(mpc_finding(results, clean, runs))
     if clean is not None:
         lines.append(
             "* The tachometer noise (above) is not what sets R2 and R4: with it off the bands stay outside Table 2 "
@@ -121,6 +127,40 @@ def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = N
             f"NARX_I's R3 band is {_band(clean[('R3', 'NARX_I')])} and NARX_G's {_band(clean[('R3', 'NARX_G')])} "
             f"(Table 2: {PUBLISHED['R3'][0]:+.2f} … {PUBLISHED['R3'][1]:+.2f} %).")
     return lines + [""]
+
+
+def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]) -> str:
+    """NARX_MPC's bands, and the forward net's own prediction error along its R2 run."""
+    from .prediction import prediction_errors
+
+    m = {t: results[(t, "NARX_MPC")] for t in ("R2", "R3", "R4")}
+    g = {t: results[(t, "NARX_G")] for t in ("R2", "R3", "R4")}
+    met = [t for t in m if band_met(t, m[t])]
+    text = (f"* NARX_MPC: R2 {_band(m['R2'])} (min {_after(m['R2']['band_min_after_s'])}, max "
+            f"{_after(m['R2']['band_max_after_s'])}), R3 {_band(m['R3'])}, R4 {_band(m['R4'])} (NARX_G: "
+            f"{_band(g['R2'])}, {_band(g['R3'])}, {_band(g['R4'])})")
+    if clean is not None:
+        c = {t: clean[(t, "NARX_MPC")] for t in m}
+        text += f"; noise-free {_band(c['R2'])}, {_band(c['R3'])}, {_band(c['R4'])}"
+    text += (f"; inside Table 2: {', '.join(met) if met else 'none'}. Samples of R2 after the first period with "
+             f"the command at 0 or 10 V: {_at_limits(runs, 'NARX_MPC')}.")
+    if not math.isfinite(m["R2"]["settled_s"]):
+        text += (f" At least one of R2's jumps never came inside ±{SETTLED_BAND:g} % (the noise on the true speed "
+                 "through the fed-back tachometer): by the band's rule that half period is not in the band at all, "
+                 "which is the other half periods'.")
+    if runs:
+        late = TESTS["R2"].period
+        pe = prediction_errors(runs[("R2", "NARX_MPC")], MPC_BLOCK, late)
+        width = (PUBLISHED["R2"][1] - PUBLISHED["R2"][0]) / 100.0 * HIGH
+        text += (f" What is left is the forward net's own error, which the controller cannot know: along this R2 "
+                 f"run its one-step error is {pe['one_step_rms']:.1f} rpm rms ({100 * pe['one_step_rms'] / HIGH:.2f} % "
+                 f"of {HIGH:g} rpm), and its {MPC_BLOCK}-sample prediction (the first move block), the one-step error "
+                 f"as the bias, is off by up to {pe['max']:.1f} rpm ({100 * pe['max'] / HIGH:.2f} %; rms "
+                 f"{pe['rms']:.1f} rpm) after the first period (experiments/motor/prediction.py) — against Table 2's "
+                 f"whole R2 band of {width:.1f} rpm at {HIGH:g} rpm. The feedback through the measured speed removes "
+                 "the static part, not the dynamic one; a better fit of the drive (not its speed, above) is what "
+                 "would narrow the bands further.")
+    return text
 
 
 def noise_lines(results: Results, clean: Results) -> List[str]:
@@ -293,8 +333,17 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              "(fmus/controller/narx_inverse.c); NARX_G — beyond the sources, NARX_Inverse's defaults: NARX_I with "
              f"a reference governor (the reference input rate limited to {GOVERNOR_RATE:g} rpm/s and acceleration "
              f"limited to {GOVERNOR_ACCEL:g} rpm/s², the integrators held while it limits and 2 d samples after) and "
-             f"the correction scheduled over the speed ({CORRECTION_NODES} nodes over the net's reference range). The "
-             "verdicts of the bands give the same run without the tachometer noise beside them.", "",
+             f"the correction scheduled over the speed ({CORRECTION_NODES} nodes over the net's reference range); "
+             "NARX_MPC — beyond the sources, NARX_Inverse's `predictive` mode behind the same governor: the forward "
+             f"net ([S3] Eq. 28's regressor) predicts the speed over {MPC_HORIZON} samples "
+             f"({MPC_HORIZON * SAMPLE:.2f} s) for {MPC_BLOCKS} held commands (move blocks of {MPC_BLOCK} samples, the "
+             "last to the horizon's end), and the commands that minimise the squared error to the governed "
+             f"reference plus the moves weighted by 1 / ({MPC_MOVE_SCALE:g} V/rpm)² are found by projected "
+             f"Gauss–Newton ({MPC_ITERATIONS} iterations, inside 0 … 10 V), the first applied; the prediction starts "
+             f"from the measured speeds (observer gain {MPC_OBSERVER_GAIN:g}) with the one-step error of the "
+             f"forward net, filtered ({MPC_FILTER:g} s), as its bias — so no static error remains; the inverse "
+             "net gives a starting guess only. The verdicts of the bands give the same run without the tachometer "
+             "noise beside them.", "",
              f"## {nets}", "", *main_table(results, clean), "",
              *limits_lines(limits, results), "", *(noise_lines(results, clean) if clean is not None else []),
              *findings(results, limits, clean, runs)]
@@ -303,7 +352,7 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
                   f"{len(per_seed)} seeds ({', '.join(str(r.seed) for r in per_seed)}), each with its own excitation, "
                   "noise and LM starts (identification_seeds.md), its own NARX_Inverse build and Ziegler–Nichols "
                   "tuning (experiments/motor/seeds.py; results/motor/seeds/<seed>/).", ""]
-        for variant in ("NARX_G", "NARX_I", "NARX", "NARX_PID"):
+        for variant in SEED_ORDER:
             lines += seed_lines(per_seed, variant)
     for line in lines:
         echo(line)
