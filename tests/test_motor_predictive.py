@@ -166,3 +166,23 @@ def test_no_static_error_on_the_motor(path, speed, load):
     assert abs(last_speed(MPC) - speed) < 0.05
     if load > 0.0:
         assert abs(last_speed({"withIntegral": False, "withGovernor": False}) - speed) > 5.0
+
+
+def test_prediction_errors_of_the_forward_net():
+    """experiments.motor.prediction: on speeds the forward net itself generated every error is 0 (to
+    rounding) and the alignment found is the identification's; a disturbance on the speeds shows up."""
+    from neurocosim.experiments.motor.prediction import prediction_errors
+
+    fwd = load_onnx(MODEL_DIR / "forward.onnx")[0]
+    rng = np.random.default_rng(5)
+    u = np.repeat(rng.uniform(3.0, 9.0, 20), 15)
+    y = np.zeros(u.size)
+    y[0] = y[1] = 600.0
+    for k in range(2, u.size):
+        y[k] = fwd.forward([[y[k - 1], y[k - 2], u[k - 1], u[k - 2]]])[0, 0]
+    t = H * np.arange(u.size)
+    exact = prediction_errors({"time": t, "motor.speed": y, "controller.u": u}, 10)
+    assert exact["shift"] == 0.0 and exact["one_step_rms"] < 1e-9 and exact["max"] < 1e-9
+    disturbed = y + 5.0 * np.sin(2 * np.pi * t / 0.7)
+    off = prediction_errors({"time": t, "motor.speed": disturbed, "controller.u": u}, 10)
+    assert off["one_step_rms"] > 0.5 and off["max"] > 1.0 and off["rms"] <= off["max"]
