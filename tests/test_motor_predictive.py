@@ -186,3 +186,25 @@ def test_prediction_errors_of_the_forward_net():
     disturbed = y + 5.0 * np.sin(2 * np.pi * t / 0.7)
     off = prediction_errors({"time": t, "motor.speed": disturbed, "controller.u": u}, 10)
     assert off["one_step_rms"] > 0.5 and off["max"] > 1.0 and off["rms"] <= off["max"]
+
+
+def test_correction_not_integrated_into_a_saturated_command(path):
+    """withIntegral in the predictive mode: at the upper limit with the speed below the reference the
+    correction holds; the same error with the command inside its limits integrates."""
+    d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
+
+    def corrections(u_max):
+        with FmuSession(path) as s:
+            s.initialize({**MPC, "withIntegral": True, "withGovernor": False, "scheduledCorrection": False,
+                          "uMax": u_max, "speedStart": 1000.0, "uStart": min(u_max, 6.7)})
+            out = []
+            for _ in range(d + 5):
+                s.set(speed_ref=1010.0, speed=1000.0)
+                s.step(H)
+                out.append((s.get("u")[0], s.get("correction")[0]))
+            return out
+
+    held = corrections(2.0)
+    assert all(u == 2.0 and z == 0.0 for u, z in held)
+    free = corrections(10.0)
+    assert all(u < 10.0 for u, _ in free) and free[-1][1] > 0.0

@@ -239,9 +239,6 @@ static int corrected(const ModelInstance *inst)
 #if NARX_HAS_FORWARD
            && P(withIMC) < 0.5
 #endif
-#if NARX_HAS_PREDICTIVE
-           && P(predictive) < 0.5
-#endif
         ;
 }
 
@@ -346,11 +343,7 @@ Status model_exit_initialization(ModelInstance *inst)
     Status s = OK;
     if (P(withIntegral) > 0.5 && !corrected(inst)) {
         logMessage(inst, Warning, "logStatusWarning", "withIntegral is set but %s removes the offset itself: the "
-                   "integral correction is off", P(withPID) > 0.5 ? "withPID" :
-#if NARX_HAS_PREDICTIVE
-                   P(predictive) > 0.5 ? "predictive" :
-#endif
-                   "withIMC");
+                   "integral correction is off", P(withPID) > 0.5 ? "withPID" : "withIMC");
         s = Warning;
     }
 #if NARX_HAS_FORWARD
@@ -453,7 +446,13 @@ Status model_do_step(ModelInstance *inst, double h)
     }
     nn_forward(in, out);
     if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
-    if (with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) &&
+#if NARX_HAS_PREDICTIVE
+    const int mpc = predictive(inst);
+#else
+    const int mpc = 0;
+#endif
+    /* (the predictive mode applies the rule to its own command below) */
+    if (!mpc && with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) &&
         (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
         /* conditional integration: no correction into a saturated command; u with the last z */
         for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
@@ -484,11 +483,24 @@ Status model_do_step(ModelInstance *inst, double h)
                 ref[j - 1] = rg;
             }
         }
+        /* withIntegral: the correction z shifts the whole trajectory (d_hat removes the model's static
+         * error; z what the command limits leave of it: noise clipped at a limit has a biased mean) */
+        const double z_used = with_correction ? z : 0.0;
+        for (int j = 0; j < n; j++) ref[j] += z_used;
         const double scale = P(mpcMoveScale), lambda = scale > 0.0 ? 1.0 / (scale * scale) : 0.0;
         const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], d_hat, lambda, n, (int)P(mpcBlock), (int)P(mpcBlocks), ref};
         double moves[NARX_MPC_BLOCKS];
-        const double cost = mpc_solve(&q, lo, hi, out[0], (int)P(mpcIterations), moves);
+        double cost = mpc_solve(&q, lo, hi, out[0], (int)P(mpcIterations), moves);
         if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
+        if (with_correction && (moves[0] >= hi ? e_now > 0.0 : (moves[0] <= lo && e_now < 0.0)) &&
+            (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
+            /* conditional integration: no correction into a saturated command; the commands with the last z */
+            for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
+            z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
+            for (int j = 0; j < n; j++) ref[j] += z - z_used;
+            cost = mpc_solve(&q, lo, hi, out[0], (int)P(mpcIterations), moves);
+            if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
+        }
         u = moves[0];
         inst->v[VR_mpcCost] = cost;
     }

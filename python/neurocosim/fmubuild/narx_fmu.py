@@ -38,6 +38,9 @@ GOVERNOR_ACCEL = GOVERNOR_RATE / (1.5 * 0.2)   # rpm/s2
 # Gauss-Newton budget, the filter of the model-plant difference (s)
 MPC_MAX, MPC_MAX_BLOCKS = 80, 6               # largest horizon and number of move blocks (the C's buffers)
 MPC_BLOCKS = 2
+# the predictive mode's integral correction (withIntegral): slow, 3 s, only to take out what the command limits
+# leave of the bias (tachometer noise clipped at 10 V under the rated load has a biased mean; d_hat removes the rest)
+MPC_TAU_CORRECTION = 3.0                       # s
 MPC_HORIZON, MPC_BLOCK, MPC_MOVE_SCALE, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 0.03, 8, 0.2, 1.0
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)

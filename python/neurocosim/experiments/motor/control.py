@@ -30,7 +30,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ...fmubuild.narx_fmu import MOTOR
+from ...fmubuild.narx_fmu import MOTOR, MPC_TAU_CORRECTION
 from ...environment import Channel
 from ...plants.motor import RATED_TORQUE
 from ...ssp.model import DefaultExperiment, System, SystemDescription
@@ -43,15 +43,16 @@ LOAD_WINDOW = (4.0, 8.0)        # s, R5's load
 SEED = 1200
 # NARX: [S3]'s direct inverse; NARX_PID: with the parallel PID ([S2]'s structure 2); NARX_I: with the
 # integral correction of the net's reference, one value (beyond the sources, narx_inverse.c); NARX_G: the
-# FMU's defaults (beyond the sources): the reference governor and the correction scheduled over the speed
+# FMU's defaults (beyond the sources): the reference governor and the correction scheduled over the speed;
+# NARX_MPC: the predictive mode with the forward net behind the same governor, its scheduled correction slow
 _SOURCE = {"withGovernor": False, "scheduledCorrection": False}
-VARIANTS: Dict[str, Dict[str, bool]] = {
+VARIANTS: Dict[str, Dict[str, float]] = {
     "NARX": {"withPID": False, "withIntegral": False, **_SOURCE},
     "NARX_PID": {"withPID": True, "withIntegral": False, **_SOURCE},
     "NARX_I": {"withPID": False, "withIntegral": True, **_SOURCE},
     "NARX_G": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True},
-    "NARX_MPC": {"withPID": False, "withIntegral": False, "withGovernor": True, "scheduledCorrection": False,
-                 "predictive": True}}
+    "NARX_MPC": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True,
+                 "predictive": True, "tauCorrection": MPC_TAU_CORRECTION}}
 LOW, HIGH = 700.0, 1390.0
 
 

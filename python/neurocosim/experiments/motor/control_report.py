@@ -12,7 +12,7 @@ import numpy as np
 
 from ...fmubuild.narx_fmu import (CORRECTION_NODES, CORRECTION_SHARE, GOVERNOR_ACCEL, GOVERNOR_RATE, MPC_BLOCK,
                                   MPC_BLOCKS, MPC_FILTER, MPC_HORIZON, MPC_ITERATIONS, MPC_MOVE_SCALE,
-                                  MPC_OBSERVER_GAIN, TAU_CORRECTION_HORIZONS)
+                                  MPC_OBSERVER_GAIN, MPC_TAU_CORRECTION, TAU_CORRECTION_HORIZONS)
 from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from ...resources import shown
 from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
@@ -341,8 +341,11 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              f"reference plus the moves weighted by 1 / ({MPC_MOVE_SCALE:g} V/rpm)² are found by projected "
              f"Gauss–Newton ({MPC_ITERATIONS} iterations, inside 0 … 10 V), the first applied; the prediction starts "
              f"from the measured speeds (observer gain {MPC_OBSERVER_GAIN:g}) with the one-step error of the "
-             f"forward net, filtered ({MPC_FILTER:g} s), as its bias — so no static error remains; the inverse "
-             "net gives a starting guess only. The verdicts of the bands give the same run without the tachometer "
+             f"forward net, filtered ({MPC_FILTER:g} s), as its bias — so the forward net's static error does not "
+             "remain — and NARX_G's scheduled integral correction, slowed to "
+             f"{MPC_TAU_CORRECTION:g} s, added to the whole trajectory: it takes out what the command limit leaves "
+             "(under the rated load the command sits at 10 V, and the tachometer noise clipped there has a biased "
+             "mean); the inverse net gives a starting guess only. The verdicts of the bands give the same run without the tachometer "
              "noise beside them.", "",
              f"## {nets}", "", *main_table(results, clean), "",
              *limits_lines(limits, results), "", *(noise_lines(results, clean) if clean is not None else []),
