@@ -243,6 +243,13 @@ static int corrected(const ModelInstance *inst)
 }
 
 #if NARX_HAS_PREDICTIVE
+/* an integer setting within lo..hi (NaN: lo): the values checked at initialization can come back
+ * from a restored FMU state unchecked, and a buffer's bound must hold anyway */
+static int bounded_int(double v, int lo, int hi)
+{
+    return v >= lo ? (v <= hi ? (int)v : hi) : lo;
+}
+
 static int predictive(const ModelInstance *inst)
 {
     return P(predictive) > 0.5;
@@ -470,7 +477,7 @@ Status model_do_step(ModelInstance *inst, double h)
     if (predictive(inst)) {
         /* the governed reference over the horizon: r_g(t_k+1 .. t_k+d) is known (the history and r),
          * beyond it the governor goes on with the reference input extrapolated at its own rate */
-        const int n = (int)P(mpcHorizon);
+        const int n = bounded_int(P(mpcHorizon), 1, NARX_MPC_MAX);
         double ref[NARX_MPC_MAX], rg = r, vg_e = vg, r_e = r_in;
         for (int j = 1; j <= n; j++) {
             if (j < NARX_HORIZON) {
@@ -488,9 +495,11 @@ Status model_do_step(ModelInstance *inst, double h)
         const double z_used = with_correction ? z : 0.0;
         for (int j = 0; j < n; j++) ref[j] += z_used;
         const double scale = P(mpcMoveScale), lambda = scale > 0.0 ? 1.0 / (scale * scale) : 0.0;
-        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], d_hat, lambda, n, (int)P(mpcBlock), (int)P(mpcBlocks), ref};
+        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], d_hat, lambda, n, bounded_int(P(mpcBlock), 1, NARX_MPC_MAX),
+                              bounded_int(P(mpcBlocks), 1, NARX_MPC_BLOCKS), ref};
+        const int iterations = bounded_int(P(mpcIterations), 1, 50);
         double moves[NARX_MPC_BLOCKS];
-        double cost = mpc_solve(&q, lo, hi, out[0], (int)P(mpcIterations), moves);
+        double cost = mpc_solve(&q, lo, hi, out[0], iterations, moves);
         if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
         if (with_correction && (moves[0] >= hi ? e_now > 0.0 : (moves[0] <= lo && e_now < 0.0)) &&
             (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
@@ -498,7 +507,7 @@ Status model_do_step(ModelInstance *inst, double h)
             for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
             z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
             for (int j = 0; j < n; j++) ref[j] += z - z_used;
-            cost = mpc_solve(&q, lo, hi, out[0], (int)P(mpcIterations), moves);
+            cost = mpc_solve(&q, lo, hi, out[0], iterations, moves);
             if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
         }
         u = moves[0];

@@ -26,7 +26,8 @@ R5_WITHIN = 1.0                              # s: the issue's "back within ±1 %
 LABEL = {"NARX": "[S3] direct inverse", "NARX_PID": "+ PID ([S2] structure 2, Ziegler–Nichols)",
          "NARX_I": "+ integral correction (ours, beyond the sources)",
          "NARX_G": "+ reference governor and scheduled integral correction (ours, beyond the sources; the FMU's defaults)",
-         "NARX_MPC": "predictive control with the forward net behind the reference governor (ours, beyond the sources)"}
+         "NARX_MPC": "predictive control with the forward net behind the reference governor (ours, beyond the "
+                     "sources; the study's first: the narrowest bands over the seeds)"}
 # the variants' order in the per-seed sections: ours first
 SEED_ORDER = ("NARX_MPC", "NARX_G", "NARX_I", "NARX", "NARX_PID")
 
@@ -145,9 +146,11 @@ def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]
     text += (f"; inside Table 2: {', '.join(met) if met else 'none'}. Samples of R2 after the first period with "
              f"the command at 0 or 10 V: {_at_limits(runs, 'NARX_MPC')}.")
     if not math.isfinite(m["R2"]["settled_s"]):
-        text += (f" At least one of R2's jumps never came inside ±{SETTLED_BAND:g} % (the noise on the true speed "
-                 "through the fed-back tachometer): by the band's rule that half period is not in the band at all, "
-                 "which is the other half periods'.")
+        text += (f" At least one of R2's jumps never came inside ±{SETTLED_BAND:g} %: by the band's rule that half "
+                 "period is not in the band at all, which is the other half periods'")
+        c2 = clean[("R2", "NARX_MPC")] if clean is not None else None
+        text += (f" (noise-free every jump does, after {_s(c2['settled_s'])} at the latest: the tachometer noise "
+                 "fed back moves the true speed)." if c2 is not None and math.isfinite(c2["settled_s"]) else ".")
     if runs:
         late = TESTS["R2"].period
         pe = prediction_errors(runs[("R2", "NARX_MPC")], MPC_BLOCK, late)
