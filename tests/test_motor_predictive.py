@@ -113,34 +113,25 @@ def test_non_finite_reference_refused_with_a_message(path):
         slave.freeInstance()
 
 
-def test_missing_forward_net_refused(path, tmp_path):
+@pytest.mark.parametrize("defect, message", [("missing", "forward.onnx"), ("foreign", "SHA-256")])
+def test_forward_net_resource_checked(path, tmp_path, defect, message):
+    """The forward net travels as resources/forward.onnx, checked like the inverse net: missing, or
+    another net under its name, the instance is refused with a message."""
     from neurocosim.master.component import fmi2_callbacks
 
     unzipped = tmp_path / "fmu"
     with zipfile.ZipFile(path) as zf:
         zf.extractall(unzipped)
-    (unzipped / "resources" / "forward.onnx").unlink()
+    if defect == "missing":
+        (unzipped / "resources" / "forward.onnx").unlink()
+    else:
+        shutil.copy(MODEL_DIR / "inverse.onnx", unzipped / "resources" / "forward.onnx")
     md = read_model_description(str(path))
     records = []
     slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
     with pytest.raises(Exception):
         slave.instantiate(callbacks=fmi2_callbacks(records))
-    assert any("forward.onnx" in r.message for r in records)
-
-
-def test_foreign_forward_net_refused(path, tmp_path):
-    from neurocosim.master.component import fmi2_callbacks
-
-    unzipped = tmp_path / "fmu"
-    with zipfile.ZipFile(path) as zf:
-        zf.extractall(unzipped)
-    shutil.copy(MODEL_DIR / "inverse.onnx", unzipped / "resources" / "forward.onnx")
-    md = read_model_description(str(path))
-    records = []
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier=md.coSimulation.modelIdentifier)
-    with pytest.raises(Exception):
-        slave.instantiate(callbacks=fmi2_callbacks(records))
-    assert any("SHA-256" in r.message for r in records)
+    assert any(message in r.message for r in records)
 
 
 @pytest.mark.parametrize("speed, load", [(1000.0, 0.0), (800.0, 0.3)])
