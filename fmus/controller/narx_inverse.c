@@ -49,6 +49,20 @@
  *                    and for 2 d samples after (the trajectory's preview, then the inverse's d samples
  *                    to reach it): the errors of a transient are not integrated and returned later.
  *
+ *   predictive (NARX_HAS_PREDICTIVE; beyond the sources; the motor study's NARX_MPC) — the forward net
+ *                    predicts: its state (ym_k, ym_k-1) is moved to the measurement by mpcObserverGain K,
+ *                      p = NN_fwd(ym_k-1, ym_k-2, u_k-1, u_k-2) + d_hat,  ym_k = p + K (y_k - p),
+ *                      d_hat += (1 - exp(-h / tauFilter)) (y_k - p)   (the one-step error, as a bias),
+ *                    and over N = mpcHorizon samples yhat_j+1 = NN_fwd(yhat_j, yhat_j-1, u_j, u_j-1) + d_hat
+ *                    from (ym_k, ym_k-1) for held commands u_0 .. u_M-1 (mpcBlocks move blocks of mpcBlock
+ *                    samples, the last to the end). The commands minimise
+ *                      sum_j (yhat_j - r_g(t_k+j) - z)^2 + sum_b (u_b - u_b-1)^2 / mpcMoveScale^2  (u_-1 = u_k-1)
+ *                    inside [uMin, uMax] (projected Gauss-Newton, mpcIterations, from the better of the last
+ *                    command and the inverse net's held); u_k = u_0. r_g(t_k+1 .. t_k+d) are the governed
+ *                    references already given, beyond them governor_step goes on with the reference input
+ *                    extrapolated at its own rate; z is the integral correction (withIntegral), conditional
+ *                    on u_0 at a limit as above. Excludes withPID and withIMC.
+ *
  * u_k = clamp(u_nn + u_pid, uMin, uMax) (the nets' training range) is the output held over
  * (t_k, t_k+1]. While u_k is clamped the PID integral and the correction z are not advanced in the
  * direction that pushes it further (conditional integration: no integration into a saturated

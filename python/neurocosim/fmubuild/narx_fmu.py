@@ -3,7 +3,9 @@
 * `NARX_Inverse` — direct inverse control of the motor drive (S3 §4) with the inverse net of
   fmus/models/InductionMotorDrive/inverse.onnx, optionally with a parallel PID (S2 Fig. 15,
   structure 2); by default with the integral correction of the net's reference (`withIntegral`,
-  beyond the source: the static error of the fit cannot remain);
+  beyond the source: the static error of the fit cannot remain); the forward net of
+  fmus/models/InductionMotorDrive/forward.onnx travels too, for IMC and the `predictive` mode (beyond
+  the sources: predictive control with the forward net, the motor study's NARX_MPC);
 * `NARX_Chemostat` — the chemostat's three structures of S2 Figs. 14-16: direct inverse, inverse + PID
   (`withPID`) and IMC (`withIMC`: the forward net of fmus/models/Chemostat/forward.onnx in
   parallel with the plant, the filtered model–plant difference fed back to the reference).

@@ -6,7 +6,8 @@
 
 The controller is `NARX_Inverse` (direct inverse) or the same FMU with its parallel PID
 (`withPID`, S2 Fig. 15), with the integral correction alone (NARX_I) or with its defaults
-(NARX_G: the reference governor and the scheduled correction; both beyond the sources). Its inverse net has the horizon d the identification chose
+(NARX_G: the reference governor and the scheduled correction; both beyond the sources) or in its
+predictive mode behind the same governor (NARX_MPC: the forward net predicts, beyond the sources). Its inverse net has the horizon d the identification chose
 (u(t) = NN(r(t+d), y(t), y(t−1), u(t−1))), so the reference schedule runs d − 1 samples ahead:
 read at t_k as the value of t_k+1, it gives r(t_k + d·T_s). Every test starts the drive at rest. Timelines (docs/sources.md D12
 DEFAULTs): R1 a step to 1390 rpm (10 s); R2 a square wave 1390/700 rpm, period 4 s (16 s); R3 a
