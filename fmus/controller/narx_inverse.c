@@ -49,6 +49,20 @@
  *                    and for 2 d samples after (the trajectory's preview, then the inverse's d samples
  *                    to reach it): the errors of a transient are not integrated and returned later.
  *
+ *   predictive (NARX_HAS_PREDICTIVE; beyond the sources; the motor study's NARX_MPC) — the forward net
+ *                    predicts: its state (ym_k, ym_k-1) is moved to the measurement by mpcObserverGain K,
+ *                      p = NN_fwd(ym_k-1, ym_k-2, u_k-1, u_k-2) + d_hat,  ym_k = p + K (y_k - p),
+ *                      d_hat += (1 - exp(-h / tauFilter)) (y_k - p)   (the one-step error, as a bias),
+ *                    and over N = mpcHorizon samples yhat_j+1 = NN_fwd(yhat_j, yhat_j-1, u_j, u_j-1) + d_hat
+ *                    from (ym_k, ym_k-1) for held commands u_0 .. u_M-1 (mpcBlocks move blocks of mpcBlock
+ *                    samples, the last to the end). The commands minimise
+ *                      sum_j (yhat_j - r_g(t_k+j) - z)^2 + sum_b (u_b - u_b-1)^2 / mpcMoveScale^2  (u_-1 = u_k-1)
+ *                    inside [uMin, uMax] (projected Gauss-Newton, mpcIterations, from the better of the last
+ *                    command and the inverse net's held); u_k = u_0. r_g(t_k+1 .. t_k+d) are the governed
+ *                    references already given, beyond them governor_step goes on with the reference input
+ *                    extrapolated at its own rate; z is the integral correction (withIntegral), conditional
+ *                    on u_0 at a limit as above. Excludes withPID and withIMC.
+ *
  * u_k = clamp(u_nn + u_pid, uMin, uMax) (the nets' training range) is the output held over
  * (t_k, t_k+1]. While u_k is clamped the PID integral and the correction z are not advanced in the
  * direction that pushes it further (conditional integration: no integration into a saturated
@@ -63,6 +77,9 @@
 #include "nn_resource.h"
 #if NARX_HAS_FORWARD
 #include "fwd_net.h"
+#endif
+#if NARX_HAS_PREDICTIVE && !NARX_HAS_FORWARD
+#error "the predictive mode needs the forward net (NARX_HAS_FORWARD)"
 #endif
 
 /* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first;
@@ -92,6 +109,142 @@ static double scheduled_correction(const double *nodes, double r)
     return (1.0 - w) * nodes[j] + w * nodes[j + 1];
 }
 
+/* one sample of the reference governor: r_g moves from rg_prev toward r at the rate *vg (updated) */
+static double governor_step(const ModelInstance *inst, double rg_prev, double *vg, double r, double v_own, double h)
+{
+    const double rate = P(refRateMax), acc = P(refAccelMax), gap = r - rg_prev;
+    /* v_own plus the fastest rate from which the trajectory can still stop at r with deceleration acc */
+    double v_to = v_own + copysign(fmin(2.0 * rate, acc > 0.0 ? sqrt(2.0 * acc * fabs(gap)) : INFINITY), gap);
+    v_to = fmin(fmax(v_to, -rate), rate);
+    if (acc > 0.0) v_to = fmin(fmax(v_to, *vg - acc * h), *vg + acc * h);
+    double rg = rg_prev + v_to * h;
+    if ((r - rg) * gap <= 0.0) { rg = r; v_to = v_own; }     /* arrived (or would pass r) */
+    *vg = v_to;
+    return rg;
+}
+
+#if NARX_HAS_PREDICTIVE
+/* The predictive mode (beyond the sources): what the forward net predicts for `blocks` held commands
+ * (u[0] over the first `block` samples, u[1] over the next `block`, ..., the last to the horizon's end),
+ * from the predictor's state (y0, y1) with the bias d_hat inside the recursion;
+ * eps[j] = prediction - reference at t_k+j+1. */
+typedef struct {
+    double y0, y1, u_prev, d_hat, lambda;        /* predictor's outputs at t_k, t_k-1; u_k-1; the bias; move weight */
+    int n, block, blocks;
+    const double *ref;                           /* r_g(t_k+1 .. t_k+n) */
+} MpcProblem;
+
+static double mpc_residuals(const MpcProblem *q, const double *u, double *eps)
+{
+    double ya = q->y0, yb = q->y1, up = q->u_prev, cost = 0.0;
+    for (int j = 0; j < q->n; j++) {
+        const int b = j / q->block;
+        const double uj = u[b < q->blocks ? b : q->blocks - 1];
+        const double fin[FWD_N_IN] = {ya, yb, uj, up};
+        double fout[FWD_N_OUT];
+        fwd_forward(fin, fout);
+        yb = ya;
+        ya = fout[0] + q->d_hat;
+        up = uj;
+        eps[j] = ya - q->ref[j];
+        cost += eps[j] * eps[j];
+    }
+    for (int b = 0; b < q->blocks; b++) {
+        const double m = u[b] - (b > 0 ? u[b - 1] : q->u_prev);
+        cost += q->lambda * m * m;
+    }
+    return cost;
+}
+
+/* solve the symmetric positive definite A s = g in place (Cholesky; A, g of order m); 0 if not definite */
+static int spd_solve(double A[NARX_MPC_BLOCKS][NARX_MPC_BLOCKS], double *g, int m)
+{
+    for (int i = 0; i < m; i++) {
+        for (int k = 0; k < i; k++) {
+            double v = A[i][k];
+            for (int l = 0; l < k; l++) v -= A[i][l] * A[k][l];
+            A[i][k] = v / A[k][k];
+        }
+        double v = A[i][i];
+        for (int l = 0; l < i; l++) v -= A[i][l] * A[i][l];
+        if (!(v > 0.0)) return 0;
+        A[i][i] = sqrt(v);
+    }
+    for (int i = 0; i < m; i++) {                /* L z = g, then L^T s = z */
+        for (int l = 0; l < i; l++) g[i] -= A[i][l] * g[l];
+        g[i] /= A[i][i];
+    }
+    for (int i = m - 1; i >= 0; i--) {
+        for (int l = i + 1; l < m; l++) g[i] -= A[l][i] * g[l];
+        g[i] /= A[i][i];
+    }
+    return 1;
+}
+
+/* min over lo <= u[b] <= hi of sum eps^2 + lambda sum_b (u[b] - u[b-1])^2 (u[-1] = u_k-1): projected
+ * Gauss-Newton with forward-difference sensitivities and step halving, a fixed budget of iterations, from
+ * the better of two starts (the last command held, the inverse net's command held). Returns the cost
+ * (NaN: the forward net gave a non-finite value), the commands in u. */
+static double mpc_solve(const MpcProblem *q, double lo, double hi, double u_guess, int iterations, double *u)
+{
+    double eps[NARX_MPC_MAX], e1[NARX_MPC_MAX], s[NARX_MPC_BLOCKS * NARX_MPC_MAX];
+    double A[NARX_MPC_BLOCKS][NARX_MPC_BLOCKS], g[NARX_MPC_BLOCKS], trial[NARX_MPC_BLOCKS];
+    const int m = q->blocks;
+    const double du = 1e-4 * (hi - lo), start = fmin(fmax(q->u_prev, lo), hi), guess = fmin(fmax(u_guess, lo), hi);
+    for (int b = 0; b < m; b++) { u[b] = start; trial[b] = guess; }
+    double cost = mpc_residuals(q, u, eps);
+    if (isfinite(guess)) {
+        const double c = mpc_residuals(q, trial, e1);
+        if (c < cost) { for (int b = 0; b < m; b++) u[b] = guess; cost = mpc_residuals(q, u, eps); }
+    }
+    if (!isfinite(cost)) return NAN;
+    for (int it = 0; it < iterations; it++) {
+        /* A = S^T S + lambda D^T D, g = S^T eps + lambda D^T (D u - u_prev e_1): S the sensitivities (each
+         * step away from the limit the command sits at), D the moves' difference operator */
+        for (int b = 0; b < m; b++) {
+            for (int c = 0; c < m; c++) A[b][c] = 0.0;
+            g[b] = 0.0;
+        }
+        for (int b = 0; b < m; b++) {
+            const double step = u[b] + du <= hi ? du : -du;
+            for (int c = 0; c < m; c++) trial[c] = u[c];
+            trial[b] += step;
+            mpc_residuals(q, trial, e1);
+            for (int j = 0; j < q->n; j++) s[b * q->n + j] = (e1[j] - eps[j]) / step;
+        }
+        for (int b = 0; b < m; b++) {
+            for (int c = 0; c <= b; c++) {
+                double v = 0.0;
+                for (int j = 0; j < q->n; j++) v += s[b * q->n + j] * s[c * q->n + j];
+                A[b][c] = A[c][b] = v;
+            }
+            for (int j = 0; j < q->n; j++) g[b] += s[b * q->n + j] * eps[j];
+            const double move = u[b] - (b > 0 ? u[b - 1] : q->u_prev);
+            A[b][b] += q->lambda;
+            g[b] += q->lambda * move;
+            if (b > 0) { A[b][b - 1] -= q->lambda; A[b - 1][b] -= q->lambda; A[b - 1][b - 1] += q->lambda;
+                         g[b - 1] -= q->lambda * move; }
+        }
+        for (int b = 0; b < m; b++) A[b][b] += 1e-9 * (1.0 + A[b][b]);   /* a command without effect stays put */
+        if (!spd_solve(A, g, m)) break;
+        int improved = 0;
+        for (int half = 0; half < 4 && !improved; half++) {
+            const double f = ldexp(1.0, -half);
+            for (int b = 0; b < m; b++) trial[b] = fmin(fmax(u[b] - f * g[b], lo), hi);
+            const double c = mpc_residuals(q, trial, e1);
+            if (c < cost) {
+                cost = c;
+                improved = 1;
+                for (int b = 0; b < m; b++) u[b] = trial[b];
+                for (int j = 0; j < q->n; j++) eps[j] = e1[j];
+            }
+        }
+        if (!improved) break;
+    }
+    return cost;
+}
+#endif
+
 /* The integral correction acts on the direct inverse only: the PID and IMC structures remove the
  * offset themselves, and a default-on correction must not make their settings invalid. */
 static int corrected(const ModelInstance *inst)
@@ -102,6 +255,20 @@ static int corrected(const ModelInstance *inst)
 #endif
         ;
 }
+
+#if NARX_HAS_PREDICTIVE
+/* an integer setting within lo..hi (NaN: lo): the values checked at initialization can come back
+ * from a restored FMU state unchecked, and a buffer's bound must hold anyway */
+static int bounded_int(double v, int lo, int hi)
+{
+    return v >= lo ? (v <= hi ? (int)v : hi) : lo;
+}
+
+static int predictive(const ModelInstance *inst)
+{
+    return P(predictive) > 0.5;
+}
+#endif
 
 static void publish(ModelInstance *inst)
 {
@@ -141,6 +308,9 @@ void model_reset(ModelInstance *inst)
     x[X_GOV_AGE] = 1e9;                        /* samples since the governor last limited: none yet */
     for (int k = 0; k < NARX_CORR_NODES; k++) x[X_ZN + k] = 0.0;
     for (int k = 0; k < NARX_HORIZON; k++) x[X_R_HIST + k] = inst->v[VR_Y_START];
+#if NARX_HAS_PREDICTIVE
+    inst->v[VR_mpcCost] = 0.0;
+#endif
     publish(inst);
 }
 
@@ -174,6 +344,23 @@ Status model_exit_initialization(ModelInstance *inst)
         logMessage(inst, Error, "logStatusError", "withGovernor needs refRateMax > 0, got %g", P(refRateMax));
         return Error;
     }
+#if NARX_HAS_PREDICTIVE
+    if (P(predictive) > 0.5) {
+        if (P(withPID) > 0.5 || P(withIMC) > 0.5) {
+            logMessage(inst, Error, "logStatusError", "predictive excludes withPID and withIMC (it is a structure of its own)");
+            return Error;
+        }
+        if (!(P(mpcHorizon) >= 1.0 && P(mpcHorizon) <= NARX_MPC_MAX && P(mpcBlock) >= 1.0 && P(mpcBlocks) >= 1.0 && P(mpcBlocks) <= NARX_MPC_BLOCKS &&
+              P(mpcIterations) >= 1.0 &&
+              P(mpcMoveScale) >= 0.0 && P(tauFilter) >= 0.0 && P(mpcObserverGain) >= 0.0 && P(mpcObserverGain) <= 1.0)) {
+            logMessage(inst, Error, "logStatusError", "predictive needs 1 <= mpcHorizon <= %d, mpcBlock >= 1, 1 <= mpcBlocks <= %d, "
+                       "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0 and 0 <= mpcObserverGain <= 1, got %g, %g, %g, "
+                       "%g, %g, %g, %g", NARX_MPC_MAX, NARX_MPC_BLOCKS, P(mpcHorizon), P(mpcBlock), P(mpcBlocks), P(mpcIterations), P(mpcMoveScale),
+                       P(tauFilter), P(mpcObserverGain));
+            return Error;
+        }
+    }
+#endif
     Status s = OK;
     if (P(withIntegral) > 0.5 && !corrected(inst)) {
         logMessage(inst, Warning, "logStatusWarning", "withIntegral is set but %s removes the offset itself: the "
@@ -209,20 +396,13 @@ Status model_do_step(ModelInstance *inst, double h)
     const double rg_prev = x[X_STARTED] > 0.5 ? x[X_RG] : y;
     double gov_age = x[X_GOV_AGE] + 1.0;
     double vg = x[X_STARTED] > 0.5 ? x[X_VG] : 0.0;
+    /* a reference that moves slower than the rate limit is followed at its own rate (the sine,
+     * the ramps); a faster move is a jump, approached from rest at r */
+    const double v_ref = x[X_STARTED] > 0.5 ? (r - x[X_R_IN]) / h : 0.0;
+    const double v_own = fabs(v_ref) <= P(refRateMax) ? v_ref : 0.0;
     if (P(withGovernor) > 0.5) {
-        const double rate = P(refRateMax), acc = P(refAccelMax), gap = r - rg_prev;
-        /* a reference that moves slower than the rate limit is followed at its own rate (the sine,
-         * the ramps); a faster move is a jump, approached from rest at r */
-        const double v_ref = x[X_STARTED] > 0.5 ? (r - x[X_R_IN]) / h : 0.0;
-        const double v_own = fabs(v_ref) <= rate ? v_ref : 0.0;
-        /* plus the fastest rate from which the trajectory can still stop at r with deceleration acc */
-        double v_to = v_own + copysign(fmin(2.0 * rate, acc > 0.0 ? sqrt(2.0 * acc * fabs(gap)) : INFINITY), gap);
-        v_to = fmin(fmax(v_to, -rate), rate);
-        if (acc > 0.0) v_to = fmin(fmax(v_to, vg - acc * h), vg + acc * h);
-        double rg = rg_prev + v_to * h;
-        if ((r - rg) * gap <= 0.0) { rg = r; v_to = v_own; }     /* arrived (or would pass r) */
+        const double rg = governor_step(inst, rg_prev, &vg, r, v_own, h);
         if (rg != r) gov_age = 0.0;
-        vg = v_to;
         r = rg;
     }
     /* integrators hold during a governed transient and the 2 d samples after it */
@@ -243,6 +423,19 @@ Status model_do_step(ModelInstance *inst, double h)
         in[0] = r - d_hat;
         in[1] = ym;
         in[2] = x[X_YM];
+    }
+#endif
+#if NARX_HAS_PREDICTIVE
+    if (predictive(inst)) {
+        /* the predictor's observer: the forward net plus the bias d_hat, its state corrected toward the
+         * measurement by mpcObserverGain, the bias integrating what is left (time constant tauFilter) */
+        const double fin[FWD_N_IN] = {x[X_YM], x[X_YM_PREV], x[X_U_PREV], x[X_U_PREV2]};
+        double fout[FWD_N_OUT];
+        fwd_forward(fin, fout);
+        if (!isfinite(fout[0])) return net_failed(inst, "forward", fout[0], r, y);
+        const double innovation = y - (fout[0] + d_hat);
+        ym = fout[0] + d_hat + P(mpcObserverGain) * innovation;
+        d_hat += (P(tauFilter) > 0.0 ? -expm1(-h / P(tauFilter)) : 1.0) * innovation;
     }
 #endif
     const double lo = inst->v[VR_U_MIN], hi = inst->v[VR_U_MAX];
@@ -274,7 +467,13 @@ Status model_do_step(ModelInstance *inst, double h)
     }
     nn_forward(in, out);
     if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
-    if (with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) &&
+#if NARX_HAS_PREDICTIVE
+    const int mpc = predictive(inst);
+#else
+    const int mpc = 0;
+#endif
+    /* (the predictive mode applies the rule to its own command below) */
+    if (!mpc && with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) &&
         (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
         /* conditional integration: no correction into a saturated command; u with the last z */
         for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
@@ -288,6 +487,47 @@ Status model_do_step(ModelInstance *inst, double h)
         upid = P(Kp) * (e + integral / P(Ti) + P(Td) * (e - x[X_E_PREV]) / h);
     }
     u = fmin(fmax(out[0] + upid, lo), hi);
+#if NARX_HAS_PREDICTIVE
+    if (predictive(inst)) {
+        /* the governed reference over the horizon: r_g(t_k+1 .. t_k+d) is known (the history and r),
+         * beyond it the governor goes on with the reference input extrapolated at its own rate */
+        const int n = bounded_int(P(mpcHorizon), 1, NARX_MPC_MAX);
+        double ref[NARX_MPC_MAX], rg = r, vg_e = vg, r_e = r_in;
+        for (int j = 1; j <= n; j++) {
+            if (j < NARX_HORIZON) {
+                ref[j - 1] = x[X_R_HIST + NARX_HORIZON - 1 - j];
+            } else if (j == NARX_HORIZON) {
+                ref[j - 1] = r;
+            } else {
+                r_e += v_own * h;
+                rg = P(withGovernor) > 0.5 ? governor_step(inst, rg, &vg_e, r_e, v_own, h) : r_e;
+                ref[j - 1] = rg;
+            }
+        }
+        /* withIntegral: the correction z shifts the whole trajectory (d_hat removes the model's static
+         * error; z what the command limits leave of it: noise clipped at a limit has a biased mean) */
+        const double z_used = with_correction ? z : 0.0;
+        for (int j = 0; j < n; j++) ref[j] += z_used;
+        const double scale = P(mpcMoveScale), lambda = scale > 0.0 ? 1.0 / (scale * scale) : 0.0;
+        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], d_hat, lambda, n, bounded_int(P(mpcBlock), 1, NARX_MPC_MAX),
+                              bounded_int(P(mpcBlocks), 1, NARX_MPC_BLOCKS), ref};
+        const int iterations = bounded_int(P(mpcIterations), 1, 50);
+        double moves[NARX_MPC_BLOCKS];
+        double cost = mpc_solve(&q, lo, hi, out[0], iterations, moves);
+        if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
+        if (with_correction && (moves[0] >= hi ? e_now > 0.0 : (moves[0] <= lo && e_now < 0.0)) &&
+            (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
+            /* conditional integration: no correction into a saturated command; the commands with the last z */
+            for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
+            z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
+            for (int j = 0; j < n; j++) ref[j] += z - z_used;
+            cost = mpc_solve(&q, lo, hi, out[0], iterations, moves);
+            if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
+        }
+        u = moves[0];
+        inst->v[VR_mpcCost] = cost;
+    }
+#endif
     /* conditional integration: at a limit, the integral keeps only changes back into range */
     if (P(withPID) > 0.5 && u != out[0] + upid && (u - (out[0] + upid)) * e < 0.0) integral = x[X_INT];
     x[X_INT] = integral;

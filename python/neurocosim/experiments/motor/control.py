@@ -6,7 +6,8 @@
 
 The controller is `NARX_Inverse` (direct inverse) or the same FMU with its parallel PID
 (`withPID`, S2 Fig. 15), with the integral correction alone (NARX_I) or with its defaults
-(NARX_G: the reference governor and the scheduled correction; both beyond the sources). Its inverse net has the horizon d the identification chose
+(NARX_G: the reference governor and the scheduled correction; both beyond the sources) or in its
+predictive mode behind the same governor (NARX_MPC: the forward net predicts, beyond the sources). Its inverse net has the horizon d the identification chose
 (u(t) = NN(r(t+d), y(t), y(t−1), u(t−1))), so the reference schedule runs d − 1 samples ahead:
 read at t_k as the value of t_k+1, it gives r(t_k + d·T_s). Every test starts the drive at rest. Timelines (docs/sources.md D12
 DEFAULTs): R1 a step to 1390 rpm (10 s); R2 a square wave 1390/700 rpm, period 4 s (16 s); R3 a
@@ -30,7 +31,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ...fmubuild.narx_fmu import MOTOR
+from ...fmubuild.narx_fmu import MOTOR, MPC_TAU_CORRECTION
 from ...environment import Channel
 from ...plants.motor import RATED_TORQUE
 from ...ssp.model import DefaultExperiment, System, SystemDescription
@@ -43,13 +44,16 @@ LOAD_WINDOW = (4.0, 8.0)        # s, R5's load
 SEED = 1200
 # NARX: [S3]'s direct inverse; NARX_PID: with the parallel PID ([S2]'s structure 2); NARX_I: with the
 # integral correction of the net's reference, one value (beyond the sources, narx_inverse.c); NARX_G: the
-# FMU's defaults (beyond the sources): the reference governor and the correction scheduled over the speed
+# FMU's defaults (beyond the sources): the reference governor and the correction scheduled over the speed;
+# NARX_MPC: the predictive mode with the forward net behind the same governor, its scheduled correction slow
 _SOURCE = {"withGovernor": False, "scheduledCorrection": False}
-VARIANTS: Dict[str, Dict[str, bool]] = {
+VARIANTS: Dict[str, Dict[str, float]] = {
     "NARX": {"withPID": False, "withIntegral": False, **_SOURCE},
     "NARX_PID": {"withPID": True, "withIntegral": False, **_SOURCE},
     "NARX_I": {"withPID": False, "withIntegral": True, **_SOURCE},
-    "NARX_G": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True}}
+    "NARX_G": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True},
+    "NARX_MPC": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True,
+                 "predictive": True, "tauCorrection": MPC_TAU_CORRECTION}}
 LOW, HIGH = 700.0, 1390.0
 
 
