@@ -34,7 +34,8 @@
 #define NN_REBUILD_HINT "neurocosim build-gmc --onnx FILE"
 #include "nn_resource.h"
 
-enum { X_INT_D = CTRL_NXS, X_INT_B, X_BIAS_D, X_BIAS_B, X_SS_D, X_SS_B, X_OFF_L, X_OFF_V, GMC_NXS };
+enum { X_INT_D = CTRL_NXS, X_INT_B, X_BIAS_D, X_BIAS_B, X_SS_D, X_SS_B, X_OFF_L, X_OFF_V, X_SS0_D, X_SS0_B,
+       GMC_NXS };
 _Static_assert(GMC_NXS == MODEL_NSTATES, "state layout of gmc_nn.c and n_states of fmubuild/controller_fmus.py differ");
 
 /* the net's output bounds (lbmol/h; the training outputs' range of a tanh output layer; +-inf for
@@ -48,11 +49,16 @@ static const double NET_OUT_LO[2] = {GMC_L_LO, GMC_V_LO}, NET_OUT_HI[2] = {GMC_L
  * F_ref and its moves scaled by F / F_ref: ratio feedforward around the net, exact wherever the
  * tray efficiency does not depend on the loading (L/F, V/F depend on z, xD, xB only; S1 §8.4.7,
  * the source's 8.4.7), also where the targets lie outside the training range and the net's own
- * F-dependence has no data behind it. F_ref = 0: the net takes F itself (the source's form). */
+ * F-dependence has no data behind it. F_ref = 0: the net takes F itself (the source's form).
+ * clampFeed: the net sees F (or F_ref) and z clamped to its training ranges — below z's range the
+ * tanh net's extrapolation pins L, V at its output bounds (issue 15, high purity z -40 %). */
 static void net(const ModelInstance *inst, double F, double z, double xD, double xB, double out[2])
 {
     const double Fref = P(F_ref);
-    const double in[4] = {Fref > 0.0 ? Fref : F, z, xD, xB};
+    const int clamp = P(clampFeed) > 0.5;
+    const double Fn = Fref > 0.0 ? Fref : F;
+    const double in[4] = {clamp ? ctrl_clamp(Fn, GMC_F_LO, GMC_F_HI) : Fn, clamp ? ctrl_clamp(z, GMC_Z_LO, GMC_Z_HI) : z,
+                          xD, xB};
     nn_forward(in, out);
     if (Fref > 0.0) {
         out[0] *= F / Fref;
@@ -86,6 +92,37 @@ static int stalled(const ModelInstance *inst, double F, double z, const double s
     g0 = diagonal_gain(inst, F, z, centre, k);
     g = diagonal_gain(inst, F, z, s, k);
     return !(g / g0 >= floor);
+}
+
+/* The box the targets are kept in: the net's training (xD, xB) ranges widened by `margin` range
+ * widths on each side, within the mole-fraction range [0, 1], and stretched to hold the switch-on
+ * targets s0 (where the net reproduced the plant's moves: the switch-on stays bumpless); margin < 0:
+ * unbounded (the source's unclipped targets, S1 §5.2.1). Outside the box the net's L and V saturate one by one and their
+ * difference, the distillate D = V - L, is no longer the plant's: an unclipped target there drives
+ * L, V to the net's corner (issue 15). */
+static void target_box(double margin, double s0D, double s0B, double lo[2], double hi[2])
+{
+    const double l[2] = {GMC_XD_LO, GMC_XB_LO}, h[2] = {GMC_XD_HI, GMC_XB_HI}, s0[2] = {s0D, s0B};
+    int k;
+    for (k = 0; k < 2; k++) {
+        if (margin < 0.0) {
+            lo[k] = -INFINITY;
+            hi[k] = INFINITY;
+        } else {
+            lo[k] = fmin(fmax(0.0, l[k] - margin * (h[k] - l[k])), s0[k]);
+            hi[k] = fmax(fmin(1.0, h[k] + margin * (h[k] - l[k])), s0[k]);
+        }
+    }
+}
+
+/* +1 / -1: the move m (net output n plus offset) at or beyond the MV's upper / lower range limit,
+ * or the net's output n at its upper / lower bound; 0: inside (rate limits do not count here) */
+static int range_side(int k, double m, double n, double mv_lo, double mv_hi)
+{
+    const double span = NET_OUT_HI[k] - NET_OUT_LO[k];
+    if (m >= mv_hi || n >= NET_OUT_HI[k] - NET_BOUND_MARGIN * span) return 1;
+    if (m <= mv_lo || n <= NET_OUT_LO[k] + NET_BOUND_MARGIN * span) return -1;
+    return 0;
 }
 
 /* The targets s = (xD_ss, xB_ss) with NN(F, z, s) = (L, V): Levenberg-Marquardt on the 2x2 system
@@ -250,6 +287,8 @@ Status model_do_step(ModelInstance *inst, double h)
         }
         x[X_BIAS_D] = x[X_SS_D] - xD;
         x[X_BIAS_B] = x[X_SS_B] - xB;
+        x[X_SS0_D] = x[X_SS_D];                        /* the target box holds them (target_box) */
+        x[X_SS0_B] = x[X_SS_B];
         ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
         x[X_REF_D] = xD;                               /* bumpless: the reference starts at the PV */
         x[X_REF_B] = xB;
@@ -264,15 +303,40 @@ Status model_do_step(ModelInstance *inst, double h)
     eB = x[X_REF_B] - xB;
     x[X_INT_D] += eD * dt;
     x[X_INT_B] += eB * dt;
-    x[X_SS_D] = x[X_BIAS_D] + xD + P(K1D) * eD + P(K2D) * x[X_INT_D];
-    x[X_SS_B] = x[X_BIAS_B] + xB + P(K1B) * eB + P(K2B) * x[X_INT_B];
     {
-        const double push[2] = {P(K2D) * eD, P(K2B) * eB};     /* where this step's integration moves the targets */
+        const double e[2] = {eD, eB}, K2[2] = {P(K2D), P(K2B)};
+        const double push[2] = {K2[0] * eD, K2[1] * eB};      /* where this step's integration moves the targets */
+        const double prev[2] = {x[X_SS_D], x[X_SS_B]};
         const double floor = P(gainFloor);
-        const double ss[2] = {x[X_SS_D], x[X_SS_B]};
-        double want[2], mv[2];
-        int lim, k;
+        double ss[2], raw[2], want[2], mv[2], lo[2], hi[2];
+        int lim, k, held[2] = {0, 0};
+        raw[0] = x[X_BIAS_D] + xD + P(K1D) * eD + K2[0] * x[X_INT_D];       /* Eqs. 5.14/5.15 */
+        raw[1] = x[X_BIAS_B] + xB + P(K1B) * eB + K2[1] * x[X_INT_B];
+        target_box(P(targetBox), x[X_SS0_D], x[X_SS0_B], lo, hi);
+        for (k = 0; k < 2; k++) {
+            ss[k] = ctrl_clamp(raw[k], lo[k], hi[k]);
+            held[k] = ss[k] != raw[k];
+        }
         net(inst, x[X_FF_F], x[X_FF_Z], ss[0], ss[1], out);
+        /* the whole target held where the net's move sits at an MV range limit or at the net's output
+         * bound and the target's change pushes it further in (the Jacobian's diagonal sign at the
+         * current targets): K1 e, not only K2 I, stops there */
+        if (P(targetBox) >= 0.0) {
+            int again = 0;
+            for (k = 0; k < 2; k++) {
+                const double m = out[k] + (k == 0 ? x[X_OFF_L] : x[X_OFF_V]);
+                const int side = range_side(k, m, out[k], k == 0 ? P(Lmin) : P(Vmin), k == 0 ? P(Lmax) : P(Vmax));
+                const double d = ss[k] - prev[k];
+                if (side != 0 && d != 0.0
+                    && d * diagonal_gain(inst, x[X_FF_F], x[X_FF_Z], ss, k) * side > 0) {
+                    ss[k] = ctrl_clamp(prev[k], lo[k], hi[k]);
+                    held[k] = again = 1;
+                }
+            }
+            if (again) net(inst, x[X_FF_F], x[X_FF_Z], ss[0], ss[1], out);
+        }
+        x[X_SS_D] = ss[0];
+        x[X_SS_B] = ss[1];
         want[0] = out[0] + x[X_OFF_L];
         want[1] = out[1] + x[X_OFF_V];
         mv[0] = ctrl_limit(want[0], x[X_L], P(dLmax), P(Lmin), P(Lmax), &lim);
@@ -281,13 +345,21 @@ Status model_do_step(ModelInstance *inst, double h)
             /* +1: held at an upper bound (MV limit below the net's move, or the net at its top),
              * -1: at a lower one, 0: free */
             const double span = NET_OUT_HI[k] - NET_OUT_LO[k];
+            double *I = &x[k == 0 ? X_INT_D : X_INT_B];
             int side = ctrl_side(mv[k], want[k]);
             if (side == 0 && out[k] >= NET_OUT_HI[k] - NET_BOUND_MARGIN * span) side = 1;
             if (side == 0 && out[k] <= NET_OUT_LO[k] + NET_BOUND_MARGIN * span) side = -1;
             x[k == 0 ? X_SAT_L : X_SAT_V] = side;
-            if ((side != 0 && push[k] * diagonal_gain(inst, x[X_FF_F], x[X_FF_Z], ss, k) * side > 0)
-                || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, k, push[k], floor))
-                x[k == 0 ? X_INT_D : X_INT_B] -= (k == 0 ? eD : eB) * dt;       /* conditional integration */
+            if (held[k]) {
+                /* the whole target held: no integration that pushes it further out, and the
+                 * integral's own share b + ref + K2 I back-calculated into the box, so that K1 e +
+                 * K2 I cannot hold a target outside it: it comes back as soon as the error lets it */
+                const double ref = k == 0 ? x[X_REF_D] : x[X_REF_B], b = k == 0 ? x[X_BIAS_D] : x[X_BIAS_B];
+                if ((raw[k] - ss[k]) * push[k] > 0) *I -= e[k] * dt;
+                if (K2[k] > 0.0) *I = ctrl_clamp(b + ref + K2[k] * *I, lo[k], hi[k]) / K2[k] - (b + ref) / K2[k];
+            } else if ((side != 0 && push[k] * diagonal_gain(inst, x[X_FF_F], x[X_FF_Z], ss, k) * side > 0)
+                       || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, k, push[k], floor))
+                *I -= e[k] * dt;                                                /* conditional integration */
         }
         x[X_L] = mv[0];
         x[X_V] = mv[1];

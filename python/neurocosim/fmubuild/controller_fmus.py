@@ -27,7 +27,7 @@ from .variables import FmuModel, Variable
 CTRL_DIR = FMUS_DIR / "controller"
 MODELS_DIR = FMUS_DIR / "models"
 CTRL_NXS = 14                  # ctrl_common.h (gmc_nn.c and pi_ff.c _Static_assert the totals)
-GMC_NXS = CTRL_NXS + 8         # gmc_nn.c
+GMC_NXS = CTRL_NXS + 10        # gmc_nn.c
 PI_NXS = CTRL_NXS + 4          # pi_ff.c
 CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communication step)
 
@@ -38,13 +38,13 @@ CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communi
 CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
     "LabColumn": dict(K1D=2.0, K2D=4.6, K1B=2.0, K2B=3.4, tauRD=0.218, tauRB=0.290,
                       Lmin=0.0321, Lmax=2.243, Vmin=0.0832, Vmax=2.166, L_manual=0.26, V_manual=0.37,
-                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25,
+                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0,
                       KcD=0.5 * 1.0, tauID=0.167, KcB=0.5 * -1.65, tauIB=0.167,
                       F0=0.35, z0=0.3, L0=0.132, V0=0.243, kLz=0.394, kVz=0.784,
                       xD=0.92, xB=0.025, F=0.35, z=0.3),
     "HighPurityColumn": dict(K1D=2.0, K2D=0.83, K1B=2.0, K2B=2.7, tauRD=1.20, tauRB=0.369,
                              Lmin=132.82, Lmax=263.64, Vmin=180.06, Vmax=375.09, L_manual=180.0, V_manual=258.0,
-                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25,
+                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0,
                              KcD=0.5 * 1217.0, tauID=0.63, KcB=0.5 * -4104.0, tauIB=0.26,
                              F0=800.0, z0=0.12, L0=180.0, V0=258.0, kLz=695.0, kVz=1213.0,
                              xD=0.999, xB=0.001, F=800.0, z=0.12),
@@ -138,6 +138,14 @@ def gmc_variables(d: Dict[str, float]) -> List[Variable]:
           description="Conditional integration: an integral is held while it pushes its target away from the "
                       "centre of the net's training range where the net's diagonal gain (dL/dxD_ss, dV/dxB_ss) "
                       "is below this fraction of its gain at the centre (the saturated net no longer answers)"),
+        V("targetBox", "parameter", "fixed", start=d["targetBox"], unit="1",
+          description="The targets xD_ss, xB_ss are kept in the net's training range widened by this many range "
+                      "widths (stretched to hold the switch-on targets); at its edge, at an MV range limit or the "
+                      "net's output bound the whole target is held and the integral back-calculated; < 0: not "
+                      "limited (the source's form, S1 §5.2.1)"),
+        V("clampFeed", "parameter", "fixed", start=d["clampFeed"], unit="1", min=0.0, max=1.0,
+          description="1: the net is evaluated at F, z clamped to its training ranges (with F_ref > 0 the F / F_ref "
+                      "scaling outside stays), not at its extrapolation; 0: at the measured F, z (the source)"),
         V("F_ref", "parameter", "fixed", start=0.0, unit="lbmol/h", min=0.0,
           description="Ratio feedforward around the net: > 0 evaluates the net at F = F_ref and scales its L, V "
                       "by F_f/F_ref (exact at constant tray efficiency, S1 §8.4.7); 0: the net takes F (the source)"),
@@ -195,6 +203,17 @@ def output_bounds(onnx_path: Path) -> Tuple[Tuple[float, float], Tuple[float, fl
     return tuple(map(float, ranges["L"])), tuple(map(float, ranges["V"]))
 
 
+def feed_ranges(onnx_path: Path) -> Tuple[Tuple[float, float], Tuple[float, float]]:
+    """The (F, z) training ranges of the net (our exporter's metadata); unbounded for a net from
+    elsewhere (the GMC's clampFeed then changes nothing)."""
+    model = onnx.load_model(str(onnx_path), load_external_data=False)
+    if metadata_props(model).get("format") != FORMAT:
+        return (-math.inf, math.inf), (-math.inf, math.inf)
+    net, _ = from_onnx(model)
+    ranges = dict(zip(net.input_names, net.input_ranges))
+    return tuple(map(float, ranges["F"])), tuple(map(float, ranges["z"]))
+
+
 def _c_double(v: float) -> str:
     return repr(float(v)) if math.isfinite(v) else ("(-INFINITY)" if v < 0 else "INFINITY")
 
@@ -204,6 +223,7 @@ def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) ->
     ident = identifier or f"GMC_NN_{column}"
     (xd_lo, xd_hi), (xb_lo, xb_hi), named = target_ranges(onnx_path, column)
     (l_lo, l_hi), (v_lo, v_hi) = output_bounds(onnx_path)
+    (f_lo, f_hi), (z_lo, z_hi) = feed_ranges(onnx_path)
     variables = gmc_variables(d)
     blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "ctrl_common.h",
                                                                          CTRL_DIR / "nn_resource.h")]
@@ -215,7 +235,9 @@ def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) ->
                     c_defines={"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
                                "GMC_XB_LO": repr(float(xb_lo)), "GMC_XB_HI": repr(float(xb_hi)),
                                "GMC_L_LO": _c_double(l_lo), "GMC_L_HI": _c_double(l_hi),
-                               "GMC_V_LO": _c_double(v_lo), "GMC_V_HI": _c_double(v_hi)},
+                               "GMC_V_LO": _c_double(v_lo), "GMC_V_HI": _c_double(v_hi),
+                               "GMC_F_LO": _c_double(f_lo), "GMC_F_HI": _c_double(f_hi),
+                               "GMC_Z_LO": _c_double(z_lo), "GMC_Z_HI": _c_double(z_hi)},
                     sources=["gmc_nn.c"])
 
 
