@@ -1,0 +1,124 @@
+"""GMC_NN's targetBox (the targets kept in the net's training box, the whole target held there and
+at the net's output bound) and clampFeed (the net's F, z inputs clamped to its training ranges):
+issue 15, docs/results.md "No windup into infeasible targets"."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import DIST, fmu_path
+from neurocosim.experiments.columns.inverse_nets import MODELS_DIR
+from neurocosim.fmu_session import FmuSession
+from neurocosim.nn import load_onnx
+
+H = 60.0                 # controller interval, s
+WIDE = {"Lmin": -1e30, "Lmax": 1e30, "Vmin": -1e30, "Vmax": 1e30, "dLmax": 1e30, "dVmax": 1e30}
+
+
+@pytest.fixture(scope="module")
+def gmc(built_fmus):
+    assert not built_fmus, built_fmus
+    return fmu_path("GMC_NN_LabColumn", 2, DIST)
+
+
+@pytest.fixture(scope="module")
+def net():
+    return load_onnx(MODELS_DIR / "LabColumn" / "inverse.onnx")[0]
+
+
+def ranges(net):
+    return dict(zip(net.input_names, map(tuple, net.input_ranges)))
+
+
+def session(path, **values):
+    s = FmuSession(path)
+    s.initialize(values)
+    return s
+
+
+def upset_and_back(path, box, manual, hours=2.0):
+    """Switch on at (0.90, 0.04) = setpoint with the moves `manual`, hold xD at 0.70 (L, V cannot
+    give it: the targets are driven up) for `hours`, then give xD back: the xD_ss history (nominal,
+    during: xD_ss and intD, after one step)."""
+    with session(path, xD=0.90, xB=0.04, F=0.35, z=0.3, xD_sp=0.90, xB_sp=0.04, auto=True, targetBox=box,
+                 L_manual=manual[0], V_manual=manual[1], **WIDE) as s:
+        s.step(H)                                              # switch-on
+        nominal = s.get("xD_ss")[0]
+        s.set(xD=0.70)
+        during = []
+        for _ in range(int(hours * 60)):
+            s.step(H)
+            during.append(s.get("xD_ss", "intD"))
+        s.set(xD=0.90)
+        s.step(H)
+        return nominal, np.array(during), s.get("xD_ss")[0]
+
+
+def test_targets_stay_in_the_box_and_come_back_when_the_upset_goes(gmc, net):
+    lo, hi = ranges(net)["xD"]
+    top = hi + 0.1 * (hi - lo)
+    nominal, during, after = upset_and_back(gmc, 0.1, net.forward([[0.35, 0.3, 0.90, 0.04]])[0])
+    assert nominal == pytest.approx(0.90, abs=1e-6)
+    assert during[:, 0].max() == pytest.approx(top, abs=1e-12)        # held at the box's edge ...
+    assert np.all(during[:, 0] <= top + 1e-12)
+    assert np.all(during[:, 1] == during[0, 1])                       # ... without integrating behind it
+    assert after == pytest.approx(nominal, abs=1e-9)                  # back at once
+
+
+def test_the_sources_unclipped_targets_wind_out(gmc, net):
+    """The same upset with targetBox < 0 (the source's form): K1 e alone carries the target far out
+    of the training box (the net's conditional integration holds the integral there, so it is back
+    once the error is gone: the stress runs' lasting windup is the P term on an error that stays)."""
+    lo, hi = ranges(net)["xD"]
+    nominal, during, after = upset_and_back(gmc, -1.0, net.forward([[0.35, 0.3, 0.90, 0.04]])[0])
+    assert during[:, 0].max() > hi + 0.5 * (hi - lo)
+    assert np.all(during[:, 1] == during[0, 1])
+
+
+def test_the_whole_target_holds_where_the_net_reaches_its_output_bound(gmc, net):
+    """Switch-on from S1 Table 6.1's moves (x_B,SS below the net's range, where dL/dx_D,SS is
+    steep): raising x_D,SS to the box's edge would put L at the net's output bound (the corner
+    of issue 15), so the target is held, K1 e included, and the integral does not wind."""
+    top = ranges(net)["xD"][1] + 0.1 * np.diff(ranges(net)["xD"])[0]
+    with session(gmc, xD=0.90, xB=0.04, F=0.35, z=0.3, xD_sp=0.90, xB_sp=0.04, auto=True, targetBox=0.1,
+                 L_manual=0.26, V_manual=0.37, **WIDE) as s:
+        s.step(H)
+        nominal = s.get("xD_ss", "xB_ss")
+        assert net.forward([[0.35, 0.3, top, nominal[1]]])[0][0] >= 0.99 * net.output_ranges[0][1]
+        s.set(xD=0.70)
+        for _ in range(30):
+            s.step(H)
+            assert s.get("xD_ss", "intD") == [nominal[0], 0.0]
+        s.set(xD=0.90)
+        s.step(H)
+        assert s.get("xD_ss")[0] == pytest.approx(nominal[0], abs=1e-12)
+
+
+def test_switch_on_outside_the_box_stays_bumpless(gmc, net):
+    """The open-loop moves of S1 Table 6.1 give x_B below the net's range: the box stretches to the
+    switch-on targets, the first automatic move is the manual one."""
+    with session(gmc, xD=0.889, xB=0.009, F=0.35, z=0.3, xD_sp=0.889, xB_sp=0.009, auto=True, targetBox=0.0,
+                 L_manual=0.26, V_manual=0.37, **WIDE) as s:
+        s.step(H)
+        assert s.get("xB_ss")[0] < ranges(net)["xB"][0]
+        np.testing.assert_allclose(s.get("L", "V"), [0.26, 0.37], rtol=1e-9)
+
+
+@pytest.mark.parametrize("F_ref", [0.0, 0.35])
+def test_clamp_feed_takes_the_net_at_its_training_edge(gmc, net, F_ref):
+    r = ranges(net)
+    F, z = 0.70, 0.45                                           # both above the training ranges
+    for clamp in (0.0, 1.0):
+        with session(gmc, xD=0.90, xB=0.04, F=0.35, z=0.3, xD_sp=0.90, xB_sp=0.04, auto=True, K1D=0.0, K2D=0.0,
+                     K1B=0.0, K2B=0.0, F_ref=F_ref, clampFeed=clamp, **WIDE) as s:
+            s.step(H)
+            targets = s.get("xD_ss", "xB_ss")
+            s.set(F=F, z=z)
+            s.step(H)
+            Fn = F_ref if F_ref > 0 else F
+            if clamp:
+                Fn, zn = min(Fn, r["F"][1]), min(z, r["z"][1])
+            else:
+                zn = z
+            expect = net.forward([[Fn, zn, *targets]])[0] * (F / F_ref if F_ref > 0 else 1.0)
+            np.testing.assert_allclose(s.get("L", "V"), expect, rtol=1e-9)
