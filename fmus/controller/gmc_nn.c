@@ -10,7 +10,7 @@
  *       bias b = x_ss0 - x (Eqs. 5.12/5.13, once), x_ss0 the start-up targets: the first move is
  *       the current L, V (bumpless);
  *   automatic: ref += dt/(tauR + dt) (sp - ref);  I += (ref - x) dt;
- *       x_ss = b + x + K1 (ref - x) + K2 I        (Eqs. 5.14/5.15, not clipped)
+ *       x_ss = b + x + K1 (ref - x) + K2 I        (Eqs. 5.14/5.15, not clipped unless targetBox >= 0)
  *       (L, V) = NN(F_f, z_f, xD_ss, xB_ss)       (F_f, z_f: F, z through the optional lead-lag;
  *                                                 with F_ref > 0: (F_f / F_ref) NN(F_ref, z_f, ...))
  *       (+ constant MV offsets when no targets reproduce the moves at switch-on, see there)
@@ -21,6 +21,12 @@
  *       into a region where the net has lost its gain (below gainFloor of the gain at the centre
  *       of its training range). Back toward the inside it integrates at once, so the targets come
  *       back as soon as the upset lets them. L_atBound / V_atBound report the bounds.
+ *       targetBox >= 0 (beyond the source; default -1 = off, issue 15): the targets are clamped to
+ *       the net's training box widened by targetBox range widths (stretched to hold the switch-on
+ *       targets), and the whole target, K1 e included, is held where the net's move reaches an MV
+ *       range limit or the net's output bound; while held the integral does not push it further and
+ *       its own share b + ref + K2 I is back-calculated into the box. clampFeed: the net sees F, z
+ *       clamped to its training ranges.
  *   setpoints: in automatic the inputs xD_sp, xB_sp rule; the reference trajectory starts at the
  *       measurements at switch-on (bumpless) and moves toward them (ctrl_common.h).
  * Measurements are not clipped (the net's outputs are bounded, tanh: S1 §2.2); meaningless ones are
