@@ -326,6 +326,8 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
                                                 "optionally with parameter overrides: GMC_NN[targetBox=0.5]"),
            runs: int = typer.Option(50, help="Scenarios per column"),
            seed: int = typer.Option(1, help="Seed of the scenario draws"),
+           only: Optional[str] = typer.Option(None, help="Comma-separated run numbers: run only these of the "
+                                                         "--runs drawn scenarios (e.g. the failing ones)"),
            out: Path = typer.Option(None, help="Folder for report.md, scenarios, results, figures (default: "
                                                "results/stress; --update-repo: docs/stress)"),
            scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
@@ -347,9 +349,19 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
         raise typer.BadParameter(str(exc))
     if runs < 1:
         raise typer.BadParameter("runs >= 1")
+    picked = None
+    if only is not None:
+        try:
+            picked = sorted({int(r) for r in only.split(",") if r.strip()})
+        except ValueError:
+            raise typer.BadParameter(f"--only {only!r}: comma-separated run numbers")
+        if not picked or picked[0] < 0 or picked[-1] >= runs:
+            raise typer.BadParameter(f"--only {only!r}: run numbers 0..{runs - 1}")
+        if update_repo:
+            raise typer.BadParameter("--only with --update-repo would overwrite docs/stress with a subset")
     out = _written(out, update_repo, "docs/stress", Path("results/stress"))
     run(column or ["LabColumn", "HighPurityColumn"], names, runs, seed, out, scheduler=scheduler, workers=workers,
-        echo=typer.echo)
+        echo=typer.echo, only=picked)
 
 
 @app.command("make-ssps")

@@ -206,8 +206,9 @@ def score(s: Scenario, result: np.ndarray) -> dict:
 # ------------------------------------------------------------------------------------ driver
 def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: int, out: Path,
            scheduler: Optional[str] = None, workers: Optional[int] = None,
-           echo: Callable[[str], None] = print) -> Dict[str, Dict[str, List[dict]]]:
-    """Draw, run, score, and write out/report.md, out/scenarios.json, out/results.json and figures."""
+           echo: Callable[[str], None] = print, only: Optional[Sequence[int]] = None) -> Dict[str, Dict[str, List[dict]]]:
+    """Draw, run, score, and write out/report.md, out/scenarios.json, out/results.json and figures.
+    only: run just these of the `runs` drawn scenarios (the same draws, to iterate on failing runs)."""
     from ...ssp import save_ssp
 
     out.mkdir(parents=True, exist_ok=True)
@@ -215,7 +216,7 @@ def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: 
     all_scenarios: Dict[str, List[Scenario]] = {}
     worst: Dict[Tuple[str, str], List[Tuple[Scenario, dict]]] = {}
     for column in columns:
-        scenarios = draw_scenarios(column, runs, seed)
+        scenarios = [s for s in draw_scenarios(column, runs, seed) if only is None or s.run in only]
         all_scenarios[column] = scenarios
         jobs = {}
         for controller in controllers:
@@ -237,6 +238,8 @@ def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: 
     figures = {key: [plot_run(s, r, key[1], out / f"worst_{key[0]}_{key[1]}_{s.run}.png") for s, r in runs_]
                for key, runs_ in worst.items() if key[1] != "PI_FF"}
     text = report(all_scores, all_scenarios, controllers, runs, seed, figures, out)
+    if only is not None:
+        text = text.replace(f"--seed {seed}`", f"--seed {seed} --only {','.join(map(str, sorted(only)))}`", 1)
     (out / "report.md").write_text(text)
     echo(text.split("## Scenarios")[0])
     echo(f"wrote {out / 'report.md'}")
