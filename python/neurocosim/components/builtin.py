@@ -94,6 +94,15 @@ for _column in ("LabColumn", "HighPurityColumn"):
         c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
         inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:nn_mbc_variables",
         tests=TestHints(suites=("every", "memcheck"))))
+for _column in ("LabColumn", "HighPurityColumn"):
+    register(Component(
+        name=f"GMC_ETA_{_column}", kind="controller", system="columns",
+        description=f"efficiency-adaptive GMC of the {_column}: tray efficiency estimated on line by one net, the "
+                    f"moves from an efficiency-aware inverse net (S1 §8.4.8)",
+        builder=_lazy(f"{_CTRL}:gmc_eta_sources", column=_column),
+        c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
+        inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:gmc_eta_variables",
+        tests=TestHints(suites=("every", "memcheck"))))
 register(Component(
     name="PI_FF", kind="controller", system="columns", description="two PI loops with static feedforward (S1 Ch. VI)",
     builder=_lazy(f"{_CTRL}:pi_ff_sources"), c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
@@ -116,7 +125,8 @@ register(System(
     name="columns", description="distillation columns, GMC with inverse nets vs PI (S1)",
     reproduce="neurocosim.experiments.columns.pipeline:reproduce",
     tuners={"PI_FF": "neurocosim.experiments.columns.pipeline:tune_pi",
-            "GMC_NN": "neurocosim.experiments.columns.pipeline:tune_gmc"},
+            "GMC_NN": "neurocosim.experiments.columns.pipeline:tune_gmc",
+            "NN_MBC": "neurocosim.experiments.columns.pipeline:tune_nn_mbc"},
     ssp_writers=("neurocosim.experiments.columns.open_loop_ssp:write_open_loop_ssps",
                  "neurocosim.experiments.columns.closed_loop_ssp:write_closed_loop_ssps")))
 register(System(
