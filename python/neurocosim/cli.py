@@ -291,8 +291,8 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
 @app.command()
 def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or HighPurityColumn (default: both)"),
          controller: str = typer.Option("PI_FF", help="PI_FF (ZN + detuning search, S1 §6.1), GMC_NN "
-                                                      "(raise K1 to oscillation, back off; raise K2, S1 §5.2.1), NN_MBC "
-                                                      "(its GMC law, the same procedure) or "
+                                                      "(raise K1 to oscillation, back off; raise K2, S1 §5.2.1), NN_MBC, "
+                                                      "GMC_ETA (their GMC law, the same procedure) or "
                                                       "NARX_Inverse / NARX_Chemostat (Ziegler-Nichols of the parallel PID, S2 Fig. 15)"),
          out: Path = typer.Option(Path("results/tune"), help="Folder for the packed SSPs and the tuning record"),
          scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),

@@ -126,7 +126,8 @@ register(System(
     reproduce="neurocosim.experiments.columns.pipeline:reproduce",
     tuners={"PI_FF": "neurocosim.experiments.columns.pipeline:tune_pi",
             "GMC_NN": "neurocosim.experiments.columns.pipeline:tune_gmc",
-            "NN_MBC": "neurocosim.experiments.columns.pipeline:tune_nn_mbc"},
+            "NN_MBC": "neurocosim.experiments.columns.pipeline:tune_nn_mbc",
+            "GMC_ETA": "neurocosim.experiments.columns.pipeline:tune_gmc_eta"},
     ssp_writers=("neurocosim.experiments.columns.open_loop_ssp:write_open_loop_ssps",
                  "neurocosim.experiments.columns.closed_loop_ssp:write_closed_loop_ssps")))
 register(System(

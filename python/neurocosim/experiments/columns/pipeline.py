@@ -44,12 +44,20 @@ def tune_gmc(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional
     _tune(tuner, columns, out, scheduler, workers, echo, record_dir)
 
 
-def tune_nn_mbc(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional[str] = None,
-                workers: Optional[int] = None, echo: Callable[[str], None] = print,
-                record_dir: Optional[Path] = None) -> None:
-    """NN_MBC's K1, K2 (its GMC reference law) by GMC_NN's procedure (S1 §5.2.1)."""
-    from functools import partial
+def _gmc_law_tuner(controller: str) -> Callable[..., None]:
+    """The tuner of a controller whose targets come from the GMC reference law (S1 Eqs. 5.14/5.15):
+    GMC_NN's procedure (S1 §5.2.1) on its K1, K2, recorded as <Column>_<controller>.json."""
+    def tune(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional[str] = None,
+             workers: Optional[int] = None, echo: Callable[[str], None] = print,
+             record_dir: Optional[Path] = None) -> None:
+        from functools import partial
 
-    from .tuning import tune_gmc as tuner
+        from .tuning import tune_gmc as tuner
 
-    _tune(partial(tuner, controller="NN_MBC"), columns, out, scheduler, workers, echo, record_dir)
+        _tune(partial(tuner, controller=controller), columns, out, scheduler, workers, echo, record_dir)
+    tune.__doc__ = f"{controller}'s K1, K2 (its GMC reference law) by GMC_NN's procedure (S1 §5.2.1)."
+    return tune
+
+
+tune_nn_mbc = _gmc_law_tuner("NN_MBC")
+tune_gmc_eta = _gmc_law_tuner("GMC_ETA")

@@ -167,8 +167,8 @@ def tune_gmc(column: str, out_dir: Path, scheduler: Optional[str] = None, worker
              k1_grid: Sequence[float] = K1_GRID, k2t_grid: Sequence[float] = K2T_GRID,
              record_dir: Optional[Path] = None, echo: Callable[[str], None] = print,
              controller: str = "GMC_NN") -> dict:
-    """controller: GMC_NN, or NN_MBC — its targets come from the same GMC reference law (S1 Eqs.
-    5.14/5.15, on log-odds by default), so the same procedure tunes its K1, K2."""
+    """controller: GMC_NN, or NN_MBC / GMC_ETA — their targets come from the same GMC reference law
+    (S1 Eqs. 5.14/5.15; NN_MBC's on log-odds by default), so the same procedure tunes their K1, K2."""
     # 1. K2 = 0: raise K1 to oscillation, back off
     tables, res1 = _run_candidates(column, controller, {(k1, 0.0): gmc_tuning(column, k1, 0.0) for k1 in k1_grid},
                                    out_dir, scheduler, workers, f"GMC K1 ({column})")
