@@ -199,6 +199,8 @@ def test_ssp_bindings_that_cannot_act(case, lab_fmu_path, hp_fmu_path, tmp_path)
     (["fidelity", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
     (["tune", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
     (["stress", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
+    (["stress", "--runs", "5", "--only", "2,7"], ["--only", "0..4"]),
+    (["stress", "--only", "x"], ["--only", "run numbers"]),
     (["build", "--only", "NoSuchFMU"], ["NoSuchFMU", "LabColumn"]),
 ])
 def test_other_verbs(args, words):

@@ -174,3 +174,20 @@ def test_committed_forward_nets_fit_their_data_with_the_right_gain_directions(co
     inv = lambda l: 1 / (1 + np.exp(-l))
     err = np.abs(inv(net.forward(Xt)) - inv(Yt)).max()
     assert err < (0.02 if column == "LabColumn" else 1e-3), err
+
+
+def test_stress_only_runs_the_same_scenarios():
+    """--only picks runs of the full draw unchanged (each run's draws depend on (seed, run) alone) and
+    refuses a run number that was not drawn."""
+    from dataclasses import asdict
+
+    from neurocosim.experiments.columns.stress import draw_scenarios, select_runs
+
+    full = draw_scenarios("HighPurityColumn", 10, 1)
+    picked = select_runs(full, [7, 3])
+    assert [s.run for s in picked] == [3, 7]
+    assert [asdict(s) for s in picked] == [asdict(full[3]), asdict(full[7])]
+    assert [asdict(s) for s in draw_scenarios("HighPurityColumn", 4, 1)] == [asdict(s) for s in full[:4]]
+    assert select_runs(full, None) is full
+    with pytest.raises(ValueError, match="not among"):
+        select_runs(full, [10])

@@ -150,7 +150,7 @@ def train(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/o
         from .experiments.columns.forward_nets import train_forward_all
 
         train_forward_all(column or None, _written(models, update_repo, "fmus/models", Path("results/train")),
-                          echo=typer.echo)
+                          echo=typer.echo, regenerate=not reuse_data)
         return
     from .experiments.columns.inverse_nets import REPORT_DIR, train_all
 
@@ -330,6 +330,8 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
                                                "results/stress; --update-repo: docs/stress)"),
            scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
            workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
+           only: Optional[str] = typer.Option(None, help="Run only these run numbers of the --runs drawn, e.g. "
+                                              "'3,45' (the same scenarios as in the full suite)"),
            update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """The column controllers on seeded scenarios drawn across the operating range (F, z steps,
     setpoint steps, stronger drifts and noise): share of runs in control, ISE and valve travel
@@ -347,9 +349,17 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
         raise typer.BadParameter(str(exc))
     if runs < 1:
         raise typer.BadParameter("runs >= 1")
+    try:
+        picked = None if only is None else [int(k) for k in only.split(",") if k.strip()]
+    except ValueError:
+        raise typer.BadParameter(f"--only {only!r}: comma-separated run numbers")
+    if picked is not None and (not picked or min(picked) < 0 or max(picked) >= runs):
+        raise typer.BadParameter(f"--only {only!r}: run numbers in 0..{runs - 1}")
+    if update_repo and picked is not None:
+        raise typer.BadParameter("--only with --update-repo: the committed report holds every run")
     out = _written(out, update_repo, "docs/stress", Path("results/stress"))
     run(column or ["LabColumn", "HighPurityColumn"], names, runs, seed, out, scheduler=scheduler, workers=workers,
-        echo=typer.echo)
+        echo=typer.echo, only=picked)
 
 
 @app.command("make-ssps")

@@ -18,6 +18,10 @@ Unknowns (scaled for Newton: flows / F, temperatures / 100 °F), stage by stage 
 x_i, T_i, y_i, L_i (liquid leaving stage i downwards; L_1 = B), V_i (vapour leaving upwards;
 V_1 = V), then the reflux L and the feed temperature T_F (bubble point for a saturated feed,
 else 120 °F fixed by an equation). Specifications: x_1 = x_B and y_N = x_D (total condenser).
+
+Forward mode (`solve_forward`): the same unknowns and balances with the moves specified instead,
+L_reflux/F = L/F and V_1/F = V/F, and x_D = y_N, x_B = x_1 free: the steady state the column
+reaches under given (F, z, L, V) — data for the forward nets of NN_MBC (S1 §8.4.2).
 """
 from __future__ import annotations
 
@@ -33,6 +37,7 @@ from .enthalpy import BASES, SUBCOOLED_T_F
 
 T_SCALE = 100.0          # °F per unknown unit
 H_SCALE = 1e4            # BTU/lbmol per energy-residual unit
+FORWARD_MAX_ITER = 400    # Newton iterations per forward continuation step (solve_forward)
 
 
 @dataclass(frozen=True)
@@ -90,11 +95,14 @@ STEADY_COLUMNS: Dict[str, SteadyColumn] = {c.name: c for c in (LAB, HIGH_PURITY)
 SPEC_NAMES = ("F", "z", "xD", "xB")
 
 
-def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX) -> ca.SX:
+def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX, forward: bool = False) -> ca.SX:
     """All balance, equilibrium and specification residuals (scaled) for unknowns w, p = [F, z,
-    xD, xB, eta]."""
+    xD, xB, eta] (design) or [F, z, L/F, V/F, eta] (forward: x_D = y_N, x_B = x_1 are unknowns)."""
     N, NF, P = col.N, col.NF, col.pressure_atm
     F, z, xD, xB, eta = (p[k] for k in range(5))
+    if forward:
+        LF, VF = xD, xB
+        xD, xB = w[5 * (N - 1) + 2], w[0]
     x = [w[5 * i] for i in range(N)]
     T = [T_SCALE * w[5 * i + 1] for i in range(N)]
     y = [w[5 * i + 2] for i in range(N)]
@@ -129,8 +137,12 @@ def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX) -> ca.SX:
         if i > 0:                                                                      # energy
             res.append((L_in * h_in + V_in * H_in + f_i * h_feed - Lq[i] * H.liquid(x[i], T[i])
                         - Vp[i] * H.vapour(y[i], T[i])) / H_SCALE)
-    res.append(x[0] - xB)                    # specifications
-    res.append(y[N - 1] - xD)
+    if forward:                              # specifications: the moves
+        res.append(L_reflux - LF)
+        res.append(Vp[0] - VF)
+    else:                                    # specifications: the products
+        res.append(x[0] - xB)
+        res.append(y[N - 1] - xD)
     if col.feed_subcooled:
         res.append(T_feed - SUBCOOLED_T_F)
     else:
@@ -140,8 +152,8 @@ def _residuals(col: SteadyColumn, w: ca.SX, p: ca.SX) -> ca.SX:
     return ca.vertcat(*res)
 
 
-def _functions(col: SteadyColumn) -> Dict[str, ca.Function]:
-    return _structure_functions(_structure(col))
+def _functions(col: SteadyColumn, forward: bool = False) -> Dict[str, ca.Function]:
+    return _structure_functions(_structure(col), forward)
 
 
 Structure = Tuple[int, int, float, bool, str, str, bool]
@@ -160,12 +172,12 @@ def _bare(structure: Structure) -> SteadyColumn:
 
 
 @lru_cache(maxsize=8)
-def _structure_functions(structure: Structure) -> Dict[str, ca.Function]:
-    """Residual and Jacobian for one column structure."""
+def _structure_functions(structure: Structure, forward: bool = False) -> Dict[str, ca.Function]:
+    """Residual and Jacobian for one column structure (design or forward specifications)."""
     col = _bare(structure)
     w = ca.SX.sym("w", col.n_unknowns)
     p = ca.SX.sym("p", 5)
-    r = _residuals(col, w, p)
+    r = _residuals(col, w, p, forward)
     return {"residual": ca.Function("residual", [w, p], [r]),
             "jacobian": ca.Function("jacobian", [w, p], [ca.jacobian(r, w)])}
 
@@ -226,13 +238,13 @@ def initial_guess(col: SteadyColumn, spec: Sequence[float], LV: Optional[Tuple[f
 
 
 def _newton(col: SteadyColumn, w0: np.ndarray, p: np.ndarray, tol: float = 1e-10,
-            max_iter: int = 25) -> Tuple[Optional[np.ndarray], int, float]:
+            max_iter: int = 25, forward: bool = False) -> Tuple[Optional[np.ndarray], int, float]:
     """CasADi's Newton rootfinder (line search, exact sparse Jacobian; flows and compositions
     constrained ≥ 0) from w0. Returns (w or None, iterations, |r|∞); None if it did not reach
     the tolerance (the continuation then shortens its step)."""
-    solver = _rootfinder(_structure(col), tol, max_iter)
+    solver = _rootfinder(_structure(col), tol, max_iter, forward)
     w = np.array(solver(w0, p)).ravel()
-    r = _functions(col)["residual"](w, p).full().ravel()
+    r = _functions(col, forward)["residual"](w, p).full().ravel()
     norm = float(np.abs(r).max()) if np.all(np.isfinite(r)) else np.inf
     iterations = int(solver.stats().get("iter_count", 0) or 0)
     ok = norm < 10 * tol and solver.stats().get("success", False) is not False and _physical(col, w)
@@ -248,12 +260,12 @@ def _physical(col: SteadyColumn, w: np.ndarray) -> bool:
 
 
 @lru_cache(maxsize=8)
-def _rootfinder(structure: Structure, tol: float, max_iter: int) -> ca.Function:
+def _rootfinder(structure: Structure, tol: float, max_iter: int, forward: bool = False) -> ca.Function:
     col = _bare(structure)
     N = col.N
     w = ca.SX.sym("w", col.n_unknowns)
     p = ca.SX.sym("p", 5)
-    g = ca.Function("g", [w, p], [_residuals(col, w, p)])
+    g = ca.Function("g", [w, p], [_residuals(col, w, p, forward)])
     nonnegative = [0] * col.n_unknowns                 # constraint code 1: >= 0
     for i in range(N):
         for k in (0, 2, 3, 4):                          # x, y, L, V of every stage
@@ -329,3 +341,44 @@ def solve_design(col: SteadyColumn, spec: Sequence[float], start: Optional[Desig
         w, done, steps = trial, s, steps + 1
         step = min(1.0 - done, 2.0 * step) if done < 1.0 else step
     return _point(col, spec, w, total_its, steps, res)
+
+
+def solve_forward(col: SteadyColumn, F: float, z: float, L: float, V: float, start: Optional[DesignPoint] = None,
+                  eta: Optional[float] = None, max_halvings: int = 10) -> DesignPoint:
+    """The steady state under given moves: x_D, x_B (and D, B, temperatures, duties) for feed F
+    (lbmol/h), z and reflux L, boilup V (lbmol/h), at tray efficiency eta (default the column's).
+
+    Continuation in (z, L/F, V/F) from `start` (a converged design or forward point at the same
+    efficiency, e.g. the previous grid point; default: the nominal design point), halving the step
+    on failure. The balances are per unit feed: the solution depends on F only through L/F, V/F."""
+    if not (F > 0.0 and L >= 0.0 and V > 0.0 and 0.0 < z < 1.0):
+        raise ValueError(f"forward specification F = {F}, z = {z}, L = {L}, V = {V}: need F, V > 0, L >= 0, 0 < z < 1")
+    e = col.eta if eta is None else eta
+    if start is None:
+        start = solve_design(col, col.nominal, eta=e)
+        if not start.converged:
+            return DesignPoint(F, z, float("nan"), float("nan"), False, L=L, V=V,
+                               message="the nominal design point did not converge: " + start.message)
+    N = col.N
+    w = start.unknowns.copy()
+    target = np.array([F, z, L / F, V / F, e])
+    origin = np.array([F, start.z, w[5 * N], w[4], e])
+    done, step, steps, total_its, halvings, res = 0.0, 1.0, 0, 0, 0, np.nan
+    while done < 1.0:
+        s = min(1.0, done + step)
+        # forward: near singular at high purity (the compositions hang on L/F - V/F), Newton with line
+        # search needs hundreds of iterations there, each cheap
+        trial, its, res = _newton(col, w, origin + s * (target - origin), max_iter=FORWARD_MAX_ITER, forward=True)
+        total_its += its
+        if trial is None:
+            halvings += 1
+            if halvings > max_halvings:
+                return DesignPoint(F, z, float("nan"), float("nan"), False, L=L, V=V, newton_iterations=total_its,
+                                   continuation_steps=steps, residual=res,
+                                   message=f"forward continuation stalled at {done:.3f} of the way from "
+                                           f"(z {origin[1]:g}, L/F {origin[2]:g}, V/F {origin[3]:g})")
+            step *= 0.5
+            continue
+        w, done, steps = trial, s, steps + 1
+        step = min(1.0 - done, 2.0 * step) if done < 1.0 else step
+    return _point(col, (F, z, float(w[5 * (N - 1) + 2]), float(w[0])), w, total_its, steps, res)

@@ -1,17 +1,20 @@
 """The forward steady-state nets of the columns for the constrained NN model-based controller
 (S1 §8.4.2, Fig. 8.1): (F, z, L/F, V/F) → (ln(x_D/(1−x_D)), ln(x_B/(1−x_B))).
 
-Same design data as the inverse nets (fmus/models/<Column>/{train, selection, test}.csv, S1 §3.3),
-inputs and outputs swapped. Two transforms make one net fit both columns:
+Data: the high-purity column's own forward solves of the design model over the stress range
+(steady/forward_data.py: fmus/models/HighPurityColumn/forward_{train, selection, test}.csv, z ±40 %,
+F ±30 %, the moves around every design point there); the lab's the inverse nets' design data
+(fmus/models/LabColumn/{train, selection, test}.csv, S1 §3.3), inputs and outputs swapped. Two transforms make one net fit both columns:
 * flow ratios L/F, V/F as inputs: at constant tray efficiency the steady state depends on the feed
   rate only through them (S1 §8.4.7), so the net scales with F and extrapolates in F;
 * log-odds outputs: the high-purity x_B ~ 1e-3, x_D ~ 0.999 span decades; in log-odds the map is
   near linear and a residual means the same relative error at both ends.
 Linear output neurons (no output bound: the controller limits the moves, not the net).
 
-    neurocosim train --forward [--column C] [--out DIR | --update-repo]   # -> DIR/<C>/forward.onnx
+    neurocosim train --forward [--column C] [--reuse-data] [--out DIR | --update-repo]   # -> DIR/<C>/forward.onnx
 
-Artefacts (committed): fmus/models/<Column>/forward.onnx, forward_training.json.
+Artefacts (committed): fmus/models/<Column>/forward.onnx, forward_training.json (and the high-purity
+forward_*.csv).
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ import numpy as np
 from ...nn import nrmse, save_onnx, train_inverse_net
 from ...steady.column import STEADY_COLUMNS
 from ...steady.data import file_sha256, read_csv
+from ...steady.forward_data import FILES as FORWARD_FILES, FORWARD_COLUMNS, generate_forward
 from ...resources import MODELS_DIR
 
 INPUT_NAMES = ("F", "z", "LF", "VF")
@@ -70,13 +74,19 @@ def _ranges(A: np.ndarray) -> np.ndarray:
     return np.column_stack([A.min(axis=0), A.max(axis=0)])
 
 
+def data_files(column: str) -> Dict[str, str]:
+    """The CSV file names of a column's forward-net data by set (train, selection, test)."""
+    return dict(FORWARD_FILES) if column in FORWARD_COLUMNS else {k: f"{k}.csv" for k in DATA_SETS}
+
+
 def train_forward(column: str, data_dir: Path, out_dir: Path, echo: Callable[[str], None] = print) -> dict:
     """Train the forward net of one column from data_dir's CSVs; write out_dir/forward.onnx and
     forward_training.json; return the summary."""
     col = STEADY_COLUMNS[column]
-    X, Y = forward_xy(read_csv(data_dir / "train.csv"))
-    Xs, Ys = forward_xy(read_csv(data_dir / "selection.csv"))
-    Xt, Yt = forward_xy(read_csv(data_dir / "test.csv"))
+    files = data_files(column)
+    X, Y = forward_xy(read_csv(data_dir / files["train"]))
+    Xs, Ys = forward_xy(read_csv(data_dir / files["selection"]))
+    Xt, Yt = forward_xy(read_csv(data_dir / files["test"]))
     kwargs = dict(TRAINING, input_ranges=_ranges(X), output_ranges=_ranges(Y), input_names=INPUT_NAMES,
                   input_units=INPUT_UNITS, output_names=OUTPUT_NAMES, output_units=OUTPUT_UNITS)
     # restarts and sizes: fewest wrong gain directions on the training and selection points, then the
@@ -103,10 +113,11 @@ def train_forward(column: str, data_dir: Path, out_dir: Path, echo: Callable[[st
     metadata = {
         "column": column, "kind": "forward",
         "transform": "inputs F, z, L/F, V/F (L, V in lbmol/h); outputs ln(x/(1-x)) of xD, xB",
-        "model": f"steady-state design model, Murphree {col.eta:.2f} (neurocosim.steady), data of the inverse nets",
-        "train_data": "train.csv", "train_data_sha256": file_sha256(data_dir / "train.csv"),
-        "selection_data": "selection.csv", "selection_data_sha256": file_sha256(data_dir / "selection.csv"),
-        "test_data": "test.csv", "test_data_sha256": file_sha256(data_dir / "test.csv"),
+        "model": f"steady-state design model, Murphree {col.eta:.2f} (neurocosim.steady), "
+                 + ("forward solves over the stress range (steady/forward_data.py)" if column in FORWARD_COLUMNS
+                    else "data of the inverse nets"),
+        **{k2: v for k in DATA_SETS for k2, v in ((f"{k}_data", files[k]),
+                                                  (f"{k}_data_sha256", file_sha256(data_dir / files[k])))},
         "n_hidden_study": study, "nrmse_selection": float(sel), "wrong_directions": wrong,
         "nrmse_test": {"lxD": float(per_test[0]), "lxB": float(per_test[1]), "mean": float(mean_test)},
         "max_abs_error_test_mf": {"xD": float(err_mf[0]), "xB": float(err_mf[1])},
@@ -129,12 +140,18 @@ DATA_SETS = ("train", "selection", "test")
 
 
 def train_forward_all(columns: Optional[Sequence[str]] = None, out_dir: Path = Path("results/train"),
-                      echo: Callable[[str], None] = print) -> Dict[str, dict]:
+                      echo: Callable[[str], None] = print, regenerate: bool = True) -> Dict[str, dict]:
     """Forward nets of the columns into out_dir/<C>/, from the CSVs there if it has them (e.g. after
-    `neurocosim train --out DIR`), else from the committed ones (fmus/models/<C>/)."""
+    `neurocosim train --out DIR`), else from the committed ones (fmus/models/<C>/). The columns with
+    forward-solve data (FORWARD_COLUMNS) generate it into out_dir/<C>/ first unless regenerate is
+    False (about 10 min for the high-purity column on one core)."""
     out = {}
     for c in columns or STEADY_COLUMNS:
-        data = out_dir / c if all((out_dir / c / f"{k}.csv").exists() for k in DATA_SETS) else MODELS_DIR / c
+        files = data_files(c).values()
+        if c in FORWARD_COLUMNS and regenerate:
+            echo(f"generating the {c} forward-solve data into {out_dir / c} ...")
+            generate_forward(STEADY_COLUMNS[c], out_dir / c, echo)
+        data = out_dir / c if all((out_dir / c / f).exists() for f in files) else MODELS_DIR / c
         echo(f"training the {c} forward net on {data} ...")
         out[c] = train_forward(c, data, out_dir / c, echo)
     return out

@@ -206,8 +206,10 @@ def score(s: Scenario, result: np.ndarray) -> dict:
 # ------------------------------------------------------------------------------------ driver
 def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: int, out: Path,
            scheduler: Optional[str] = None, workers: Optional[int] = None,
-           echo: Callable[[str], None] = print) -> Dict[str, Dict[str, List[dict]]]:
-    """Draw, run, score, and write out/report.md, out/scenarios.json, out/results.json and figures."""
+           echo: Callable[[str], None] = print, only: Optional[Sequence[int]] = None) -> Dict[str, Dict[str, List[dict]]]:
+    """Draw, run, score, and write out/report.md, out/scenarios.json, out/results.json and figures.
+    only: run just these run numbers of the `runs` drawn (the same scenarios as in the full suite:
+    each run's draws depend on (seed, run) alone)."""
     from ...ssp import save_ssp
 
     out.mkdir(parents=True, exist_ok=True)
@@ -215,7 +217,7 @@ def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: 
     all_scenarios: Dict[str, List[Scenario]] = {}
     worst: Dict[Tuple[str, str], List[Tuple[Scenario, dict]]] = {}
     for column in columns:
-        scenarios = draw_scenarios(column, runs, seed)
+        scenarios = select_runs(draw_scenarios(column, runs, seed), only)
         all_scenarios[column] = scenarios
         jobs = {}
         for controller in controllers:
@@ -244,6 +246,17 @@ def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: 
 
 
 WORST = 2
+
+
+def select_runs(scenarios: List[Scenario], only: Optional[Sequence[int]]) -> List[Scenario]:
+    """The scenarios of the given run numbers (all for None); a number not drawn is an error."""
+    if only is None:
+        return scenarios
+    drawn = {s.run: s for s in scenarios}
+    missing = sorted(set(only) - set(drawn))
+    if missing:
+        raise ValueError(f"runs {missing} not among the {len(scenarios)} drawn (0..{len(scenarios) - 1})")
+    return [drawn[k] for k in sorted(set(only))]
 
 
 def parse_controller(spec: str) -> Tuple[str, Dict[str, float]]:
