@@ -159,21 +159,31 @@ def test_stress_and_the_loop_ssps_take_nn_mbc():
 
 @pytest.mark.parametrize("column", ["LabColumn", "HighPurityColumn"])
 def test_committed_forward_nets_fit_their_data_with_the_right_gain_directions(column):
-    """The committed forward.onnx was trained on the committed CSVs (SHA-256 in its metadata), has the
-    design model's gain directions and det < 0 at every training point, and predicts the test set
-    within 0.02 mf (lab) / 1e-3 mf (high purity) — what the bias feedback has to absorb."""
-    from neurocosim.experiments.columns.forward_nets import wrong_directions
+    """The committed forward.onnx was trained on the committed CSVs (SHA-256 in its metadata: the lab's
+    the inverse nets' design data, the high-purity column's the forward solves over the stress range),
+    has the design model's gain directions and det < 0 at every training point, and predicts the
+    specification range (the inverse nets' test set) within 0.02 mf (lab) / 2e-3 mf (high purity) and
+    the high-purity forward test set (x_D down to 0.95, x_B up to 0.01) within 0.05 mf — what the bias
+    feedback has to absorb."""
+    from neurocosim.experiments.columns.forward_nets import data_files, wrong_directions
     from neurocosim.nn import load_onnx
     from neurocosim.steady.data import file_sha256
 
+    files = data_files(column)
     net, meta = load_onnx(MODELS_DIR / column / "forward.onnx")
-    assert meta["train_data_sha256"] == file_sha256(MODELS_DIR / column / "train.csv")
-    X, _ = forward_xy(read_csv(MODELS_DIR / column / "train.csv"))
+    for k in ("train", "selection", "test"):
+        assert meta[f"{k}_data"] == files[k]
+        assert meta[f"{k}_data_sha256"] == file_sha256(MODELS_DIR / column / files[k])
+    X, _ = forward_xy(read_csv(MODELS_DIR / column / files["train"]))
     assert wrong_directions(net, X) == 0.0
-    Xt, Yt = forward_xy(read_csv(MODELS_DIR / column / "test.csv"))
     inv = lambda l: 1 / (1 + np.exp(-l))
+    Xt, Yt = forward_xy(read_csv(MODELS_DIR / column / "test.csv"))
     err = np.abs(inv(net.forward(Xt)) - inv(Yt)).max()
-    assert err < (0.02 if column == "LabColumn" else 1e-3), err
+    assert err < (0.02 if column == "LabColumn" else 2e-3), err
+    if column == "HighPurityColumn":
+        Xt, Yt = forward_xy(read_csv(MODELS_DIR / column / files["test"]))
+        err = np.abs(inv(net.forward(Xt)) - inv(Yt)).max()
+        assert err < 0.05, err
 
 
 def test_stress_only_runs_the_same_scenarios():
@@ -191,3 +201,25 @@ def test_stress_only_runs_the_same_scenarios():
     assert select_runs(full, None) is full
     with pytest.raises(ValueError, match="not among"):
         select_runs(full, [10])
+
+
+@pytest.mark.parametrize("floor", [0.1, 0.0])
+def test_a_measured_impurity_of_zero_counts_as_the_floor(fmus, floor):
+    """High purity: a noisy x_B sample of 0 (the analyser's 1e-4 mf noise is the size of the impurity)
+    enters the log-odds law as impurityFloor × the reference's impurity: the x_B target is the hand-
+    computed law at logit(0.1 × 0.001), near the setpoint's decade; with the floor off, at the 1e-7 clip,
+    one sample asks for x_B ≈ 0.9."""
+    col = "HighPurityColumn"
+    d = CONTROLLER_DEFAULTS[col]
+    with session(fmus[col], F=800.0, z=0.12, xD=0.999, xB=0.001, xD_sp=0.999, xB_sp=0.001, L_manual=180.0,
+                 V_manual=258.0, tauModelD=0.0, tauModelB=0.0, impurityFloor=floor) as s:
+        s.step(H)
+        s.set(auto=True)
+        s.step(H)
+        s.set(xB=0.0)
+        s.step(H)
+        lm = logit(max(floor * 0.001, 1e-7))
+        e = logit(0.001) - lm
+        lss = lm + d["K1B"] * e + d["K2B"] * e * DT
+        np.testing.assert_allclose(logit(s.get("xB_ss")[0]), lss, rtol=1e-9)
+        assert (s.get("xB_ss")[0] < 0.02) == (floor > 0)

@@ -58,6 +58,18 @@ static double logit(double x)
     return log(x / (1.0 - x));
 }
 
+/* the log-odds of a measurement x with its impurity (x, or 1 - x above 1/2 of the reference) floored at
+ * impurityFloor times the reference's: at high purity the analyser noise (1e-4 mf, S1) is of the size of
+ * the impurity itself and measurements reach 0; unfloored, the log-odds of such a sample is ~ -16
+ * against the reference's -7 and the law's K1 and the bias turn one noisy sample into a target
+ * across the whole range (docs/nn-mbc.md: the high-purity limit cycle) */
+static double meas_logit(double x, double ref, double frac)
+{
+    const double r = ctrl_clamp(ref, XEPS, 1.0 - XEPS);
+    const double lo = fmax(XEPS, frac * (r < 0.5 ? r : 0.0)), hi = 1.0 - fmax(XEPS, frac * (r < 0.5 ? 0.0 : 1.0 - r));
+    return logit(ctrl_clamp(x, lo, hi));
+}
+
 static double inv_logit(double l)
 {
     return l >= 0.0 ? 1.0 / (1.0 + exp(-l)) : exp(l) / (1.0 + exp(l));
@@ -267,7 +279,7 @@ Status model_do_step(ModelInstance *inst, double h)
     const double xD = P(xD), xB = P(xB);
     Status s = ctrl_check_measurements(inst, xD, xB, P(F), P(z));
     const int log_odds = P(lawSpace) > 0.5;
-    double F, z, e[2], ss[2], lss[2], spD = P(xD_sp), spB = P(xB_sp);
+    double F, z, e[2], ss[2], lss[2], lmeas[2], spD = P(xD_sp), spB = P(xB_sp);
     int k, clamped[2];
 
     ctrl_filter_feed(inst, P(F), P(z), P(tauFFlead), P(tauFFlag), dt, 0);
@@ -308,9 +320,12 @@ Status model_do_step(ModelInstance *inst, double h)
         x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], P(tauRD), dt);
         x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], P(tauRB), dt);
     }
+    /* the measured log-odds (impurity floored, meas_logit) of the law and the bias */
+    lmeas[0] = meas_logit(xD, x[X_REF_D], P(impurityFloor));
+    lmeas[1] = meas_logit(xB, x[X_REF_B], P(impurityFloor));
     if (log_odds) {                                    /* the law on lx = ln(x/(1-x)) */
-        lss[0] = logit(xD);
-        lss[1] = logit(xB);
+        lss[0] = lmeas[0];
+        lss[1] = lmeas[1];
         e[0] = logit(x[X_REF_D]) - lss[0];
         e[1] = logit(x[X_REF_B]) - lss[1];
     } else {
@@ -374,8 +389,8 @@ Status model_do_step(ModelInstance *inst, double h)
                 p.hi[j] = fmin(j == 0 ? P(Lmax) : P(Vmax), prev + dmax);
             }
         /* targets: the reference law's y_SS in log-odds, less the bias d = lx - p */
-        p.t[0] = lss[0] - (logit(xD) - x[X_PRED_D]);
-        p.t[1] = lss[1] - (logit(xB) - x[X_PRED_B]);
+        p.t[0] = lss[0] - (lmeas[0] - x[X_PRED_D]);
+        p.t[1] = lss[1] - (lmeas[1] - x[X_PRED_B]);
         u[0] = ctrl_clamp(x[X_L], p.lo[0], p.hi[0]);
         u[1] = ctrl_clamp(x[X_V], p.lo[1], p.hi[1]);
         solve(&p, u, (int)P(maxIterations), grad, &iters);

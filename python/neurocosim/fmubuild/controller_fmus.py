@@ -47,7 +47,7 @@ CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
                              xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25,
                              KcD=0.5 * 1217.0, tauID=0.63, KcB=0.5 * -4104.0, tauIB=0.26,
                              F0=800.0, z0=0.12, L0=180.0, V0=258.0, kLz=695.0, kVz=1213.0,
-                             xD=0.999, xB=0.001, F=800.0, z=0.12),
+                             xD=0.999, xB=0.001, F=800.0, z=0.12, moveWeight=1000.0),
 }
 
 
@@ -268,7 +268,8 @@ MBC_OUTPUTS = ("lxD", "lxB")
 # 30 and 100, the median ISE rising with it); netMargin 0.3: the high-purity plant's moves lie beyond the design
 # data's V/F (HP stress, 20 runs: 3/20 in control and 75/100 windows at 0.1, 5/20 and 82 at 0.2, 4/20 and 86 at
 # 0.3; the lab the same at all three); docs/nn-mbc.md.
-MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.3, residualTol=0.05)
+# impurityFloor 0.1: a measured impurity below a tenth of the reference's counts as a tenth (nn_mbc.c meas_logit)
+MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.3, residualTol=0.05, impurityFloor=0.1)
 
 
 def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
@@ -305,13 +306,16 @@ def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
           description="Lag of the net's xB prediction"),
         V("eta", "parameter", "fixed", start=MBC_DEFAULTS["eta"], unit="1", min=0.0, max=1.0,
           description="Weight of xD against xB in Eq. 8.1 (S1: 0 < eta < 1), on the log-odds residuals"),
-        V("moveWeight", "parameter", "fixed", start=MBC_DEFAULTS["moveWeight"], unit="1", min=0.0,
+        V("moveWeight", "parameter", "fixed", start=d.get("moveWeight", MBC_DEFAULTS["moveWeight"]), unit="1", min=0.0,
           description="Weight of |(L, V) - previous|^2 against the log-odds residuals, the moves in units of the "
                       "MV range or, where narrower, the net's range of L, V at the measured feed"),
         V("maxIterations", "parameter", "fixed", type="Integer", start=float(MBC_DEFAULTS["maxIterations"]),
           min=1, max=1000, description="LM iterations per controller interval at most (bounds the step time)"),
         V("netMargin", "parameter", "fixed", start=MBC_DEFAULTS["netMargin"], unit="1", min=0.0,
           description="How far (in widths of the training range of L/F, V/F) the solve may take the net outside it"),
+        V("impurityFloor", "parameter", "fixed", start=MBC_DEFAULTS["impurityFloor"], unit="1", min=0.0, max=1.0,
+          description="The measured impurity (xB, 1 - xD) enters the log-odds of the law and the bias no lower than "
+                      "this fraction of the reference's (0: only the 1e-7 clip; high-purity analyser noise reaches 0)"),
         V("residualTol", "parameter", "fixed", start=MBC_DEFAULTS["residualTol"], unit="1", min=0.0,
           description="Conditional integration: an integral is held while the unmet log-odds residual of its CV "
                       "exceeds this and its step would grow it"),
