@@ -31,7 +31,8 @@
  *   manual (auto false): L, V = L_manual, V_manual; the model lag runs; switch-on: reference :=
  *       measured, integrals := 0 (bumpless when the model lag has settled).
  * Measurements outside (0, 1) are logged (ctrl_common.h) and clipped to (XEPS, 1 - XEPS) before the
- * log-odds; a feed rate <= 0 holds the moves (logged); setpoints outside (0, 1) are clipped (logged).
+ * log-odds, the impurity (xB, 1 - xD) of the law's and the bias's further to >= impurityFloor times the
+ * reference's (meas_logit); a feed rate <= 0 holds the moves (logged); setpoints outside (0, 1) are clipped (logged).
  */
 #include <math.h>
 

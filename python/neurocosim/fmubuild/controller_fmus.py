@@ -267,7 +267,9 @@ MBC_OUTPUTS = ("lxD", "lxB")
 # (`neurocosim stress --column LabColumn --runs 20 --seed 1`: 17/20 runs in control at 1e-3 and 1, 20/20 at 10,
 # 30 and 100, the median ISE rising with it); netMargin 0.3: the high-purity plant's moves lie beyond the design
 # data's V/F (HP stress, 20 runs: 3/20 in control and 75/100 windows at 0.1, 5/20 and 82 at 0.2, 4/20 and 86 at
-# 0.3; the lab the same at all three); docs/nn-mbc.md.
+# 0.3; the lab the same at all three); docs/nn-mbc.md. The high-purity column's moveWeight is 1000
+# (CONTROLLER_DEFAULTS): its net's wider range widens the span the moves are scaled by, and its log-odds
+# targets are noisier (HP stress, 50 runs: 9/50 in control at 10, 32/50 at 1000, 34/50 at 3000; docs/nn-mbc.md).
 # impurityFloor 0.1: a measured impurity below a tenth of the reference's counts as a tenth (nn_mbc.c meas_logit)
 MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.3, residualTol=0.05, impurityFloor=0.1)
 
