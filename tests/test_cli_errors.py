@@ -201,6 +201,8 @@ def test_ssp_bindings_that_cannot_act(case, lab_fmu_path, hp_fmu_path, tmp_path)
     (["stress", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
     (["stress", "--only", "60"], ["--only", "0..49"]),
     (["stress", "--only", "1,x"], ["--only", "run numbers"]),
+    (["stress", "--runs", "5", "--only", "2,7"], ["--only", "0..4"]),
+    (["stress", "--only", "x"], ["--only", "run numbers"]),
     (["build", "--only", "NoSuchFMU"], ["NoSuchFMU", "LabColumn"]),
 ])
 def test_other_verbs(args, words):
