@@ -363,8 +363,6 @@ def stress(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/
                                                "results/stress; --update-repo: docs/stress)"),
            scheduler: Optional[str] = typer.Option(None, help="Address of an existing dask scheduler"),
            workers: Optional[int] = typer.Option(None, help="Workers of the local cluster (default: all cores)"),
-           only: Optional[str] = typer.Option(None, help="Run only these run numbers of the --runs drawn, e.g. "
-                                              "'3,45' (the same scenarios as in the full suite)"),
            update_repo: bool = typer.Option(False, "--update-repo", help=UPDATE_REPO)) -> None:
     """The column controllers on seeded scenarios drawn across the operating range (F, z steps,
     setpoint steps, stronger drifts and noise): share of runs in control, ISE and valve travel
