@@ -92,6 +92,23 @@ static inline void ctrl_setpoints(ModelInstance *inst, double spD, double spB)
     inst->xs[X_OP_B] = spB;
 }
 
+/* The references of an interval in automatic (after ctrl_setpoints): at the switch-on (X_AUTO still
+ * 0) they start at the measurements — bumpless — and the controller is marked automatic; after it
+ * they move toward the setpoints in effect (ctrl_reference, time constants tauD, tauB in h). */
+static inline void ctrl_advance_references(ModelInstance *inst, double xD, double xB, double tauD, double tauB,
+                                           double dt)
+{
+    double *x = inst->xs;
+    if (x[X_AUTO] < 0.5) {
+        x[X_REF_D] = xD;
+        x[X_REF_B] = xB;
+        x[X_AUTO] = 1.0;
+    } else {
+        x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], tauD, dt);
+        x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], tauB, dt);
+    }
+}
+
 /* Manual operation (auto false): the moves are the manual values and the reference follows the
  * measurements, so that the switch-on starts from them. Returns 1 when in manual. */
 static inline int ctrl_manual(ModelInstance *inst, int is_auto, double L_manual, double V_manual,

@@ -292,16 +292,10 @@ static Status gmc_do_step(ModelInstance *inst, double h)
         x[X_BIAS_B] = x[X_SS_B] - xB;
         x[X_SS0_D] = x[X_SS_D];                        /* the target box holds them (target_box) */
         x[X_SS0_B] = x[X_SS_B];
-        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
-        x[X_REF_D] = xD;                               /* bumpless: the reference starts at the PV */
-        x[X_REF_B] = xB;
         x[X_INT_D] = x[X_INT_B] = 0.0;
-        x[X_AUTO] = 1.0;
-    } else {
-        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
-        x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], P(tauRD), dt);
-        x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], P(tauRB), dt);
     }
+    ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
+    ctrl_advance_references(inst, xD, xB, P(tauRD), P(tauRB), dt);
     eD = x[X_REF_D] - xD;
     eB = x[X_REF_B] - xB;
     x[X_INT_D] += eD * dt;

@@ -312,15 +312,9 @@ Status model_do_step(ModelInstance *inst, double h)
         spB = ctrl_clamp(spB, XEPS, 1.0 - XEPS);
     }
     ctrl_setpoints(inst, spD, spB);
-    if (x[X_AUTO] < 0.5) {                              /* switch-on: bumpless */
-        x[X_REF_D] = xD;
-        x[X_REF_B] = xB;
+    if (x[X_AUTO] < 0.5)                                /* switch-on: bumpless */
         x[X_INT_D] = x[X_INT_B] = 0.0;
-        x[X_AUTO] = 1.0;
-    } else {
-        x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], P(tauRD), dt);
-        x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], P(tauRB), dt);
-    }
+    ctrl_advance_references(inst, xD, xB, P(tauRD), P(tauRB), dt);
     /* the measured log-odds (impurity floored, meas_logit) of the law and the bias */
     lmeas[0] = meas_logit(xD, x[X_REF_D], P(impurityFloor));
     lmeas[1] = meas_logit(xB, x[X_REF_B], P(impurityFloor));

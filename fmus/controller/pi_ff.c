@@ -111,18 +111,12 @@ Status model_do_step(ModelInstance *inst, double h)
         return s;
     }
     if (x[X_AUTO] < 0.5) {                             /* switch-on: bumpless */
-        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
-        x[X_REF_D] = xD;                               /* bumpless: the reference starts at the PV */
-        x[X_REF_B] = xB;
         x[X_FB_L] = x[X_L] - Lff;
         x[X_FB_V] = x[X_V] - Vff;
         x[X_E_D] = x[X_E_B] = 0.0;
-        x[X_AUTO] = 1.0;
-    } else {
-        ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
-        x[X_REF_D] = ctrl_reference(x[X_REF_D], x[X_OP_D], P(tauRD), dt);
-        x[X_REF_B] = ctrl_reference(x[X_REF_B], x[X_OP_B], P(tauRB), dt);
     }
+    ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
+    ctrl_advance_references(inst, xD, xB, P(tauRD), P(tauRB), dt);
     eD = x[X_REF_D] - xD;
     eB = x[X_REF_B] - xB;
     x[X_FB_L] += P(KcD) * ((eD - x[X_E_D]) + dt / P(tauID) * eD);

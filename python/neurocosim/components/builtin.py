@@ -77,32 +77,22 @@ register(Component(
 
 # ---- controllers
 _CTRL = "neurocosim.fmubuild.controller_fmus"
-for _column in ("LabColumn", "HighPurityColumn"):
-    register(Component(
-        name=f"GMC_NN_{_column}", kind="controller", system="columns",
-        description=f"GMC around the inverse steady-state net of the {_column} (S1 Ch. V)",
-        builder=_lazy(f"{_CTRL}:gmc_sources", column=_column),
-        c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
-        inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:gmc_variables",
-        tests=TestHints(suites=("every", "memcheck"))))
-for _column in ("LabColumn", "HighPurityColumn"):
-    register(Component(
-        name=f"NN_MBC_{_column}", kind="controller", system="columns",
-        description=f"constrained NN model-based control with the forward steady-state net of the {_column} "
-                    f"(S1 §8.4.2)",
-        builder=_lazy(f"{_CTRL}:nn_mbc_sources", column=_column),
-        c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
-        inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:nn_mbc_variables",
-        tests=TestHints(suites=("every", "memcheck"))))
-for _column in ("LabColumn", "HighPurityColumn"):
-    register(Component(
-        name=f"GMC_ETA_{_column}", kind="controller", system="columns",
-        description=f"efficiency-adaptive GMC of the {_column}: tray efficiency estimated on line by one net, the "
-                    f"moves from an efficiency-aware inverse net (S1 §8.4.8)",
-        builder=_lazy(f"{_CTRL}:gmc_eta_sources", column=_column),
-        c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
-        inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:gmc_eta_variables",
-        tests=TestHints(suites=("every", "memcheck"))))
+# the per-column controllers around the column's nets (fmus/models/<Column>/): prefix, what, builder, variables
+_PER_COLUMN = (
+    ("GMC_NN", "GMC around the inverse steady-state net of the {} (S1 Ch. V)", "gmc_sources", "gmc_variables"),
+    ("NN_MBC", "constrained NN model-based control with the forward steady-state net of the {} (S1 §8.4.2)",
+     "nn_mbc_sources", "nn_mbc_variables"),
+    ("GMC_ETA", "efficiency-adaptive GMC of the {}: tray efficiency estimated on line by one net, the moves from "
+                "an efficiency-aware inverse net (S1 §8.4.8)", "gmc_eta_sources", "gmc_eta_variables"),
+)
+for _prefix, _what, _builder, _variables in _PER_COLUMN:
+    for _column in ("LabColumn", "HighPurityColumn"):
+        register(Component(
+            name=f"{_prefix}_{_column}", kind="controller", system="columns", description=_what.format(_column),
+            builder=_lazy(f"{_CTRL}:{_builder}", column=_column),
+            c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,
+            inputs=(FMUS_DIR / "models" / _column,), variables=f"{_CTRL}:{_variables}",
+            tests=TestHints(suites=("every", "memcheck"))))
 register(Component(
     name="PI_FF", kind="controller", system="columns", description="two PI loops with static feedforward (S1 Ch. VI)",
     builder=_lazy(f"{_CTRL}:pi_ff_sources"), c_dirs=(FMUS_DIR / "controller",), python_sources=BUILDER_PY,

@@ -222,12 +222,24 @@ def _c_double(v: float) -> str:
 GMC_FILES = (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_common.h", CTRL_DIR / "nn_resource.h")
 
 
+def gmc_law_defines(inverse: Path, column: str) -> Dict[str, str]:
+    """The C constants gmc_law.h needs from an inverse net (F, z, xD, xB) -> (L, V): its target box,
+    output bounds and feed ranges (GMC_NN, GMC_ETA)."""
+    (xd_lo, xd_hi), (xb_lo, xb_hi), _ = target_ranges(inverse, column)
+    (l_lo, l_hi), (v_lo, v_hi) = output_bounds(inverse)
+    (f_lo, f_hi), (z_lo, z_hi) = feed_ranges(inverse)
+    return {"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
+            "GMC_XB_LO": repr(float(xb_lo)), "GMC_XB_HI": repr(float(xb_hi)),
+            "GMC_L_LO": _c_double(l_lo), "GMC_L_HI": _c_double(l_hi),
+            "GMC_V_LO": _c_double(v_lo), "GMC_V_HI": _c_double(v_hi),
+            "GMC_F_LO": _c_double(f_lo), "GMC_F_HI": _c_double(f_hi),
+            "GMC_Z_LO": _c_double(z_lo), "GMC_Z_HI": _c_double(z_hi)}
+
+
 def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) -> FmuModel:
     d = CONTROLLER_DEFAULTS[column]
     ident = identifier or f"GMC_NN_{column}"
-    (xd_lo, xd_hi), (xb_lo, xb_hi), named = target_ranges(onnx_path, column)
-    (l_lo, l_hi), (v_lo, v_hi) = output_bounds(onnx_path)
-    (f_lo, f_hi), (z_lo, z_hi) = feed_ranges(onnx_path)
+    named = target_ranges(onnx_path, column)[2]
     variables = gmc_variables(d)
     blobs = [Path(onnx_path).read_bytes()] + [p.read_bytes() for p in GMC_FILES]
     return FmuModel(identifier=ident,
@@ -235,13 +247,7 @@ def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) ->
                                 f"({named}), xD-L / xB-V (S1 §5.2)",
                     guid=controller_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
                     step_size=CONTROL_INTERVAL, n_states=GMC_NXS, n_work=0,
-                    c_defines={"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
-                               "GMC_XB_LO": repr(float(xb_lo)), "GMC_XB_HI": repr(float(xb_hi)),
-                               "GMC_L_LO": _c_double(l_lo), "GMC_L_HI": _c_double(l_hi),
-                               "GMC_V_LO": _c_double(v_lo), "GMC_V_HI": _c_double(v_hi),
-                               "GMC_F_LO": _c_double(f_lo), "GMC_F_HI": _c_double(f_hi),
-                               "GMC_Z_LO": _c_double(z_lo), "GMC_Z_HI": _c_double(z_hi)},
-                    sources=["gmc_nn.c"])
+                    c_defines=gmc_law_defines(onnx_path, column), sources=["gmc_nn.c"])
 
 
 def gmc_sources(work_dir: Path = BUILD_DIR, column: str = "LabColumn", onnx: Optional[Path] = None,
@@ -445,9 +451,6 @@ def eta_range(estimator: Path) -> Tuple[float, float]:
 def gmc_eta_model(column: str, estimator: Path, inverse: Path, identifier: Optional[str] = None) -> FmuModel:
     d = CONTROLLER_DEFAULTS[column]
     ident = identifier or f"GMC_ETA_{column}"
-    (xd_lo, xd_hi), (xb_lo, xb_hi), _ = target_ranges(inverse, column)
-    (l_lo, l_hi), (v_lo, v_hi) = output_bounds(inverse)
-    (f_lo, f_hi), (z_lo, z_hi) = feed_ranges(inverse)
     e_lo, e_hi = eta_range(estimator)
     variables = gmc_eta_variables(d, column)
     blobs = [Path(estimator).read_bytes(), Path(inverse).read_bytes()] + [p.read_bytes() for p in ETA_FILES]
@@ -457,13 +460,7 @@ def gmc_eta_model(column: str, estimator: Path, inverse: Path, identifier: Optio
                                 f"that efficiency, xD-L / xB-V (S1 §8.4.8, §5.2)",
                     guid=controller_guid(ident, variables, blobs), variables=variables, stop_time=216000.0,
                     step_size=CONTROL_INTERVAL, n_states=ETA_NXS, n_work=0,
-                    c_defines={"GMC_XD_LO": repr(float(xd_lo)), "GMC_XD_HI": repr(float(xd_hi)),
-                               "GMC_XB_LO": repr(float(xb_lo)), "GMC_XB_HI": repr(float(xb_hi)),
-                               "GMC_L_LO": _c_double(l_lo), "GMC_L_HI": _c_double(l_hi),
-                               "GMC_V_LO": _c_double(v_lo), "GMC_V_HI": _c_double(v_hi),
-                               "GMC_F_LO": _c_double(f_lo), "GMC_F_HI": _c_double(f_hi),
-                               "GMC_Z_LO": _c_double(z_lo), "GMC_Z_HI": _c_double(z_hi),
-                               "ETA_LO": repr(e_lo), "ETA_HI": repr(e_hi)},
+                    c_defines={**gmc_law_defines(inverse, column), "ETA_LO": repr(e_lo), "ETA_HI": repr(e_hi)},
                     sources=["gmc_eta.c"])
 
 
