@@ -85,7 +85,9 @@ def sweep_all(n_seeds: int, out_dir: Path, scheduler: Optional[str] = None, work
              "disturbances SEEDS[test] + 17 k, instruments + 1 (k = 0: the SSP's own).", ""]
     for d in done:
         note = "" if d["published_of"] == base_controller(d["controller"]) else f" (published: {d['published_of']})"
-        lines += [f"## Table {d['test']}, {d['controller']} — {controller_text(d['controller'])}{note}", "", "```",
+        what = controller_text(d["controller"])
+        what = "" if what == d["controller"] else f" — {what}"
+        lines += [f"## Table {d['test']}, {d['controller']}{what}{note}", "", "```",
                   *format_windows(d["windows"]), "```", ""]
     path = md_path or out_dir / "sweep.md"
     path.parent.mkdir(parents=True, exist_ok=True)
