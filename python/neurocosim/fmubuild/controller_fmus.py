@@ -193,26 +193,27 @@ def target_ranges(onnx_path: Path, column: str) -> Tuple[Tuple[float, float], Tu
     return (float(xd[0]), float(xd[1])), (float(xb[0]), float(xb[1])), named
 
 
+def _trained_ranges(onnx_path: Path, side: str, names: Tuple[str, str]) -> Tuple[Tuple[float, float], ...]:
+    """The ranges our exporter records for two of the net's inputs or outputs (side "input" /
+    "output"); unbounded for a net from elsewhere."""
+    model = onnx.load_model(str(onnx_path), load_external_data=False)
+    if metadata_props(model).get("format") != FORMAT:
+        return (-math.inf, math.inf), (-math.inf, math.inf)
+    net, _ = from_onnx(model)
+    ranges = dict(zip(getattr(net, f"{side}_names"), getattr(net, f"{side}_ranges")))
+    return tuple(tuple(map(float, ranges[n])) for n in names)
+
+
 def output_bounds(onnx_path: Path) -> Tuple[Tuple[float, float], Tuple[float, float]]:
     """The (L, V) bounds of the net's outputs: the training outputs' ranges our exporter writes (a
     tanh output layer scaled on them cannot leave them); unbounded for a net from elsewhere."""
-    model = onnx.load_model(str(onnx_path), load_external_data=False)
-    if metadata_props(model).get("format") != FORMAT:
-        return (-math.inf, math.inf), (-math.inf, math.inf)
-    net, _ = from_onnx(model)
-    ranges = dict(zip(net.output_names, net.output_ranges))
-    return tuple(map(float, ranges["L"])), tuple(map(float, ranges["V"]))
+    return _trained_ranges(onnx_path, "output", ("L", "V"))
 
 
 def feed_ranges(onnx_path: Path) -> Tuple[Tuple[float, float], Tuple[float, float]]:
-    """The (F, z) training ranges of the net (our exporter's metadata); unbounded for a net from
-    elsewhere (the GMC's clampFeed then changes nothing)."""
-    model = onnx.load_model(str(onnx_path), load_external_data=False)
-    if metadata_props(model).get("format") != FORMAT:
-        return (-math.inf, math.inf), (-math.inf, math.inf)
-    net, _ = from_onnx(model)
-    ranges = dict(zip(net.input_names, net.input_ranges))
-    return tuple(map(float, ranges["F"])), tuple(map(float, ranges["z"]))
+    """The (F, z) training ranges of the net; unbounded for a net from elsewhere (the GMC's
+    clampFeed then changes nothing)."""
+    return _trained_ranges(onnx_path, "input", ("F", "z"))
 
 
 def _c_double(v: float) -> str:
