@@ -58,6 +58,20 @@ def test_band_of_a_response_that_never_settles():
     assert math.isnan(m["band_min"]) and math.isnan(m["settled_s"]) and math.isnan(m["settling_s"])
 
 
+def test_a_jump_that_never_settles_stays_in_the_band():
+    """One jump's response never comes inside ±0.2878 % (it stays 0.5 % low): its errors still
+    count, after the longest transient of the jumps that settle."""
+    def one_low(s, level, prev):
+        if level < 1000.0:                  # straight to 0.5 % below 700 rpm: never inside the band
+            return 0.995 * level
+        return level + (prev - level) * math.exp(-s / 0.1) if prev else level
+
+    t, y, ref, jl = square_case(one_low)
+    m = score("R2", t, y, ref, 8.0, 4.0, jl, 0.0)
+    assert math.isnan(m["settled_s"])                       # reported as never settled
+    assert m["band_min"] == pytest.approx(-0.5, abs=0.01)   # and its offset is in the band
+
+
 def test_settling_and_entry_times():
     t = np.arange(0.0, 2.0, TS)
     e = np.where(t < 0.5, 5.0, np.where(t < 1.0, 0.5, 0.1))

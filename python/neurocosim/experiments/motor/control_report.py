@@ -146,8 +146,8 @@ def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]
     text += (f"; inside Table 2: {', '.join(met) if met else 'none'}. Samples of R2 after the first period with "
              f"the command at 0 or 10 V: {_at_limits(runs, 'NARX_MPC')}.")
     if not math.isfinite(m["R2"]["settled_s"]):
-        text += (f" At least one of R2's jumps never came inside ±{SETTLED_BAND:g} %: by the band's rule that half "
-                 "period is not in the band at all, which is the other half periods'")
+        text += (f" At least one of R2's jumps never came inside ±{SETTLED_BAND:g} %: by the band's rule its "
+                 "samples count after the longest transient of the jumps that do")
         c2 = clean[("R2", "NARX_MPC")] if clean is not None else None
         text += (f" (noise-free every jump does, after {_s(c2['settled_s'])} at the latest: the tachometer noise "
                  "fed back moves the true speed)." if c2 is not None and math.isfinite(c2["settled_s"]) else ".")

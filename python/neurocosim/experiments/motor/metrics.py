@@ -7,7 +7,9 @@ test's reference r(t) at the same instant, in % of the reference.
   instant the controller starts on a jump (d samples before it: the inverse's preview) to the
   first instant after the jump at which the error is inside ±0.2878 % — [S3]'s own steady-state
   accuracy (R1). From then on every sample counts, an overshoot the response is still heading
-  into included; a response that never gets there leaves no settled sample (band "never"). A
+  into included. A jump whose response never gets there is given the longest transient of the
+  run's jumps that do (its later samples count: a jump that does not settle must not drop out of
+  the band); a run none of whose jumps settles has no settled sample (band "never"). A
   wider entry band would put its own edge into the band: the first sample inside ±2 % lies
   between −2 % and the reference on a rising response, so a band measured from there could never
   be inside Table 2's. The first period is left out too (the drive starts from rest). The
@@ -78,11 +80,13 @@ def score(test: str, t: np.ndarray, y: np.ndarray, ref: np.ndarray, stop: float,
     if test in ("R2", "R3", "R4"):
         keep = te >= period
         ends = [j for j, _ in jump_list[1:]] + [stop + 1.0]
-        entry2, entry = [], []
-        for (j, _), end in zip(jump_list, ends):
-            entry2.append(first_entry(te, e, j, end - lead, SETTLING_BAND))
-            entry.append(first_entry(te, e, j, end - lead, SETTLED_BAND))
-            settled = j + entry[-1] if np.isfinite(entry[-1]) else end - lead
+        entry2 = [first_entry(te, e, j, end - lead, SETTLING_BAND) for (j, _), end in zip(jump_list, ends)]
+        entry = [first_entry(te, e, j, end - lead, SETTLED_BAND) for (j, _), end in zip(jump_list, ends)]
+        # a jump that never comes inside the settled band: its transient is taken as long as the longest
+        # of the jumps that do (its later errors count); none does: no settled sample at all
+        finite = [x for x in entry if np.isfinite(x)]
+        for (j, _), end, x in zip(jump_list, ends, entry):
+            settled = j + x if np.isfinite(x) else (j + max(finite) if finite else end - lead)
             keep &= ~((te >= j - lead) & (te < settled))
         out["band_min"], out["band_max"] = ((float(e[keep].min()), float(e[keep].max())) if keep.any()
                                             else (float("nan"), float("nan")))
