@@ -246,6 +246,18 @@ static double rodas3_step(const OdeModel *m, const double *x, double h, double t
     return isfinite(err) ? err : INFINITY;
 }
 
+/* The start of an adaptive stiff span: the smallest step that still counts as progress (h_min),
+ * the span refused when even steps of dt_max would exceed ODE_STEPS_MAX, and the state saved in
+ * W_SAVE for a refused span to restore. */
+static Status stiff_begin(const OdeModel *m, double span, double dt_max, double *h_min)
+{
+    const double n_min = ceil(span / dt_max - 1e-9);
+    *h_min = 1e-10 * (span > dt_max ? span : dt_max);
+    if (!(n_min <= (double)ODE_STEPS_MAX)) return refuse_step_count(m, span, dt_max, n_min);
+    memcpy(W_SAVE(m), m->inst->xs, sizeof(double) * (size_t)m->nx);
+    return OK;
+}
+
 /* Step-size control of Hairer & Wanner's RODAS (Solving ODEs II, IV.8): h_new = h / fac with
  * fac = err^(1/3) / 0.9 limited to [1/5, 5], on acceptance at least Gustafsson's predictive
  * factor (h_prev/h) (err^2 / err_prev)^(1/3) / 0.9, no growth right after a rejection. */
@@ -253,13 +265,11 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
 {
     double *x = m->inst->xs, *save = W_SAVE(m), *next = W_NEXT(m);
     const size_t bytes = sizeof(double) * (size_t)m->nx;
-    const double n_min = ceil(span / dt_max - 1e-9);
-    const double h_min = 1e-10 * (span > dt_max ? span : dt_max);
-    double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span, first = 0.0, h_acc = 0.0, err_acc = 0.0;
+    double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span, first = 0.0, h_acc = 0.0, err_acc = 0.0, h_min;
     long steps = 0;
     int rejected = 0;
-    if (!(n_min <= (double)ODE_STEPS_MAX)) return refuse_step_count(m, span, dt_max, n_min);
-    memcpy(save, x, bytes);
+    const Status begun = stiff_begin(m, span, dt_max, &h_min);
+    if (begun != OK) return begun;
     while (span - t > 1e-12 * span) {
         const double rest = span - t;
         double err, fac;
@@ -387,16 +397,14 @@ static Status pw2_steps(const OdeModel *m, double span, double dt_max, double to
     double *x = m->inst->xs, *save = W_SAVE(m), *next = W_NEXT(m), *f = W_K(m, 0);
     const int nnz = m->band->nnz;
     const size_t bytes = sizeof(double) * (size_t)m->nx;
-    const double n_min = ceil(span / dt_max - 1e-9);
-    const double h_min = 1e-10 * (span > dt_max ? span : dt_max);
     /* the Jacobian: the kept one (FMU state) until one is evaluated here, then W_JAC */
     const double *jac = m->keep && m->keep[0] == 1.0 ? m->keep + 1 : NULL;
     bool fresh = false, known = false, refreshed = false;
-    double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span;
+    double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span, h_min;
     long steps = 0;
     int rejected = 0;
-    if (!(n_min <= (double)ODE_STEPS_MAX)) return refuse_step_count(m, span, dt_max, n_min);
-    memcpy(save, x, bytes);
+    const Status begun = stiff_begin(m, span, dt_max, &h_min);
+    if (begun != OK) return begun;
     while (span - t > 1e-12 * span) {
         const double rest = span - t;
         const double hs = rest / ceil(rest / (h < dt_max ? h : dt_max) - 1e-9);

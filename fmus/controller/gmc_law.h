@@ -127,13 +127,22 @@ static void target_box(double margin, double s0D, double s0B, double lo[2], doub
     }
 }
 
+/* +1 / -1: the net's output n of move k (0: L, 1: V) at its upper / lower bound; 0: inside */
+static int net_bound_side(int k, double n)
+{
+    const double span = NET_OUT_HI[k] - NET_OUT_LO[k];
+    if (n >= NET_OUT_HI[k] - NET_BOUND_MARGIN * span) return 1;
+    if (n <= NET_OUT_LO[k] + NET_BOUND_MARGIN * span) return -1;
+    return 0;
+}
+
 /* +1 / -1: the move m (net output n plus offset) at or beyond the MV's upper / lower range limit,
  * or the net's output n at its upper / lower bound; 0: inside (rate limits do not count here) */
 static int range_side(int k, double m, double n, double mv_lo, double mv_hi)
 {
-    const double span = NET_OUT_HI[k] - NET_OUT_LO[k];
-    if (m >= mv_hi || n >= NET_OUT_HI[k] - NET_BOUND_MARGIN * span) return 1;
-    if (m <= mv_lo || n <= NET_OUT_LO[k] + NET_BOUND_MARGIN * span) return -1;
+    const int net_side = net_bound_side(k, n);
+    if (m >= mv_hi || net_side > 0) return 1;
+    if (m <= mv_lo || net_side < 0) return -1;
     return 0;
 }
 
@@ -341,11 +350,9 @@ static Status gmc_do_step(ModelInstance *inst, double h)
         for (k = 0; k < 2; k++) {
             /* +1: held at an upper bound (MV limit below the net's move, or the net at its top),
              * -1: at a lower one, 0: free */
-            const double span = NET_OUT_HI[k] - NET_OUT_LO[k];
             double *I = &x[k == 0 ? X_INT_D : X_INT_B];
             int side = ctrl_side(mv[k], want[k]);
-            if (side == 0 && out[k] >= NET_OUT_HI[k] - NET_BOUND_MARGIN * span) side = 1;
-            if (side == 0 && out[k] <= NET_OUT_LO[k] + NET_BOUND_MARGIN * span) side = -1;
+            if (side == 0) side = net_bound_side(k, out[k]);
             x[k == 0 ? X_SAT_L : X_SAT_V] = side;
             if (held[k]) {
                 /* the whole target held: no integration that pushes it further out, and the
