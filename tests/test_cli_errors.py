@@ -194,6 +194,7 @@ def test_ssp_bindings_that_cannot_act(case, lab_fmu_path, hp_fmu_path, tmp_path)
     (["tune", "--controller", "XYZ"], ["PI_FF"]),
     (["calibrate", "hp"], ["lab"]),
     (["sweep", "--test", "9.9"], ["test"]),
+    (["sweep", "--all", "--controller", "PI_FF"], ["--all", "--controller"]),
     (["build-gmc", "--onnx", "/nonexistent/net.onnx"], ["net.onnx"]),
     (["mismatch", "--column", "NoSuchColumn"], ["NoSuchColumn"]),
     (["fidelity", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),

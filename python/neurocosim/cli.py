@@ -313,9 +313,9 @@ def tune(column: Optional[List[str]] = typer.Option(None, help="LabColumn and/or
 
 
 @app.command()
-def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 or 6.4"),
-          controller: str = typer.Option("GMC_NN", help="GMC_NN, PI_FF, NN_MBC or a GMC variant "
-                                                        "(GMC_NN_ratio, GMC_NN_compensated for 6.1)"),
+def sweep(test: Optional[str] = typer.Option(None, help="Chapter VI test: 6.1, 6.2, 6.3 or 6.4 (default 6.1)"),
+          controller: Optional[str] = typer.Option(None, help="GMC_NN (default), PI_FF, NN_MBC, GMC_ETA or a GMC "
+                                                              "variant (GMC_NN_ratio, GMC_NN_compensated for 6.1)"),
           seeds: int = typer.Option(20, help="Number of disturbance/noise seeds"),
           all_tests: bool = typer.Option(False, "--all", help="Every test `reproduce` runs (all tables, controllers "
                                                               "and variants), and sweep.md with all of them"),
@@ -333,16 +333,18 @@ def sweep(test: str = typer.Option("6.1", help="Chapter VI test: 6.1, 6.2, 6.3 o
     if update_repo and not all_tests:
         raise typer.BadParameter("--update-repo writes docs/reproduce/sweep.md: give --all with it")
     if all_tests:
-        folder = _written(out, update_repo, "docs/reproduce", Path("results/sweep"))
-        if not update_repo:
-            sweep_all(seeds, folder, scheduler=scheduler, workers=workers, echo=typer.echo)
-            return
+        import contextlib
         import tempfile
 
-        with tempfile.TemporaryDirectory() as runs:   # the committed folder gets sweep.md only
+        if test is not None or controller is not None:
+            raise typer.BadParameter("--all runs every test and controller: give --all or --test/--controller")
+        folder = _written(out, update_repo, "docs/reproduce", Path("results/sweep"))
+        # the committed folder gets sweep.md only, the runs go to a temporary one
+        with tempfile.TemporaryDirectory() if update_repo else contextlib.nullcontext(str(folder)) as runs:
             sweep_all(seeds, Path(runs), scheduler=scheduler, workers=workers, echo=typer.echo,
                       md_path=folder / "sweep.md")
         return
+    test, controller = test or "6.1", controller or "GMC_NN"
     known = all_sweeps()
     if (test, controller) not in known:
         raise typer.BadParameter(f"(test, controller) one of {known}")
