@@ -13,7 +13,7 @@ from conftest import DIST, fmu_path
 from neurocosim.experiments.columns.forward_nets import forward_xy
 from neurocosim.experiments.columns.inverse_nets import MODELS_DIR
 from neurocosim.fmu_session import FmuSession
-from neurocosim.fmubuild.controller_fmus import CONTROLLER_DEFAULTS
+from neurocosim.fmubuild.controller_fmus import CONTROLLER_DEFAULTS, nn_mbc_defaults
 from neurocosim.steady.data import read_csv
 from test_controllers import assert_refuses_foreign_and_missing_net
 
@@ -210,9 +210,9 @@ def test_a_measured_impurity_of_zero_counts_as_the_floor(fmus, floor):
     computed law at logit(0.1 × 0.001), near the setpoint's decade; with the floor off, at the 1e-7 clip,
     one sample asks for x_B ≈ 0.9."""
     col = "HighPurityColumn"
-    d = CONTROLLER_DEFAULTS[col]
+    d = {**nn_mbc_defaults(col), "K1B": 2.0}           # K1B = 1 would put the target at the reference
     with session(fmus[col], F=800.0, z=0.12, xD=0.999, xB=0.001, xD_sp=0.999, xB_sp=0.001, L_manual=180.0,
-                 V_manual=258.0, tauModelD=0.0, tauModelB=0.0, impurityFloor=floor) as s:
+                 V_manual=258.0, tauModelD=0.0, tauModelB=0.0, impurityFloor=floor, K1B=d["K1B"]) as s:
         s.step(H)
         s.set(auto=True)
         s.step(H)
@@ -223,3 +223,39 @@ def test_a_measured_impurity_of_zero_counts_as_the_floor(fmus, floor):
         lss = lm + d["K1B"] * e + d["K2B"] * e * DT
         np.testing.assert_allclose(logit(s.get("xB_ss")[0]), lss, rtol=1e-9)
         assert (s.get("xB_ss")[0] < 0.02) == (floor > 0)
+
+
+def _after_feed_step(path, ff: int, z1: float):
+    """High purity, auto at the measurements, then the measured z steps to z1 (no feed filter): the
+    moves of the first interval after it and the net's log-odds at the previous moves and feed."""
+    with session(path, F=800.0, z=0.12, xD=0.999, xB=0.001, xD_sp=0.999, xB_sp=0.001, L_manual=180.0,
+                 V_manual=258.0, feedforwardMoves=ff) as s:
+        s.step(H)
+        s.set(auto=True)
+        for _ in range(3):
+            s.step(H)
+        L0, V0 = s.get("L", "V")
+        s.set(z=z1)
+        s.step(H)
+        return np.array([L0, V0]), np.array(s.get("L", "V"))
+
+
+def test_feedforward_moves_are_not_damped_by_the_move_weight(fmus):
+    """feedforwardMoves: the move weight (1000 here) counts the moves from the previous ones shifted by
+    the feed change's own: a z step 0.12 → 0.15 moves the net's x_B log-odds at the old moves by ~13;
+    the first interval's moves bring the net at the new feed back to within 2 % of that of its outputs
+    before the step (the steady-state feedforward; the model lag keeps the prediction, so the law's
+    targets, near the old values), where without it the weight leaves more than 20 %; without a feed
+    change both give the same moves."""
+    col = "HighPurityColumn"
+    f = forward(col)
+    u0, u_ff = _after_feed_step(fmus[col], 1, 0.15)
+    _, u_plain = _after_feed_step(fmus[col], 0, 0.15)
+    before = f(800.0, 0.12, *u0)[0]
+    step = np.abs(f(800.0, 0.15, *u0)[0] - before).max()
+    miss_ff = np.abs(f(800.0, 0.15, *u_ff)[0] - before).max()
+    miss_plain = np.abs(f(800.0, 0.15, *u_plain)[0] - before).max()
+    assert step > 5.0
+    assert miss_ff < 0.02 * step and miss_plain > 0.2 * step
+    assert np.all(np.abs(u_ff - u0) > 2 * np.abs(u_plain - u0))
+    np.testing.assert_array_equal(_after_feed_step(fmus[col], 1, 0.12)[1], _after_feed_step(fmus[col], 0, 0.12)[1])

@@ -43,7 +43,7 @@
 #include "nn_resource.h"
 
 enum { X_INT_D = CTRL_NXS, X_INT_B, X_PRED_D, X_PRED_B, X_SS_D, X_SS_B, X_RES, X_ITER, X_MULT,
-       X_DET, X_WARNED, MBC_NXS };
+       X_DET, X_WARNED, X_Y_D, X_Y_B, MBC_NXS };
 _Static_assert(MBC_NXS == MODEL_NSTATES, "state layout of nn_mbc.c and n_states of fmubuild/controller_fmus.py differ");
 
 #define P(name) (inst->v[VR_##name])
@@ -174,6 +174,24 @@ static void solve(const Problem *p, double u[2], int max_it, double grad[2], int
     }
 }
 
+/* feedforwardMoves: the move penalty of Eq. 8.1 measures the moves from the previous ones shifted by
+ * what the measured feed change alone asks for: the moves that give, at this feed, the net's log-odds of
+ * the previous moves at the previous feed (y_prev; the same bounded solve, unpenalised). Unshifted, the
+ * penalty damps the feedforward with the feedback's chatter (docs/nn-mbc.md: after a 25 % z step the
+ * high-purity V took an hour to its new level). */
+static void feedforward_reference(Problem *p, const double y_prev[2], int max_it)
+{
+    Problem q = *p;
+    double grad[2];
+    int iters;
+    q.t[0] = y_prev[0];
+    q.t[1] = y_prev[1];
+    q.mw = 0.0;
+    p->u0[0] = ctrl_clamp(p->u0[0], p->lo[0], p->hi[0]);
+    p->u0[1] = ctrl_clamp(p->u0[1], p->lo[1], p->hi[1]);
+    solve(&q, p->u0, max_it, grad, &iters);
+}
+
 static void publish(ModelInstance *inst)
 {
     const double *x = inst->xs;
@@ -197,10 +215,11 @@ static int warned(ModelInstance *inst, double bit)
     return 0;
 }
 
-/* the model lag toward the net's log-odds at the moves applied over the last interval */
-static void advance_prediction(ModelInstance *inst, double F, double z, double dt)
+/* the model lag toward the net's log-odds at the moves applied over the last interval (y: the net's
+ * log-odds there, at the feed of this interval) */
+static void advance_prediction(ModelInstance *inst, double F, double z, double dt, double y[2])
 {
-    double *x = inst->xs, y[2];
+    double *x = inst->xs;
     net(F, z, x[X_L], x[X_V], y);
     x[X_PRED_D] = ctrl_lead_lag(x[X_PRED_D], y[0], y[0], 0.0, P(tauModelD), dt);
     x[X_PRED_B] = ctrl_lead_lag(x[X_PRED_B], y[1], y[1], 0.0, P(tauModelB), dt);
@@ -218,8 +237,8 @@ void model_reset(ModelInstance *inst)
     x[X_V] = P(V_manual);
     x[X_SS_D] = P(xD);
     x[X_SS_B] = P(xB);
-    x[X_PRED_D] = logit(P(xD));
-    x[X_PRED_B] = logit(P(xB));
+    x[X_PRED_D] = x[X_Y_D] = logit(P(xD));
+    x[X_PRED_B] = x[X_Y_B] = logit(P(xB));
     publish(inst);
 }
 
@@ -251,8 +270,8 @@ Status model_exit_initialization(ModelInstance *inst)
     /* the model starts at the measurements if the feed makes sense, else at its own prediction */
     if (x[X_FF_F] > 0.0) {
         net(x[X_FF_F], x[X_FF_Z], x[X_L], x[X_V], y);
-        x[X_PRED_D] = y[0];
-        x[X_PRED_B] = y[1];
+        x[X_PRED_D] = x[X_Y_D] = y[0];
+        x[X_PRED_B] = x[X_Y_B] = y[1];
     }
     x[X_SS_D] = x[X_REF_D] = x[X_OP_D] = P(xD);
     x[X_SS_B] = x[X_REF_B] = x[X_OP_B] = P(xB);
@@ -280,7 +299,7 @@ Status model_do_step(ModelInstance *inst, double h)
     const double xD = P(xD), xB = P(xB);
     Status s = ctrl_check_measurements(inst, xD, xB, P(F), P(z));
     const int log_odds = P(lawSpace) > 0.5;
-    double F, z, e[2], ss[2], lss[2], lmeas[2], spD = P(xD_sp), spB = P(xB_sp);
+    double F, z, e[2], ss[2], lss[2], lmeas[2], y_moves[2], spD = P(xD_sp), spB = P(xB_sp);
     int k, clamped[2];
 
     ctrl_filter_feed(inst, P(F), P(z), P(tauFFlead), P(tauFFlag), dt, 0);
@@ -295,10 +314,12 @@ Status model_do_step(ModelInstance *inst, double h)
         publish(inst);
         return s;
     }
-    advance_prediction(inst, F, z, dt);
+    advance_prediction(inst, F, z, dt, y_moves);
     if (ctrl_manual(inst, P(auto) > 0.5, P(L_manual), P(V_manual), xD, xB)) {
         x[X_SS_D] = xD;
         x[X_SS_B] = xB;
+        x[X_Y_D] = y_moves[0];                         /* no feed change is carried into auto */
+        x[X_Y_B] = y_moves[1];
         publish(inst);
         return s;
     }
@@ -383,11 +404,13 @@ Status model_do_step(ModelInstance *inst, double h)
                 p.lo[j] = fmax(j == 0 ? P(Lmin) : P(Vmin), prev - dmax);
                 p.hi[j] = fmin(j == 0 ? P(Lmax) : P(Vmax), prev + dmax);
             }
+        if (P(feedforwardMoves) > 0.5)
+            feedforward_reference(&p, &x[X_Y_D], (int)P(maxIterations));
         /* targets: the reference law's y_SS in log-odds, less the bias d = lx - p */
         p.t[0] = lss[0] - (lmeas[0] - x[X_PRED_D]);
         p.t[1] = lss[1] - (lmeas[1] - x[X_PRED_B]);
-        u[0] = ctrl_clamp(x[X_L], p.lo[0], p.hi[0]);
-        u[1] = ctrl_clamp(x[X_V], p.lo[1], p.hi[1]);
+        u[0] = ctrl_clamp(p.u0[0], p.lo[0], p.hi[0]);
+        u[1] = ctrl_clamp(p.u0[1], p.lo[1], p.hi[1]);
         solve(&p, u, (int)P(maxIterations), grad, &iters);
         net(F, z, u[0], u[1], y);
         net_jacobian(F, z, u, y, p.span, J);
@@ -411,6 +434,8 @@ Status model_do_step(ModelInstance *inst, double h)
         if (hold[1]) x[X_INT_B] -= e[1] * dt;
         x[X_SAT_L] = side[0];
         x[X_SAT_V] = side[1];
+        x[X_Y_D] = y[0];                               /* the net's log-odds at the moves, this feed */
+        x[X_Y_B] = y[1];
         x[X_L] = u[0];
         x[X_V] = u[1];
         x[X_RES] = sqrt(res2);

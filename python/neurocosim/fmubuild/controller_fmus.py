@@ -48,7 +48,7 @@ CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
                              xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0,
                              KcD=0.5 * 1217.0, tauID=0.63, KcB=0.5 * -4104.0, tauIB=0.26,
                              F0=800.0, z0=0.12, L0=180.0, V0=258.0, kLz=695.0, kVz=1213.0,
-                             xD=0.999, xB=0.001, F=800.0, z=0.12, moveWeight=1000.0),
+                             xD=0.999, xB=0.001, F=800.0, z=0.12),
 }
 
 
@@ -289,7 +289,7 @@ def pi_ff_parameters(column: str) -> Dict[str, float]:
 
 
 # ---- NN_MBC: constrained NN model-based control (S1 §8.4.2, Fig. 8.1, Eq. 8.1)
-MBC_NXS = CTRL_NXS + 11        # nn_mbc.c
+MBC_NXS = CTRL_NXS + 13        # nn_mbc.c
 MBC_INPUTS = ("F", "z", "LF", "VF")       # experiments/columns/forward_nets.py
 MBC_OUTPUTS = ("lxD", "lxB")
 # eta: equal weight of the two CVs' log-odds; the model lags: the average open-loop time constants
@@ -302,7 +302,24 @@ MBC_OUTPUTS = ("lxD", "lxB")
 # (CONTROLLER_DEFAULTS): its net's wider range widens the span the moves are scaled by, and its log-odds
 # targets are noisier (HP stress, 50 runs: 9/50 in control at 10, 32/50 at 1000, 34/50 at 3000; docs/nn-mbc.md).
 # impurityFloor 0.1: a measured impurity below a tenth of the reference's counts as a tenth (nn_mbc.c meas_logit)
-MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.3, residualTol=0.05, impurityFloor=0.1)
+MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.3, residualTol=0.05, impurityFloor=0.1,
+                    feedforwardMoves=0.0)
+# NN_MBC's own defaults where they differ from the column's GMC law (CONTROLLER_DEFAULTS) and MBC_DEFAULTS.
+# High purity, chosen on the stress suite (`neurocosim stress --column HighPurityColumn --seed 1`, 50 runs) and
+# checked on --seed 2 (docs/nn-mbc.md): feedforwardMoves on — the weight had held V back for an hour after a
+# feed step (32 → 34/50 in control alone); K1B 1 — the forward net's x_B gains are 1/3 to 1/6 of the plant's
+# at the nominal point, so the x_B loop acts several times harder than K1B says; moveWeight 500 with it
+# (39/50; K1B 1.5: 37/50, moveWeight 300: 38/50, 1000: 38/50). The lab keeps MBC_DEFAULTS: its weight of 10
+# hardly damps the feedforward (feedforwardMoves on: 49/50 against 50/50, the median ISEs the same).
+MBC_COLUMN: Dict[str, Dict[str, float]] = {
+    "LabColumn": {},
+    "HighPurityColumn": dict(K1B=1.0, moveWeight=500.0, feedforwardMoves=1.0),
+}
+
+
+def nn_mbc_defaults(column: str) -> Dict[str, float]:
+    """The start values NN_MBC_<column> is built with: the column's GMC law, MBC_DEFAULTS, MBC_COLUMN."""
+    return {**CONTROLLER_DEFAULTS[column], **MBC_DEFAULTS, **MBC_COLUMN[column]}
 
 
 def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
@@ -337,19 +354,23 @@ def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
           description="Lag of the net's xD prediction (first-order dynamic model; the bias is measured minus it)"),
         V("tauModelB", "parameter", "fixed", start=d["tauRB"], unit="h", min=0.0,
           description="Lag of the net's xB prediction"),
-        V("eta", "parameter", "fixed", start=MBC_DEFAULTS["eta"], unit="1", min=0.0, max=1.0,
+        V("eta", "parameter", "fixed", start=d["eta"], unit="1", min=0.0, max=1.0,
           description="Weight of xD against xB in Eq. 8.1 (S1: 0 < eta < 1), on the log-odds residuals"),
-        V("moveWeight", "parameter", "fixed", start=d.get("moveWeight", MBC_DEFAULTS["moveWeight"]), unit="1", min=0.0,
+        V("moveWeight", "parameter", "fixed", start=d["moveWeight"], unit="1", min=0.0,
           description="Weight of |(L, V) - previous|^2 against the log-odds residuals, the moves in units of the "
                       "MV range or, where narrower, the net's range of L, V at the measured feed"),
-        V("maxIterations", "parameter", "fixed", type="Integer", start=float(MBC_DEFAULTS["maxIterations"]),
+        V("maxIterations", "parameter", "fixed", type="Integer", start=float(d["maxIterations"]),
           min=1, max=1000, description="LM iterations per controller interval at most (bounds the step time)"),
-        V("netMargin", "parameter", "fixed", start=MBC_DEFAULTS["netMargin"], unit="1", min=0.0,
+        V("netMargin", "parameter", "fixed", start=d["netMargin"], unit="1", min=0.0,
           description="How far (in widths of the training range of L/F, V/F) the solve may take the net outside it"),
-        V("impurityFloor", "parameter", "fixed", start=MBC_DEFAULTS["impurityFloor"], unit="1", min=0.0, max=1.0,
+        V("impurityFloor", "parameter", "fixed", start=d["impurityFloor"], unit="1", min=0.0, max=1.0,
           description="The measured impurity (xB, 1 - xD) enters the log-odds of the law and the bias no lower than "
                       "this fraction of the reference's (0: only the 1e-7 clip; high-purity analyser noise reaches 0)"),
-        V("residualTol", "parameter", "fixed", start=MBC_DEFAULTS["residualTol"], unit="1", min=0.0,
+        V("feedforwardMoves", "parameter", "fixed", type="Boolean", start=d["feedforwardMoves"],
+          description="The move weight counts the moves from the previous ones shifted by the feed change's own "
+                      "(one Newton step of the net toward its previous outputs at the new F, z): the weight "
+                      "damps the feedback, not the feedforward"),
+        V("residualTol", "parameter", "fixed", start=d["residualTol"], unit="1", min=0.0,
           description="Conditional integration: an integral is held while the unmet log-odds residual of its CV "
                       "exceeds this and its step would grow it"),
     ]
@@ -366,7 +387,7 @@ def forward_ranges(onnx_path: Path) -> Dict[str, Tuple[float, float]]:
 
 
 def nn_mbc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) -> FmuModel:
-    d = CONTROLLER_DEFAULTS[column]
+    d = nn_mbc_defaults(column)
     ident = identifier or f"NN_MBC_{column}"
     r = forward_ranges(onnx_path)
     variables = nn_mbc_variables(d)
