@@ -137,8 +137,17 @@ def test_fits_on_a_short_record(built):
     lm = models["inverse"]["fits"]["marquardt"].net
     assert float(np.mean(((T - lm.forward(X)[:, 0]) / mi.U_FULL_SCALE) ** 2)) == pytest.approx(
         scan[models["inverse"]["horizon"]], rel=1e-12)
+    assert set(models["inverse"]["fits"]) == {"backprop", "marquardt"}
+    # the forward net: the one-step fits, and its multi-step refinement kept when it predicts the
+    # validation half better (NARX_MPC's predictor over the MPC horizon) than the one-step LM net
+    ms = models["forward"]["multistep"]
+    scores = {k: v["predictor"]["rms"] for k, v in ms["validation"].items()}
+    assert ms["label"] == min(scores, key=scores.get) and set(scores) == {
+        "one-step", *(f"{o} {n}" for o, n in mi.FORWARD_REFINEMENT["candidates"])}
+    assert set(models["forward"]["fits"]) == {"backprop", "marquardt"} | ({"multistep"} if ms["label"] != "one-step" else set())
+    assert models["forward"]["chosen"] == ("multistep" if ms["label"] != "one-step" else
+                                           min(("backprop", "marquardt"), key=lambda m: models["forward"]["stats"][m]["validation"]["S"]))
     for kind in ("forward", "inverse"):
-        assert set(models[kind]["fits"]) == {"backprop", "marquardt"}
         for meth, st in models[kind]["stats"].items():
             for half in ("training", "validation"):
                 v = st[half]
@@ -170,3 +179,20 @@ def test_committed_nets_and_data():
         st = summary[kind]["stats"][summary[kind]["chosen"]]["validation"]
         eps = (T - net.forward(X)[:, 0]) / (mi.SPEED_FULL_SCALE if kind == "forward" else mi.U_FULL_SCALE)
         assert st["S"] == pytest.approx(float(np.mean(eps ** 2)), rel=1e-9)
+
+
+def test_refit_forward_keeps_the_inverse_and_repeats_the_pipeline(tmp_path):
+    """`reproduce motor --reuse-nets --refit-forward`'s step: from a copy of the committed record,
+    the one-step forward fit (no refinement) is the committed forward net again, weight for weight
+    (the same data, seed and LM as `identify`); the inverse net and data are left as they were."""
+    import shutil
+
+    for name in ("inverse.onnx", "forward.onnx", "identification.csv", "training.json"):
+        shutil.copy(mi.MODEL_DIR / name, tmp_path / name)
+    inverse = (tmp_path / "inverse.onnx").read_bytes()
+    summary = mi.refit_forward(tmp_path, echo=lambda s: None, multistep=False)
+    np.testing.assert_allclose(load_onnx(tmp_path / "forward.onnx")[0].weights,
+                               load_onnx(mi.MODEL_DIR / "forward.onnx")[0].weights, rtol=0, atol=1e-12)
+    assert (tmp_path / "inverse.onnx").read_bytes() == inverse
+    assert summary["forward"]["chosen"] == "marquardt" and summary["forward_refinement"] is None
+    assert json.loads((tmp_path / "training.json").read_text())["inverse"] == summary["inverse"]

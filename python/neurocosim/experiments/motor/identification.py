@@ -14,7 +14,12 @@
    restarts and keeps the one the validation half prefers (`validation_score`: fewest failed
    tests, then the lowest S_N); the inverse net is fitted for every horizon d and the horizon
    with the lowest validation S_N is kept. The inverse fit carries weight decay (`INVERSE_DECAY`).
-4. The chosen nets (LM: the better validation mean square) go to fmus/models/InductionMotorDrive/
+   The forward LM net is then refined for multi-step prediction (`FORWARD_REFINEMENT`, nn.rollout;
+   beyond the sources): the same weights refitted to the errors of N-step rollouts, its predictions
+   fed back; the net kept is the one (the one-step fit included) whose predictor — NARX_MPC's, the
+   filtered one-step error as a bias — predicts the validation half best over the MPC horizon
+   (`multistep=False`, `neurocosim identify --one-step-forward`: the one-step fit, as before).
+4. The chosen nets (inverse: LM, the better validation mean square; forward: as in 3.) go to fmus/models/InductionMotorDrive/
    {forward,inverse}.onnx with the data (identification.csv) and training.json; the report to
    docs/motor/identification.md with figures. `identify_seeds` repeats 1–3 for several seeds
    and reports the spread (`neurocosim identify --seeds N`).
@@ -75,6 +80,17 @@ INVERSE_DECAY = 1e-4
 # is in the set, but at 25 ms one sample moves the speed by 0.67 rpm per volt under 4.5 rpm of
 # noise: u(t) is hardly identifiable from y(t+1) and the net learns persistence, u(t) ≈ u(t-1).
 INVERSE_HORIZONS = tuple(range(1, 11))
+# The forward net's multi-step refinement (nn.rollout; beyond the sources): from the one-step LM fit, the same
+# net's weights refitted to the errors of N-step rollouts, its own predictions fed back, for these (objective,
+# N samples): "simulation" the parallel model alone, "both" that and the predictive controller's predictor (the
+# filtered one-step error as a bias inside the recursion, NARX_Inverse's predictive mode). The net kept — the
+# one-step fit included — is the one whose predictor, the one NARX_MPC runs, has the lowest rms error over
+# its horizon (MPC_HORIZON samples) on the validation half. 50 LM iterations: the validation error hardly
+# moves after them (development runs on seeds 1100, 1102: 200 iterations, ≤ 0.4 rpm). Rollouts start at every
+# 2nd training sample (neighbouring rollouts share all but one sample). 40-sample rollouts, tried in
+# development (seed 1102: simulation 40 → 34.1 rpm, both 40 → 29.0 rpm against both 20 → 28.3 rpm on the
+# validation predictor), cost twice the 20-sample ones and are left out.
+FORWARD_REFINEMENT = dict(candidates=(("simulation", 10), ("both", 10), ("both", 20)), max_iterations=50, stride=2)
 
 
 def settling_time(fmu: Path, u0: float = 5.0, u1: float = 7.5, band: float = 0.02) -> float:
@@ -193,58 +209,123 @@ def _inverse_template():
                     "u", "V", U_RANGE, HIDDEN["inverse"])
 
 
-def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,
-               echo: Callable[[str], None] = print, horizons=INVERSE_HORIZONS,
-               backprop: bool = True) -> Dict[str, dict]:
-    """Forward and inverse nets by LM (the inverse at the horizon the validation picks) and, with
-    `backprop`, by back-propagation; statistics on both halves."""
-    n = N_TRAIN if len(data["y"]) >= N_TRAIN + N_VALIDATION else len(data["y"]) // 2
+def _forward_template():
+    return narx_net(FORWARD_INPUTS, ("rpm", "rpm", "V", "V"), [Y_RANGE, Y_RANGE, U_RANGE, U_RANGE],
+                    "speed", "rpm", Y_RANGE, HIDDEN["forward"])
+
+
+def predictor_bias_gain(Ts: float) -> float:
+    """The per-sample gain of the predictive mode's bias filter (MPC_FILTER, narx_inverse.c's exact
+    first-order form) at the sampling time Ts (s)."""
+    from ...fmubuild.narx_fmu import MPC_FILTER, MPC_OBSERVER_GAIN
+
+    if MPC_OBSERVER_GAIN != 1.0:                 # nn.rollout's predictor starts from the measured speeds
+        raise ValueError(f"the refinement models the observer gain 1, not {MPC_OBSERVER_GAIN}")
+    return float(-np.expm1(-Ts / MPC_FILTER))
+
+
+def refine_forward(net, data: Dict[str, np.ndarray], n: int, echo: Callable[[str], None] = print) -> dict:
+    """FORWARD_REFINEMENT of the one-step net on the first n samples, chosen on the rest: {"net", "label"
+    (of the kept net, "one-step" if no refinement beat it), "horizon", "bias_gain", "validation" (per
+    candidate: the predictor's and the parallel model's errors, rpm), "fits" (nn.rollout.RefineResult)}."""
+    from ...fmubuild.narx_fmu import MPC_HORIZON
+    from ...nn.rollout import select_refined
+
+    Ts = float(data["time"][1] - data["time"][0])
+    gain = predictor_bias_gain(Ts)
+    best, nets, scores, fits = select_refined(net, data["y"], data["u"], n, FORWARD_REFINEMENT["candidates"],
+                                              MPC_HORIZON, gain, FORWARD_REFINEMENT["stride"],
+                                              FORWARD_REFINEMENT["max_iterations"], echo)
+    echo(f"  forward net kept: {best} (validation {MPC_HORIZON}-step predictor rms "
+         f"{scores[best]['predictor']['rms']:.2f} rpm, one-step net {scores['one-step']['predictor']['rms']:.2f} rpm)")
+    return {"net": nets[best], "label": best, "horizon": MPC_HORIZON, "bias_gain": gain, "validation": scores,
+            "fits": fits}
+
+
+def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_epochs: Optional[int] = None,
+                echo: Callable[[str], None] = print, backprop: bool = True, multistep: bool = True) -> dict:
+    """The forward net by LM (restarts chosen on the validation half) and, with `backprop`, by
+    back-propagation; with `multistep`, the LM net refined for multi-step prediction (`refine_forward`),
+    kept as "multistep" when a refinement beats it; statistics (one-step, Eqs. 15–22) on both halves."""
     y, u = data["y"], data["u"]
     halves = {"training": slice(0, n), "validation": slice(n, len(y))}
-    horizon, scan, lm_fits = select_horizon(y, u, n, horizons, seed, echo)
-    out: Dict[str, dict] = {}
-    for kind in ("forward", "inverse"):
-        if kind == "forward":
-            sets = {k: forward_regressors(y[s], u[s]) for k, s in halves.items()}
-            # input of the residual correlations: u(t-1), the forward model's most recent input
-            aligned = {k: u[s][1:-1] for k, s in halves.items()}
-            template = narx_net(FORWARD_INPUTS, ("rpm", "rpm", "V", "V"), [Y_RANGE, Y_RANGE, U_RANGE, U_RANGE],
-                                "speed", "rpm", Y_RANGE, HIDDEN[kind])
-            full, goal = SPEED_FULL_SCALE, None
-            lm_net, lm, lm_seconds = _lm(template, sets, aligned, full, seed, 0.0)
-        else:
-            sets, aligned = _inverse_sets(y, u, halves, horizon)
-            template = _inverse_template()
-            full, goal = U_FULL_SCALE, INVERSE_SSE_GOAL
-            lm_net, lm, lm_seconds = lm_fits[horizon]
-        fits = {"marquardt": FittedNet(kind, "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
-                                       str(lm.message), [])}
-        if backprop:
-            X, T = sets["training"]
-            bp_opts = dict(BACKPROP, **({"max_epochs": backprop_epochs} if backprop_epochs else {}))
-            bp = train_backprop(template, X, T, seed=seed, sse_goal=goal, validation=sets["validation"], **bp_opts)
-            fits = {"backprop": FittedNet(kind, "backprop-momentum", bp.net, bp.seconds, bp.epochs, bp.stopped,
-                                          bp.sse_history), **fits}
-        stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], full) for k in halves} for m, f in fits.items()}
-        chosen = min(fits, key=lambda m: stats[m]["validation"]["S"])
-        out[kind] = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
-                     "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart)}
-        if kind == "inverse":
-            out[kind].update({"horizon": horizon, "horizon_scan": scan})
-        for m, f in fits.items():
-            echo(f"  {kind} 4-{HIDDEN[kind]}-1, {f.method}: {f.epochs_or_iterations} "
-                 f"{'epochs' if m == 'backprop' else 'iterations'}, {f.seconds:.1f} s, S_N train "
-                 f"{stats[m]['training']['S']:.3g} / validation {stats[m]['validation']['S']:.3g}, M_N "
-                 f"{stats[m]['validation']['M_percent']:.2f} % ({f.stopped})")
+    sets = {k: forward_regressors(y[s], u[s]) for k, s in halves.items()}
+    # input of the residual correlations: u(t-1), the forward model's most recent input
+    aligned = {k: u[s][1:-1] for k, s in halves.items()}
+    template = _forward_template()
+    lm_net, lm, lm_seconds = _lm(template, sets, aligned, SPEED_FULL_SCALE, seed, 0.0)
+    fits = {"marquardt": FittedNet("forward", "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
+                                   str(lm.message), [])}
+    if backprop:
+        fits = {"backprop": _backprop("forward", template, sets, None, seed, backprop_epochs), **fits}
+    refined = refine_forward(lm_net, data, n, echo) if multistep else None
+    if refined is not None and refined["label"] != "one-step":
+        f = refined["fits"][refined["label"]]
+        fits["multistep"] = FittedNet("forward", f"levenberg-marquardt, {refined['label']}-step rollouts",
+                                      refined["net"], lm_seconds + f.seconds, f.iterations, f.message, f.phi_history)
+    stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], SPEED_FULL_SCALE) for k in halves} for m, f in fits.items()}
+    chosen = "multistep" if "multistep" in fits else min(fits, key=lambda m: stats[m]["validation"]["S"])
+    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
+           "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart)}
+    if refined is not None:
+        out["multistep"] = {k: refined[k] for k in ("label", "horizon", "bias_gain", "validation")}
+        out["multistep"]["iterations"] = {lab: f.iterations for lab, f in refined["fits"].items()}
+    _echo_fits("forward", fits, stats, echo)
     return out
 
 
+def _backprop(kind: str, template, sets, goal: Optional[float], seed: int, epochs: Optional[int]) -> FittedNet:
+    X, T = sets["training"]
+    bp_opts = dict(BACKPROP, **({"max_epochs": epochs} if epochs else {}))
+    bp = train_backprop(template, X, T, seed=seed, sse_goal=goal, validation=sets["validation"], **bp_opts)
+    return FittedNet(kind, "backprop-momentum", bp.net, bp.seconds, bp.epochs, bp.stopped, bp.sse_history)
+
+
+def _echo_fits(kind: str, fits: Dict[str, FittedNet], stats: dict, echo: Callable[[str], None]) -> None:
+    for m, f in fits.items():
+        echo(f"  {kind} 4-{HIDDEN[kind]}-1, {f.method}: {f.epochs_or_iterations} "
+             f"{'epochs' if m == 'backprop' else 'iterations'}, {f.seconds:.1f} s, S_N train "
+             f"{stats[m]['training']['S']:.3g} / validation {stats[m]['validation']['S']:.3g}, M_N "
+             f"{stats[m]['validation']['M_percent']:.2f} % ({f.stopped})")
+
+
+def training_half(data: Dict[str, np.ndarray]) -> int:
+    """Samples of the training half: N_TRAIN of a full record, else half of it."""
+    return N_TRAIN if len(data["y"]) >= N_TRAIN + N_VALIDATION else len(data["y"]) // 2
+
+
+def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,
+               echo: Callable[[str], None] = print, horizons=INVERSE_HORIZONS,
+               backprop: bool = True, multistep: bool = True) -> Dict[str, dict]:
+    """Forward and inverse nets by LM (the inverse at the horizon the validation picks) and, with
+    `backprop`, by back-propagation; with `multistep`, the forward net refined for multi-step
+    prediction (`fit_forward`); statistics on both halves."""
+    n = training_half(data)
+    y, u = data["y"], data["u"]
+    halves = {"training": slice(0, n), "validation": slice(n, len(y))}
+    horizon, scan, lm_fits = select_horizon(y, u, n, horizons, seed, echo)
+    out: Dict[str, dict] = {"forward": fit_forward(data, n, seed, backprop_epochs, echo, backprop, multistep)}
+    sets, aligned = _inverse_sets(y, u, halves, horizon)
+    template = _inverse_template()
+    lm_net, lm, lm_seconds = lm_fits[horizon]
+    fits = {"marquardt": FittedNet("inverse", "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
+                                   str(lm.message), [])}
+    if backprop:
+        fits = {"backprop": _backprop("inverse", template, sets, INVERSE_SSE_GOAL, seed, backprop_epochs), **fits}
+    stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], U_FULL_SCALE) for k in halves} for m, f in fits.items()}
+    chosen = min(fits, key=lambda m: stats[m]["validation"]["S"])
+    out["inverse"] = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
+                      "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
+                      "horizon": horizon, "horizon_scan": scan}
+    _echo_fits("inverse", fits, stats, echo)
+    return out
 
 
 def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool = True,
-                       backprop_epochs: Optional[int] = None,
-                       echo: Callable[[str], None] = print) -> Tuple[Dict[str, np.ndarray], Dict[str, dict], Dict[str, object]]:
-    """Steps 1–3 for one seed: (data, fitted models, summary without file names)."""
+                       backprop_epochs: Optional[int] = None, echo: Callable[[str], None] = print,
+                       multistep: bool = True) -> Tuple[Dict[str, np.ndarray], Dict[str, dict], Dict[str, object]]:
+    """Steps 1–3 for one seed: (data, fitted models, summary without file names); `multistep`: the
+    forward net's refinement (FORWARD_REFINEMENT)."""
     fmu = dist / "fmi2" / "InductionMotorDrive.fmu"
     t_settle = settling_time(fmu)
     Ts = round(t_settle / 40, 3)
@@ -257,12 +338,18 @@ def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool =
              for k, s in (("training", slice(0, n)), ("validation", slice(n, None)))}
     echo("  dwell: share of samples per 150-rpm speed bin " + "; ".join(
         f"{k} {v['speed_share_min']:.3f}-{v['speed_share_max']:.3f}" for k, v in dwell.items()))
-    models = fit_models(data, seed, backprop_epochs, echo, backprop=backprop)
+    models = fit_models(data, seed, backprop_epochs, echo, backprop=backprop, multistep=multistep)
     summary: Dict[str, object] = {"sampling_time_s": Ts, "settling_time_s": t_settle, "seed": seed,
                                   "noise_rpm": NOISE_RPM, "n_train": N_TRAIN, "n_validation": N_VALIDATION,
                                   "backprop": BACKPROP if backprop else None, "lm": LM, "inverse_decay": INVERSE_DECAY,
-                                  "validation_defaults": VALIDATION, "dwell": dwell}
+                                  "validation_defaults": VALIDATION, "dwell": dwell,
+                                  "forward_refinement": _refinement_settings() if multistep else None}
     return data, models, summary
+
+
+def _refinement_settings() -> Dict[str, object]:
+    return {"candidates": [list(c) for c in FORWARD_REFINEMENT["candidates"]],
+            "max_iterations": FORWARD_REFINEMENT["max_iterations"], "stride": FORWARD_REFINEMENT["stride"]}
 
 
 def export(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: Dict[str, object], out_dir: Path) -> Dict[str, object]:
@@ -273,30 +360,54 @@ def export(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: Dict[s
                delimiter=",", header="time [s],u [V],speed_measured [rpm],speed_true [rpm]", comments="", fmt="%.17g")
     summary = dict(summary)
     for kind, m in models.items():
-        f = m["fits"][m["chosen"]]
-        meta = {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (S3 Eqs. 28, 30)", "method": f.method, "sampling_time_s": Ts,
-                "data": "identification.csv", "seed": summary["seed"]}
-        if kind == "inverse":
-            meta["horizon_samples"] = m["horizon"]
-        path = save_onnx(f.net, out_dir / f"{kind}.onnx", meta)
-        X = m["sets"]["validation"][0]
-        parity = float(np.max(np.abs(OnnxPredictor(path).predict(X) - f.net.forward(X))))
-        summary[kind] = {"chosen": m["chosen"], "onnx": shown(path), "onnx_vs_numpy_max_abs": parity,
-                         "stats": {meth: {k: {a: b for a, b in v.items() if not a.startswith("_")}
-                                          for k, v in st.items()} for meth, st in m["stats"].items()},
-                         "training": {meth: {"epochs_or_iterations": ff.epochs_or_iterations, "stopped": ff.stopped}
-                                      for meth, ff in m["fits"].items()},
-                         "lm_best_restart": m["best_restart"], "lm_restart_scores": m["restart_scores"]}
-        if kind == "inverse":
-            summary[kind].update({"horizon_samples": m["horizon"], "horizon_scan": m["horizon_scan"]})
+        summary[kind] = _export_net(kind, m, summary, out_dir)
     (out_dir / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    return summary
+
+
+def _export_net(kind: str, m: dict, summary: Dict[str, object], out_dir: Path) -> Dict[str, object]:
+    """out_dir/<kind>.onnx of the chosen fit; its training.json entry."""
+    Ts = summary["sampling_time_s"]
+    f = m["fits"][m["chosen"]]
+    meta = {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (S3 Eqs. 28, 30)", "method": f.method, "sampling_time_s": Ts,
+            "data": "identification.csv", "seed": summary["seed"]}
+    if kind == "inverse":
+        meta["horizon_samples"] = m["horizon"]
+    path = save_onnx(f.net, out_dir / f"{kind}.onnx", meta)
+    X = m["sets"]["validation"][0]
+    parity = float(np.max(np.abs(OnnxPredictor(path).predict(X) - f.net.forward(X))))
+    entry = {"chosen": m["chosen"], "onnx": shown(path), "onnx_vs_numpy_max_abs": parity,
+             "stats": {meth: {k: {a: b for a, b in v.items() if not a.startswith("_")}
+                              for k, v in st.items()} for meth, st in m["stats"].items()},
+             "training": {meth: {"epochs_or_iterations": ff.epochs_or_iterations, "stopped": ff.stopped}
+                          for meth, ff in m["fits"].items()},
+             "lm_best_restart": m["best_restart"], "lm_restart_scores": m["restart_scores"]}
+    if kind == "inverse":
+        entry.update({"horizon_samples": m["horizon"], "horizon_scan": m["horizon_scan"]})
+    if "multistep" in m:
+        entry["multistep"] = m["multistep"]
+    return entry
+
+
+def refit_forward(folder: Path, echo: Callable[[str], None] = print, multistep: bool = True) -> Dict[str, object]:
+    """The forward net of an exported identification (folder: identification.csv, training.json, the
+    nets) fitted again from its recorded data and seed, as `identify_seeds` fits it (LM, then with
+    `multistep` the refinement): folder/forward.onnx and training.json's forward entry rewritten, the
+    inverse net and everything else kept; the new summary."""
+    summary = json.loads((folder / "training.json").read_text())
+    rows = np.loadtxt(folder / "identification.csv", delimiter=",", skiprows=1)
+    data = {"time": rows[:, 0], "u": rows[:, 1], "y": rows[:, 2], "y_true": rows[:, 3]}
+    m = fit_forward(data, training_half(data), int(summary["seed"]), None, echo, backprop=False, multistep=multistep)
+    summary["forward"] = _export_net("forward", m, summary, folder)
+    summary["forward_refinement"] = _refinement_settings() if multistep else None
+    (folder / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     return summary
 
 
 def identify(out_dir: Path, report_dir: Optional[Path] = None, dist: Path = DIST_DIR,
              seed: int = SEED, backprop_epochs: Optional[int] = None,
-             echo: Callable[[str], None] = print) -> Dict[str, object]:
-    data, models, summary = run_identification(seed, dist, True, backprop_epochs, echo)
+             echo: Callable[[str], None] = print, multistep: bool = True) -> Dict[str, object]:
+    data, models, summary = run_identification(seed, dist, True, backprop_epochs, echo, multistep)
     summary = export(data, models, summary, out_dir)
     if report_dir is not None:
         from .report import write_report
@@ -313,13 +424,14 @@ def seed_list(first: int, count: int) -> List[int]:
 
 
 def identify_seeds(seeds: Sequence[int], out_root: Path, report_dir: Optional[Path] = None,
-                   dist: Path = DIST_DIR, echo: Callable[[str], None] = print) -> Dict[int, Dict[str, object]]:
+                   dist: Path = DIST_DIR, echo: Callable[[str], None] = print,
+                   multistep: bool = True) -> Dict[int, Dict[str, object]]:
     """Steps 1–4 for every seed (LM only: back-propagation is never the chosen fit) into
     out_root/<seed>/; the spread of the statistics to report_dir/identification_seeds.md."""
     summaries: Dict[int, Dict[str, object]] = {}
     for seed in seeds:
         echo(f"identification seed {seed}")
-        data, models, summary = run_identification(seed, dist, False, None, echo)
+        data, models, summary = run_identification(seed, dist, False, None, echo, multistep)
         summaries[seed] = export(data, models, summary, out_root / str(seed))
     if report_dir is not None:
         from .report import write_seed_report

@@ -36,13 +36,20 @@ def build_controller(onnx: Path, folder: Path) -> Path:
 
 
 def seed_run(seed: int, root: Path, reuse_nets: bool = False,
-             echo: Callable[[str], None] = print) -> SeedRun:
-    from .identification import identify_seeds
+             echo: Callable[[str], None] = print, refit_forward: bool = False) -> SeedRun:
+    """The seed's pipeline in root/<seed>; `reuse_nets`: the nets (and tuning) found there kept, with
+    `refit_forward` all but the forward net, fitted again from the recorded identification data
+    (`identification.refit_forward`; the Ziegler–Nichols tuning of the PID does not use it)."""
+    from .identification import identify_seeds, refit_forward as refit
 
     folder = root / str(seed)
     onnx = folder / "inverse.onnx"
     if reuse_nets and onnx.exists() and (folder / "training.json").exists():
-        summary = json.loads((folder / "training.json").read_text())
+        if refit_forward:
+            echo(f"seed {seed}: the forward net fitted again from {folder / 'identification.csv'}")
+            summary = refit(folder, echo)
+        else:
+            summary = json.loads((folder / "training.json").read_text())
     else:
         summary = identify_seeds([seed], root, report_dir=None, echo=echo)[seed]
     controller = build_controller(onnx, folder)
@@ -59,8 +66,8 @@ def seed_run(seed: int, root: Path, reuse_nets: bool = False,
 
 
 def run_seeds(seeds: Sequence[int], root: Path, reuse_nets: bool = False,
-              echo: Callable[[str], None] = print) -> List[SeedRun]:
-    return [seed_run(seed, root, reuse_nets, echo) for seed in seeds]
+              echo: Callable[[str], None] = print, refit_forward: bool = False) -> List[SeedRun]:
+    return [seed_run(seed, root, reuse_nets, echo, refit_forward) for seed in seeds]
 
 
 def band_excess(run: SeedRun, variant: str, tests: Sequence[str] = ("R2", "R3", "R4")) -> float:
