@@ -102,6 +102,45 @@ def _spread(values: List[float], fmt: str) -> str:
     return f"{format(np.median(a), fmt)} ({format(a.min(), fmt)} … {format(a.max(), fmt)})"
 
 
+def refinement_lines(ms: dict) -> List[str]:
+    """The forward net's multi-step refinement (identification.refine_forward): every candidate's
+    validation errors, the kept one marked."""
+    lines = [f"Rollouts of {ms['horizon']} samples from every sample of the validation half (rpm, on the measured "
+             "speed, so the tachometer noise is in every number): NARX_MPC's predictor (the filtered one-step error "
+             f"as a bias inside the recursion, gain {ms['bias_gain']:.4f} per sample) — the choice — and the parallel "
+             "model alone. Candidates: the one-step LM fit, and the same net refitted to the errors of N-step rollouts "
+             "('simulation': the parallel model's; 'both': those and the predictor's).", "",
+             "| forward net | predictor rms | predictor last-step rms | parallel model rms | parallel model last-step rms "
+             "| first-step rms |", "|---|---|---|---|---|---|"]
+    for label, v in ms["validation"].items():
+        p, sim = v["predictor"], v["simulation"]
+        mark = " (kept)" if label == ms["label"] else ""
+        lines.append(f"| {label}{mark} | {p['rms']:.2f} | {p['last_rms']:.2f} | {sim['rms']:.2f} | "
+                     f"{sim['last_rms']:.2f} | {sim['one_step_rms']:.2f} |")
+    return lines
+
+
+def seed_refinement_lines(summaries: Dict[int, dict]) -> List[str]:
+    """Per seed: the forward net kept and its validation errors beside the one-step fit's."""
+    rows = []
+    for seed, sm in summaries.items():
+        ms = sm["forward"].get("multistep")
+        if not ms:
+            continue
+        one, kept = ms["validation"]["one-step"], ms["validation"][ms["label"]]
+        rows.append(f"| {seed} | {ms['label']} | {one['predictor']['rms']:.2f} → {kept['predictor']['rms']:.2f} | "
+                    f"{one['simulation']['rms']:.2f} → {kept['simulation']['rms']:.2f} | "
+                    f"{one['simulation']['one_step_rms']:.2f} → {kept['simulation']['one_step_rms']:.2f} |")
+    if not rows:
+        return []
+    horizon = next(sm["forward"]["multistep"]["horizon"] for sm in summaries.values() if sm["forward"].get("multistep"))
+    return ["", "## The forward net for NARX_MPC (multi-step refinement, beyond the sources)", "",
+            f"Validation half, rms errors (rpm) of {horizon}-sample rollouts: of NARX_MPC's predictor (the choice) and "
+            "of the parallel model, and the first step's; the one-step LM fit → the net kept "
+            "(experiments/motor/identification.py, `FORWARD_REFINEMENT`).", "",
+            "| seed | kept | predictor rms | parallel model rms | first-step rms |", "|---|---|---|---|---|", *rows]
+
+
 def write_seed_report(summaries: Dict[int, dict], report_dir: Path) -> Path:
     """docs/motor/identification_seeds.md: the statistics of every identification seed and their spread."""
 
@@ -135,7 +174,8 @@ def write_seed_report(summaries: Dict[int, dict], report_dir: Path) -> Path:
              "Spread, median (min … max): horizon d " + _spread(cols["d"], ".0f") + "; inverse S_N "
              + _spread(cols["iS"], ".4g") + "; forward S_N " + _spread(cols["fS"], ".3g") + " ([S3] Table 1: "
              f"{PUBLISHED['S'][1]:.4g}); forward M_N " + _spread(cols["fM"], ".2f") + " % ([S3]: "
-             f"{PUBLISHED['M_percent'][1]:.4f} %); smallest speed-bin share " + _spread(cols["smin"], ".3f") + "."]
+             f"{PUBLISHED['M_percent'][1]:.4f} %); smallest speed-bin share " + _spread(cols["smin"], ".3f") + ".",
+             *seed_refinement_lines(summaries)]
     path = report_dir / "identification_seeds.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -154,7 +194,9 @@ def write_report(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: 
              "## Table 1 (forward model): ours beside the paper's", "",
              "| residual statistic | training (ours) | training [S3] | validation (ours) | validation [S3] |",
              "|---|---|---|---|---|"]
-    fwd = models["forward"]["stats"][models["forward"]["chosen"]]
+    # Table 1 is the source's one-step statistics: of the better one-step fit (the refined net's are below)
+    one_step = [m for m in models["forward"]["stats"] if m != "multistep"]
+    fwd = models["forward"]["stats"][min(one_step, key=lambda m: models["forward"]["stats"][m]["validation"]["S"])]
     lines.append(f"| mean square S_N | {fwd['training']['S']:.4g} | {PUBLISHED['S'][0]:.4g} | "
                  f"{fwd['validation']['S']:.4g} | {PUBLISHED['S'][1]:.4g} |")
     lines.append(f"| max \\|ε\\| M_N | {fwd['training']['M_percent']:.3f} % | {PUBLISHED['M_percent'][0]:.4f} % | "
@@ -171,7 +213,12 @@ def write_report(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: 
               "| d | " + " | ".join(str(d) for d in scan) + " |", "|---|" + "---|" * len(scan),
               "| S_N | " + " | ".join(f"{v:.3g}" for v in scan.values()) + " |", "",
               f"Kept: d = {models['inverse']['horizon']} ({1e3 * models['inverse']['horizon'] * summary['sampling_time_s']:.0f} ms)."]
-    lines += ["", f"Chosen nets (lower validation S_N; back-propagation is the source's method, LM ours): "
+    ms = models["forward"].get("multistep")
+    if ms:
+        lines += ["", "## The forward net's multi-step refinement (for NARX_MPC; beyond the sources)", "",
+                  *refinement_lines(ms)]
+    lines += ["", f"Chosen nets (lower validation S_N; back-propagation is the source's method, LM ours"
+              + ("; the forward net: the refinement above" if ms else "") + "): "
               f"forward — {models['forward']['chosen']}, inverse — "
               f"{models['inverse']['chosen']}. The tachometer noise alone gives S_N = "
               f"{(summary['noise_rpm'] / 1500) ** 2:.3g} (σ² normalised).", "",
