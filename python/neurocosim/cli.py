@@ -195,9 +195,9 @@ def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat 
                                                  "seed + 1, ...) into --out (default results/motor/seeds) and report "
                                                  "the spread (identification_seeds.md there; --update-repo: in "
                                                  "docs/motor); the committed nets are not touched"),
-             one_step_forward: bool = typer.Option(False, "--one-step-forward", help="motor: keep the forward net's "
-                                                   "one-step (series-parallel) LM fit, without its multi-step "
-                                                   "refinement for the predictive controller")) -> None:
+             multistep_forward: bool = typer.Option(False, "--multistep-forward", help="motor: refine the forward "
+                                                    "net's one-step LM fit for multi-step prediction (NARX_MPC's "
+                                                    "predictor; docs/motor/forward-refinement.md)")) -> None:
     """NARX identification. motor (S3 §3-5.1): a random-level, random-hold excitation through
     the drive FMU with tachometer noise, forward and inverse nets by back-propagation with momentum
     and by LM (restarts chosen on the validation half), validation statistics beside the paper's
@@ -212,9 +212,9 @@ def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat 
         raise typer.BadParameter(f"plant must be one of {', '.join(repr(n) for n in studies)}")
     ident = importlib.import_module(studies[plant])
     first = ident.SEED if seed is None else seed
-    if one_step_forward and plant != "motor":
-        raise typer.BadParameter("--one-step-forward is for the motor")
-    options = {"multistep": False} if one_step_forward else {}
+    if multistep_forward and plant != "motor":
+        raise typer.BadParameter("--multistep-forward is for the motor")
+    options = {"multistep": True} if multistep_forward else {}
     if seeds is not None:
         if not hasattr(ident, "identify_seeds") or seeds < 1:
             raise typer.BadParameter("--seeds N (N >= 1) is for the motor")
@@ -267,10 +267,11 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
               update_repo: bool = typer.Option(False, "--update-repo", help="Write the report to docs/<what> (docs/"
                                                "reproduce for columns) and, motor and chemostat without --reuse-nets, "
                                                "the nets, tuning and SSDs to the checkout's committed files"),
-              refit_forward: bool = typer.Option(False, "--refit-forward", help="motor, with --reuse-nets: keep the "
-                                                 "inverse nets, data and tuning but fit the forward nets again from "
-                                                 "the recorded data (the committed ones into --out/pipeline, the "
-                                                 "seeds' in place)")) -> None:
+              multistep_forward: bool = typer.Option(False, "--multistep-forward", help="motor: the forward nets "
+                                                     "refined for multi-step prediction (as `identify "
+                                                     "--multistep-forward`); with --reuse-nets the inverse nets, data "
+                                                     "and tuning are kept and only the forward nets fitted again (the "
+                                                     "committed ones into --out/pipeline, the seeds' in place)")) -> None:
     """columns: Tables 6.1-6.4 with GMC_NN and PI_FF (and the GMC variants: dynamic compensation, Fig. 6.3;
     ratio feedforward around the net) on dask; Tables 6.5-6.7 side by side, figures, verdicts on findings 1-8 (docs/sources.md D10). motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
     around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse, with its parallel PID,
@@ -290,14 +291,14 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
     pipelines = {s.name: s.reproduce for s in systems() if s.reproduce}
     if what not in pipelines:
         raise typer.BadParameter(f"what must be one of {', '.join(repr(n) for n in pipelines)}")
-    if refit_forward and what != "motor":
-        raise typer.BadParameter("--refit-forward is for the motor")
+    if multistep_forward and what != "motor":
+        raise typer.BadParameter("--multistep-forward is for the motor")
     try:
         resolve(pipelines[what])(out, reuse_nets=reuse_nets, seeds=seeds, scheduler=scheduler, workers=workers,
                                  echo=typer.echo, **({"update_repo": True} if update_repo else {}),
-                                 **({"refit_forward": True} if refit_forward else {}))
+                                 **({"multistep_forward": True} if multistep_forward else {}))
     except ValueError as exc:
-        if "--seeds" not in str(exc) and "--refit-forward" not in str(exc):
+        if "--seeds" not in str(exc) and "--multistep-forward" not in str(exc):
             raise
         raise typer.BadParameter(str(exc)) from None
 

@@ -145,6 +145,10 @@ def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]
     if clean is not None:
         c = {t: clean[(t, "NARX_MPC")] for t in m}
         text += f"; noise-free {_band(c['R2'])}, {_band(c['R3'])}, {_band(c['R4'])}"
+    if forward is not None:
+        from ...nn import load_onnx
+
+        text += f"; the forward net: {load_onnx(forward)[1].get('method', 'levenberg-marquardt')}"
     text += (f"; inside Table 2: {', '.join(met) if met else 'none'}. Samples of R2 after the first period with "
              f"the command at 0 or 10 V: {_at_limits(runs, 'NARX_MPC')}.")
     if not math.isfinite(m["R2"]["settled_s"]):

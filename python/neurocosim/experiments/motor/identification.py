@@ -14,11 +14,12 @@
    restarts and keeps the one the validation half prefers (`validation_score`: fewest failed
    tests, then the lowest S_N); the inverse net is fitted for every horizon d and the horizon
    with the lowest validation S_N is kept. The inverse fit carries weight decay (`INVERSE_DECAY`).
-   The forward LM net is then refined for multi-step prediction (`FORWARD_REFINEMENT`, nn.rollout;
+   The forward LM net can then be refined for multi-step prediction (`FORWARD_REFINEMENT`, nn.rollout;
    beyond the sources): the same weights refitted to the errors of N-step rollouts, its predictions
    fed back; the net kept is the one (the one-step fit included) whose predictor — NARX_MPC's, the
-   filtered one-step error as a bias — predicts the validation half best over the MPC horizon
-   (`multistep=False`, `neurocosim identify --one-step-forward`: the one-step fit, as before).
+   filtered one-step error as a bias — predicts the validation half best over the MPC horizon.
+   Opt-in (`multistep=True`, `neurocosim identify --multistep-forward`): it narrows NARX_MPC's
+   R2–R4 bands but costs R5 (docs/motor/forward-refinement.md); the default is the one-step fit.
 4. The chosen nets (inverse: LM, the better validation mean square; forward: as in 3.) go to fmus/models/InductionMotorDrive/
    {forward,inverse}.onnx with the data (identification.csv) and training.json; the report to
    docs/motor/identification.md with figures. `identify_seeds` repeats 1–3 for several seeds
@@ -243,7 +244,7 @@ def refine_forward(net, data: Dict[str, np.ndarray], n: int, echo: Callable[[str
 
 
 def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_epochs: Optional[int] = None,
-                echo: Callable[[str], None] = print, backprop: bool = True, multistep: bool = True) -> dict:
+                echo: Callable[[str], None] = print, backprop: bool = True, multistep: bool = False) -> dict:
     """The forward net by LM (restarts chosen on the validation half) and, with `backprop`, by
     back-propagation; with `multistep`, the LM net refined for multi-step prediction (`refine_forward`),
     kept as "multistep" when a refinement beats it; statistics (one-step, Eqs. 15–22) on both halves."""
@@ -296,7 +297,7 @@ def training_half(data: Dict[str, np.ndarray]) -> int:
 
 def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,
                echo: Callable[[str], None] = print, horizons=INVERSE_HORIZONS,
-               backprop: bool = True, multistep: bool = True) -> Dict[str, dict]:
+               backprop: bool = True, multistep: bool = False) -> Dict[str, dict]:
     """Forward and inverse nets by LM (the inverse at the horizon the validation picks) and, with
     `backprop`, by back-propagation; with `multistep`, the forward net refined for multi-step
     prediction (`fit_forward`); statistics on both halves."""
@@ -323,7 +324,7 @@ def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: O
 
 def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool = True,
                        backprop_epochs: Optional[int] = None, echo: Callable[[str], None] = print,
-                       multistep: bool = True) -> Tuple[Dict[str, np.ndarray], Dict[str, dict], Dict[str, object]]:
+                       multistep: bool = False) -> Tuple[Dict[str, np.ndarray], Dict[str, dict], Dict[str, object]]:
     """Steps 1–3 for one seed: (data, fitted models, summary without file names); `multistep`: the
     forward net's refinement (FORWARD_REFINEMENT)."""
     fmu = dist / "fmi2" / "InductionMotorDrive.fmu"
@@ -343,7 +344,7 @@ def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool =
                                   "noise_rpm": NOISE_RPM, "n_train": N_TRAIN, "n_validation": N_VALIDATION,
                                   "backprop": BACKPROP if backprop else None, "lm": LM, "inverse_decay": INVERSE_DECAY,
                                   "validation_defaults": VALIDATION, "dwell": dwell,
-                                  "forward_refinement": _refinement_settings() if multistep else None}
+                                  "forward_refinement": forward_settings(multistep)}
     return data, models, summary
 
 
@@ -389,7 +390,13 @@ def _export_net(kind: str, m: dict, summary: Dict[str, object], out_dir: Path) -
     return entry
 
 
-def refit_forward(folder: Path, echo: Callable[[str], None] = print, multistep: bool = True) -> Dict[str, object]:
+def forward_settings(multistep: bool) -> Optional[Dict[str, object]]:
+    """training.json's record of how the forward net was fitted: the refinement's settings, or None
+    (the one-step fit)."""
+    return _refinement_settings() if multistep else None
+
+
+def refit_forward(folder: Path, echo: Callable[[str], None] = print, multistep: bool = False) -> Dict[str, object]:
     """The forward net of an exported identification (folder: identification.csv, training.json, the
     nets) fitted again from its recorded data and seed, as `identify_seeds` fits it (LM, then with
     `multistep` the refinement): folder/forward.onnx and training.json's forward entry rewritten, the
@@ -399,14 +406,14 @@ def refit_forward(folder: Path, echo: Callable[[str], None] = print, multistep: 
     data = {"time": rows[:, 0], "u": rows[:, 1], "y": rows[:, 2], "y_true": rows[:, 3]}
     m = fit_forward(data, training_half(data), int(summary["seed"]), None, echo, backprop=False, multistep=multistep)
     summary["forward"] = _export_net("forward", m, summary, folder)
-    summary["forward_refinement"] = _refinement_settings() if multistep else None
+    summary["forward_refinement"] = forward_settings(multistep)
     (folder / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     return summary
 
 
 def identify(out_dir: Path, report_dir: Optional[Path] = None, dist: Path = DIST_DIR,
              seed: int = SEED, backprop_epochs: Optional[int] = None,
-             echo: Callable[[str], None] = print, multistep: bool = True) -> Dict[str, object]:
+             echo: Callable[[str], None] = print, multistep: bool = False) -> Dict[str, object]:
     data, models, summary = run_identification(seed, dist, True, backprop_epochs, echo, multistep)
     summary = export(data, models, summary, out_dir)
     if report_dir is not None:
@@ -425,7 +432,7 @@ def seed_list(first: int, count: int) -> List[int]:
 
 def identify_seeds(seeds: Sequence[int], out_root: Path, report_dir: Optional[Path] = None,
                    dist: Path = DIST_DIR, echo: Callable[[str], None] = print,
-                   multistep: bool = True) -> Dict[int, Dict[str, object]]:
+                   multistep: bool = False) -> Dict[int, Dict[str, object]]:
     """Steps 1–4 for every seed (LM only: back-propagation is never the chosen fit) into
     out_root/<seed>/; the spread of the statistics to report_dir/identification_seeds.md."""
     summaries: Dict[int, Dict[str, object]] = {}

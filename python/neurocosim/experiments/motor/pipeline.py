@@ -12,13 +12,15 @@ from .identification import MODEL_DIR
 
 def reproduce(out: Optional[Path] = None, *, reuse_nets: bool = False, seeds: Optional[int] = None,
               scheduler: Optional[str] = None, workers: Optional[int] = None,
-              echo: Callable[[str], None] = print, update_repo: bool = False, refit_forward: bool = False) -> None:
+              echo: Callable[[str], None] = print, update_repo: bool = False,
+              multistep_forward: bool = False) -> None:
     """Identification, NARX_Inverse rebuilt around the new net, Ziegler-Nichols, then R1-R5 (with
     seeds: the whole pipeline per identification seed), all under out (the new nets, build and
     tuning in out/pipeline); update_repo: the committed nets, build, tuning, SSDs and
-    docs/motor instead. refit_forward (with reuse_nets, not update_repo): the nets kept but the
-    forward ones fitted again from their recorded data (the committed ones into out/pipeline/nets,
-    NARX_Inverse rebuilt there, the committed tuning; the seeds' in place). scheduler, workers: unused."""
+    docs/motor instead. multistep_forward: the forward nets refined for multi-step prediction
+    (identification.FORWARD_REFINEMENT); with reuse_nets (not update_repo) the inverse nets, data and
+    tuning kept and the forward nets fitted again from the recorded data (the committed ones into
+    out/pipeline/nets, NARX_Inverse rebuilt there; the seeds' in place). scheduler, workers: unused."""
     from ...fmubuild import build_all
     from ...resources import repo_path
     from .control import write_motor_ssps
@@ -26,23 +28,23 @@ def reproduce(out: Optional[Path] = None, *, reuse_nets: bool = False, seeds: Op
 
     if seeds is not None and seeds < 1:
         raise ValueError("--seeds must be >= 1")
-    if refit_forward and (not reuse_nets or update_repo):
-        raise ValueError("--refit-forward needs --reuse-nets and not --update-repo (the committed nets: run "
-                         "without --reuse-nets, so that their report is identified again too)")
+    if multistep_forward and reuse_nets and update_repo:
+        raise ValueError("--multistep-forward with --update-repo identifies the committed nets again: give it "
+                         "without --reuse-nets (so that their report is rewritten too)")
     out = out or Path("results/motor")
     docs = repo_path(str(REPORT_DIR)) if update_repo else None
     pipeline = None
     if not reuse_nets and update_repo:
-        identify(MODEL_DIR, docs, echo=echo)
+        identify(MODEL_DIR, docs, echo=echo, multistep=multistep_forward)
         build_all(["NARX_Inverse"], progress=echo)
         tune_motor(TUNING_FILE, echo=echo)
         write_motor_ssps(repo_path("ssp"))
     elif not reuse_nets:
-        pipeline = rerun_pipeline(out / "pipeline", echo)
-    elif refit_forward:
+        pipeline = rerun_pipeline(out / "pipeline", echo, multistep_forward)
+    elif multistep_forward:
         pipeline = refit_pipeline(out / "pipeline", echo)
     reproduce_motor(out, echo=echo, docs_dir=docs, seeds=seed_list(SEED, seeds) if seeds else None,
-                    reuse_nets=reuse_nets, pipeline=pipeline, refit_forward=refit_forward)
+                    reuse_nets=reuse_nets, pipeline=pipeline, multistep_forward=multistep_forward)
 
 
 def tune(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional[str] = None,
@@ -56,13 +58,13 @@ def tune(columns: Optional[Sequence[str]], out: Path, *, scheduler: Optional[str
 def reproduce_motor(out_dir: Path = Path("results/motor"), echo: Callable[[str], None] = print,
                     docs_dir: Optional[Path] = None, seeds: Optional[List[int]] = None,
                     reuse_nets: bool = False, pipeline: Optional[Tuple[Path, Path, Path]] = None,
-                    refit_forward: bool = False) -> Results:
+                    multistep_forward: bool = False) -> Results:
     """Run the R1–R5 tests of the committed nets (packed into out_dir/ssp), print the metrics
     beside the paper's; with `seeds`, the whole pipeline again for every identification seed
     (experiments.motor.seeds, into out_dir/seeds; `reuse_nets`: keep nets found there). The
     report and figure go to out_dir and docs_dir/control.md (None: not). `pipeline`: (inverse net,
     NARX_Inverse FMU, tuning file) of `rerun_pipeline` to test instead of the committed ones;
-    `refit_forward` (with `reuse_nets`): the seeds' forward nets fitted again (`seeds.seed_run`)."""
+    `multistep_forward`: the seeds' forward nets refined for multi-step prediction (`seeds.seed_run`)."""
     from .control_report import write_control_report
     from .limits import drive_limits
 
@@ -77,12 +79,12 @@ def reproduce_motor(out_dir: Path = Path("results/motor"), echo: Callable[[str],
     if seeds:
         from .seeds import run_seeds
 
-        per_seed = run_seeds(seeds, out_dir / "seeds", reuse_nets, echo, refit_forward)
+        per_seed = run_seeds(seeds, out_dir / "seeds", reuse_nets, echo, multistep_forward)
         if docs_dir is not None:
             from .report import write_seed_report
 
             echo(f"report: {write_seed_report({run.seed: run.summary for run in per_seed}, docs_dir)}")
-    label = (f"The committed nets, the forward net fitted again ({shown(nets.parent)})" if refit_forward and pipeline
+    label = (f"The committed nets, the forward net refined again ({shown(nets.parent)})" if reuse_nets and pipeline
              else f"The nets identified again ({shown(nets.parent)})" if pipeline
              else f"The committed nets ({shown(nets.parent)})")
     write_control_report(results, runs, d, tuning, limits, per_seed, out_dir, docs_dir, echo, tuning_file, label,
@@ -90,7 +92,8 @@ def reproduce_motor(out_dir: Path = Path("results/motor"), echo: Callable[[str],
     return results
 
 
-def rerun_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[Path, Path, Path]:
+def rerun_pipeline(out_dir: Path, echo: Callable[[str], None] = print,
+                   multistep_forward: bool = False) -> Tuple[Path, Path, Path]:
     """The identification (LM and back-propagation, report) into out_dir/nets, NARX_Inverse built
     around the new inverse net into out_dir/dist, the Ziegler–Nichols tuning of its PID into
     out_dir/NARX_Inverse.json: (inverse net, FMU, tuning file) for `reproduce_motor(pipeline=...)`.
@@ -99,7 +102,7 @@ def rerun_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[
     from .seeds import build_controller
 
     nets = out_dir / "nets"
-    identify(nets, nets, echo=echo)
+    identify(nets, nets, echo=echo, multistep=multistep_forward)
     onnx = nets / "inverse.onnx"
     controller = build_controller(onnx, out_dir)
     tuning_file = tune_motor(out_dir / TUNING_FILE.name, echo, controller, inverse_horizon(onnx), nets=shown(onnx))
@@ -108,9 +111,10 @@ def rerun_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[
 
 def refit_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[Path, Path, Path]:
     """The committed nets and data copied to out_dir/nets, the forward net fitted again from the data
-    (`identification.refit_forward`), NARX_Inverse built around them into out_dir/dist: (inverse
-    net, FMU, the committed tuning file) for `reproduce_motor(pipeline=...)` — the tuning of the PID
-    does not use the forward net. Nothing committed is touched."""
+    and refined for multi-step prediction (`identification.refit_forward`), NARX_Inverse built
+    around them into out_dir/dist: (inverse net, FMU, the committed tuning file) for
+    `reproduce_motor(pipeline=...)` — the tuning of the PID does not use the forward net. Nothing
+    committed is touched."""
     import shutil
 
     from .identification import refit_forward
@@ -121,6 +125,6 @@ def refit_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[
     for name in ("inverse.onnx", "forward.onnx", "identification.csv", "training.json"):
         shutil.copy(MODEL_DIR / name, nets / name)
     echo(f"the committed forward net fitted again from {shown(MODEL_DIR / 'identification.csv')} into {shown(nets)}")
-    refit_forward(nets, echo)
+    refit_forward(nets, echo, multistep=True)
     onnx = nets / "inverse.onnx"
     return onnx, build_controller(onnx, out_dir), TUNING_FILE

@@ -36,22 +36,23 @@ def build_controller(onnx: Path, folder: Path) -> Path:
 
 
 def seed_run(seed: int, root: Path, reuse_nets: bool = False,
-             echo: Callable[[str], None] = print, refit_forward: bool = False) -> SeedRun:
-    """The seed's pipeline in root/<seed>; `reuse_nets`: the nets (and tuning) found there kept, with
-    `refit_forward` all but the forward net, fitted again from the recorded identification data
-    (`identification.refit_forward`; the Ziegler–Nichols tuning of the PID does not use it)."""
-    from .identification import identify_seeds, refit_forward as refit
+             echo: Callable[[str], None] = print, multistep_forward: bool = False) -> SeedRun:
+    """The seed's pipeline in root/<seed>; `multistep_forward`: the forward net refined for multi-step
+    prediction (identification.FORWARD_REFINEMENT). `reuse_nets`: the nets (and tuning) found there
+    kept — but a forward net fitted otherwise than `multistep_forward` asks is fitted again from the
+    recorded identification data (`identification.refit_forward`; the inverse net, the data and the
+    Ziegler–Nichols tuning of the PID, which does not use it, stay)."""
+    from .identification import forward_settings, identify_seeds, refit_forward
 
     folder = root / str(seed)
     onnx = folder / "inverse.onnx"
     if reuse_nets and onnx.exists() and (folder / "training.json").exists():
-        if refit_forward:
+        summary = json.loads((folder / "training.json").read_text())
+        if summary.get("forward_refinement") != forward_settings(multistep_forward):
             echo(f"seed {seed}: the forward net fitted again from {folder / 'identification.csv'}")
-            summary = refit(folder, echo)
-        else:
-            summary = json.loads((folder / "training.json").read_text())
+            summary = refit_forward(folder, echo, multistep_forward)
     else:
-        summary = identify_seeds([seed], root, report_dir=None, echo=echo)[seed]
+        summary = identify_seeds([seed], root, report_dir=None, echo=echo, multistep=multistep_forward)[seed]
     controller = build_controller(onnx, folder)
     d = inverse_horizon(onnx)
     tuning_file = folder / "tuning.json"
@@ -66,8 +67,8 @@ def seed_run(seed: int, root: Path, reuse_nets: bool = False,
 
 
 def run_seeds(seeds: Sequence[int], root: Path, reuse_nets: bool = False,
-              echo: Callable[[str], None] = print, refit_forward: bool = False) -> List[SeedRun]:
-    return [seed_run(seed, root, reuse_nets, echo, refit_forward) for seed in seeds]
+              echo: Callable[[str], None] = print, multistep_forward: bool = False) -> List[SeedRun]:
+    return [seed_run(seed, root, reuse_nets, echo, multistep_forward) for seed in seeds]
 
 
 def band_excess(run: SeedRun, variant: str, tests: Sequence[str] = ("R2", "R3", "R4")) -> float:
