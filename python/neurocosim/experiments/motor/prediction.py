@@ -5,7 +5,7 @@ predictive controller cannot know: docs/motor/control.md."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict
+from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -36,3 +36,34 @@ def prediction_errors(run: np.ndarray, steps: int, start: float = 0.0,
     err = (ya - y[k + steps])[t[k] >= start]
     return {"shift": float(shift), "one_step_rms": float(np.sqrt(np.mean(bias ** 2))),
             "max": float(np.abs(err).max()), "rms": float(np.sqrt(np.mean(err ** 2)))}
+
+
+def compare_forward_nets(forwards: List[Path], out: Path, steps: int = 10) -> Dict[str, Dict[str, float]]:
+    """`prediction_errors` of several forward nets along one run: R2 with NARX_MPC on the committed
+    build (NARX_Inverse around fmus/models/InductionMotorDrive), its SSP written into out; from the
+    end of the first period on, as docs/motor/control.md reports it. {net path: errors}."""
+    from ...ssp import save_ssp
+    from .control import TESTS, inverse_horizon, load_tuning, motor_fmus, motor_system, run_motor_test
+
+    sd = motor_system("R2", "NARX_MPC", inverse_horizon(), load_tuning())
+    out.mkdir(parents=True, exist_ok=True)
+    run = run_motor_test(save_ssp(sd, out / f"{sd.name}.ssp", resources=motor_fmus()))
+    return {str(f): prediction_errors(run, steps, TESTS["R2"].period, f) for f in forwards}
+
+
+def main(argv: Optional[List[str]] = None) -> None:
+    """python3 -m neurocosim.experiments.motor.prediction --forward A.onnx [--forward B.onnx] --out DIR"""
+    import argparse
+
+    p = argparse.ArgumentParser(description=compare_forward_nets.__doc__)
+    p.add_argument("--forward", type=Path, action="append", help="forward net (default: the committed one)")
+    p.add_argument("--steps", type=int, default=10, help="prediction steps (default 10: the first move block)")
+    p.add_argument("--out", type=Path, required=True, help="folder for the run's SSP")
+    a = p.parse_args(argv)
+    for f, e in compare_forward_nets(a.forward or [MODEL_DIR / "forward.onnx"], a.out, a.steps).items():
+        print(f"{f}: one-step rms {e['one_step_rms']:.2f} rpm, {a.steps}-step max {e['max']:.1f} rpm, "
+              f"rms {e['rms']:.1f} rpm")
+
+
+if __name__ == "__main__":
+    main()
