@@ -167,8 +167,10 @@ def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]
                  f"as the bias, is off by up to {pe['max']:.1f} rpm ({100 * pe['max'] / HIGH:.2f} %; rms "
                  f"{pe['rms']:.1f} rpm) after the first period (experiments/motor/prediction.py) — against Table 2's "
                  f"whole R2 band of {width:.1f} rpm at {HIGH:g} rpm. The feedback through the measured speed removes "
-                 "the static part, not the dynamic one; a better fit of the drive (not its speed, above) is what "
-                 "would narrow the bands further.")
+                 "the static part, not the dynamic one. The forward net refitted for multi-step prediction "
+                 "(`--multistep-forward`, docs/motor/forward-refinement.md) narrows R2 and R4 over the seeds but "
+                 "costs R5: NARX_MPC's bias, inside the recursion, carries the tachometer noise amplified by the "
+                 "refined net's slower dynamics.")
     return text
 
 
