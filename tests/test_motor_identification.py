@@ -108,6 +108,20 @@ def test_identify_seeds_option_is_checked():
         mi.seed_list(1100, 0)
 
 
+def test_multistep_forward_option_is_checked():
+    """--multistep-forward is the motor's, and with --reuse-nets it cannot rewrite the committed nets
+    (their report would not follow): refused before anything runs."""
+    from typer.testing import CliRunner
+
+    from neurocosim.cli import app
+
+    for args in (["identify", "chemostat", "--multistep-forward"],
+                 ["reproduce", "chemostat", "--multistep-forward"],
+                 ["reproduce", "motor", "--reuse-nets", "--multistep-forward", "--update-repo"]):
+        r = CliRunner().invoke(app, args)
+        assert r.exit_code != 0 and "--multistep-forward" in r.output, (args, r.output)
+
+
 def test_acquisition_follows_the_daq_convention(built):
     """u[k] is the command held over (t_k, t_k+1]: the motor FMU alone, given u[k] at t_k by
     fmpy, reproduces the co-simulated true speed; the tachometer adds seeded white noise of
