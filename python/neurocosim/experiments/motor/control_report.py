@@ -148,7 +148,8 @@ def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]
     if forward is not None:
         from ...nn import load_onnx
 
-        text += f"; the forward net: {load_onnx(forward)[1].get('method', 'levenberg-marquardt')}"
+        method = load_onnx(forward)[1].get("method", "levenberg-marquardt")
+        text += "; the forward net: " + (method if "rollouts" in method else f"the one-step fit ({method})")
     text += (f"; inside Table 2: {', '.join(met) if met else 'none'}. Samples of R2 after the first period with "
              f"the command at 0 or 10 V: {_at_limits(runs, 'NARX_MPC')}.")
     if not math.isfinite(m["R2"]["settled_s"]):
