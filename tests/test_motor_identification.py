@@ -108,6 +108,20 @@ def test_identify_seeds_option_is_checked():
         mi.seed_list(1100, 0)
 
 
+def test_multistep_forward_option_is_checked():
+    """--multistep-forward is the motor's, and with --reuse-nets it cannot rewrite the committed nets
+    (their report would not follow): refused before anything runs."""
+    from typer.testing import CliRunner
+
+    from neurocosim.cli import app
+
+    for args in (["identify", "chemostat", "--multistep-forward"],
+                 ["reproduce", "chemostat", "--multistep-forward"],
+                 ["reproduce", "motor", "--reuse-nets", "--multistep-forward", "--update-repo"]):
+        r = CliRunner().invoke(app, args)
+        assert r.exit_code != 0 and "--multistep-forward" in r.output, (args, r.output)
+
+
 def test_acquisition_follows_the_daq_convention(built):
     """u[k] is the command held over (t_k, t_k+1]: the motor FMU alone, given u[k] at t_k by
     fmpy, reproduces the co-simulated true speed; the tachometer adds seeded white noise of
@@ -129,7 +143,7 @@ def test_acquisition_follows_the_daq_convention(built):
 
 def test_fits_on_a_short_record(built):
     d = mi.acquire(0.025, 1.0, n_samples=1200, seed=11, dist=built)
-    models = mi.fit_models(d, seed=11, backprop_epochs=5, echo=lambda s: None, horizons=(1, 3))
+    models = mi.fit_models(d, seed=11, backprop_epochs=5, echo=lambda s: None, horizons=(1, 3), multistep=True)
     scan = models["inverse"]["horizon_scan"]
     assert set(scan) == {1, 3} and models["inverse"]["horizon"] == min(scan, key=scan.get)
     # the kept inverse is the LM net of that horizon, on that horizon's regressors
@@ -137,8 +151,17 @@ def test_fits_on_a_short_record(built):
     lm = models["inverse"]["fits"]["marquardt"].net
     assert float(np.mean(((T - lm.forward(X)[:, 0]) / mi.U_FULL_SCALE) ** 2)) == pytest.approx(
         scan[models["inverse"]["horizon"]], rel=1e-12)
+    assert set(models["inverse"]["fits"]) == {"backprop", "marquardt"}
+    # the forward net: the one-step fits, and its multi-step refinement kept when it predicts the
+    # validation half better (NARX_MPC's predictor over the MPC horizon) than the one-step LM net
+    ms = models["forward"]["multistep"]
+    scores = {k: v["predictor"]["rms"] for k, v in ms["validation"].items()}
+    assert ms["label"] == min(scores, key=scores.get) and set(scores) == {
+        "one-step", *(f"{o} {n}" for o, n in mi.FORWARD_REFINEMENT["candidates"])}
+    assert set(models["forward"]["fits"]) == {"backprop", "marquardt"} | ({"multistep"} if ms["label"] != "one-step" else set())
+    assert models["forward"]["chosen"] == ("multistep" if ms["label"] != "one-step" else
+                                           min(("backprop", "marquardt"), key=lambda m: models["forward"]["stats"][m]["validation"]["S"]))
     for kind in ("forward", "inverse"):
-        assert set(models[kind]["fits"]) == {"backprop", "marquardt"}
         for meth, st in models[kind]["stats"].items():
             for half in ("training", "validation"):
                 v = st[half]
@@ -170,3 +193,21 @@ def test_committed_nets_and_data():
         st = summary[kind]["stats"][summary[kind]["chosen"]]["validation"]
         eps = (T - net.forward(X)[:, 0]) / (mi.SPEED_FULL_SCALE if kind == "forward" else mi.U_FULL_SCALE)
         assert st["S"] == pytest.approx(float(np.mean(eps ** 2)), rel=1e-9)
+
+
+def test_refit_forward_keeps_the_inverse_and_repeats_the_pipeline(tmp_path):
+    """`reproduce motor --reuse-nets`'s refit of the forward net: from a copy of the committed record,
+    the one-step forward fit (no refinement) is the committed forward net again (the same data, seed
+    and LM as `identify`; the committed weights are from an earlier build, which retraining moves by
+    6e-11 here, nn/relabel.py); the inverse net and data are left as they were."""
+    import shutil
+
+    for name in ("inverse.onnx", "forward.onnx", "identification.csv", "training.json"):
+        shutil.copy(mi.MODEL_DIR / name, tmp_path / name)
+    inverse = (tmp_path / "inverse.onnx").read_bytes()
+    summary = mi.refit_forward(tmp_path, echo=lambda s: None, multistep=False)
+    np.testing.assert_allclose(load_onnx(tmp_path / "forward.onnx")[0].weights,
+                               load_onnx(mi.MODEL_DIR / "forward.onnx")[0].weights, rtol=0, atol=1e-8)
+    assert (tmp_path / "inverse.onnx").read_bytes() == inverse
+    assert summary["forward"]["chosen"] == "marquardt" and summary["forward_refinement"] is None
+    assert json.loads((tmp_path / "training.json").read_text())["inverse"] == summary["inverse"]

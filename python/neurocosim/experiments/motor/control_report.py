@@ -83,7 +83,7 @@ def _at_limits(runs: Optional[Runs], variant: str) -> str:
 
 
 def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = None,
-             runs: Optional[Runs] = None) -> List[str]:
+             runs: Optional[Runs] = None, forward: Optional[Path] = None) -> List[str]:
     """What sets the bands, in the measured numbers of the committed nets."""
     d2, i2, g2 = results[("R2", "NARX")], results[("R2", "NARX_I")], results[("R2", "NARX_G")]
     r5d, r5i = results[("R5", "NARX")], results[("R5", "NARX_I")]
@@ -120,7 +120,7 @@ def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = N
         "the command stays off its limits throughout, and the drive's speed allows more (above).",
     ]
     if ("R2", "NARX_MPC") in results:
-        lines.append(mpc_finding(results, clean, runs))
+        lines.append(mpc_finding(results, clean, runs, forward))
     if clean is not None:
         lines.append(
             "* The tachometer noise (above) is not what sets R2 and R4: with it off the bands stay outside Table 2 "
@@ -130,8 +130,10 @@ def findings(results: Results, limits: DriveLimits, clean: Optional[Results] = N
     return lines + [""]
 
 
-def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]) -> str:
-    """NARX_MPC's bands, and the forward net's own prediction error along its R2 run."""
+def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs],
+                forward: Optional[Path] = None) -> str:
+    """NARX_MPC's bands, and the forward net's own prediction error along its R2 run (`forward`: the
+    net the runs used, default the committed one)."""
     from .prediction import prediction_errors
 
     m = {t: results[(t, "NARX_MPC")] for t in ("R2", "R3", "R4")}
@@ -143,6 +145,11 @@ def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]
     if clean is not None:
         c = {t: clean[(t, "NARX_MPC")] for t in m}
         text += f"; noise-free {_band(c['R2'])}, {_band(c['R3'])}, {_band(c['R4'])}"
+    if forward is not None:
+        from ...nn import load_onnx
+
+        method = load_onnx(forward)[1].get("method", "levenberg-marquardt")
+        text += "; the forward net: " + (method if "rollouts" in method else f"the one-step fit ({method})")
     text += (f"; inside Table 2: {', '.join(met) if met else 'none'}. Samples of R2 after the first period with "
              f"the command at 0 or 10 V: {_at_limits(runs, 'NARX_MPC')}.")
     if not math.isfinite(m["R2"]["settled_s"]):
@@ -153,7 +160,7 @@ def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]
                  "fed back moves the true speed)." if c2 is not None and math.isfinite(c2["settled_s"]) else ".")
     if runs:
         late = TESTS["R2"].period
-        pe = prediction_errors(runs[("R2", "NARX_MPC")], MPC_BLOCK, late)
+        pe = prediction_errors(runs[("R2", "NARX_MPC")], MPC_BLOCK, late, **({"forward": forward} if forward else {}))
         width = (PUBLISHED["R2"][1] - PUBLISHED["R2"][0]) / 100.0 * HIGH
         text += (f" What is left is the forward net's own error, which the controller cannot know: along this R2 "
                  f"run its one-step error is {pe['one_step_rms']:.1f} rpm rms ({100 * pe['one_step_rms'] / HIGH:.2f} % "
@@ -161,8 +168,10 @@ def mpc_finding(results: Results, clean: Optional[Results], runs: Optional[Runs]
                  f"as the bias, is off by up to {pe['max']:.1f} rpm ({100 * pe['max'] / HIGH:.2f} %; rms "
                  f"{pe['rms']:.1f} rpm) after the first period (experiments/motor/prediction.py) — against Table 2's "
                  f"whole R2 band of {width:.1f} rpm at {HIGH:g} rpm. The feedback through the measured speed removes "
-                 "the static part, not the dynamic one; a better fit of the drive (not its speed, above) is what "
-                 "would narrow the bands further.")
+                 "the static part, not the dynamic one. The forward net refitted for multi-step prediction "
+                 "(`--multistep-forward`, docs/motor/forward-refinement.md) narrows R2 and R4 over the seeds but "
+                 "costs R5: NARX_MPC's bias, inside the recursion, carries the tachometer noise amplified by the "
+                 "refined net's slower dynamics.")
     return text
 
 
@@ -311,7 +320,7 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
                          per_seed: Optional[Sequence], out_dir: Path, docs_dir: Optional[Path],
                          echo: Callable[[str], None] = print, tuning_file: Path = TUNING_FILE,
                          nets: str = "The committed nets (fmus/models/InductionMotorDrive)",
-                         clean: Optional[Results] = None) -> Path:
+                         clean: Optional[Results] = None, forward: Optional[Path] = None) -> Path:
     """report.md (and the figure) into out_dir, and docs_dir/control.md (None: not); `nets` heads the main table."""
     command = "neurocosim reproduce motor" + (f" --seeds {len(per_seed)}" if per_seed else "")
     lines = [f"# Motor tests R1–R5 (generated by `{command}`)", "",
@@ -352,7 +361,7 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              "noise beside them.", "",
              f"## {nets}", "", *main_table(results, clean), "",
              *limits_lines(limits, results), "", *(noise_lines(results, clean) if clean is not None else []),
-             *findings(results, limits, clean, runs)]
+             *findings(results, limits, clean, runs, forward)]
     if per_seed:
         lines += ["## Over identification seeds", "",
                   f"{len(per_seed)} seeds ({', '.join(str(r.seed) for r in per_seed)}), each with its own excitation, "
