@@ -27,7 +27,7 @@ from .data import write_csv
 F_REL, Z_REL = 0.30, 0.40
 Z_LEVELS = 5
 F_LEVELS = 3
-VF_REL = (-0.08, -0.04, 0.0, 0.04, 0.08, 0.14, 0.22, 0.30)   # V/F relative to the design point's at that z
+VF_REL = (-0.08, -0.04, 0.0, 0.04, 0.08)             # V/F relative to the design point's at that z
 SPLIT_REL = (-0.05, -0.025, -0.01, 0.0, 0.01, 0.025, 0.05)   # (V/F − L/F) relative to the design point's
 SELECTION_SIZE, TEST_SIZE = 60, 120
 SELECTION_SEED, TEST_SEED = 20261223, 20261224
