@@ -122,3 +122,25 @@ def test_clamp_feed_takes_the_net_at_its_training_edge(gmc, net, F_ref):
                 zn = z
             expect = net.forward([[Fn, zn, *targets]])[0] * (F / F_ref if F_ref > 0 else 1.0)
             np.testing.assert_allclose(s.get("L", "V"), expect, rtol=1e-9)
+
+
+@pytest.mark.parametrize("corridor", [-1.0, 0.5])
+def test_split_corridor_keeps_the_distillate_near_the_material_balance(gmc, corridor):
+    """Switched on at moves with almost no distillate (V − L = 0.018 lbmol/h; the net's own answer to
+    an x_D target above its range), the targets reproduce them; off (< 0) the moves stay (bumpless);
+    splitCorridor 0.5 moves L down and V up by half the excess each, from the switch-on, until V − L
+    is half the material balance's F (z − xB_ref)/(xD_ref − xB_ref), reported as bounds."""
+    F, z, xD, xB, L0, V0 = 0.35, 0.27, 0.935, 0.026, 0.948, 0.966
+    with session(gmc, xD=xD, xB=xB, F=F, z=z, xD_sp=xD, xB_sp=xB, auto=True, L_manual=L0, V_manual=V0,
+                 splitCorridor=corridor, **WIDE) as s:
+        for _ in range(2):
+            s.step(H)
+            L, V = s.get("L", "V")
+            if corridor < 0:
+                np.testing.assert_allclose([L, V], [L0, V0], rtol=1e-6)
+                assert s.get("L_atBound", "V_atBound") == [False, False]
+            else:
+                d_mb = F * (z - xB) / (xD - xB)
+                assert V - L == pytest.approx((1 - corridor) * d_mb, rel=1e-6)
+                assert L + V == pytest.approx(L0 + V0, rel=1e-6)
+                assert s.get("L_atBound", "V_atBound") == [True, True]

@@ -266,6 +266,24 @@ static Status gmc_exit_initialization(ModelInstance *inst)
     return OK;
 }
 
+/* splitCorridor >= 0 (beyond the source): the distillate of the moves, V - L, is kept within (1 +- c) times
+ * the material balance's at the references and the measured feed, D = F (z - xB_ref) / (xD_ref - xB_ref),
+ * by shifting L down and V up (or the reverse) by half the excess each. Outside its training range the
+ * net's corner has V <= L: no distillate (docs/results.md, issue 15's windup), which no plant follows. */
+static void split_corridor(const ModelInstance *inst, double F, double z, double want[2])
+{
+    const double *x = inst->xs, c = P(splitCorridor), den = x[X_REF_D] - x[X_REF_B];
+    double d_mb, d, shift = 0.0;
+    if (!(c >= 0.0) || !(den > 0.0)) return;
+    d_mb = F * (z - x[X_REF_B]) / den;
+    if (!(d_mb > 0.0) || !isfinite(d_mb)) return;
+    d = want[1] - want[0];
+    if (d < (1.0 - c) * d_mb) shift = (1.0 - c) * d_mb - d;
+    else if (d > (1.0 + c) * d_mb) shift = (1.0 + c) * d_mb - d;
+    want[0] -= 0.5 * shift;
+    want[1] += 0.5 * shift;
+}
+
 static Status gmc_do_step(ModelInstance *inst, double h)
 {
     double *x = inst->xs;
@@ -314,7 +332,7 @@ static Status gmc_do_step(ModelInstance *inst, double h)
         const double push[2] = {K2[0] * eD, K2[1] * eB};      /* where this step's integration moves the targets */
         const double prev[2] = {x[X_SS_D], x[X_SS_B]};
         const double floor = P(gainFloor);
-        double ss[2], raw[2], want[2], mv[2], lo[2], hi[2];
+        double ss[2], raw[2], want[2], asked[2], mv[2], lo[2], hi[2];
         int lim, k, held[2] = {0, 0};
         raw[0] = x[X_BIAS_D] + xD + P(K1D) * eD + K2[0] * x[X_INT_D];       /* Eqs. 5.14/5.15 */
         raw[1] = x[X_BIAS_B] + xB + P(K1B) * eB + K2[1] * x[X_INT_B];
@@ -343,15 +361,16 @@ static Status gmc_do_step(ModelInstance *inst, double h)
         }
         x[X_SS_D] = ss[0];
         x[X_SS_B] = ss[1];
-        want[0] = out[0] + x[X_OFF_L];
-        want[1] = out[1] + x[X_OFF_V];
+        want[0] = asked[0] = out[0] + x[X_OFF_L];
+        want[1] = asked[1] = out[1] + x[X_OFF_V];
+        split_corridor(inst, x[X_FF_F], x[X_FF_Z], want);
         mv[0] = ctrl_limit(want[0], x[X_L], P(dLmax), P(Lmin), P(Lmax), &lim);
         mv[1] = ctrl_limit(want[1], x[X_V], P(dVmax), P(Vmin), P(Vmax), &lim);
         for (k = 0; k < 2; k++) {
             /* +1: held at an upper bound (MV limit below the net's move, or the net at its top),
              * -1: at a lower one, 0: free */
             double *I = &x[k == 0 ? X_INT_D : X_INT_B];
-            int side = ctrl_side(mv[k], want[k]);
+            int side = ctrl_side(mv[k], asked[k]);
             if (side == 0) side = net_bound_side(k, out[k]);
             x[k == 0 ? X_SAT_L : X_SAT_V] = side;
             if (held[k]) {

@@ -39,13 +39,13 @@ CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communi
 CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
     "LabColumn": dict(K1D=2.0, K2D=4.6, K1B=2.0, K2B=3.4, tauRD=0.218, tauRB=0.290,
                       Lmin=0.0321, Lmax=2.243, Vmin=0.0832, Vmax=2.166, L_manual=0.26, V_manual=0.37,
-                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0,
+                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0,
                       KcD=0.5 * 1.0, tauID=0.167, KcB=0.5 * -1.65, tauIB=0.167,
                       F0=0.35, z0=0.3, L0=0.132, V0=0.243, kLz=0.394, kVz=0.784,
                       xD=0.92, xB=0.025, F=0.35, z=0.3),
     "HighPurityColumn": dict(K1D=2.0, K2D=0.83, K1B=2.0, K2B=2.7, tauRD=1.20, tauRB=0.369,
                              Lmin=132.82, Lmax=263.64, Vmin=180.06, Vmax=375.09, L_manual=180.0, V_manual=258.0,
-                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0,
+                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0,
                              KcD=0.5 * 1217.0, tauID=0.63, KcB=0.5 * -4104.0, tauIB=0.26,
                              F0=800.0, z0=0.12, L0=180.0, V0=258.0, kLz=695.0, kVz=1213.0,
                              xD=0.999, xB=0.001, F=800.0, z=0.12),
@@ -144,6 +144,11 @@ def gmc_variables(d: Dict[str, float]) -> List[Variable]:
                       "widths (stretched to hold the switch-on targets); at its edge, at an MV range limit or the "
                       "net's output bound the whole target is held and the integral back-calculated; < 0: not "
                       "limited (the source's form, S1 §5.2.1)"),
+        V("splitCorridor", "parameter", "fixed", start=d["splitCorridor"], unit="1",
+          description="The moves' distillate V - L is kept within (1 +- this) times the material balance's at the "
+                      "references and the measured feed, F (z - xB_ref) / (xD_ref - xB_ref), by moving L and V "
+                      "apart or together (the difference between the net's move and the applied counts as a bound "
+                      "for the integrals); < 0: not limited (the source's form)"),
         V("clampFeed", "parameter", "fixed", start=d["clampFeed"], unit="1", min=0.0, max=1.0,
           description="1: the net is evaluated at F, z clamped to its training ranges (with F_ref > 0 the F / F_ref "
                       "scaling outside stays), not at its extrapolation; 0: at the measured F, z (the source)"),
