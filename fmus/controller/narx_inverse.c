@@ -62,6 +62,14 @@
  *                    references already given, beyond them governor_step goes on with the reference input
  *                    extrapolated at its own rate; z is the integral correction (withIntegral), conditional
  *                    on u_0 at a limit as above. Excludes withPID and withIMC.
+ *                    tauBiasRecursion > 0 (the bias split): only d_s, d_hat filtered further (first order,
+ *                    tauBiasRecursion), is inside the recursion, the rest d_o = d_hat - d_s is an output offset
+ *                    added to every predicted output and not fed back:
+ *                      yhat_j+1 = x_j+1 + d_o,  x_j+1 = NN_fwd(x_j, x_j-1, u_j, u_j-1) + d_s,  x_0 = ym_k.
+ *                    In the recursion a bias moves the prediction's end by about d / (1 - a1 - a2), a1 + a2
+ *                    the net's persistence (dNN_fwd/dy over both lags), noise included; as an output offset by
+ *                    d. The one-step prediction (j = 0) is the same either way; in steady state d_s = d_hat.
+ *                    0: the whole bias in the recursion (d_s = d_hat, d_o = 0).
  *
  * u_k = clamp(u_nn + u_pid, uMin, uMax) (the nets' training range) is the output held over
  * (t_k, t_k+1]. While u_k is clamped the PID integral and the correction z are not advanced in the
@@ -86,7 +94,7 @@
  * X_ZN ..: the scheduled correction's nodes, evenly over the net's reference range
  * [NARX_REF_LO, NARX_REF_HI] */
 enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID, X_E, X_YM, X_YM_PREV, X_D_HAT,
-       X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, X_ZN = X_R_HIST + NARX_HORIZON,
+       X_D_SLOW, X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, X_ZN = X_R_HIST + NARX_HORIZON,
        NARX_NXS = X_ZN + NARX_CORR_NODES };
 _Static_assert(NARX_NXS == MODEL_NSTATES, "state layout of narx_inverse.c and n_states of fmubuild/narx_fmu.py differ");
 
@@ -129,9 +137,11 @@ static double governor_step(const ModelInstance *inst, double rg_prev, double *v
  * from the predictor's state (y0, y1) with the bias d_hat inside the recursion;
  * eps[j] = prediction - reference at t_k+j+1. */
 typedef struct {
-    double y0, y1, u_prev, d_hat, lambda;        /* predictor's outputs at t_k, t_k-1; u_k-1; the bias; move weight */
+    double y0, y1, u_prev, d_hat, lambda;        /* predictor's outputs at t_k, t_k-1; u_k-1; the bias in the
+                                                    recursion; move weight */
     int n, block, blocks;
     const double *ref;                           /* r_g(t_k+1 .. t_k+n) */
+    double d_out;                                /* the output offset, added to every predicted output, not fed back */
 } MpcProblem;
 
 static double mpc_residuals(const MpcProblem *q, const double *u, double *eps)
@@ -146,7 +156,7 @@ static double mpc_residuals(const MpcProblem *q, const double *u, double *eps)
         yb = ya;
         ya = fout[0] + q->d_hat;
         up = uj;
-        eps[j] = ya - q->ref[j];
+        eps[j] = ya + q->d_out - q->ref[j];
         cost += eps[j] * eps[j];
     }
     for (int b = 0; b < q->blocks; b++) {
@@ -301,7 +311,7 @@ void model_reset(ModelInstance *inst)
     double *x = inst->xs;
     x[X_Y_PREV] = x[X_YM] = x[X_YM_PREV] = inst->v[VR_Y_START];
     x[X_U_PREV] = x[X_U_PREV2] = x[X_U] = inst->v[VR_U_START];
-    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_Z] = x[X_STARTED] = 0.0;
+    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_D_SLOW] = x[X_Z] = x[X_STARTED] = 0.0;
     x[X_RG] = inst->v[VR_Y_START];
     x[X_VG] = 0.0;
     x[X_R_IN] = inst->v[VR_Y_START];
@@ -352,11 +362,12 @@ Status model_exit_initialization(ModelInstance *inst)
         }
         if (!(P(mpcHorizon) >= 1.0 && P(mpcHorizon) <= NARX_MPC_MAX && P(mpcBlock) >= 1.0 && P(mpcBlocks) >= 1.0 && P(mpcBlocks) <= NARX_MPC_BLOCKS &&
               P(mpcIterations) >= 1.0 &&
-              P(mpcMoveScale) >= 0.0 && P(tauFilter) >= 0.0 && P(mpcObserverGain) >= 0.0 && P(mpcObserverGain) <= 1.0)) {
+              P(mpcMoveScale) >= 0.0 && P(tauFilter) >= 0.0 && P(mpcObserverGain) >= 0.0 && P(mpcObserverGain) <= 1.0 &&
+              P(tauBiasRecursion) >= 0.0)) {
             logMessage(inst, Error, "logStatusError", "predictive needs 1 <= mpcHorizon <= %d, mpcBlock >= 1, 1 <= mpcBlocks <= %d, "
-                       "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0 and 0 <= mpcObserverGain <= 1, got %g, %g, %g, "
-                       "%g, %g, %g, %g", NARX_MPC_MAX, NARX_MPC_BLOCKS, P(mpcHorizon), P(mpcBlock), P(mpcBlocks), P(mpcIterations), P(mpcMoveScale),
-                       P(tauFilter), P(mpcObserverGain));
+                       "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0, 0 <= mpcObserverGain <= 1 and tauBiasRecursion >= 0, "
+                       "got %g, %g, %g, %g, %g, %g, %g, %g", NARX_MPC_MAX, NARX_MPC_BLOCKS, P(mpcHorizon), P(mpcBlock), P(mpcBlocks),
+                       P(mpcIterations), P(mpcMoveScale), P(tauFilter), P(mpcObserverGain), P(tauBiasRecursion));
             return Error;
         }
     }
@@ -409,7 +420,7 @@ Status model_do_step(ModelInstance *inst, double h)
     const int governed = gov_age <= 2.0 * NARX_HORIZON;
     double in[NN_N_IN] = {r, y, x[X_Y_PREV], x[X_U_PREV]};
     double out[NN_N_OUT], u, e = r - y, upid = 0.0, integral = x[X_INT];
-    double ym = x[X_YM], d_hat = x[X_D_HAT];
+    double ym = x[X_YM], d_hat = x[X_D_HAT], d_slow = x[X_D_SLOW];
 
 #if NARX_HAS_FORWARD
     if (P(withIMC) > 0.5) {
@@ -436,6 +447,8 @@ Status model_do_step(ModelInstance *inst, double h)
         const double innovation = y - (fout[0] + d_hat);
         ym = fout[0] + d_hat + P(mpcObserverGain) * innovation;
         d_hat += (P(tauFilter) > 0.0 ? -expm1(-h / P(tauFilter)) : 1.0) * innovation;
+        /* the bias split: the slow part of d_hat for the recursion (tauBiasRecursion 0: all of it) */
+        d_slow = P(tauBiasRecursion) > 0.0 ? d_slow - expm1(-h / P(tauBiasRecursion)) * (d_hat - d_slow) : d_hat;
     }
 #endif
     const double lo = inst->v[VR_U_MIN], hi = inst->v[VR_U_MAX];
@@ -509,8 +522,10 @@ Status model_do_step(ModelInstance *inst, double h)
         const double z_used = with_correction ? z : 0.0;
         for (int j = 0; j < n; j++) ref[j] += z_used;
         const double scale = P(mpcMoveScale), lambda = scale > 0.0 ? 1.0 / (scale * scale) : 0.0;
-        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], d_hat, lambda, n, bounded_int(P(mpcBlock), 1, NARX_MPC_MAX),
-                              bounded_int(P(mpcBlocks), 1, NARX_MPC_BLOCKS), ref};
+        const int split = P(tauBiasRecursion) > 0.0;
+        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], split ? d_slow : d_hat, lambda, n,
+                              bounded_int(P(mpcBlock), 1, NARX_MPC_MAX), bounded_int(P(mpcBlocks), 1, NARX_MPC_BLOCKS), ref,
+                              split ? d_hat - d_slow : 0.0};
         const int iterations = bounded_int(P(mpcIterations), 1, 50);
         double moves[NARX_MPC_BLOCKS];
         double cost = mpc_solve(&q, lo, hi, out[0], iterations, moves);
@@ -549,6 +564,7 @@ Status model_do_step(ModelInstance *inst, double h)
     x[X_YM_PREV] = x[X_YM];
     x[X_YM] = ym;
     x[X_D_HAT] = d_hat;
+    x[X_D_SLOW] = d_slow;
     publish(inst);
     return OK;
 }

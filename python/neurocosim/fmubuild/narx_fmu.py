@@ -27,7 +27,7 @@ from .variables import FmuModel, Variable
 
 TAU_CORRECTION_HORIZONS = 2.0                  # default tauCorrection = 2 d T_s (see narx_variables)
 CORRECTION_NODES = 11                          # nodes of the scheduled correction over the net's reference range
-NARX_NXS = 18 + CORRECTION_NODES               # narx_inverse.c's state slots but the d-sample reference history
+NARX_NXS = 19 + CORRECTION_NODES               # narx_inverse.c's state slots but the d-sample reference history
 CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of the net's reference range
 # the motor's reference governor: refRateMax half the breakdown acceleration T_b / J = 1.51 N.m / 0.01 kg.m2
 # (1442 rpm/s, experiments/motor_limits.py), the other half the margin the inverter's lag and the slip
@@ -44,6 +44,7 @@ MPC_BLOCKS = 2
 # leave of the bias (tachometer noise clipped at 10 V under the rated load has a biased mean; d_hat removes the rest)
 MPC_TAU_CORRECTION = 3.0                       # s
 MPC_HORIZON, MPC_BLOCK, MPC_MOVE_SCALE, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 0.03, 8, 0.2, 1.0
+MPC_TAU_BIAS_RECURSION = 0.0                   # s, the bias split (0: all of the bias in the recursion)
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
 MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
@@ -222,6 +223,11 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
               description="Share of the forward net's one-step error by which the predictor's state is moved to the "
                           "measurement (0: the parallel model of IMC, 1: the measured speeds); the rest is integrated "
                           "into the bias d_hat with the time constant tauFilter"),
+            V("tauBiasRecursion", "parameter", "fixed", start=MPC_TAU_BIAS_RECURSION, unit="s", min=0.0,
+              description="The bias split (beyond the sources): d_hat filtered further with this time constant is the "
+                          "part of the bias inside the prediction's recursion, the rest an output offset added to every "
+                          "predicted output and not fed back (in the recursion a bias is amplified by the forward net's "
+                          "persistence over the horizon, tachometer noise included); 0: all of d_hat in the recursion"),
             V("mpcCost", "local", "discrete", description=f"The cost of the chosen commands (predictive), {yu} squared"),
         ]
     return vs
