@@ -84,7 +84,8 @@ def test_command_stays_inside_its_limits(path, limits):
 
 
 @pytest.mark.parametrize("settings", [{"withPID": True}, {"withIMC": True}, {"mpcBlocks": 7},
-                                      {"mpcHorizon": 81}, {"mpcObserverGain": 1.5}, {"mpcIterations": 0}])
+                                      {"mpcHorizon": 81}, {"mpcObserverGain": 1.5}, {"mpcIterations": 0},
+                                      {"tauBiasRecursion": -1.0}])
 def test_bad_settings_refused(path, settings):
     assert_initialization_refused(path, {**MPC, **settings})
 
@@ -199,3 +200,46 @@ def test_correction_not_integrated_into_a_saturated_command(path):
     assert all(u == 2.0 and z == 0.0 for u, z in held)
     free = corrections(10.0)
     assert all(u < 10.0 for u, _ in free) and free[-1][1] > 0.0
+
+
+def test_bias_split_output_offset_is_not_amplified(path):
+    """tauBiasRecursion > 0 (the bias split), at the first sample: d_s = (1 - exp(-h / tauBiasRecursion)) d_hat
+    is inside the recursion, d_o = d_hat - d_s added to every predicted output and not fed back. mpcCost is
+    that cost by hand; the same d_hat all in the recursion (the default form) costs measurably otherwise:
+    there a bias moves the prediction's end by about d / (1 - a1 - a2), the net's persistence, here by d_o."""
+    fwd = load_onnx(MODEL_DIR / "forward.onnx")[0]
+    d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
+    n, scale, tau, tau_s = int(start(path, "mpcHorizon")), start(path, "mpcMoveScale"), start(path, "tauFilter"), 2.0
+    assert start(path, "tauBiasRecursion") == 0.0                # the default: all of d_hat in the recursion
+    y_start, u_start, y, r = 1000.0, 6.6, 1020.0, 1000.0
+    f = lambda a, b, u1, u2: float(fwd.forward([[a, b, u1, u2]])[0, 0])
+    d_hat = -np.expm1(-H / tau) * (y - f(y_start, y_start, u_start, u_start))
+    d_s = -np.expm1(-H / tau_s) * d_hat
+    ref = [y_start] * (d - 1) + [r] * (n - d + 1)
+
+    def predicted(u, inside, offset):
+        ya, yb, up, out = y, y_start, u_start, []
+        for _ in range(n):
+            ya, yb, up = f(ya, yb, u, up) + inside, ya, u
+            out.append(ya + offset)
+        return np.array(out)
+
+    def cost(u, inside, offset):
+        return float(np.sum((predicted(u, inside, offset) - ref) ** 2) + ((u - u_start) / scale) ** 2)
+
+    with FmuSession(path) as s:
+        s.initialize({**MPC, "withGovernor": False, "mpcBlocks": 1, "speedStart": y_start, "uStart": u_start,
+                      "tauBiasRecursion": tau_s})
+        s.set(speed_ref=r, speed=y)
+        s.step(H)
+        u = s.get("u")[0]
+        assert s.get("d_hat")[0] == pytest.approx(d_hat, rel=1e-9)
+        assert s.get("mpcCost")[0] == pytest.approx(cost(u, d_s, d_hat - d_s), rel=1e-9)
+    # the output offset shifts every prediction by exactly d_o; the same bias in the recursion by more at the end
+    shift_out = predicted(u, d_s, d_hat - d_s) - predicted(u, d_s, 0.0)
+    shift_in = predicted(u, d_hat, 0.0) - predicted(u, d_s, 0.0)
+    assert np.allclose(shift_out, d_hat - d_s, rtol=1e-12)
+    assert shift_in[0] == pytest.approx(d_hat - d_s, rel=1e-9)   # the one-step prediction is the same either way
+    assert shift_in[-1] > 2.0 * shift_out[-1] > 0.0              # the net's persistence
+    assert abs(cost(u, d_hat, 0.0) - cost(u, d_s, d_hat - d_s)) > 1e-3 * cost(u, d_s, d_hat - d_s)
+
