@@ -259,3 +259,23 @@ def test_feedforward_moves_are_not_damped_by_the_move_weight(fmus):
     assert miss_ff < 0.02 * step and miss_plain > 0.2 * step
     assert np.all(np.abs(u_ff - u0) > 2 * np.abs(u_plain - u0))
     np.testing.assert_array_equal(_after_feed_step(fmus[col], 1, 0.12)[1], _after_feed_step(fmus[col], 0, 0.12)[1])
+
+
+def _switch_on_after_a_manual_move(path, ff: int):
+    """High purity at a constant feed: manual, then V_manual moved by +10 lbmol/h one interval before
+    the switch-on; the moves of the first automatic interval."""
+    with session(path, F=800.0, z=0.12, xD=0.999, xB=0.001, xD_sp=0.999, xB_sp=0.001, L_manual=180.0,
+                 V_manual=258.0, feedforwardMoves=ff) as s:
+        s.step(H)
+        s.set(V_manual=268.0)
+        s.step(H)
+        s.set(auto=True)
+        s.step(H)
+        return s.get("L", "V")
+
+
+def test_a_manual_move_before_the_switch_on_is_not_a_feed_change(fmus):
+    """feedforwardMoves shifts the move reference by the feed change alone: a manual move just before
+    the switch-on, at a constant feed, gives the same first automatic moves as without it."""
+    path = fmus["HighPurityColumn"]
+    np.testing.assert_array_equal(_switch_on_after_a_manual_move(path, 1), _switch_on_after_a_manual_move(path, 0))

@@ -299,7 +299,7 @@ Status model_do_step(ModelInstance *inst, double h)
     const double xD = P(xD), xB = P(xB);
     Status s = ctrl_check_measurements(inst, xD, xB, P(F), P(z));
     const int log_odds = P(lawSpace) > 0.5;
-    double F, z, e[2], ss[2], lss[2], lmeas[2], y_moves[2], spD = P(xD_sp), spB = P(xB_sp);
+    double F, z, e[2], ss[2], lss[2], lmeas[2], y_moves[2], L_prev, V_prev, spD = P(xD_sp), spB = P(xB_sp);
     int k, clamped[2];
 
     ctrl_filter_feed(inst, P(F), P(z), P(tauFFlead), P(tauFFlag), dt, 0);
@@ -315,10 +315,15 @@ Status model_do_step(ModelInstance *inst, double h)
         return s;
     }
     advance_prediction(inst, F, z, dt, y_moves);
+    L_prev = x[X_L];
+    V_prev = x[X_V];
     if (ctrl_manual(inst, P(auto) > 0.5, P(L_manual), P(V_manual), xD, xB)) {
+        /* the net at this feed and the moves now applied, as automatic keeps it: a manual move just
+         * before the switch-on is not taken for a feed change */
+        if (x[X_L] != L_prev || x[X_V] != V_prev) net(F, z, x[X_L], x[X_V], y_moves);
         x[X_SS_D] = xD;
         x[X_SS_B] = xB;
-        x[X_Y_D] = y_moves[0];                         /* no feed change is carried into auto */
+        x[X_Y_D] = y_moves[0];
         x[X_Y_B] = y_moves[1];
         publish(inst);
         return s;

@@ -365,7 +365,8 @@ def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
           description="Weight of |(L, V) - previous|^2 against the log-odds residuals, the moves in units of the "
                       "MV range or, where narrower, the net's range of L, V at the measured feed"),
         V("maxIterations", "parameter", "fixed", type="Integer", start=float(d["maxIterations"]),
-          min=1, max=1000, description="LM iterations per controller interval at most (bounds the step time)"),
+          min=1, max=1000, description="LM iterations per solve at most (bounds the step time; two solves per "
+                                           "interval with feedforwardMoves)"),
         V("netMargin", "parameter", "fixed", start=d["netMargin"], unit="1", min=0.0,
           description="How far (in widths of the training range of L/F, V/F) the solve may take the net outside it"),
         V("impurityFloor", "parameter", "fixed", start=d["impurityFloor"], unit="1", min=0.0, max=1.0,
