@@ -14,9 +14,8 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from . import control
-from .control import PUBLISHED, inverse_horizon, load_tuning, run_tests
-from .seeds import build_controller
+from .control import PUBLISHED, VARIANTS, inverse_horizon, load_tuning, run_tests
+from .seeds import build_controller, metrics_excess
 
 SeedResults = Dict[int, Dict[str, Dict[str, float]]]      # seed -> test -> metrics
 
@@ -26,37 +25,23 @@ def run_split(seeds_dir: Path, seeds: Sequence[int], tau: float, out: Path) -> S
     forward.onnx, tuning.json), built and run under out/<seed>."""
     if not tau >= 0.0:
         raise ValueError(f"tauBiasRecursion is a time constant >= 0 s, got {tau}")
-    variant = {**control.VARIANTS["NARX_MPC"], "tauBiasRecursion": tau}
-    saved = dict(control.VARIANTS)
+    variant = {**VARIANTS["NARX_MPC"], "tauBiasRecursion": tau}
     results: SeedResults = {}
-    try:
-        # run_tests runs every variant of control.VARIANTS: this one alone
-        control.VARIANTS.clear()
-        control.VARIANTS["NARX_MPC"] = variant
-        for seed in seeds:
-            src, folder = seeds_dir / str(seed), out / str(seed)
-            folder.mkdir(parents=True, exist_ok=True)
-            for name in ("inverse.onnx", "forward.onnx"):
-                shutil.copy(src / name, folder / name)
-            fmu = build_controller(folder / "inverse.onnx", folder)
-            _, res = run_tests(folder / f"ssp_tau{tau:g}", inverse_horizon(folder / "inverse.onnx"), fmu,
-                               load_tuning(src / "tuning.json"))
-            results[seed] = {test: m for (test, _), m in res.items()}
-    finally:
-        control.VARIANTS.clear()
-        control.VARIANTS.update(saved)
+    for seed in seeds:
+        src, folder = seeds_dir / str(seed), out / str(seed)
+        folder.mkdir(parents=True, exist_ok=True)
+        for name in ("inverse.onnx", "forward.onnx"):
+            shutil.copy(src / name, folder / name)
+        fmu = build_controller(folder / "inverse.onnx", folder)
+        _, res = run_tests(folder / f"ssp_tau{tau:g}", inverse_horizon(folder / "inverse.onnx"), fmu,
+                           load_tuning(src / "tuning.json"), variants={"NARX_MPC": variant})
+        results[seed] = {test: m for (test, _), m in res.items()}
     return results
 
 
 def excess(r: Dict[str, Dict[str, float]]) -> float:
     """The worst excursion of R2–R4 beyond Table 2 (points; seeds.band_excess for one seed's metrics)."""
-    worst = -np.inf
-    for t in ("R2", "R3", "R4"):
-        lo, hi = PUBLISHED[t]
-        if not np.isfinite(r[t]["band_min"]):
-            return float("inf")
-        worst = max(worst, lo - r[t]["band_min"], r[t]["band_max"] - hi)
-    return float(worst)
+    return metrics_excess({t: r[t] for t in ("R2", "R3", "R4")})
 
 
 def r1_met(r: Dict[str, Dict[str, float]]) -> bool:

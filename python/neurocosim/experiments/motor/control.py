@@ -143,15 +143,20 @@ def load_tuning(path: Path = TUNING_FILE) -> Dict[str, float]:
     return load(path, "neurocosim tune --controller NARX_Inverse")
 
 
-def controller_values(variant: str, tuning: Optional[Dict[str, float]] = None) -> Dict[str, float]:
+def controller_values(variant: str, tuning: Optional[Dict[str, float]] = None,
+                      values: Optional[Dict[str, float]] = None) -> Dict[str, float]:
+    """The controller's start values of `variant` (or `values` under its name), NARX_PID's with the tuning."""
+    base = VARIANTS[variant] if values is None else values
     if variant == "NARX_PID":
-        return {**VARIANTS[variant], **(tuning if tuning is not None else load_tuning())}
-    return dict(VARIANTS[variant])
+        return {**base, **(tuning if tuning is not None else load_tuning())}
+    return dict(base)
 
 
 def motor_system(test: str, variant: str, horizon: Optional[int] = None, tuning: Optional[Dict[str, float]] = None,
-                 definition: Optional[MotorTest] = None, noise: bool = True) -> SystemDescription:
-    """The SSP of test `test` (of TESTS, or `definition` under that name) with one variant."""
+                 definition: Optional[MotorTest] = None, noise: bool = True,
+                 start_values: Optional[Dict[str, float]] = None) -> SystemDescription:
+    """The SSP of test `test` (of TESTS, or `definition` under that name) with one variant (its start
+    values: VARIANTS[variant], or `start_values`)."""
     tt = definition or TESTS[test]
     d = inverse_horizon() if horizon is None else horizon
     times, values = advanced_reference(tt, (d - 1) * SAMPLE)
@@ -159,7 +164,7 @@ def motor_system(test: str, variant: str, horizon: Optional[int] = None, tuning:
     load = Channel([t for t, _ in tt.load], [v for _, v in tt.load]).schedule_values()
     tacho = {"seed": SEED + (int(test[1:]) if test in TESTS else 0), "sigma[1]": NOISE_RPM if noise else 0.0,
              "alpha[1]": 1.0, "interval[1]": SAMPLE, "deadTime[1]": 0.0}
-    ctrl = controller_values(variant, tuning)
+    ctrl = controller_values(variant, tuning, start_values)
     components, connections = narx_loop(MOTOR, ("motor", "InductionMotorDrive", {}), ("load", "tau_load", load),
                                         ("tacho", tacho), ref, ctrl)
     name = system_name(test, variant)
@@ -266,10 +271,11 @@ Runs = Dict[Tuple[str, str], np.ndarray]
 
 def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
               tuning: Optional[Dict[str, float]] = None, noise: bool = True,
-              tests: Optional[List[str]] = None) -> Tuple[Runs, Results]:
-    """Pack every test (or `tests`) × variant into ssp_dir (the committed NARX_Inverse build and
-    tuning, or `controller` and `tuning`; `noise` False: the tachometer noise off), run them;
-    (runs, metrics)."""
+              tests: Optional[List[str]] = None,
+              variants: Optional[Dict[str, Dict[str, float]]] = None) -> Tuple[Runs, Results]:
+    """Pack every test (or `tests`) × variant (of VARIANTS, or `variants`: name -> start values) into
+    ssp_dir (the committed NARX_Inverse build and tuning, or `controller` and `tuning`; `noise` False:
+    the tachometer noise off), run them; (runs, metrics)."""
     from ...ssp import save_ssp
 
     fmus = motor_fmus(controller)
@@ -277,10 +283,11 @@ def run_tests(ssp_dir: Path, horizon: int, controller: Optional[Path] = None,
     ssp_dir.mkdir(parents=True, exist_ok=True)
     runs: Runs = {}
     results: Results = {}
-    for test, variant in all_motor_tests():
+    chosen = VARIANTS if variants is None else variants
+    for test, variant in [(t, v) for t in TESTS for v in chosen]:
         if tests is not None and test not in tests:
             continue
-        sd = motor_system(test, variant, horizon, tuning, noise=noise)
+        sd = motor_system(test, variant, horizon, tuning, noise=noise, start_values=chosen[variant])
         r = run_motor_test(save_ssp(sd, ssp_dir / f"{sd.name}.ssp", resources=fmus))
         runs[(test, variant)] = r
         results[(test, variant)] = metrics(test, r, horizon)

@@ -74,11 +74,15 @@ def run_seeds(seeds: Sequence[int], root: Path, reuse_nets: bool = False,
 def band_excess(run: SeedRun, variant: str, tests: Sequence[str] = ("R2", "R3", "R4")) -> float:
     """The worst excursion of the run's error bands beyond Table 2's (percentage points; inf for a
     band that never settled, 0 or less when all are inside)."""
+    return metrics_excess({t: run.results[(t, variant)] for t in tests})
+
+
+def metrics_excess(by_test: Dict[str, Dict[str, float]]) -> float:
+    """band_excess of one variant's metrics by test (R2-R4 or any of them)."""
     from .control import PUBLISHED
 
     worst = -np.inf
-    for t in tests:
-        m = run.results[(t, variant)]
+    for t, m in by_test.items():
         lo, hi = PUBLISHED[t]
         if not np.isfinite(m["band_min"]):
             return float("inf")
