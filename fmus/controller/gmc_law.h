@@ -29,7 +29,8 @@
  *       targets), and the whole target, K1 e included, is held where the net's move reaches an MV
  *       range limit or the net's output bound; while held the integral does not push it further and
  *       its own share b + ref + K2 I is back-calculated into the box. clampFeed: the net sees F, z
- *       clamped to its training ranges.
+ *       clamped to its training ranges. splitCorridor >= 0: the moves' distillate V - L is kept near
+ *       the material balance's (split_corridor).
  *   setpoints: in automatic the inputs xD_sp, xB_sp rule; the reference trajectory starts at the
  *       measurements at switch-on (bumpless) and moves toward them (ctrl_common.h).
  * Measurements are not clipped (the net's outputs are bounded, tanh: S1 §2.2); meaningless ones are

@@ -96,7 +96,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--column", default="HighPurityColumn", choices=sorted(POINTS))
     ap.add_argument("--fmu", type=Path, help="the plant FMU (default: fmus/dist/fmi2/<column>.fmu)")
     a = ap.parse_args(argv)
-    rows = gain_rows(a.column, a.fmu or DIST_DIR / "fmi2" / f"{a.column}.fmu")
+    fmu = a.fmu or DIST_DIR / "fmi2" / f"{a.column}.fmu"
+    if not Path(fmu).is_file():
+        ap.error(f"{fmu}: no plant FMU there (neurocosim build --only {a.column}, or give --fmu)")
+    rows = gain_rows(a.column, fmu)
     print(f"{a.column}: steady-state gains in log-odds per lbmol/h, at the plant's moves for x_D, x_B = "
           f"{rows[0]['xD']:g}, {rows[0]['xB']:g}")
     print(table(rows))
