@@ -156,33 +156,61 @@ static double max_abs(const double *a, int n) {
     return m;
 }
 
+#define STEADY_ROUNDING_TOL 1e-8   /* per h: accepted once the iterations stop improving */
+#define STEADY_RESTARTS 4          /* continuation runs from the kept state before giving up */
+#define STEADY_TRANSIENT_STEPS 20  /* implicit-Euler time steps (dt 0.01 h growing 1.5x) before a restart */
+
 /* Steady state by pseudo-transient continuation: implicit-Euler steps (I/dt - J)*d = f with a
  * pseudo time step dt (h) that grows while the residual falls, ending in plain Newton steps. */
 static Status solve_steady_state(ModelInstance *inst) {
     const OdeModel m = column_ode(inst);
     double *r = inst->work + W_RES, *d = inst->work + W_DX, *trial = inst->work + W_TRIAL;
-    double dt = 0.01;
     rhs(inst, inst->xs, r);
     double rnorm = max_abs(r, NX);
-    for (int it = 0; it < 400; it++) {
-        if (rnorm < 1e-11) {
-            logMessage(inst, OK, "logEvents", "steady state found after %d iterations (|f| = %.3g per h)", it, rnorm);
-            return OK;
+    /* A collapse of dt (the monotone search stuck where the residual must rise before it falls)
+     * restarts it after a stretch of plain implicit-Euler time steps, taken whatever the residual
+     * does: the physical path around the obstacle. A sequence that converges at once is unchanged. */
+    for (int restart = 0, it = 0; restart < STEADY_RESTARTS; restart++) {
+        double dt = 0.01;
+        if (restart > 0) {
+            for (int k = 0; k < STEADY_TRANSIENT_STEPS; k++, it++, dt *= 1.5) {
+                if (!ode_solve_linearized(&m, inst->xs, 1.0 / dt, r, d)) break;
+                for (int j = 0; j < NX; j++) trial[j] = inst->xs[j] + d[j];
+                clip_states(inst, trial);
+                rhs(inst, trial, r);
+                if (!all_finite(r, NX)) { rhs(inst, inst->xs, r); break; }
+                memcpy(inst->xs, trial, sizeof(double) * NX);
+            }
+            rnorm = max_abs(r, NX);
+            dt = 0.01;
         }
-        if (!ode_solve_linearized(&m, inst->xs, 1.0 / dt, r, d)) { dt *= 0.25; continue; }
-        for (int k = 0; k < NX; k++) trial[k] = inst->xs[k] + d[k];
-        clip_states(inst, trial);
-        rhs(inst, trial, r);
-        double tnorm = all_finite(r, NX) ? max_abs(r, NX) : INFINITY;
-        if (tnorm < 1.5 * rnorm) {
-            memcpy(inst->xs, trial, sizeof(double) * NX);
-            rnorm = tnorm;
-            if (dt < 1e8) dt *= 2.0;
-        } else {
-            rhs(inst, inst->xs, r);    /* restore the residual of the kept state */
-            dt *= 0.25;
-            if (dt < 1e-9) break;
+        for (int k = 0; k < 400; k++, it++) {
+            if (rnorm < 1e-11) {
+                logMessage(inst, OK, "logEvents", "steady state found after %d iterations (|f| = %.3g per h)", it, rnorm);
+                return OK;
+            }
+            if (!ode_solve_linearized(&m, inst->xs, 1.0 / dt, r, d)) { dt *= 0.25; continue; }
+            for (int j = 0; j < NX; j++) trial[j] = inst->xs[j] + d[j];
+            clip_states(inst, trial);
+            rhs(inst, trial, r);
+            double tnorm = all_finite(r, NX) ? max_abs(r, NX) : INFINITY;
+            if (tnorm < 1.5 * rnorm) {
+                memcpy(inst->xs, trial, sizeof(double) * NX);
+                rnorm = tnorm;
+                if (dt < 1e8) dt *= 2.0;
+            } else {
+                rhs(inst, inst->xs, r);    /* restore the residual of the kept state */
+                dt *= 0.25;
+                if (dt < 1e-9) break;
+            }
         }
+        if (rnorm < STEADY_ROUNDING_TOL) break;
+    }
+    /* Newton stalls at the rounding level of the large flows' balances (1e-10 per h at a few
+     * hundred lbmol/h) before reaching 1e-11: a state drifting 1e-3 mf in 1e5 h is a steady state. */
+    if (rnorm < STEADY_ROUNDING_TOL) {
+        logMessage(inst, OK, "logEvents", "steady state found at the rounding level (|f| = %.3g per h)", rnorm);
+        return OK;
     }
     logMessage(inst, Error, "logStatusError",
                "no steady state found for F=%g z=%g L=%g V=%g eta=%g (residual %.3g per h); "
