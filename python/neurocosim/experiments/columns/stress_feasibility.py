@@ -6,9 +6,9 @@ than S1 Table 3.1's MV range gives (e.g. high purity at F = 1040 lbmol/h, z = 0.
 the nominal products needs V ≈ 406 lbmol/h against V_max = 375). This measures it per run, from
 the plant FMU itself and nothing the controllers know:
 
-* along each scored window, every SAMPLE_H, the disturbances the plant actually saw (F, z, η as
-  recorded in the run under RECORDER: the drifts are open loop, the same for every controller) and
-  the setpoint in effect;
+* along each scored window, every 0.5 h (SAMPLE_H), the disturbances the plant actually saw (F, z,
+  η as recorded in the run under PI_FF, RECORDER: the drifts are open loop, the same for every
+  controller) and the setpoint in effect;
 * there, the plant FMU's own steady state (its initialization, steady_plant.SteadyPlant) gives the
   L, V that hold the setpoint exactly: by continuation from the previous sample, then from starts
   spread over the MV box (the columns have input multiplicity: the lab's x_D 0.897, x_B 0.069 at
@@ -19,8 +19,8 @@ the plant FMU itself and nothing the controllers know:
 * a window is *infeasible* when that smallest error, averaged over the window, exceeds the control
   limit for either composition — every controller's window mean is then above it, up to what a
   transient can borrow from the holdups. A run is infeasible when any scored window is. Separately,
-  a window whose exact L, V lie outside the box for more than AT_BOUND_MAX_H at a stretch can be
-  held only by riding a bound longer than the in-control rule allows.
+  a window whose exact L, V lie outside the box for more than 1 h (AT_BOUND_MAX_H) at a stretch can
+  be held only by riding a bound longer than the in-control rule allows.
 
 Where the plant's initialization fails on the way (near the high-purity column's knife edge, where
 x_D goes 0.98 → 0.99997 within 3 lbmol/h of V) a sample has no verdict and counts as reachable: a
