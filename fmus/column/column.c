@@ -160,6 +160,16 @@ static double max_abs(const double *a, int n) {
 #define STEADY_RESTARTS 4          /* continuation runs from the kept state before giving up */
 #define STEADY_TRANSIENT_STEPS 20  /* implicit-Euler time steps (dt 0.01 h growing 1.5x) before a restart */
 
+/* One implicit-Euler step of pseudo time dt from the kept state inst->xs (r: its residual):
+ * trial = xs + d with (I/dt - J) d = r, clipped, and r overwritten by the trial's residual. */
+static bool steady_trial(ModelInstance *inst, const OdeModel *m, double dt, double *r, double *d, double *trial) {
+    if (!ode_solve_linearized(m, inst->xs, 1.0 / dt, r, d)) return false;
+    for (int j = 0; j < NX; j++) trial[j] = inst->xs[j] + d[j];
+    clip_states(inst, trial);
+    rhs(inst, trial, r);
+    return true;
+}
+
 /* Steady state by pseudo-transient continuation: implicit-Euler steps (I/dt - J)*d = f with a
  * pseudo time step dt (h) that grows while the residual falls, ending in plain Newton steps. */
 static Status solve_steady_state(ModelInstance *inst) {
@@ -174,10 +184,7 @@ static Status solve_steady_state(ModelInstance *inst) {
         double dt = 0.01;
         if (restart > 0) {
             for (int k = 0; k < STEADY_TRANSIENT_STEPS; k++, it++, dt *= 1.5) {
-                if (!ode_solve_linearized(&m, inst->xs, 1.0 / dt, r, d)) break;
-                for (int j = 0; j < NX; j++) trial[j] = inst->xs[j] + d[j];
-                clip_states(inst, trial);
-                rhs(inst, trial, r);
+                if (!steady_trial(inst, &m, dt, r, d, trial)) break;
                 if (!all_finite(r, NX)) { rhs(inst, inst->xs, r); break; }
                 memcpy(inst->xs, trial, sizeof(double) * NX);
             }
@@ -189,10 +196,7 @@ static Status solve_steady_state(ModelInstance *inst) {
                 logMessage(inst, OK, "logEvents", "steady state found after %d iterations (|f| = %.3g per h)", it, rnorm);
                 return OK;
             }
-            if (!ode_solve_linearized(&m, inst->xs, 1.0 / dt, r, d)) { dt *= 0.25; continue; }
-            for (int j = 0; j < NX; j++) trial[j] = inst->xs[j] + d[j];
-            clip_states(inst, trial);
-            rhs(inst, trial, r);
+            if (!steady_trial(inst, &m, dt, r, d, trial)) { dt *= 0.25; continue; }
             double tnorm = all_finite(r, NX) ? max_abs(r, NX) : INFINITY;
             if (tnorm < 1.5 * rnorm) {
                 memcpy(inst->xs, trial, sizeof(double) * NX);

@@ -77,6 +77,18 @@ class Reachability:
     def close(self) -> None:
         self.plant.close()
 
+    def _steady(self, F: float, z: float, eta: float, L: float, V: float) -> Optional[Tuple[float, float]]:
+        """The plant's steady (x_D, x_B), or None where its initialization does not converge."""
+        try:
+            return self.plant.steady(F=F, z=z, L=L, V=V, eta=eta)
+        except Exception:
+            return None
+
+    def _signed_errors(self, F: float, z: float, eta: float, L: float, V: float, xD: float, xB: float
+                       ) -> Optional[np.ndarray]:
+        x = self._steady(F, z, eta, L, V)
+        return None if x is None else np.array([x[0] - xD, x[1] - xB])
+
     def _errors(self, F: float, z: float, eta: float, L: float, V: float, xD: float, xB: float) -> Tuple[float, float]:
         e = self._signed_errors(F, z, eta, L, V, xD, xB)
         return (np.inf, np.inf) if e is None else (float(abs(e[0])), float(abs(e[1])))
@@ -87,11 +99,10 @@ class Reachability:
         F, z, eta, xD, xB = q
 
         def residual(lv: np.ndarray) -> np.ndarray:
-            try:
-                d, b = self.plant.steady(F=F, z=z, L=float(lv[0]), V=float(lv[1]), eta=eta)
-            except Exception:       # the plant's initialization did not converge at these moves
+            x = self._steady(F, z, eta, float(lv[0]), float(lv[1]))
+            if x is None:
                 return np.array([FAILED, FAILED])
-            return np.array([np.log(max(1 - d, 1e-15) / (1 - xD)), np.log(max(b, 1e-15) / xB)])
+            return np.array([np.log(max(1 - x[0], 1e-15) / (1 - xD)), np.log(max(x[1], 1e-15) / xB)])
 
         x0 = np.asarray(guess, float)
         sol = least_squares(residual, x0=x0, x_scale=np.abs(x0), diff_step=1e-7, xtol=1e-13, ftol=1e-13,
@@ -114,12 +125,12 @@ class Reachability:
             n *= 2
         return lv
 
-    def _edge_best(self, F: float, z: float, eta: float, xD: float, xB: float) -> Tuple[float, float, float, float]:
-        """(eD, eB, L, V) minimising max(eD, eB) over the box's four edges."""
+    def _edge_best(self, F: float, z: float, eta: float, xD: float, xB: float) -> Tuple[float, float]:
+        """(eD, eB) minimising max(eD, eB) over the box's four edges."""
         bx = self.box
         edges = [("L", bx.Lmin, (bx.Vmin, bx.Vmax)), ("L", bx.Lmax, (bx.Vmin, bx.Vmax)),
                  ("V", bx.Vmin, (bx.Lmin, bx.Lmax)), ("V", bx.Vmax, (bx.Lmin, bx.Lmax))]
-        best = (np.inf, np.inf, np.nan, np.nan)
+        best = (np.inf, np.inf)
         for fixed, value, (lo, hi) in edges:
             moves = (lambda u: (value, u)) if fixed == "L" else (lambda u: (u, value))
             cost = lambda u: max(self._errors(F, z, eta, *moves(u), xD, xB))
@@ -129,8 +140,8 @@ class Reachability:
             u = float(minimize_scalar(cost, bounds=(a, b), method="bounded", options={"xatol": 1e-6 * (hi - lo)}).x)
             u = u if cost(u) <= cost(grid[k]) else float(grid[k])
             eD, eB = self._errors(F, z, eta, *moves(u), xD, xB)
-            if max(eD, eB) < max(best[:2]):
-                best = (eD, eB, *moves(u))
+            if max(eD, eB) < max(best):
+                best = (eD, eB)
         return best
 
     def at(self, q: Point, known: Point, known_lv: Tuple[float, float]) -> dict:
@@ -170,7 +181,7 @@ class Reachability:
         """(eD, eB) minimising max(eD, eB) inside the box: the best of the edges and of bounded
         least-squares solves from the box's starts (an interior optimum exists where the map folds)."""
         F, z, eta, xD, xB = q
-        eD, eB, _, _ = self._edge_best(*q)
+        eD, eB = self._edge_best(*q)
         b = self.box
         lo, hi = np.array([b.Lmin, b.Vmin]), np.array([b.Lmax, b.Vmax])
 
@@ -184,14 +195,6 @@ class Reachability:
             if e is not None and np.abs(e).max() < max(eD, eB):
                 eD, eB = float(abs(e[0])), float(abs(e[1]))
         return eD, eB
-
-    def _signed_errors(self, F: float, z: float, eta: float, L: float, V: float, xD: float, xB: float
-                       ) -> Optional[np.ndarray]:
-        try:
-            d, b = self.plant.steady(F=F, z=z, L=L, V=V, eta=eta)
-        except Exception:
-            return None
-        return np.array([d - xD, b - xB])
 
 
 def _setpoint_at(events: Sequence[Mapping], setpoint: Tuple[float, float], t_h: float) -> Tuple[float, float]:
@@ -222,12 +225,12 @@ def run_feasibility(windows: Sequence[Tuple[float, float, bool]], events: Sequen
             F_s, z_s, eta_s = (float(np.interp(ts, t, a)) for a in (F, z, eta))
             q = (F_s, z_s, eta_s, *_setpoint_at(events, setpoint, ts))
             p = reach.at(q, known, known_lv)
-            if np.isfinite(p["L"]):
+            if p["solved"]:
                 known, known_lv = q, (p["L"], p["V"])
             pts.append({**p, "t_h": float(ts), "F": F_s, "z": z_s, "eta": eta_s})
         eD = float(np.mean([p["eD"] for p in pts]))
         eB = float(np.mean([p["eB"] for p in pts]))
-        exact = [p for p in pts if np.isfinite(p["L"])]
+        exact = [p for p in pts if p["solved"]]
         rows.append({"t0": t0, "t1": t1, "eD_min": eD, "eB_min": eB,
                      "feasible": bool(eD < reach.limit and eB < reach.limit),
                      "outside_h": SAMPLE_H * sum(not p["inside"] for p in pts),
@@ -273,7 +276,7 @@ def _needs(w: dict, box: Box) -> str:
 # ------------------------------------------------------------------------------------ driver
 def feasibility_job(ssp_path: str, scenario: dict, overrides: Dict[str, float]) -> dict:
     """One run (a dask job): the scenario under the template's controller for its disturbance
-    record, then run_feasibility on the plant FMU packed in the SSP's folder (fmus/dist)."""
+    record, then run_feasibility on the plant FMU's FMI 2 build in fmus/dist."""
     from . import stress
 
     s = stress.Scenario(**{k: v for k, v in scenario.items() if k != "stop_h"})
