@@ -81,10 +81,11 @@ def test_the_plant_initializes_where_the_steady_state_iteration_used_to_fail(bui
         s.close()
 
 
-def test_the_command_refuses_a_run_that_was_not_drawn_and_a_missing_results_file(tmp_path, capsys):
+def test_the_command_refuses_a_run_not_drawn_no_runs_and_a_missing_results_file(tmp_path, capsys):
     from neurocosim.experiments.columns.stress_feasibility import main
 
     for argv, message in ((["--column", "LabColumn", "--runs", "5", "--only", "7"], "not among the 5 drawn"),
+                          (["--column", "LabColumn", "--runs", "0"], "at least 1"),
                           (["--column", "LabColumn", "--results", str(tmp_path / "none.json")], "no such file")):
         with pytest.raises(SystemExit) as exc:
             main([*argv, "--out", str(tmp_path / "out")])

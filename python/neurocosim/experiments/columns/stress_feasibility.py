@@ -429,6 +429,8 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args(argv)
+    if a.runs < 1:
+        ap.error(f"--runs {a.runs}: at least 1")
     if a.results is not None and not a.results.is_file():
         ap.error(f"--results {a.results}: no such file")
     only = [int(x) for x in a.only.split(",")] if a.only else None
