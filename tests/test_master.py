@@ -45,6 +45,14 @@ def test_connections_with_linear_transformation(lab):
     np.testing.assert_allclose(r["b.z"][1:], 5.0 * r["a.xB"][1:] + 0.05, rtol=1e-15)
 
 
+def test_a_name_given_twice_is_recorded_once(lab):
+    # numpy refuses a structured array with a repeated field: this was a ValueError from the recorder
+    r = simulate_system(chain(lab), stop_time=600.0, step_size=60.0, output=["b.xD", "a.xB", "b.xD"])
+    assert r.dtype.names == ("time", "b.xD", "a.xB")
+    ref = simulate_system(chain(lab), stop_time=600.0, step_size=60.0, output=["b.xD", "a.xB"])
+    np.testing.assert_array_equal(r["b.xD"], ref["b.xD"])
+
+
 def test_initialization_resolves_connections_first(lab):
     """At t = 0 b already sits at the steady state of the inputs it gets from a's steady state."""
     r = simulate_system(chain(lab), stop_time=600.0, step_size=60.0, output=["a.B", "a.xB", "b.F", "b.xD", "b.xB"])

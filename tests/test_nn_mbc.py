@@ -279,3 +279,16 @@ def test_a_manual_move_before_the_switch_on_is_not_a_feed_change(fmus):
     the switch-on, at a constant feed, gives the same first automatic moves as without it."""
     path = fmus["HighPurityColumn"]
     np.testing.assert_array_equal(_switch_on_after_a_manual_move(path, 1), _switch_on_after_a_manual_move(path, 0))
+
+
+def test_stress_replaces_an_earlier_reports_figures(built_fmus, tmp_path):
+    """A second report into the same folder leaves no figure of the first (report.md is replaced too)."""
+    from neurocosim.experiments.columns.stress import stress
+
+    stale = tmp_path / "worst_LabColumn_NN_MBC_7.png"
+    stale.write_bytes(b"an earlier run's figure")
+    scores = stress(["LabColumn"], ["NN_MBC"], runs=2, seed=1, out=tmp_path, workers=1, echo=lambda _: None,
+                    only=[0])
+    assert [r["run"] for r in scores["LabColumn"]["NN_MBC"]] == [0]
+    assert sorted(p.name for p in tmp_path.glob("worst_*.png")) == ["worst_LabColumn_NN_MBC_0.png"]
+    assert "worst_LabColumn_NN_MBC_0.png" in (tmp_path / "report.md").read_text()

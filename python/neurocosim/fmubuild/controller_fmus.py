@@ -314,11 +314,16 @@ MBC_DEFAULTS = dict(eta=0.5, moveWeight=10.0, maxIterations=30, netMargin=0.3, r
 # checked on --seed 2 (docs/nn-mbc.md): feedforwardMoves on — the weight had held V back for an hour after a
 # feed step (32 → 34/50 in control alone); K1B 1 — the forward net's x_B gains are 1/3 to 1/6 of the plant's
 # at the nominal point, so the x_B loop acts several times harder than K1B says; moveWeight 500 with it
-# (39/50; K1B 1.5: 37/50, moveWeight 300: 38/50, 1000: 38/50). The lab keeps MBC_DEFAULTS: its weight of 10
-# hardly damps the feedforward (feedforwardMoves on: 49/50 against 50/50, the median ISEs the same).
+# (39/50; K1B 1.5: 37/50, moveWeight 300: 38/50, 1000: 38/50); netMargin 0 — the forward data cover the stress
+# range now (steady/forward_data.py), and 30 % of the L/F width beyond it the net's x_D log-odds run to 18-32
+# (x_D = 1 - 1e-8 ... 1e-14), a spurious optimum the solve settled on with L pinned at the widened edge for
+# hours (runs 0 and 42: 39 -> 40/50, every run that needs no bound riding held; --seed 2: 40 -> 41/50;
+# netMargin 0.1: 40 and 40, 0.2: 39). The lab keeps MBC_DEFAULTS: its weight of 10 hardly damps the
+# feedforward (feedforwardMoves on: 49/50 against 50/50, the median ISEs the same), and its net comes from
+# the inverse nets' design data, narrower than its stress range (netMargin 0: 46/50 against 50/50).
 MBC_COLUMN: Dict[str, Dict[str, float]] = {
     "LabColumn": {},
-    "HighPurityColumn": dict(K1B=1.0, moveWeight=500.0, feedforwardMoves=1.0),
+    "HighPurityColumn": dict(K1B=1.0, moveWeight=500.0, feedforwardMoves=1.0, netMargin=0.0),
 }
 
 

@@ -228,8 +228,8 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
                     report: Optional[dict] = None, loop: str = "native",
                     block_steps: int = 1000) -> np.ndarray:
     """Run `system` from its start time to `stop_time` (s) with communication step `step_size`
-    (s); record `output` ("component.variable"; default: every output of every component) at
-    every communication point. Returns a numpy structured array (field "time" and one per
+    (s); record `output` ("component.variable"; default: every output of every component; a name given
+    twice is recorded once) at every communication point. Returns a numpy structured array (field "time" and one per
     output). A failing component raises SimulationError carrying the partial result.
 
     Gauss–Seidel (default): components step in signal order, each with the inputs its upstream
@@ -260,6 +260,8 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
     if not step_size > 0:
         raise ValueError("step_size must be positive")
     n_steps = int(round((stop - system.start_time) / step_size))
+    if output is not None:
+        output = list(dict.fromkeys(output))        # one field per name (numpy refuses a repeated field)
     report = {} if report is None else report
     report.update({"system": system.name, "algorithm": algorithm, "step_size": step_size,
                    "start_time": system.start_time, "stop_time": stop, "status": "running"})

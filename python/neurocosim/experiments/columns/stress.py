@@ -236,6 +236,8 @@ def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: 
     (out / "scenarios.json").write_text(json.dumps({c: [asdict(s) for s in v] for c, v in all_scenarios.items()},
                                                    indent=1) + "\n")
     (out / "results.json").write_text(json.dumps(all_scores, indent=1) + "\n")
+    for stale in out.glob("worst_*.png"):              # an earlier report's figures: report.md is replaced too
+        stale.unlink()
     figures = {key: [plot_run(s, r, key[1], out / f"worst_{key[0]}_{key[1]}_{s.run}.png") for s, r in runs_]
                for key, runs_ in worst.items() if key[1] != "PI_FF"}
     text = report(all_scores, all_scenarios, controllers, runs, seed, figures, out)
