@@ -409,3 +409,43 @@ def test_gmc_switch_on_is_bumpless_even_outside_the_nets_range(fmus):
         assert any("kept as MV offsets" in r.message for r in comp.log), [str(r) for r in comp.log]
     finally:
         comp.close()
+
+
+@pytest.mark.parametrize("name", ["PI_FF", "GMC_NN_LabColumn", "NN_MBC_LabColumn"])
+def test_a_move_held_at_a_bound_for_an_hour_is_logged_once_per_stretch(fmus, name):
+    """L pinned (Lmin = Lmax) under an x_D error the loop cannot remove: one warning after 1 h at the
+    bound, none more while it stays at a bound, and a new one in the next stretch (after manual)."""
+    from neurocosim.master.component import Component
+
+    comp = Component("c", fmus[2][name])
+    try:
+        comp.instantiate(logging_on=True)
+        comp.set_values({"F": 0.35, "z": 0.3, "xD": 0.90, "xB": 0.04, "xD_sp": 0.90, "xB_sp": 0.04,
+                         "Lmin": 0.26, "Lmax": 0.26, "auto": True})
+        comp.enter_initialization(0.0, None)
+        comp.exit_initialization()
+
+        def bound_warnings():
+            return sum("sat at a bound" in r.message for r in comp.log)
+
+        comp.do_step(H)                                 # switch-on at the measurements: no error yet
+        comp.set_values({"xD_sp": 0.93})                # asks for more reflux than L = 0.26
+        for k in range(50):
+            comp.do_step(H)
+        assert bound_warnings() == 0                    # < 1 h at the bound (GMC: from the switch-on on)
+        for k in range(120):
+            comp.do_step(H)
+        assert bound_warnings() == 1                    # logged once in the next 2 h
+        comp.set_values({"xD_sp": 0.90, "xD": 0.93})    # now it wants less: still at the (same) bound
+        for k in range(30):
+            comp.do_step(H)
+        assert bound_warnings() == 1                    # the other bound, the same stretch
+        comp.set_values({"auto": False})                # manual: the stretch ends
+        for k in range(5):
+            comp.do_step(H)
+        comp.set_values({"auto": True, "xD_sp": 0.95})
+        for k in range(70):
+            comp.do_step(H)
+        assert bound_warnings() == 2
+    finally:
+        comp.close()

@@ -26,6 +26,8 @@ enum {
     X_GARBAGE,       /* 1 while the measurements are physically meaningless (logged once) */
     X_OP_D, X_OP_B,  /* operator setpoints in effect (mf) */
     X_SAT_L, X_SAT_V,/* 1 while the move sat at a bound over the last interval (MV limit or the net's output bound) */
+    X_BOUND_H,       /* hours the moves have sat at a bound without a break (ctrl_watch_bounds) */
+    X_BOUND_WARNED,  /* 1 once that stretch is logged */
     CTRL_NXS
 };
 
@@ -122,7 +124,34 @@ static inline int ctrl_manual(ModelInstance *inst, int is_auto, double L_manual,
     x[X_REF_D] = x[X_OP_D] = xD;
     x[X_REF_B] = x[X_OP_B] = xB;
     x[X_SAT_L] = x[X_SAT_V] = 0.0;
+    x[X_BOUND_H] = x[X_BOUND_WARNED] = 0.0;
     return 1;
+}
+
+/* A move that sits at a bound (X_SAT_L, X_SAT_V: its range or rate limit, or the net's output bound) for
+ * CTRL_BOUND_WARN_H at a stretch is logged once per stretch: the loop has lost its move, and the setpoints
+ * may not be reachable inside the limits (the stress suite counts such a run out of control). Called at
+ * the end of an automatic interval of dt hours; returns Warning on the interval that logs. */
+#define CTRL_BOUND_WARN_H 1.0
+
+static inline Status ctrl_watch_bounds(ModelInstance *inst, double dt)
+{
+    double *x = inst->xs;
+    if (x[X_SAT_L] == 0.0 && x[X_SAT_V] == 0.0) {
+        x[X_BOUND_H] = x[X_BOUND_WARNED] = 0.0;
+        return OK;
+    }
+    x[X_BOUND_H] += dt;
+    if (x[X_BOUND_H] < CTRL_BOUND_WARN_H - 1e-9 || x[X_BOUND_WARNED] > 0.5) return OK;
+    x[X_BOUND_WARNED] = 1.0;
+    logMessage(inst, Warning, "logStatusWarning",
+               "t = %g s: the moves have sat at a bound for %g h (L = %g lbmol/h %s, V = %g lbmol/h %s; "
+               "a range or rate limit or the net's output bound): the setpoints xD = %g, xB = %g may not be "
+               "reachable inside the limits at this feed", inst->time, x[X_BOUND_H],
+               x[X_L], x[X_SAT_L] > 0.0 ? "at its top" : (x[X_SAT_L] < 0.0 ? "at its bottom" : "free"),
+               x[X_V], x[X_SAT_V] > 0.0 ? "at its top" : (x[X_SAT_V] < 0.0 ? "at its bottom" : "free"),
+               x[X_OP_D], x[X_OP_B]);
+    return Warning;
 }
 
 /* The outputs GMC_NN and NN_MBC share (the moves and the GMC reference law's targets, references,

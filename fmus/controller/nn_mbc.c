@@ -458,6 +458,7 @@ Status model_do_step(ModelInstance *inst, double h)
             x[X_MULT] = flip;
         }
     }
+    if (ctrl_watch_bounds(inst, dt) != OK && s == OK) s = Warning;
     publish(inst);
     return s;
 }

@@ -27,7 +27,7 @@ from .variables import FmuModel, Variable
 
 CTRL_DIR = FMUS_DIR / "controller"
 MODELS_DIR = FMUS_DIR / "models"
-CTRL_NXS = 14                  # ctrl_common.h (gmc_nn.c and pi_ff.c _Static_assert the totals)
+CTRL_NXS = 16                  # ctrl_common.h (gmc_nn.c and pi_ff.c _Static_assert the totals)
 GMC_NXS = CTRL_NXS + 10        # gmc_law.h (gmc_nn.c)
 PI_NXS = CTRL_NXS + 4          # pi_ff.c
 CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communication step)
