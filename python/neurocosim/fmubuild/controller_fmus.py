@@ -301,9 +301,10 @@ MBC_OUTPUTS = ("lxD", "lxB")
 # (the reference filters' defaults, docs/sources.md D7); moveWeight 10: where the lab net is near singular
 # (high x_D with high x_B) a lighter weight turns measurement noise into L + V swings of the whole range
 # (`neurocosim stress --column LabColumn --runs 20 --seed 1`: 17/20 runs in control at 1e-3 and 1, 20/20 at 10,
-# 30 and 100, the median ISE rising with it); netMargin 0.3: the high-purity plant's moves lie beyond the design
-# data's V/F (HP stress, 20 runs: 3/20 in control and 75/100 windows at 0.1, 5/20 and 82 at 0.2, 4/20 and 86 at
-# 0.3; the lab the same at all three); docs/nn-mbc.md. The high-purity column's moveWeight is 1000
+# 30 and 100, the median ISE rising with it); netMargin 0.3: chosen when the high-purity net still had the
+# inverse nets' data, whose V/F the plant's moves exceeded (HP stress, 20 runs: 3/20 in control and 75/100
+# windows at 0.1, 5/20 and 82 at 0.2, 4/20 and 86 at 0.3; the lab the same at all three); the high-purity
+# column has 0 now (MBC_COLUMN); docs/nn-mbc.md. The high-purity column's moveWeight is 1000
 # (CONTROLLER_DEFAULTS): its net's wider range widens the span the moves are scaled by, and its log-odds
 # targets are noisier (HP stress, 50 runs: 9/50 in control at 10, 32/50 at 1000, 34/50 at 3000; docs/nn-mbc.md).
 # impurityFloor 0.1: a measured impurity below a tenth of the reference's counts as a tenth (nn_mbc.c meas_logit)
