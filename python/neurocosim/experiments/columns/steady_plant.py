@@ -11,6 +11,12 @@ from scipy.optimize import least_squares
 from ...fmu_session import FmuSession
 
 
+def log_impurity_residual(x: Tuple[float, float], xD: float, xB: float) -> np.ndarray:
+    """The steady products x = (x_D, x_B) against the wanted xD, xB as log ratios of the impurities
+    (1 - x_D, x_B): the same relative error at both ends, high purity included."""
+    return np.array([np.log(max(1 - x[0], 1e-15) / (1 - xD)), np.log(max(x[1], 1e-15) / xB)])
+
+
 class SteadyPlant:
     """The FMU's own steady state for given inputs (its initialization solves it), one instance
     reset between evaluations."""
@@ -32,8 +38,7 @@ class SteadyPlant:
         """L, V whose steady state has xD, xB (log-impurity residuals; least squares); `inputs`
         sets other inputs (e.g. eta) for every evaluation."""
         def residual(lv: np.ndarray) -> np.ndarray:
-            d, b = self.steady(F=F, z=z, L=float(lv[0]), V=float(lv[1]), **inputs)
-            return np.array([np.log(max(1 - d, 1e-15) / (1 - xD)), np.log(max(b, 1e-15) / xB)])
+            return log_impurity_residual(self.steady(F=F, z=z, L=float(lv[0]), V=float(lv[1]), **inputs), xD, xB)
 
         sol = least_squares(residual, x0=np.array(guess), x_scale=np.abs(guess), diff_step=1e-7,
                             xtol=1e-13, ftol=1e-13, bounds=(1e-9, np.inf))

@@ -41,7 +41,7 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from .steady_plant import SteadyPlant
+from .steady_plant import SteadyPlant, log_impurity_residual
 from .stress import AT_BOUND_MAX_H        # the in-control rule: no MV at a bound longer than this
 
 HOUR = 3600.0
@@ -100,9 +100,7 @@ class Reachability:
 
         def residual(lv: np.ndarray) -> np.ndarray:
             x = self._steady(F, z, eta, float(lv[0]), float(lv[1]))
-            if x is None:
-                return np.array([FAILED, FAILED])
-            return np.array([np.log(max(1 - x[0], 1e-15) / (1 - xD)), np.log(max(x[1], 1e-15) / xB)])
+            return np.array([FAILED, FAILED]) if x is None else log_impurity_residual(x, xD, xB)
 
         x0 = np.asarray(guess, float)
         sol = least_squares(residual, x0=x0, x_scale=np.abs(x0), diff_step=1e-7, xtol=1e-13, ftol=1e-13,
@@ -133,15 +131,17 @@ class Reachability:
         best = (np.inf, np.inf)
         for fixed, value, (lo, hi) in edges:
             moves = (lambda u: (value, u)) if fixed == "L" else (lambda u: (u, value))
-            cost = lambda u: max(self._errors(F, z, eta, *moves(u), xD, xB))
+            errors = lambda u: self._errors(F, z, eta, *moves(u), xD, xB)
             grid = np.linspace(lo, hi, EDGE_GRID)
-            k = int(np.argmin([cost(u) for u in grid]))
+            on_grid = [errors(u) for u in grid]          # each is a plant initialization: computed once
+            k = int(np.argmin([max(e) for e in on_grid]))
             a, b = grid[max(k - 1, 0)], grid[min(k + 1, EDGE_GRID - 1)]
-            u = float(minimize_scalar(cost, bounds=(a, b), method="bounded", options={"xatol": 1e-6 * (hi - lo)}).x)
-            u = u if cost(u) <= cost(grid[k]) else float(grid[k])
-            eD, eB = self._errors(F, z, eta, *moves(u), xD, xB)
-            if max(eD, eB) < max(best):
-                best = (eD, eB)
+            u = float(minimize_scalar(lambda v: max(errors(v)), bounds=(a, b), method="bounded",
+                                      options={"xatol": 1e-6 * (hi - lo)}).x)
+            refined = errors(u)
+            e = refined if max(refined) <= max(on_grid[k]) else on_grid[k]
+            if max(e) < max(best):
+                best = e
         return best
 
     def at(self, q: Point, known: Point, known_lv: Tuple[float, float]) -> dict:
