@@ -131,18 +131,19 @@ static inline int ctrl_manual(ModelInstance *inst, int is_auto, double L_manual,
 /* A move that sits at a bound (X_SAT_L, X_SAT_V: its range or rate limit, or the net's output bound) for
  * CTRL_BOUND_WARN_H at a stretch is logged once per stretch: the loop has lost its move, and the setpoints
  * may not be reachable inside the limits (the stress suite counts such a run out of control). Called at
- * the end of an automatic interval of dt hours; returns Warning on the interval that logs. */
+ * the end of an automatic interval of dt hours with the interval's status s; returns s, raised to
+ * Warning on the interval that logs. */
 #define CTRL_BOUND_WARN_H 1.0
 
-static inline Status ctrl_watch_bounds(ModelInstance *inst, double dt)
+static inline Status ctrl_watch_bounds(ModelInstance *inst, double dt, Status s)
 {
     double *x = inst->xs;
     if (x[X_SAT_L] == 0.0 && x[X_SAT_V] == 0.0) {
         x[X_BOUND_H] = x[X_BOUND_WARNED] = 0.0;
-        return OK;
+        return s;
     }
     x[X_BOUND_H] += dt;
-    if (x[X_BOUND_H] < CTRL_BOUND_WARN_H - 1e-9 || x[X_BOUND_WARNED] > 0.5) return OK;
+    if (x[X_BOUND_H] < CTRL_BOUND_WARN_H - 1e-9 || x[X_BOUND_WARNED] > 0.5) return s;
     x[X_BOUND_WARNED] = 1.0;
     logMessage(inst, Warning, "logStatusWarning",
                "t = %g s: the moves have sat at a bound for %g h (L = %g lbmol/h %s, V = %g lbmol/h %s; "
@@ -151,7 +152,7 @@ static inline Status ctrl_watch_bounds(ModelInstance *inst, double dt)
                x[X_L], x[X_SAT_L] > 0.0 ? "at its top" : (x[X_SAT_L] < 0.0 ? "at its bottom" : "free"),
                x[X_V], x[X_SAT_V] > 0.0 ? "at its top" : (x[X_SAT_V] < 0.0 ? "at its bottom" : "free"),
                x[X_OP_D], x[X_OP_B]);
-    return Warning;
+    return s == OK ? Warning : s;
 }
 
 /* The outputs GMC_NN and NN_MBC share (the moves and the GMC reference law's targets, references,

@@ -388,7 +388,7 @@ static Status gmc_do_step(ModelInstance *inst, double h)
         x[X_L] = mv[0];
         x[X_V] = mv[1];
     }
-    if (ctrl_watch_bounds(inst, dt) != OK && s == OK) s = Warning;
+    s = ctrl_watch_bounds(inst, dt, s);
     publish(inst);
     return s;
 }

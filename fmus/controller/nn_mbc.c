@@ -458,7 +458,7 @@ Status model_do_step(ModelInstance *inst, double h)
             x[X_MULT] = flip;
         }
     }
-    if (ctrl_watch_bounds(inst, dt) != OK && s == OK) s = Warning;
+    s = ctrl_watch_bounds(inst, dt, s);
     publish(inst);
     return s;
 }

@@ -131,7 +131,7 @@ Status model_do_step(ModelInstance *inst, double h)
     if (limV) x[X_FB_V] = V - Vff;
     x[X_L] = L;
     x[X_V] = V;
-    if (ctrl_watch_bounds(inst, dt) != OK && s == OK) s = Warning;
+    s = ctrl_watch_bounds(inst, dt, s);
     publish(inst);
     return s;
 }
