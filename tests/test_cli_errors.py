@@ -160,6 +160,26 @@ def test_api_unknown_names(lab_v):
         assert r["time"][-1] == 600.0
 
 
+# ---- numbers outside the range the FMU declares: refused before the run (the FMU would fail at
+# its initialization with nothing recorded), or with --lenient warned about and dropped
+
+def test_set_outside_the_declared_range(lab_v, tmp_path):
+    assert_short_error(cli("run", lab_v, "--set", "column.integrator=9", "--out", tmp_path), 2,
+                       "column.integrator", "outside [1, 4]", "--lenient")
+    assert not (tmp_path / "results.csv").exists()
+
+
+def test_api_outside_the_declared_range(lab_v):
+    out = ["column.xD"]
+    with pytest.raises(ParameterError, match=r"column\.dtInternal.*outside \[1e-06, 3600\]"):
+        simulate_ssp(lab_v, stop_time=600.0, parameters={"column.dtInternal": -1.0}, output=out)
+    with pytest.warns(IneffectiveParameterWarning, match="outside"):
+        lenient = simulate_ssp(lab_v, stop_time=600.0, parameters={"column.dtInternal": -1.0}, output=out, lenient=True)
+    np.testing.assert_array_equal(lenient, simulate_ssp(lab_v, stop_time=600.0, output=out))
+    inside = simulate_ssp(lab_v, stop_time=600.0, parameters={"column.integrator": 4}, output=out)
+    assert inside["time"][-1] == 600.0                     # the edges of the range are inside
+
+
 def _with_bindings(sd, lab: list = (), hp: list = ()):
     lab_c, hp_c = sd.system.elements
     lab_c.parameter_bindings[0].parameter_set.parameters.extend(lab)
@@ -168,10 +188,13 @@ def _with_bindings(sd, lab: list = (), hp: list = ()):
     return sd
 
 
-@pytest.mark.parametrize("case", ["unknown", "connected"])
+@pytest.mark.parametrize("case", ["unknown", "connected", "range"])
 def test_ssp_bindings_that_cannot_act(case, lab_fmu_path, hp_fmu_path, tmp_path):   # noqa: F811
     if case == "unknown":
         sd, words = _with_bindings(column_system(), lab=[Parameter("nope", "Real", 1.0)]), ("nope",)
+    elif case == "range":
+        sd, words = (_with_bindings(column_system(), lab=[Parameter("dtInternal", "Real", 1e5, unit="s")]),
+                     ("lab.dtInternal", "outside"))
     else:
         sd, words = (_with_bindings(column_system(), hp=[Parameter("z", "Real", 0.4, unit="mol/mol")]),
                      ("hp.z", "lab.xD", "overwrites"))

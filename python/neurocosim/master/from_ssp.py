@@ -2,8 +2,10 @@
 
 Values that cannot act are refused (`ParameterError`), or with `lenient` reported as an
 `IneffectiveParameterWarning` and dropped: a name that matches no variable, a variable that may
-not be set, and a *connected* input (the connection overwrites the value at initialization and
-at every step). This holds for the ParameterBindings inside the SSP and for `parameters=`."""
+not be set, a *connected* input (the connection overwrites the value at initialization and
+at every step), and a number outside the [min, max] the FMU declares for the variable (the FMU
+would refuse it at initialization, and the run would fail with nothing recorded). This holds for
+the ParameterBindings inside the SSP and for `parameters=`."""
 from __future__ import annotations
 
 import difflib
@@ -56,8 +58,14 @@ def _load(path: Path | str, lenient: bool):
         if inst.fmu_path is None:
             raise FileNotFoundError(f"component {inst.name!r}: FMU not found")
         values = dict(flat.parameters.get(inst.name, {}))
+        declared = inst.fmu.variables if inst.fmu is not None else {}
         for var in list(values):
-            if (inst.name, var) in feeders:
+            why = declared[var].out_of_range(values[var]) if var in declared else None
+            if why is not None:
+                origin = flat.bound[inst.name][var].origin
+                problems.append(f"{origin} sets {inst.name}.{var} {why}")
+                del values[var]
+            elif (inst.name, var) in feeders:
                 origin = flat.bound[inst.name][var].origin
                 problems.append(f"{origin} sets {inst.name}.{var}, an input that the connection from "
                                 f"{feeders[inst.name, var]} overwrites")
@@ -112,7 +120,10 @@ def check_parameters(system: SystemSpec, flat, parameters: Mapping[str, object],
             problems.append(found)
             continue
         comp, var, fv = found
-        if not fv.settable:
+        why = fv.out_of_range(value)
+        if why is not None:
+            problems.append(f"parameter {key!r} {why}")
+        elif not fv.settable:
             problems.append(f"parameter {key!r} cannot be set: causality {fv.causality}, "
                             f"variability {fv.variability}")
         elif (comp, var) in feeders:

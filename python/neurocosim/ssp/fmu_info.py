@@ -42,6 +42,25 @@ class FmuVariable:
     start: Optional[str]
     unit: Optional[str]
     enumeration: Optional[str]      # declared type name of an enumeration
+    min: Optional[float] = None     # the declared range (the variable's own, else its declared type's)
+    max: Optional[float] = None
+
+    def out_of_range(self, value: object) -> Optional[str]:
+        """Why a numeric `value` lies outside the declared [min, max] (None: inside, or no range;
+        non-numeric values are left to the type checks)."""
+        try:
+            x = float(value)                     # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return None
+        if self.min is None and self.max is None:
+            return None
+        if x != x:
+            return f"= {value!r} is not a number; the FMU declares [{self.min}, {self.max}]"
+        lo = -float("inf") if self.min is None else self.min
+        hi = float("inf") if self.max is None else self.max
+        if lo <= x <= hi:
+            return None
+        return f"= {value!r} is outside [{lo:g}, {hi:g}], the range the FMU declares"
 
     @property
     def kind(self) -> Optional[str]:
@@ -79,6 +98,17 @@ class FmuInfo:
         return [v for v in self.variables.values() if v.causality == "input"]
 
 
+def _bound(v, name: str) -> Optional[float]:
+    """The variable's min or max, else its declared type's, as a float (None when neither declares it)."""
+    raw = getattr(v, name, None)
+    if raw is None and getattr(v, "declaredType", None) is not None:
+        raw = getattr(v.declaredType, name, None)
+    try:
+        return None if raw is None else float(raw)
+    except (TypeError, ValueError):
+        return None
+
+
 def _unit_of(v) -> Optional[str]:
     unit = getattr(v, "unit", None)
     if unit is None and getattr(v, "declaredType", None) is not None:
@@ -105,7 +135,8 @@ def _read(path: str, size: int, mtime: float) -> FmuInfo:
             name=v.name, type=_SSP_TYPE.get(v.type, v.type), fmi_type=v.type,
             causality=v.causality or "local", variability=v.variability, initial=v.initial,
             start=None if start is None else str(start), unit=_unit_of(v),
-            enumeration=getattr(dt, "name", None) if v.type == "Enumeration" else None)
+            enumeration=getattr(dt, "name", None) if v.type == "Enumeration" else None,
+            min=_bound(v, "min"), max=_bound(v, "max"))
     return info
 
 

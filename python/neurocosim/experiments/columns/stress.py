@@ -217,6 +217,9 @@ def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: 
     all_scenarios: Dict[str, List[Scenario]] = {}
     worst: Dict[Tuple[str, str], List[Tuple[Scenario, dict]]] = {}
     for column in columns:
+        for controller in controllers:
+            check_overrides(column, controller)
+    for column in columns:
         scenarios = select_runs(draw_scenarios(column, runs, seed), only)
         all_scenarios[column] = scenarios
         jobs = {}
@@ -238,7 +241,8 @@ def stress(columns: Sequence[str], controllers: Sequence[str], runs: int, seed: 
     (out / "results.json").write_text(json.dumps(all_scores, indent=1) + "\n")
     for stale in out.glob("worst_*.png"):              # an earlier report's figures: report.md is replaced too
         stale.unlink()
-    figures = {key: [plot_run(s, r, key[1], out / f"worst_{key[0]}_{key[1]}_{s.run}.png") for s, r in runs_]
+    figures = {key: [f for f in (plot_run(s, r, key[1], out / f"worst_{key[0]}_{key[1]}_{s.run}.png") for s, r in runs_)
+                     if f is not None]
                for key, runs_ in worst.items() if key[1] != "PI_FF"}
     text = report(all_scores, all_scenarios, controllers, runs, seed, figures, out)
     if only is not None:
@@ -274,10 +278,40 @@ def parse_controller(spec: str) -> Tuple[str, Dict[str, float]]:
             key, sep, value = item.partition("=")
             if not sep:
                 raise ValueError(f"{spec!r}: {item!r} is not parameter=value")
-            params[key.strip()] = float(value)
+            try:
+                params[key.strip()] = float(value)
+            except ValueError:
+                raise ValueError(f"{spec!r}: {item!r}: the value of {key.strip()!r} is not a number") from None
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r} (one of {', '.join(CONTROLLERS)})")
     return name, params
+
+
+def check_overrides(column: str, spec: str) -> None:
+    """The overrides of a controller spec ("NN_MBC[eta=0.4]") against the FMU the column's runs load:
+    each must name a settable parameter inside the range the FMU declares — found before any run
+    starts, instead of every run failing at its initialization."""
+    import difflib
+
+    from ...errors import InputError
+    from ...ssp.fmu_info import read_fmu_info
+    from .closed_loop_ssp import controller_fmu
+
+    base, params = parse_controller(spec)
+    name = controller_fmu(base, column)
+    path = fmus_of_controller(column, base)[f"resources/{name}.fmu"]
+    info = read_fmu_info(path)
+    for key, value in params.items():
+        fv = info.variables.get(key)
+        if fv is None or not fv.settable or fv.causality == "input":
+            close = difflib.get_close_matches(key, [v.name for v in info.variables.values()
+                                                    if v.settable and v.causality != "input"], n=3)
+            raise InputError(f"{spec!r}: {name} has no settable parameter {key!r}"
+                             + (f" (did you mean {', '.join(close)}?)" if close else ""),
+                             f"`fmpy info {path}` lists its variables")
+        why = fv.out_of_range(value)
+        if why is not None:
+            raise InputError(f"{spec!r}: {key} {why} ({name})", "give a value inside the declared range")
 
 
 def fmus_of_controller(column: str, controller: str) -> Dict[str, str]:
@@ -289,11 +323,24 @@ def run_scenario(ssp_path: str, scenario: dict, overrides: Dict[str, float]) -> 
     from ...master import SimulationError, simulate_ssp
 
     s = Scenario(**{k: v for k, v in scenario.items() if k != "stop_h"})
+    error = None
     try:
         r = simulate_ssp(ssp_path, stop_time=s.stop_h * HOUR, step_size=60.0, output=RECORD, parameters=overrides)
-    except SimulationError as exc:
+    except SimulationError as exc:               # scored on what was recorded up to the failure
         r = exc.result
-    return {"score": score(s, r), "result": {n: np.asarray(r[n]) for n in r.dtype.names}}
+        error = failure_text(exc)
+    sc = score(s, r)
+    if error is not None:
+        sc["error"] = error
+    return {"score": sc, "result": {n: np.asarray(r[n]) for n in r.dtype.names}}
+
+
+def failure_text(exc: Exception) -> str:
+    """One line for the report: the master's message and the FMU's first error message (its cause)."""
+    head = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    messages = list(getattr(exc, "report", {}).get("messages") or [])
+    cause = next((m for m in messages if m.startswith("[Error") or m.startswith("[Fatal")), messages[-1] if messages else "")
+    return f"{head}: {cause}" if cause else head
 
 
 def _badness(sc: dict) -> Tuple[int, float]:
@@ -346,6 +393,20 @@ def head_to_head(scores: Dict[str, List[dict]], controllers: Sequence[str], refe
     return rows
 
 
+def _cell(text: str) -> str:
+    """Text for a markdown table cell: its pipes escaped."""
+    return text.replace("|", "\\|")
+
+
+def failed_runs(scores: Dict[str, List[dict]], controllers: Sequence[str]) -> List[str]:
+    """The runs whose simulation stopped with an error, with it (scored above on what they recorded)."""
+    rows = [f"| {c} | {r['run']} | {_cell(r['error'])} |" for c in controllers for r in scores[c] if r.get("error")]
+    if not rows:
+        return []
+    return ["", "Runs stopped by an error (scored on what they recorded up to it; not in control):", "",
+            "| controller | run | error |", "|---|---|---|", *rows]
+
+
 def report(scores: Dict[str, Dict[str, List[dict]]], scenarios: Dict[str, List[Scenario]], controllers: Sequence[str],
            runs: int, seed: int, figures: Dict[Tuple[str, str], List[Path]], out: Path) -> str:
     lines = ["# Stress suite: the column controllers across the operating range", "",
@@ -362,7 +423,8 @@ def report(scores: Dict[str, Dict[str, List[dict]]], scenarios: Dict[str, List[S
              "completed. ISE/IAE: per-sample sums over the automatic period (1-min samples, measured compositions "
              "against the setpoint in effect); valve travel Σ|ΔL| + Σ|ΔV|."]
     for column, sc in scores.items():
-        lines += ["", f"## {column}", "", *controller_table(sc, controllers), "", *head_to_head(sc, controllers)]
+        lines += ["", f"## {column}", "", *controller_table(sc, controllers), "", *head_to_head(sc, controllers),
+                  *failed_runs(sc, controllers)]
         for c in controllers:
             for f in figures.get((column, c), []):
                 lines += ["", f"![{c} {f.stem}]({f.name})"]
@@ -379,7 +441,11 @@ def report(scores: Dict[str, Dict[str, List[dict]]], scenarios: Dict[str, List[S
     return "\n".join(lines) + "\n"
 
 
-def plot_run(s: Scenario, r: Dict[str, np.ndarray], controller: str, path: Path) -> Path:
+def plot_run(s: Scenario, r: Dict[str, np.ndarray], controller: str, path: Path) -> Optional[Path]:
+    """The run's compositions, moves and disturbances (None: fewer than two samples recorded, a run
+    that failed at its start; the report lists it with its error)."""
+    if len(r["time"]) < 2:
+        return None
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
