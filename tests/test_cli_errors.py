@@ -109,6 +109,12 @@ def test_set_unknown_component(lab_v):
     assert_short_error(cli("run", lab_v, "--set", "colum.L=1"), 2, "no component", "column")
 
 
+def test_stop_time_between_communication_points(lab_v, tmp_path):
+    assert_short_error(cli("run", lab_v, "--step", "7s", "--stop", "10min", "--out", tmp_path), 2,
+                       "600 s", "7-s", "multiple")
+    assert not (tmp_path / "results.csv").exists()
+
+
 def test_unknown_output(lab_v):
     assert_short_error(cli("run", lab_v, "--output", "column.nope"), 2, "column.nope")
 

@@ -8,6 +8,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from conftest import DIST, fmu_path
+from neurocosim.errors import InputError
 from neurocosim.fmu_session import FmuSession
 from neurocosim.master import (ComponentSpec, ConnectionSpec, SimulationError, SystemSpec,
                                simulate_system)
@@ -51,6 +52,16 @@ def test_a_name_given_twice_is_recorded_once(lab):
     assert r.dtype.names == ("time", "b.xD", "a.xB")
     ref = simulate_system(chain(lab), stop_time=600.0, step_size=60.0, output=["b.xD", "a.xB"])
     np.testing.assert_array_equal(r["b.xD"], ref["b.xD"])
+
+
+def test_a_stop_time_between_communication_points_is_refused(lab, tmp_path):
+    # every step has the same length: 86 steps of 7 s end at 602 s, past the stop time the FMUs were
+    # given, and the run used to fail there; now it is refused before any FMU is loaded
+    with pytest.raises(InputError, match=r"600 s is not a whole number of 7-s .*595 s and 602 s") as exc:
+        simulate_system(chain(lab), stop_time=600.0, step_size=7.0, out_dir=tmp_path)
+    assert exc.value.fix and not list(tmp_path.iterdir())
+    r = simulate_system(chain(lab), stop_time=600.0, step_size=7.5, output=["b.xD"])   # 80 steps: fine
+    assert r["time"][-1] == 600.0 and len(r) == 81
 
 
 def test_initialization_resolves_connections_first(lab):

@@ -13,6 +13,7 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..errors import InputError
 from .component import Component, ComponentError, Port
 from .native import NativeLoop, NativeLoopUnavailable, failed_function
 from .graph import Ordering, gauss_seidel_order
@@ -228,7 +229,7 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
                     report: Optional[dict] = None, loop: str = "native",
                     block_steps: int = 1000) -> np.ndarray:
     """Run `system` from its start time to `stop_time` (s) with communication step `step_size`
-    (s); record `output` ("component.variable"; default: every output of every component; a name given
+    (s; the run must be a whole number of steps, else `InputError` before anything is loaded); record `output` ("component.variable"; default: every output of every component; a name given
     twice is recorded once) at every communication point. Returns a numpy structured array (field "time" and one per
     output). A failing component raises SimulationError carrying the partial result.
 
@@ -260,6 +261,12 @@ def simulate_system(system: SystemSpec, stop_time: Optional[float] = None, step_
     if not step_size > 0:
         raise ValueError("step_size must be positive")
     n_steps = int(round((stop - system.start_time) / step_size))
+    if abs(system.start_time + n_steps * step_size - stop) > 1e-9 * max(1.0, abs(stop)):
+        # every step has the same length; one past the stop time is refused by FMUs that were told it
+        lo = system.start_time + int((stop - system.start_time) // step_size) * step_size
+        raise InputError(f"the stop time {stop:g} s is not a whole number of {step_size:g}-s communication steps "
+                         f"from {system.start_time:g} s (they reach {lo:g} s and {lo + step_size:g} s)",
+                         "give a stop time that is a multiple of the step, or a step that divides it")
     if output is not None:
         output = list(dict.fromkeys(output))        # one field per name (numpy refuses a repeated field)
     report = {} if report is None else report
