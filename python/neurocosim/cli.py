@@ -362,7 +362,13 @@ def sweep(test: Optional[str] = typer.Option(None, help="Chapter VI test: 6.1, 6
     test, controller = test or "6.1", controller or "GMC_NN"
     known = all_sweeps()
     if (test, controller) not in known:
-        raise typer.BadParameter(f"(test, controller) one of {known}")
+        tests = sorted({t for t, _ in known})
+        if test not in tests:
+            raise typer.BadParameter(f"unknown test {test!r}: one of {', '.join(tests)}", param_hint="--test")
+        here = [c for t, c in known if t == test]
+        hint = " (sweep runs the controllers' committed parameters; overrides: `neurocosim stress`)" if "[" in controller else ""
+        raise typer.BadParameter(f"test {test} has no controller {controller!r}: one of {', '.join(here)}{hint}",
+                                 param_hint="--controller")
     run(test, controller, seeds, out or Path("results/sweep"), scheduler=scheduler, workers=workers, echo=typer.echo)
 
 
