@@ -71,6 +71,48 @@ def test_validation_score_counts_failed_tests():
     assert mi.failed_tests(st) == 3
 
 
+class _Arx:
+    """A made-up forward model y(t) = 0.5 y(t-1) + 0.3 y(t-2) + 0.2 k(u): steady state k(u) (rpm)."""
+
+    def __init__(self, k):
+        self.k = k
+
+    def forward(self, X):
+        return (0.5 * X[:, 0] + 0.3 * X[:, 1] + 0.2 * self.k(X[:, 2]))[:, None]
+
+
+def test_static_map_finds_a_fold_of_the_forward_net():
+    """The drive's speed rises with its command: a forward net whose steady state folds back (seed
+    1118's first choice: -310 rpm/V at 6.25 V) or flattens is refused by the restart choice."""
+    rng = np.random.default_rng(0)
+    u = rng.uniform(0.0, 10.0, 3000)
+    y = 150.0 * u + rng.normal(0.0, 4.5, 3000)
+    straight = mi.static_map(_Arx(lambda v: 150.0 * v), y, u)
+    assert straight["violations"] == 0
+    np.testing.assert_allclose(straight["speed"], 150.0 * straight["u"], rtol=1e-9)
+    assert straight["u"][0] == pytest.approx(mi.STATIC_SPEED_MIN / 150.0, rel=0.02)   # from 350 rpm up
+    folded = mi.static_map(_Arx(lambda v: 150.0 * v - 400.0 * np.exp(-(v - 6.0) ** 2 / 0.1)), y, u)
+    assert folded["violations"] >= 2 and folded["gain"].min() < 0
+    flat = mi.static_map(_Arx(lambda v: 150.0 * np.minimum(v, 7.0)), y, u)     # no gain above 7 V
+    assert flat["violations"] >= 8
+    X = np.column_stack([y[2:], y[1:-1], u[1:-1], u[:-2]])
+    score = mi.forward_score(X, y[2:], u[1:-1], y, u)
+    assert score(_Arx(lambda v: 150.0 * v))[0] == 0 and score(folded_net := _Arx(
+        lambda v: 150.0 * v - 400.0 * np.exp(-(v - 6.0) ** 2 / 0.1)))[0] == folded["violations"]
+    assert score(_Arx(lambda v: 150.0 * v)) < score(folded_net)      # a fold loses whatever the fit
+
+
+def test_the_committed_forward_net_has_a_rising_static_map():
+    """fmus/models/InductionMotorDrive/forward.onnx: no fold, as training.json records."""
+    for d in [mi.MODEL_DIR]:
+        summary = json.loads((d / "training.json").read_text())
+        data = np.loadtxt(d / "identification.csv", delimiter=",", skiprows=1)
+        net, _ = load_onnx(d / "forward.onnx")
+        m = mi.static_map(net, data[:mi.N_TRAIN, 2], data[:mi.N_TRAIN, 1])
+        assert m["violations"] == 0 and summary["forward"]["static_map"]["violations"] == 0, d
+        assert summary["forward"]["static_map"]["gain_min_rpm_per_V"] == pytest.approx(float(m["gain"].min()), rel=1e-9)
+
+
 def test_seed_report_shows_every_seed_and_the_spread(tmp_path):
     """identification_seeds.md: one row per seed with its horizon and validation statistics, and
     the median (min … max) of them."""

@@ -43,7 +43,16 @@ MPC_BLOCKS = 2
 # the predictive mode's integral correction (withIntegral): slow, 3 s, only to take out what the command limits
 # leave of the bias (tachometer noise clipped at 10 V under the rated load has a biased mean; d_hat removes the rest)
 MPC_TAU_CORRECTION = 3.0                       # s
-MPC_HORIZON, MPC_BLOCK, MPC_MOVE_SCALE, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 0.03, 8, 0.2, 1.0
+MPC_HORIZON, MPC_BLOCK, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 8, 0.2, 1.0
+# The move scale and NARX_MPC's governor rate, chosen over the 10 identification seeds of the study (1100-1109)
+# and checked on 10 others (1110-1119) with the tachometer noise on (docs/motor/control.md): worst band
+# excursion beyond Table 2, median seed, 0.39 -> 0.26 points (held out: 0.47 -> 0.30), R1 and R5 met on every
+# seed either way. A smaller move scale damps the answer to the noise fed back through the predictor's
+# state; the slower trajectory (600 of the 720 rpm/s the drive's torque allows at half its breakdown
+# acceleration) leaves the forward net less dynamic error at its end. Noise-free the smaller scale is not
+# better (0.37 -> 0.46 points): it trades dynamic accuracy for noise rejection.
+MPC_MOVE_SCALE = 0.015                         # V/rpm (was 0.03)
+MPC_GOVERNOR_RATE = 600.0                      # rpm/s, NARX_MPC's refRateMax (the FMU's default stays GOVERNOR_RATE)
 MPC_TAU_BIAS_RECURSION = 0.0                   # s, the bias split (0: all of the bias in the recursion)
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)

@@ -31,7 +31,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ...fmubuild.narx_fmu import MOTOR, MPC_TAU_CORRECTION
+from ...fmubuild.narx_fmu import MOTOR, MPC_GOVERNOR_RATE, MPC_TAU_CORRECTION
 from ...environment import Channel
 from ...plants.motor import RATED_TORQUE
 from ...ssp.model import DefaultExperiment, System, SystemDescription
@@ -45,7 +45,8 @@ SEED = 1200
 # NARX: [S3]'s direct inverse; NARX_PID: with the parallel PID ([S2]'s structure 2); NARX_I: with the
 # integral correction of the net's reference, one value (beyond the sources, narx_inverse.c); NARX_G: the
 # FMU's defaults (beyond the sources): the reference governor and the correction scheduled over the speed;
-# NARX_MPC: the predictive mode with the forward net behind the same governor, its scheduled correction slow
+# NARX_MPC: the predictive mode with the forward net behind the same governor (its rate MPC_GOVERNOR_RATE), its
+# scheduled correction slow
 _SOURCE = {"withGovernor": False, "scheduledCorrection": False}
 VARIANTS: Dict[str, Dict[str, float]] = {
     "NARX": {"withPID": False, "withIntegral": False, **_SOURCE},
@@ -53,7 +54,7 @@ VARIANTS: Dict[str, Dict[str, float]] = {
     "NARX_I": {"withPID": False, "withIntegral": True, **_SOURCE},
     "NARX_G": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True},
     "NARX_MPC": {"withPID": False, "withIntegral": True, "withGovernor": True, "scheduledCorrection": True,
-                 "predictive": True, "tauCorrection": MPC_TAU_CORRECTION}}
+                 "predictive": True, "tauCorrection": MPC_TAU_CORRECTION, "refRateMax": MPC_GOVERNOR_RATE}}
 LOW, HIGH = 700.0, 1390.0
 
 

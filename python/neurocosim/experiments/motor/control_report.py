@@ -11,6 +11,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 from ...fmubuild.narx_fmu import (CORRECTION_NODES, CORRECTION_SHARE, GOVERNOR_ACCEL, GOVERNOR_RATE, MPC_BLOCK,
+                                  MPC_GOVERNOR_RATE,
                                   MPC_BLOCKS, MPC_FILTER, MPC_HORIZON, MPC_ITERATIONS, MPC_MOVE_SCALE,
                                   MPC_OBSERVER_GAIN, MPC_TAU_CORRECTION, TAU_CORRECTION_HORIZONS)
 from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
@@ -346,7 +347,8 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              f"a reference governor (the reference input rate limited to {GOVERNOR_RATE:g} rpm/s and acceleration "
              f"limited to {GOVERNOR_ACCEL:g} rpm/s², the integrators held while it limits and 2 d samples after) and "
              f"the correction scheduled over the speed ({CORRECTION_NODES} nodes over the net's reference range); "
-             "NARX_MPC — beyond the sources, NARX_Inverse's `predictive` mode behind the same governor: the forward "
+             "NARX_MPC — beyond the sources, NARX_Inverse's `predictive` mode behind the same governor (its rate "
+             f"{MPC_GOVERNOR_RATE:g} rpm/s): the forward "
              f"net ([S3] Eq. 28's regressor) predicts the speed over {MPC_HORIZON} samples "
              f"({MPC_HORIZON * SAMPLE:.2f} s) for {MPC_BLOCKS} held commands (move blocks of {MPC_BLOCK} samples, the "
              "last to the horizon's end), and the commands that minimise the squared error to the governed "

@@ -12,7 +12,8 @@
    back-propagation with momentum and by Levenberg–Marquardt; validation statistics Eqs. 15–22,
    residual auto- and input cross-correlations with 99 % limits, for both sets. LM runs several
    restarts and keeps the one the validation half prefers (`validation_score`: fewest failed
-   tests, then the lowest S_N); the inverse net is fitted for every horizon d and the horizon
+   tests, then the lowest S_N; for the forward net first the fewest folds of its static map,
+   `static_map`, beyond the sources); the inverse net is fitted for every horizon d and the horizon
    with the lowest validation S_N is kept. The inverse fit carries weight decay (`INVERSE_DECAY`).
    The forward LM net can then be refined for multi-step prediction (`FORWARD_REFINEMENT`, nn.rollout;
    beyond the sources): the same weights refitted to the errors of N-step rollouts, its predictions
@@ -92,6 +93,17 @@ INVERSE_HORIZONS = tuple(range(1, 11))
 # development (seed 1102: simulation 40 → 34.1 rpm, both 40 → 29.0 rpm against both 20 → 28.3 rpm on the
 # validation predictor), cost twice the 20-sample ones and are left out.
 FORWARD_REFINEMENT = dict(candidates=(("simulation", 10), ("both", 10), ("both", 20)), max_iterations=50, stride=2)
+# The forward net's static map (beyond the sources): the drive's speed rises with its command everywhere, so a
+# forward net whose steady state at a held command folds back or flattens somewhere in the data's command range
+# is wrong there, however well it fits one step ahead — a predictive controller finds no command that moves the
+# speed and stalls (held-out identification seed 1118: −310 rpm/V at 6.25 V, NARX_MPC's R4 band −5.7 … +2.7 %).
+# The LM restart is chosen on (static-map violations, failed validation tests, S_N): a violation is a grid
+# interval whose steady-state gain is below STATIC_GAIN_FLOOR times the grid's median gain.
+STATIC_GRID = 33                      # commands over the training half's (see static_map)
+STATIC_SPEED_MIN = 350.0              # rpm: half the lowest speed of S3's tests (700 rpm); below, the drive only passes
+STATIC_SAMPLES = 400                  # samples of the held command (10 s at 25 ms; the drive settles in ~1 s)
+STATIC_GAIN_FLOOR = 0.25
+STATIC_MEAN = 40                      # samples (1 s) averaged for the steady state
 
 
 def settling_time(fmu: Path, u0: float = 5.0, u1: float = 7.5, band: float = 0.02) -> float:
@@ -170,12 +182,53 @@ def validation_score(X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, f
     return score
 
 
+def static_map(net, y: np.ndarray, u: np.ndarray) -> Dict[str, object]:
+    """The forward net's steady state at held commands from the one the data's linear fit of y on u puts at
+    STATIC_SPEED_MIN (or the 2nd percentile of u, if higher) to the 98th percentile of u: its parallel model
+    y(t) = NN(y(t-1), y(t-2), u, u) run STATIC_SAMPLES samples from the data's linear fit of y on u, the
+    mean of the last STATIC_MEAN samples (a net whose free run keeps a small oscillation still has a
+    level). {"u" (V), "speed" (rpm), "gain" (rpm/V per grid interval), "violations"}: grid intervals
+    whose gain is below STATIC_GAIN_FLOOR times the median gain (or not a number)."""
+    slope, offset = np.polyfit(u, y, 1)
+    lo = max(float(np.percentile(u, 2.0)), (STATIC_SPEED_MIN - offset) / slope)
+    grid = np.linspace(lo, float(np.percentile(u, 98.0)), STATIC_GRID)
+    y1 = y2 = slope * grid + offset
+    tail = []
+    for k in range(STATIC_SAMPLES):
+        y1, y2 = net.forward(np.column_stack([y1, y2, grid, grid]))[:, 0], y1
+        if k >= STATIC_SAMPLES - STATIC_MEAN:
+            tail.append(y1)
+    speed = np.mean(tail, axis=0)
+    gain = np.diff(speed) / np.diff(grid)
+    floor = STATIC_GAIN_FLOOR * float(np.median(gain))
+    weak = ~(gain >= floor) if floor > 0 else np.ones(len(gain), bool)     # NaN counts as weak
+    return {"u": grid, "speed": speed, "gain": gain, "violations": int(np.sum(weak))}
+
+
+def static_summary(net, y: np.ndarray, u: np.ndarray) -> Dict[str, float]:
+    """training.json's record of the chosen forward net's static map."""
+    m = static_map(net, y, u)
+    return {"u_range_V": [float(m["u"][0]), float(m["u"][-1])], "gain_min_rpm_per_V": float(np.min(m["gain"])),
+            "gain_median_rpm_per_V": float(np.median(m["gain"])), "violations": m["violations"]}
+
+
+def forward_score(X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, y_train: np.ndarray,
+                  u_train: np.ndarray):
+    """The forward restart choice: (static-map violations on the training half's commands, failed
+    validation tests, S_N), lower is better."""
+    on_validation = validation_score(X, target, u_aligned, SPEED_FULL_SCALE)
+
+    def score(net) -> Tuple[int, int, float]:
+        return (static_map(net, y_train, u_train)["violations"], *on_validation(net))
+    return score
+
+
 def _lm(template, sets: Dict[str, Tuple[np.ndarray, np.ndarray]], aligned: Dict[str, np.ndarray],
-        full: float, seed: int, decay: float):
-    """LM restarts on the training half, the one the validation half scores best kept."""
+        full: float, seed: int, decay: float, score=None):
+    """LM restarts on the training half, the one the validation half scores best kept (or `score`)."""
     started = time.perf_counter()
     net, res = train_marquardt(template, *sets["training"], seed=seed, weight_decay=decay,
-                               score=validation_score(*sets["validation"], aligned["validation"], full), **LM)
+                               score=score or validation_score(*sets["validation"], aligned["validation"], full), **LM)
     return net, res, time.perf_counter() - started
 
 
@@ -254,7 +307,9 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
     # input of the residual correlations: u(t-1), the forward model's most recent input
     aligned = {k: u[s][1:-1] for k, s in halves.items()}
     template = _forward_template()
-    lm_net, lm, lm_seconds = _lm(template, sets, aligned, SPEED_FULL_SCALE, seed, 0.0)
+    train = halves["training"]
+    lm_net, lm, lm_seconds = _lm(template, sets, aligned, SPEED_FULL_SCALE, seed, 0.0,
+                                 score=forward_score(*sets["validation"], aligned["validation"], y[train], u[train]))
     fits = {"marquardt": FittedNet("forward", "levenberg-marquardt", lm_net, lm_seconds, int(lm.iterations),
                                    str(lm.message), [])}
     if backprop:
@@ -267,7 +322,8 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
     stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], SPEED_FULL_SCALE) for k in halves} for m, f in fits.items()}
     chosen = "multistep" if "multistep" in fits else min(fits, key=lambda m: stats[m]["validation"]["S"])
     out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
-           "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart)}
+           "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
+           "static_map": static_summary(fits[chosen].net, y[train], u[train])}
     if refined is not None:
         out["multistep"] = {k: refined[k] for k in ("label", "horizon", "bias_gain", "validation")}
         out["multistep"]["iterations"] = {lab: f.iterations for lab, f in refined["fits"].items()}
@@ -385,6 +441,8 @@ def _export_net(kind: str, m: dict, summary: Dict[str, object], out_dir: Path) -
              "lm_best_restart": m["best_restart"], "lm_restart_scores": m["restart_scores"]}
     if kind == "inverse":
         entry.update({"horizon_samples": m["horizon"], "horizon_scan": m["horizon_scan"]})
+    if "static_map" in m:
+        entry["static_map"] = m["static_map"]
     if "multistep" in m:
         entry["multistep"] = m["multistep"]
     return entry
