@@ -150,6 +150,27 @@ def test_identify_seeds_option_is_checked():
         mi.seed_list(1100, 0)
 
 
+def test_first_seed_option_runs_another_range_of_seeds(monkeypatch, tmp_path):
+    """`reproduce motor --seeds N --first-seed S` runs seeds S … S+N-1 (a check on seeds the study's
+    choices were not made on); without --seeds, for another system or into the committed report it is
+    refused before anything runs."""
+    from typer.testing import CliRunner
+
+    from neurocosim.cli import app
+    from neurocosim.experiments.motor import pipeline
+
+    for args in (["reproduce", "motor", "--first-seed", "1110"], ["reproduce", "columns", "--first-seed", "1110"],
+                 ["reproduce", "motor", "--seeds", "2", "--first-seed", "1110", "--update-repo"]):
+        r = CliRunner().invoke(app, args)
+        assert r.exit_code != 0 and "--first-seed" in r.output, (args, r.output)
+    seen = {}
+    monkeypatch.setattr(pipeline, "reproduce_motor", lambda out, **kw: seen.update(kw))
+    pipeline.reproduce(tmp_path, reuse_nets=True, seeds=3, first_seed=1110, echo=lambda _: None)
+    assert seen["seeds"] == [1110, 1111, 1112]
+    pipeline.reproduce(tmp_path, reuse_nets=True, seeds=2, echo=lambda _: None)
+    assert seen["seeds"] == [mi.SEED, mi.SEED + 1]
+
+
 def test_multistep_forward_option_is_checked():
     """--multistep-forward is the motor's, and with --reuse-nets it cannot rewrite the committed nets
     (their report would not follow): refused before anything runs."""

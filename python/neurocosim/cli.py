@@ -271,7 +271,10 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
                                                      "refined for multi-step prediction (as `identify "
                                                      "--multistep-forward`); with --reuse-nets the inverse nets, data "
                                                      "and tuning are kept and only the forward nets fitted again (the "
-                                                     "committed ones into --out/pipeline, the seeds' in place)")) -> None:
+                                                     "committed ones into --out/pipeline, the seeds' in place)"),
+              first_seed: Optional[int] = typer.Option(None, "--first-seed", help="motor --seeds N: the first "
+                                                       "identification seed (default 1100, the study's; e.g. 1110 "
+                                                       "for ten seeds its choices were not made on)")) -> None:
     """columns: Tables 6.1-6.4 with GMC_NN and PI_FF (and the GMC variants: dynamic compensation, Fig. 6.3;
     ratio feedforward around the net) on dask; Tables 6.5-6.7 side by side, figures, verdicts on findings 1-8 (docs/sources.md D10). motor: the identification (as `neurocosim identify`), NARX_Inverse rebuilt
     around the new inverse net, the Ziegler-Nichols tuning of its PID, then tests R1-R5 (direct inverse, with its parallel PID,
@@ -293,12 +296,15 @@ def reproduce(what: str = typer.Argument("columns", help="columns (Chapter VI, T
         raise typer.BadParameter(f"what must be one of {', '.join(repr(n) for n in pipelines)}")
     if multistep_forward and what != "motor":
         raise typer.BadParameter("--multistep-forward is for the motor")
+    if first_seed is not None and what != "motor":
+        raise typer.BadParameter("--first-seed is for the motor", param_hint="--first-seed")
     try:
         resolve(pipelines[what])(out, reuse_nets=reuse_nets, seeds=seeds, scheduler=scheduler, workers=workers,
                                  echo=typer.echo, **({"update_repo": True} if update_repo else {}),
-                                 **({"multistep_forward": True} if multistep_forward else {}))
+                                 **({"multistep_forward": True} if multistep_forward else {}),
+                                 **({"first_seed": first_seed} if first_seed is not None else {}))
     except ValueError as exc:
-        if "--seeds" not in str(exc) and "--multistep-forward" not in str(exc):
+        if not any(flag in str(exc) for flag in ("--seeds", "--multistep-forward", "--first-seed")):
             raise
         raise typer.BadParameter(str(exc)) from None
 

@@ -13,14 +13,16 @@ from .identification import MODEL_DIR
 def reproduce(out: Optional[Path] = None, *, reuse_nets: bool = False, seeds: Optional[int] = None,
               scheduler: Optional[str] = None, workers: Optional[int] = None,
               echo: Callable[[str], None] = print, update_repo: bool = False,
-              multistep_forward: bool = False) -> None:
+              multistep_forward: bool = False, first_seed: Optional[int] = None) -> None:
     """Identification, NARX_Inverse rebuilt around the new net, Ziegler-Nichols, then R1-R5 (with
     seeds: the whole pipeline per identification seed), all under out (the new nets, build and
     tuning in out/pipeline); update_repo: the committed nets, build, tuning, SSDs and
     docs/motor instead. multistep_forward: the forward nets refined for multi-step prediction
     (identification.FORWARD_REFINEMENT); with reuse_nets (not update_repo) the inverse nets, data and
     tuning kept and the forward nets fitted again from the recorded data (the committed ones into
-    out/pipeline/nets, NARX_Inverse rebuilt there; the seeds' in place). scheduler, workers: unused."""
+    out/pipeline/nets, NARX_Inverse rebuilt there; the seeds' in place). first_seed: the seeds are
+    first_seed, first_seed + 1, ... (default identification.SEED, the study's; another range checks its
+    choices on seeds they were not made on). scheduler, workers: unused."""
     from ...fmubuild import build_all
     from ...resources import repo_path
     from .control import write_motor_ssps
@@ -28,6 +30,10 @@ def reproduce(out: Optional[Path] = None, *, reuse_nets: bool = False, seeds: Op
 
     if seeds is not None and seeds < 1:
         raise ValueError("--seeds must be >= 1")
+    if first_seed is not None and seeds is None:
+        raise ValueError("--first-seed is the first of the --seeds N identification seeds: give --seeds with it")
+    if first_seed is not None and update_repo:
+        raise ValueError("--first-seed with --update-repo: the committed report is the study's seeds (give --out)")
     if multistep_forward and reuse_nets and update_repo:
         raise ValueError("--multistep-forward with --update-repo identifies the committed nets again: give it "
                          "without --reuse-nets (so that their report is rewritten too)")
@@ -43,7 +49,7 @@ def reproduce(out: Optional[Path] = None, *, reuse_nets: bool = False, seeds: Op
         pipeline = rerun_pipeline(out / "pipeline", echo, multistep_forward)
     elif multistep_forward:
         pipeline = refit_pipeline(out / "pipeline", echo)
-    reproduce_motor(out, echo=echo, docs_dir=docs, seeds=seed_list(SEED, seeds) if seeds else None,
+    reproduce_motor(out, echo=echo, docs_dir=docs, seeds=seed_list(first_seed or SEED, seeds) if seeds else None,
                     reuse_nets=reuse_nets, pipeline=pipeline, multistep_forward=multistep_forward)
 
 
