@@ -46,8 +46,8 @@ MPC_TAU_CORRECTION = 3.0                       # s
 MPC_HORIZON, MPC_BLOCK, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 8, 0.2, 1.0
 # The move scale and NARX_MPC's governor rate, chosen over the 10 identification seeds of the study (1100-1109)
 # and checked on 10 others (1110-1119) with the tachometer noise on (docs/motor/control.md): worst band
-# excursion beyond Table 2, median seed, 0.39 -> 0.26 points (held out: 0.47 -> 0.30), R1 and R5 met on every
-# seed either way. A smaller move scale damps the answer to the noise fed back through the predictor's
+# excursion beyond Table 2, median seed, 0.39 -> 0.26 points (held out: 0.47 -> 0.30), R1 met on every
+# seed and R5 on every seed but held-out 1117 either way (docs/motor/forward-refinement.md). A smaller move scale damps the answer to the noise fed back through the predictor's
 # state; the slower trajectory (600 of the 720 rpm/s the drive's torque allows at half its breakdown
 # acceleration) leaves the forward net less dynamic error at its end. Noise-free the smaller scale is not
 # better (0.37 -> 0.46 points): it trades dynamic accuracy for noise rejection.
