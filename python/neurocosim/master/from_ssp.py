@@ -60,13 +60,12 @@ def _load(path: Path | str, lenient: bool):
         values = dict(flat.parameters.get(inst.name, {}))
         declared = inst.fmu.variables if inst.fmu is not None else {}
         for var in list(values):
+            origin = flat.bound[inst.name][var].origin
             why = declared[var].out_of_range(values[var]) if var in declared else None
             if why is not None:
-                origin = flat.bound[inst.name][var].origin
                 problems.append(f"{origin} sets {inst.name}.{var} {why}")
                 del values[var]
             elif (inst.name, var) in feeders:
-                origin = flat.bound[inst.name][var].origin
                 problems.append(f"{origin} sets {inst.name}.{var}, an input that the connection from "
                                 f"{feeders[inst.name, var]} overwrites")
                 del values[var]

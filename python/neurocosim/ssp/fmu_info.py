@@ -54,10 +54,10 @@ class FmuVariable:
             return None
         if self.min is None and self.max is None:
             return None
-        if x != x:
-            return f"= {value!r} is not a number; the FMU declares [{self.min}, {self.max}]"
         lo = -float("inf") if self.min is None else self.min
         hi = float("inf") if self.max is None else self.max
+        if x != x:
+            return f"= {value!r} is not a number; the FMU declares [{lo:g}, {hi:g}]"
         if lo <= x <= hi:
             return None
         return f"= {value!r} is outside [{lo:g}, {hi:g}], the range the FMU declares"

@@ -21,7 +21,8 @@
    filtered one-step error as a bias — predicts the validation half best over the MPC horizon.
    Opt-in (`multistep=True`, `neurocosim identify --multistep-forward`): it narrows NARX_MPC's
    R2–R4 bands but costs R5 (docs/motor/forward-refinement.md); the default is the one-step fit.
-4. The chosen nets (inverse: LM, the better validation mean square; forward: as in 3.) go to fmus/models/InductionMotorDrive/
+4. The chosen nets (inverse: LM, the better validation mean square; forward: as in 3., the
+   fewest static-map folds first) go to fmus/models/InductionMotorDrive/
    {forward,inverse}.onnx with the data (identification.csv) and training.json; the report to
    docs/motor/identification.md with figures. `identify_seeds` repeats 1–3 for several seeds
    and reports the spread (`neurocosim identify --seeds N`).
@@ -185,7 +186,7 @@ def validation_score(X: np.ndarray, target: np.ndarray, u_aligned: np.ndarray, f
 def static_map(net, y: np.ndarray, u: np.ndarray) -> Dict[str, object]:
     """The forward net's steady state at held commands from the one the data's linear fit of y on u puts at
     STATIC_SPEED_MIN (or the 2nd percentile of u, if higher) to the 98th percentile of u: its parallel model
-    y(t) = NN(y(t-1), y(t-2), u, u) run STATIC_SAMPLES samples from the data's linear fit of y on u, the
+    y(t) = NN(y(t-1), y(t-2), u, u) run STATIC_SAMPLES samples from that fit's speed, the
     mean of the last STATIC_MEAN samples (a net whose free run keeps a small oscillation still has a
     level). {"u" (V), "speed" (rpm), "gain" (rpm/V per grid interval), "violations"}: grid intervals
     whose gain is below STATIC_GAIN_FLOOR times the median gain (or not a number)."""
@@ -205,9 +206,8 @@ def static_map(net, y: np.ndarray, u: np.ndarray) -> Dict[str, object]:
     return {"u": grid, "speed": speed, "gain": gain, "violations": int(np.sum(weak))}
 
 
-def static_summary(net, y: np.ndarray, u: np.ndarray) -> Dict[str, float]:
-    """training.json's record of the chosen forward net's static map."""
-    m = static_map(net, y, u)
+def static_summary(m: Dict[str, object]) -> Dict[str, float]:
+    """training.json's record of a static map (`static_map`)."""
     return {"u_range_V": [float(m["u"][0]), float(m["u"][-1])], "gain_min_rpm_per_V": float(np.min(m["gain"])),
             "gain_median_rpm_per_V": float(np.median(m["gain"])), "violations": m["violations"]}
 
@@ -320,10 +320,13 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
         fits["multistep"] = FittedNet("forward", f"levenberg-marquardt, {refined['label']}-step rollouts",
                                       refined["net"], lm_seconds + f.seconds, f.iterations, f.message, f.phi_history)
     stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], SPEED_FULL_SCALE) for k in halves} for m, f in fits.items()}
-    chosen = "multistep" if "multistep" in fits else min(fits, key=lambda m: stats[m]["validation"]["S"])
+    maps = {m: static_map(f.net, y[train], u[train]) for m, f in fits.items()}
+    # between the methods as between the LM restarts: a fold of the static map first, then S_N
+    chosen = "multistep" if "multistep" in fits else min(
+        fits, key=lambda m: (maps[m]["violations"], stats[m]["validation"]["S"]))
     out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
            "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
-           "static_map": static_summary(fits[chosen].net, y[train], u[train])}
+           "static_map": static_summary(maps[chosen])}
     if refined is not None:
         out["multistep"] = {k: refined[k] for k in ("label", "horizon", "bias_gain", "validation")}
         out["multistep"]["iterations"] = {lab: f.iterations for lab, f in refined["fits"].items()}
