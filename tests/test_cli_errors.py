@@ -220,6 +220,8 @@ def test_ssp_bindings_that_cannot_act(case, lab_fmu_path, hp_fmu_path, tmp_path)
 
 @pytest.mark.parametrize("args,words", [
     (["identify", "pump"], ["motor", "chemostat"]),
+    (["identify", "--seeds", "0"], ["--seeds", ">= 1", "got 0"]),
+    (["identify", "chemostat", "--seeds", "3"], ["--seeds", "motor", "--seed"]),
     (["tune", "--controller", "XYZ"], ["PI_FF"]),
     (["calibrate", "hp"], ["lab"]),
     (["sweep", "--test", "9.9"], ["test"]),

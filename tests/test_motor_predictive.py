@@ -85,7 +85,7 @@ def test_command_stays_inside_its_limits(path, limits):
 
 @pytest.mark.parametrize("settings", [{"withPID": True}, {"withIMC": True}, {"mpcBlocks": 7},
                                       {"mpcHorizon": 81}, {"mpcObserverGain": 1.5}, {"mpcIterations": 0},
-                                      {"tauBiasRecursion": -1.0}])
+                                      {"tauBiasRecursion": -1.0}, {"mpcGainFloor": 0.1, "mpcFallbackTau": 0.0}])
 def test_bad_settings_refused(path, settings):
     assert_initialization_refused(path, {**MPC, **settings})
 
@@ -243,3 +243,29 @@ def test_bias_split_output_offset_is_not_amplified(path):
     assert shift_in[-1] > 2.0 * shift_out[-1] > 0.0              # the net's persistence
     assert abs(cost(u, d_hat, 0.0) - cost(u, d_s, d_hat - d_s)) > 1e-3 * cost(u, d_s, d_hat - d_s)
 
+
+
+def test_sensitivity_check_falls_back_to_an_integral_step(path):
+    """The sensitivity check (beyond the sources): where the forward net's mean answer over the horizon
+    to a raised command (at the chosen commands or at the last one held) is below mpcGainFloor x the full-scale gain (1500 rpm / 10 V), the command is
+    u(t-1) + h / mpcFallbackTau (r_g(t+1) - y) / (150 rpm/V) and mpcFallback is set. A floor no net
+    reaches forces it at the first sample (r_g(t+1) = speedStart: the reference history before r); the
+    default floor leaves the committed net's optimum there (test_first_sample_minimises_the_stated_cost)."""
+    y_start, u_start, y = 1000.0, 6.6, 990.0
+    tau = start(path, "mpcFallbackTau")
+    d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
+    assert d > 1 and tau == pytest.approx(d * H) and start(path, "mpcGainFloor") == 0.1
+
+    def first(settings):
+        with FmuSession(path) as s:
+            s.initialize({**MPC, "withGovernor": False, "speedStart": y_start, "uStart": u_start, **settings})
+            s.set(speed_ref=1100.0, speed=y)
+            s.step(H)
+            return s.get("u")[0], s.get("mpcFallback")[0]
+
+    u, fell_back = first({"mpcGainFloor": 100.0})
+    assert fell_back and u == pytest.approx(u_start + H / tau * (y_start - y) / 150.0, rel=1e-12)
+    u, fell_back = first({"mpcGainFloor": 100.0, "mpcFallbackTau": 0.1, "uMax": 6.61})
+    assert fell_back and u == 6.61                                # the step is clamped to the limits
+    u, fell_back = first({})
+    assert not fell_back and u > u_start + 0.05                  # the optimum: the speed is to rise to 1100 rpm

@@ -70,6 +70,11 @@
  *                    the net's persistence (dNN_fwd/dy over both lags), noise included; as an output offset by
  *                    d. The one-step prediction (j = 0) is the same either way; in steady state d_s = d_hat.
  *                    0: the whole bias in the recursion (d_s = d_hat, d_o = 0).
+ *                    mpcGainFloor > 0 (the sensitivity check): where the mean over the horizon of d yhat_j / du,
+ *                    every block raised together, at the chosen commands or at u_k-1 held, is below
+ *                    mpcGainFloor G (G = NARX_FULL_SCALE_GAIN, the nets' reference range over their command
+ *                    range), u_k = clamp(u_k-1 + h / mpcFallbackTau (r_g(t_k+1) + z - y_k) / G) instead, and
+ *                    mpcFallback is set.
  *
  * u_k = clamp(u_nn + u_pid, uMin, uMax) (the nets' training range) is the output held over
  * (t_k, t_k+1]. While u_k is clamped the PID integral and the correction z are not advanced in the
@@ -253,6 +258,22 @@ static double mpc_solve(const MpcProblem *q, double lo, double hi, double u_gues
     }
     return cost;
 }
+
+/* The mean over the horizon of d yhat_j / du for every block moved together by a small step from u (down
+ * where a block sits within the step of the upper limit): the forward net's own answer to "more command" */
+static double mpc_sensitivity(const MpcProblem *q, const double *u, double lo, double hi)
+{
+    double e0[NARX_MPC_MAX], e1[NARX_MPC_MAX], trial[NARX_MPC_BLOCKS], sum = 0.0;
+    const double du = 1e-3 * (hi - lo);
+    int down = 0;
+    for (int b = 0; b < q->blocks; b++) down |= u[b] + du > hi;
+    const double step = down ? -du : du;
+    for (int b = 0; b < q->blocks; b++) trial[b] = u[b] + step;
+    mpc_residuals(q, u, e0);
+    mpc_residuals(q, trial, e1);
+    for (int j = 0; j < q->n; j++) sum += e1[j] - e0[j];
+    return sum / (q->n * step);
+}
 #endif
 
 /* The integral correction acts on the direct inverse only: the PID and IMC structures remove the
@@ -320,6 +341,7 @@ void model_reset(ModelInstance *inst)
     for (int k = 0; k < NARX_HORIZON; k++) x[X_R_HIST + k] = inst->v[VR_Y_START];
 #if NARX_HAS_PREDICTIVE
     inst->v[VR_mpcCost] = 0.0;
+    inst->v[VR_mpcFallback] = 0.0;
 #endif
     publish(inst);
 }
@@ -363,11 +385,12 @@ Status model_exit_initialization(ModelInstance *inst)
         if (!(P(mpcHorizon) >= 1.0 && P(mpcHorizon) <= NARX_MPC_MAX && P(mpcBlock) >= 1.0 && P(mpcBlocks) >= 1.0 && P(mpcBlocks) <= NARX_MPC_BLOCKS &&
               P(mpcIterations) >= 1.0 &&
               P(mpcMoveScale) >= 0.0 && P(tauFilter) >= 0.0 && P(mpcObserverGain) >= 0.0 && P(mpcObserverGain) <= 1.0 &&
-              P(tauBiasRecursion) >= 0.0)) {
+              P(tauBiasRecursion) >= 0.0 && P(mpcGainFloor) >= 0.0 && (P(mpcGainFloor) == 0.0 || P(mpcFallbackTau) > 0.0))) {
             logMessage(inst, Error, "logStatusError", "predictive needs 1 <= mpcHorizon <= %d, mpcBlock >= 1, 1 <= mpcBlocks <= %d, "
-                       "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0, 0 <= mpcObserverGain <= 1 and tauBiasRecursion >= 0, "
-                       "got %g, %g, %g, %g, %g, %g, %g, %g", NARX_MPC_MAX, NARX_MPC_BLOCKS, P(mpcHorizon), P(mpcBlock), P(mpcBlocks),
-                       P(mpcIterations), P(mpcMoveScale), P(tauFilter), P(mpcObserverGain), P(tauBiasRecursion));
+                       "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0, 0 <= mpcObserverGain <= 1, tauBiasRecursion >= 0, "
+                       "mpcGainFloor >= 0 and (with mpcGainFloor > 0) mpcFallbackTau > 0, got %g, %g, %g, %g, %g, %g, %g, %g, %g, %g",
+                       NARX_MPC_MAX, NARX_MPC_BLOCKS, P(mpcHorizon), P(mpcBlock), P(mpcBlocks), P(mpcIterations), P(mpcMoveScale),
+                       P(tauFilter), P(mpcObserverGain), P(tauBiasRecursion), P(mpcGainFloor), P(mpcFallbackTau));
             return Error;
         }
     }
@@ -540,7 +563,30 @@ Status model_do_step(ModelInstance *inst, double h)
             if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
         }
         u = moves[0];
+        /* the sensitivity check (beyond the sources): the drive's speed rises with its command. Where the
+         * forward net says otherwise over the horizon, at the chosen commands or at the last one held, it is
+         * off its data (a loaded state the no-load identification never saw: held-out seed 1117, -10 ... -33
+         * rpm/V under the rated load against ~+100 elsewhere) and its optimum is not used: the command moves
+         * by an integral step on the full-scale gain (the nets' reference range over their command range)
+         * instead. Checked at the optimum alone, the controller alternated between the two commands. */
+        int fallback = 0;
+        if (P(mpcGainFloor) > 0.0) {
+            double held[NARX_MPC_BLOCKS];
+            for (int b = 0; b < q.blocks; b++) held[b] = fmin(fmax(x[X_U_PREV], lo), hi);
+            const double sens = fmin(mpc_sensitivity(&q, moves, lo, hi), mpc_sensitivity(&q, held, lo, hi));
+            if (!isfinite(sens)) return net_failed(inst, "forward", sens, r, y);
+            if (sens < P(mpcGainFloor) * NARX_FULL_SCALE_GAIN) {
+                fallback = 1;
+                u = fmin(fmax(x[X_U_PREV] + h / P(mpcFallbackTau) * (ref[0] - y) / NARX_FULL_SCALE_GAIN, lo), hi);
+                if (with_correction && (u >= hi ? e_now > 0.0 : (u <= lo && e_now < 0.0))) {
+                    /* conditional integration, as above: no correction into the saturated command */
+                    for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
+                    z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
+                }
+            }
+        }
         inst->v[VR_mpcCost] = cost;
+        inst->v[VR_mpcFallback] = fallback;
     }
 #endif
     /* conditional integration: at a limit, the integral keeps only changes back into range */

@@ -216,8 +216,10 @@ def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat 
         raise typer.BadParameter("--multistep-forward is for the motor")
     options = {"multistep": True} if multistep_forward else {}
     if seeds is not None:
-        if not hasattr(ident, "identify_seeds") or seeds < 1:
-            raise typer.BadParameter("--seeds N (N >= 1) is for the motor")
+        if not hasattr(ident, "identify_seeds"):
+            raise typer.BadParameter(f"--seeds N is for the motor (the {plant} identifies one seed: give --seed)")
+        if seeds < 1:
+            raise typer.BadParameter(f"--seeds N needs N >= 1, got {seeds}")
         out = out or Path("results/motor/seeds")
         ident.identify_seeds(ident.seed_list(first, seeds), out,
                              report_dir or _written(None, update_repo, ident.REPORT_DIR, out), echo=typer.echo, **options)

@@ -47,13 +47,25 @@ MPC_HORIZON, MPC_BLOCK, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 
 # The move scale and NARX_MPC's governor rate, chosen over the 10 identification seeds of the study (1100-1109)
 # and checked on 10 others (1110-1119) with the tachometer noise on (docs/motor/control.md): worst band
 # excursion beyond Table 2, median seed, 0.39 -> 0.26 points (held out: 0.47 -> 0.30), R1 met on every
-# seed and R5 on every seed but held-out 1117 either way (docs/motor/forward-refinement.md). A smaller move scale damps the answer to the noise fed back through the predictor's
+# seed and R5 on every seed but held-out 1117 either way (docs/motor/forward-refinement.md; 1117: the
+# sensitivity check below). A smaller move scale damps the answer to the noise fed back through the predictor's
 # state; the slower trajectory (600 of the 720 rpm/s the drive's torque allows at half its breakdown
 # acceleration) leaves the forward net less dynamic error at its end. Noise-free the smaller scale is not
 # better (0.37 -> 0.46 points): it trades dynamic accuracy for noise rejection.
 MPC_MOVE_SCALE = 0.015                         # V/rpm (was 0.03)
 MPC_GOVERNOR_RATE = 600.0                      # rpm/s, NARX_MPC's refRateMax (the FMU's default stays GOVERNOR_RATE)
 MPC_TAU_BIAS_RECURSION = 0.0                   # s, the bias split (0: all of the bias in the recursion)
+# The predictive mode's sensitivity check (narx_inverse.c): where the forward net's mean answer over the horizon
+# to more command is below this share of the full-scale gain (the nets' reference range over their command
+# range, 150 rpm/V for the motor), its optimum is not used and the command moves by an integral step on the
+# full-scale gain, time constant d T_s. The answer is taken at the chosen commands and at the last command held
+# (at either the net can be off its data: on the check at the optimum alone the controller alternated between
+# the step's command and the net's). Held-out identification seed 1117's net answers -10 ... -33 rpm/V at the
+# rated load's states, the nets ~+100 rpm/V along the tests elsewhere. The time constant was chosen on the
+# study's seeds (1100-1109, noise on): d T_s leaves their median band excursion at 0.26 points, 2 d T_s
+# (tauCorrection's rule) makes it 0.30; both bring seed 1117 back within 1 s (docs/motor/forward-refinement.md).
+MPC_GAIN_FLOOR = 0.1
+MPC_FALLBACK_HORIZONS = 1.0                    # default mpcFallbackTau = d T_s
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
 MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
@@ -130,6 +142,11 @@ CHEMOSTAT = NarxController(
     with_forward=True, tau_filter=30.0, y_model="S_model")
 
 CONTROLLERS = {c.identifier: c for c in (MOTOR, CHEMOSTAT)}
+
+
+def full_scale_gain(ref_range, u_range) -> float:
+    """The nets' reference range over their command range (y unit per u unit): the sensitivity check's scale."""
+    return (float(ref_range[1]) - float(ref_range[0])) / (float(u_range[1]) - float(u_range[0]))
 
 
 def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0, 1.0)) -> List[Variable]:
@@ -237,6 +254,15 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
                           "part of the bias inside the prediction's recursion, the rest an output offset added to every "
                           "predicted output and not fed back (in the recursion a bias is amplified by the forward net's "
                           "persistence over the horizon, tachometer noise included); 0: all of d_hat in the recursion"),
+            V("mpcGainFloor", "parameter", "fixed", start=MPC_GAIN_FLOOR, unit="1", min=0.0,
+              description="The sensitivity check (beyond the sources): where the forward net's mean answer over the "
+                          f"horizon to a raised command is below this share of the full-scale gain ({full_scale_gain(ref_range, u_range):g} {yu}/{uu}), "
+                          "the prediction is off the net's data and not used: the command moves by "
+                          "h / mpcFallbackTau (r_g - y) / full-scale gain instead (0: no check)"),
+            V("mpcFallbackTau", "parameter", "fixed", start=MPC_FALLBACK_HORIZONS * horizon * c.sampling_time, unit="s",
+              min=0.0, description="Time constant of the integral step the sensitivity check falls back to (default d T_s)"),
+            V("mpcFallback", "local", "discrete", type="Boolean", start=0.0,
+              description="The last command came from the sensitivity check's integral step, not the prediction"),
             V("mpcCost", "local", "discrete", description=f"The cost of the chosen commands (predictive), {yu} squared"),
         ]
     return vs
@@ -281,7 +307,8 @@ def narx_model(c: NarxController, inverse: Path, forward: Optional[Path] = None)
                     step_size=c.sampling_time, n_states=NARX_NXS + horizon, n_work=0, sources=["narx_inverse.c"],
                     c_defines={**_role_defines(c), "NARX_HORIZON": str(horizon), "NARX_CORR_NODES": str(CORRECTION_NODES),
                                "NARX_REF_LO": repr(float(net.input_ranges[0][0])),
-                               "NARX_REF_HI": repr(float(net.input_ranges[0][1]))})
+                               "NARX_REF_HI": repr(float(net.input_ranges[0][1])),
+                               "NARX_FULL_SCALE_GAIN": repr(full_scale_gain(net.input_ranges[0], net.output_ranges[0]))})
 
 
 def narx_sources(work_dir: Path = BUILD_DIR, onnx: Optional[Path] = None, forward: Optional[Path] = None,

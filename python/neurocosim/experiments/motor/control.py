@@ -242,7 +242,7 @@ def tune_motor(out: Path, echo: Callable[[str], None] = print, controller: Optio
 
 
 RECORD = ["reference.y[1]", "motor.speed", "tacho.y[1]", "controller.u", "controller.u_nn", "controller.correction",
-          "controller.refGoverned", "load.y[1]"]
+          "controller.refGoverned", "controller.mpcFallback", "load.y[1]"]
 
 
 def run_motor_test(ssp: Path) -> np.ndarray:
@@ -262,8 +262,11 @@ def metrics(test: str, r: np.ndarray, horizon: Optional[int] = None) -> Dict[str
     # with the horizon-d preview the controller starts on a jump d samples early: leave that out too
     lead = (inverse_horizon() if horizon is None else horizon) * SAMPLE
     t = np.asarray(r["time"])
-    return score(test, t, np.asarray(r["motor.speed"]), reference_at(tt, t), tt.stop, tt.period,
-                 jumps(tt.times, tt.values, tt.ramp, SAMPLE), lead, load=LOAD_WINDOW, high=HIGH)
+    m = score(test, t, np.asarray(r["motor.speed"]), reference_at(tt, t), tt.stop, tt.period,
+              jumps(tt.times, tt.values, tt.ramp, SAMPLE), lead, load=LOAD_WINDOW, high=HIGH)
+    # samples whose command came from the predictive mode's sensitivity check (narx_inverse.c), not the prediction
+    m["fallback_samples"] = float(np.sum(np.asarray(r["controller.mpcFallback"]) > 0.5))
+    return m
 
 
 Results = Dict[Tuple[str, str], Dict[str, float]]

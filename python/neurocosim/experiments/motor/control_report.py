@@ -13,7 +13,8 @@ import numpy as np
 from ...fmubuild.narx_fmu import (CORRECTION_NODES, CORRECTION_SHARE, GOVERNOR_ACCEL, GOVERNOR_RATE, MPC_BLOCK,
                                   MPC_GOVERNOR_RATE,
                                   MPC_BLOCKS, MPC_FILTER, MPC_HORIZON, MPC_ITERATIONS, MPC_MOVE_SCALE,
-                                  MPC_OBSERVER_GAIN, MPC_TAU_CORRECTION, TAU_CORRECTION_HORIZONS)
+                                  MPC_FALLBACK_HORIZONS, MPC_GAIN_FLOOR, MPC_OBSERVER_GAIN, MPC_TAU_CORRECTION,
+                                  TAU_CORRECTION_HORIZONS)
 from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from ...resources import shown
 from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
@@ -291,7 +292,16 @@ def seed_lines(per_seed: Sequence, variant: str) -> List[str]:
             f"* R5 back inside ±{LOAD_BAND:g} % within {R5_WITHIN:g} s of the load step and of its removal: "
             f"{n_r5} of {len(per_seed)} seeds.",
             f"* Median seed by the worst band excursion beyond Table 2 ({med.seed}, excursion "
-            f"{_excess(med, variant):.2f} points): {bands}.", ""]
+            f"{_excess(med, variant):.2f} points): {bands}.", *_fallback_line(per_seed, variant), ""]
+
+
+def _fallback_line(per_seed: Sequence, variant: str) -> List[str]:
+    """Per seed, the samples of R1–R5 whose command came from the sensitivity check (predictive variants)."""
+    counts = {run.seed: [run.results[(t, variant)].get("fallback_samples", 0.0) for t in TESTS] for run in per_seed}
+    if not any(sum(c) for c in counts.values()):
+        return []
+    return ["* Samples whose command came from the sensitivity check, R1 / R2 / R3 / R4 / R5: " + "; ".join(
+        f"{seed} {' / '.join(f'{v:.0f}' for v in c)}" for seed, c in counts.items()) + "."]
 
 
 def figure(runs: Runs, path: Path) -> Path:
@@ -359,8 +369,14 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              "remain — and NARX_G's scheduled integral correction, slowed to "
              f"{MPC_TAU_CORRECTION:g} s, added to the whole trajectory: it takes out what the command limit leaves "
              "(under the rated load the command sits at 10 V, and the tachometer noise clipped there has a biased "
-             "mean); the inverse net gives a starting guess only. The verdicts of the bands give the same run without the tachometer "
-             "noise beside them.", "",
+             "mean); the inverse net gives a starting guess only. Its sensitivity check: where the forward net's mean "
+             "answer over the horizon to a raised command, at the chosen commands or at the last one held, is below "
+             f"{MPC_GAIN_FLOOR:g} × 150 rpm/V (the full-scale gain, 1500 rpm / 10 V), the net is off its data (a loaded "
+             "state the no-load identification never saw) and the command moves by an integral step on the full-scale "
+             f"gain instead (time constant {MPC_FALLBACK_HORIZONS:g} d T_s); samples where it did, in the runs below: "
+             + ", ".join(f"{t} {results[(t, 'NARX_MPC')].get('fallback_samples', 0):.0f}" for t in TESTS
+                         if (t, "NARX_MPC") in results)
+             + ". The verdicts of the bands give the same run without the tachometer noise beside them.", "",
              f"## {nets}", "", *main_table(results, clean), "",
              *limits_lines(limits, results), "", *(noise_lines(results, clean) if clean is not None else []),
              *findings(results, limits, clean, runs, forward)]
