@@ -244,13 +244,13 @@ def test_bias_split_output_offset_is_not_amplified(path):
     assert abs(cost(u, d_hat, 0.0) - cost(u, d_s, d_hat - d_s)) > 1e-3 * cost(u, d_s, d_hat - d_s)
 
 
-
 def test_sensitivity_check_falls_back_to_an_integral_step(path):
     """The sensitivity check (beyond the sources): where the forward net's mean answer over the horizon
-    to a raised command (at the chosen commands or at the last one held) is below mpcGainFloor x the full-scale gain (1500 rpm / 10 V), the command is
-    u(t-1) + h / mpcFallbackTau (r_g(t+1) - y) / (150 rpm/V) and mpcFallback is set. A floor no net
-    reaches forces it at the first sample (r_g(t+1) = speedStart: the reference history before r); the
-    default floor leaves the committed net's optimum there (test_first_sample_minimises_the_stated_cost)."""
+    to a raised command (at the chosen commands or at the last one held) is below mpcGainFloor x the
+    full-scale gain (1500 rpm / 10 V), the command is u(t-1) + h / mpcFallbackTau (r_g(t+1) - y) /
+    (150 rpm/V) and mpcFallback is set. A floor no net reaches forces it at the first sample (r_g(t+1)
+    = speedStart: the reference history before r); the default floor leaves the committed net's optimum
+    there (test_first_sample_minimises_the_stated_cost)."""
     y_start, u_start, y = 1000.0, 6.6, 990.0
     tau = start(path, "mpcFallbackTau")
     d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])

@@ -122,6 +122,13 @@ static double scheduled_correction(const double *nodes, double r)
     return (1.0 - w) * nodes[j] + w * nodes[j + 1];
 }
 
+/* conditional integration: the correction of the last sample back in nodes, its value at r returned */
+static double last_correction(const double *x, int scheduled, double *nodes, double r)
+{
+    for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
+    return scheduled ? scheduled_correction(nodes, r) : x[X_Z];
+}
+
 /* one sample of the reference governor: r_g moves from rg_prev toward r at the rate *vg (updated) */
 static double governor_step(const ModelInstance *inst, double rg_prev, double *vg, double r, double v_own, double h)
 {
@@ -257,6 +264,12 @@ static double mpc_solve(const MpcProblem *q, double lo, double hi, double u_gues
         if (!improved) break;
     }
     return cost;
+}
+
+/* a command at a limit that the error e pushes further into it (the plant's gain taken positive) */
+static int presses_limit(double u, double lo, double hi, double e)
+{
+    return u >= hi ? e > 0.0 : (u <= lo && e < 0.0);
 }
 
 /* The mean over the horizon of d yhat_j / du for every block moved together by a small step from u (down
@@ -512,8 +525,7 @@ Status model_do_step(ModelInstance *inst, double h)
     if (!mpc && with_correction && (out[0] > hi ? e_now > 0.0 : (out[0] < lo && e_now < 0.0)) &&
         (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
         /* conditional integration: no correction into a saturated command; u with the last z */
-        for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
-        z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
+        z = last_correction(x, scheduled, nodes, r);
         in[0] = r + z;
         nn_forward(in, out);
         if (!isfinite(out[0])) return net_failed(inst, "inverse", out[0], r, y);
@@ -553,11 +565,10 @@ Status model_do_step(ModelInstance *inst, double h)
         double moves[NARX_MPC_BLOCKS];
         double cost = mpc_solve(&q, lo, hi, out[0], iterations, moves);
         if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
-        if (with_correction && (moves[0] >= hi ? e_now > 0.0 : (moves[0] <= lo && e_now < 0.0)) &&
+        if (with_correction && presses_limit(moves[0], lo, hi, e_now) &&
             (scheduled ? z != scheduled_correction(x + X_ZN, r) : z != x[X_Z])) {
             /* conditional integration: no correction into a saturated command; the commands with the last z */
-            for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
-            z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
+            z = last_correction(x, scheduled, nodes, r);
             for (int j = 0; j < n; j++) ref[j] += z - z_used;
             cost = mpc_solve(&q, lo, hi, out[0], iterations, moves);
             if (!isfinite(cost)) return net_failed(inst, "forward", cost, r, y);
@@ -578,11 +589,8 @@ Status model_do_step(ModelInstance *inst, double h)
             if (sens < P(mpcGainFloor) * NARX_FULL_SCALE_GAIN) {
                 fallback = 1;
                 u = fmin(fmax(x[X_U_PREV] + h / P(mpcFallbackTau) * (ref[0] - y) / NARX_FULL_SCALE_GAIN, lo), hi);
-                if (with_correction && (u >= hi ? e_now > 0.0 : (u <= lo && e_now < 0.0))) {
-                    /* conditional integration, as above: no correction into the saturated command */
-                    for (int k = 0; k < NARX_CORR_NODES; k++) nodes[k] = x[X_ZN + k];
-                    z = scheduled ? scheduled_correction(nodes, r) : x[X_Z];
-                }
+                /* conditional integration, as above: no correction into the saturated command */
+                if (with_correction && presses_limit(u, lo, hi, e_now)) z = last_correction(x, scheduled, nodes, r);
             }
         }
         inst->v[VR_mpcCost] = cost;

@@ -256,7 +256,8 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
                           "persistence over the horizon, tachometer noise included); 0: all of d_hat in the recursion"),
             V("mpcGainFloor", "parameter", "fixed", start=MPC_GAIN_FLOOR, unit="1", min=0.0,
               description="The sensitivity check (beyond the sources): where the forward net's mean answer over the "
-                          f"horizon to a raised command is below this share of the full-scale gain ({full_scale_gain(ref_range, u_range):g} {yu}/{uu}), "
+                          "horizon to a raised command is below this share of the full-scale gain "
+                          f"({full_scale_gain(ref_range, u_range):g} {yu}/{uu}), "
                           "the prediction is off the net's data and not used: the command moves by "
                           "h / mpcFallbackTau (r_g - y) / full-scale gain instead (0: no check)"),
             V("mpcFallbackTau", "parameter", "fixed", start=MPC_FALLBACK_HORIZONS * horizon * c.sampling_time, unit="s",

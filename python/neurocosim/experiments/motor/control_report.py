@@ -14,12 +14,12 @@ from ...fmubuild.narx_fmu import (CORRECTION_NODES, CORRECTION_SHARE, GOVERNOR_A
                                   MPC_GOVERNOR_RATE,
                                   MPC_BLOCKS, MPC_FILTER, MPC_HORIZON, MPC_ITERATIONS, MPC_MOVE_SCALE,
                                   MPC_FALLBACK_HORIZONS, MPC_GAIN_FLOOR, MPC_OBSERVER_GAIN, MPC_TAU_CORRECTION,
-                                  TAU_CORRECTION_HORIZONS)
+                                  TAU_CORRECTION_HORIZONS, full_scale_gain)
 from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from ...resources import shown
 from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
                             reference_at)
-from .identification import NOISE_RPM
+from .identification import NOISE_RPM, U_RANGE, Y_RANGE
 from .limits import U_MAX, U_MIN, DriveLimits
 from .metrics import LOAD_BAND, SETTLED_BAND, SETTLING_BAND
 
@@ -297,7 +297,7 @@ def seed_lines(per_seed: Sequence, variant: str) -> List[str]:
 
 def _fallback_line(per_seed: Sequence, variant: str) -> List[str]:
     """Per seed, the samples of R1–R5 whose command came from the sensitivity check (predictive variants)."""
-    counts = {run.seed: [run.results[(t, variant)].get("fallback_samples", 0.0) for t in TESTS] for run in per_seed}
+    counts = {run.seed: [run.results[(t, variant)]["fallback_samples"] for t in TESTS] for run in per_seed}
     if not any(sum(c) for c in counts.values()):
         return []
     return ["* Samples whose command came from the sensitivity check, R1 / R2 / R3 / R4 / R5: " + "; ".join(
@@ -371,10 +371,11 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              "(under the rated load the command sits at 10 V, and the tachometer noise clipped there has a biased "
              "mean); the inverse net gives a starting guess only. Its sensitivity check: where the forward net's mean "
              "answer over the horizon to a raised command, at the chosen commands or at the last one held, is below "
-             f"{MPC_GAIN_FLOOR:g} × 150 rpm/V (the full-scale gain, 1500 rpm / 10 V), the net is off its data (a loaded "
+             f"{MPC_GAIN_FLOOR:g} × {full_scale_gain(Y_RANGE, U_RANGE):g} rpm/V (the full-scale gain, {Y_RANGE[1]:g} rpm / "
+             f"{U_RANGE[1]:g} V), the net is off its data (a loaded "
              "state the no-load identification never saw) and the command moves by an integral step on the full-scale "
              f"gain instead (time constant {MPC_FALLBACK_HORIZONS:g} d T_s); samples where it did, in the runs below: "
-             + ", ".join(f"{t} {results[(t, 'NARX_MPC')].get('fallback_samples', 0):.0f}" for t in TESTS
+             + ", ".join(f"{t} {results[(t, 'NARX_MPC')]['fallback_samples']:.0f}" for t in TESTS
                          if (t, "NARX_MPC") in results)
              + ". The verdicts of the bands give the same run without the tachometer noise beside them.", "",
              f"## {nets}", "", *main_table(results, clean), "",
