@@ -127,10 +127,17 @@ def test_seed_report_shows_every_seed_and_the_spread(tmp_path):
         sm["inverse"]["stats"]["marquardt"]["validation"]["S"] = 0.001 * (k + 1)
         summaries[seed] = sm
     text = write_seed_report(summaries, tmp_path).read_text()
-    rows = [line for line in text.splitlines() if line.startswith("| 7 |") or line.startswith("| 8 |")
-            or line.startswith("| 9 |")]
+    statistics, ensembles = (text.split("## The forward net for NARX_MPC (the mean")[i] for i in (0, 1))
+    rows = [line for line in statistics.splitlines() if line.startswith(("| 7 |", "| 8 |", "| 9 |"))]
     assert len(rows) == 3 and rows[1].split("|")[2].strip() == "5"
     assert "horizon d 5 (4 … 6)" in text and "inverse S_N 0.002 (0.001 … 0.003)" in text
+    # the forward ensemble per seed: its members and the predictor rms of the single net, the best restart, the mean
+    ens = base["forward"]["ensemble"]
+    row = next(line for line in ensembles.splitlines() if line.startswith("| 8 |")).split("|")
+    assert row[2].strip() == ", ".join(map(str, ens["members"]))
+    assert float(row[3]) == pytest.approx(ens["single_predictor_rms_rpm"], abs=0.005)
+    assert float(row[4]) == pytest.approx(min(r["predictor_rms_rpm"] for r in ens["restarts"]), abs=0.005)
+    assert float(row[5]) == pytest.approx(ens["predictor_rms_rpm"], abs=0.005)
 
 
 def test_identify_seeds_option_is_checked():
@@ -221,9 +228,18 @@ def test_fits_on_a_short_record(built):
     scores = {k: v["predictor"]["rms"] for k, v in ms["validation"].items()}
     assert ms["label"] == min(scores, key=scores.get) and set(scores) == {
         "one-step", *(f"{o} {n}" for o, n in mi.FORWARD_REFINEMENT["candidates"])}
-    assert set(models["forward"]["fits"]) == {"backprop", "marquardt"} | ({"multistep"} if ms["label"] != "one-step" else set())
-    assert models["forward"]["chosen"] == ("multistep" if ms["label"] != "one-step" else
-                                           min(("backprop", "marquardt"), key=lambda m: models["forward"]["stats"][m]["validation"]["S"]))
+    assert set(models["forward"]["fits"]) == {"backprop", "marquardt", "ensemble"} | (
+        {"multistep"} if ms["label"] != "one-step" else set())
+    assert models["forward"]["chosen"] == ("multistep" if ms["label"] != "one-step" else "ensemble")
+    # the ensemble: the mean of the restarts ranked first by (static-map violations, predictor rms), one net
+    ens, size = models["forward"]["ensemble"], mi.FORWARD_ENSEMBLE
+    ranks = sorted(range(size["restarts"]), key=lambda k: (ens["restarts"][k]["violations"],
+                                                          ens["restarts"][k]["predictor_rms_rpm"]))
+    assert ens["members"] == ranks[:size["members"]] and len(ens["restarts"]) == size["restarts"]
+    mean = models["forward"]["fits"]["ensemble"].net
+    assert mean.n_hidden == size["members"] * mi.HIDDEN["forward"]
+    n = mi.training_half(d)
+    assert ens["predictor_rms_rpm"] == pytest.approx(mi.predictor_rms(mean, d["y"], d["u"], n, 0.025), rel=1e-12)
     for kind in ("forward", "inverse"):
         for meth, st in models[kind]["stats"].items():
             for half in ("training", "validation"):
@@ -242,7 +258,8 @@ def test_committed_nets_and_data():
     data = np.loadtxt(d / "identification.csv", delimiter=",", skiprows=1)
     assert data.shape == (mi.N_TRAIN + mi.N_VALIDATION, 4)
     y, u = data[:, 2], data[:, 1]
-    for kind, regress, hidden in (("forward", forward_regressors, 5), ("inverse", inverse_regressors, 6)):
+    members = summary["forward_ensemble"]["members"]
+    for kind, regress, hidden in (("forward", forward_regressors, 5 * members), ("inverse", inverse_regressors, 6)):
         net, meta = load_onnx(d / f"{kind}.onnx")
         assert net.n_hidden == hidden and net.output_activation == "linear" and meta["sampling_time_s"] == 0.025
         extra = {}
@@ -272,5 +289,6 @@ def test_refit_forward_keeps_the_inverse_and_repeats_the_pipeline(tmp_path):
     np.testing.assert_allclose(load_onnx(tmp_path / "forward.onnx")[0].weights,
                                load_onnx(mi.MODEL_DIR / "forward.onnx")[0].weights, rtol=0, atol=1e-8)
     assert (tmp_path / "inverse.onnx").read_bytes() == inverse
-    assert summary["forward"]["chosen"] == "marquardt" and summary["forward_refinement"] is None
+    assert summary["forward"]["chosen"] == "ensemble" and summary["forward_refinement"] is None
+    assert summary["forward_ensemble"] == mi.FORWARD_ENSEMBLE
     assert json.loads((tmp_path / "training.json").read_text())["inverse"] == summary["inverse"]

@@ -146,6 +146,31 @@ def test_dict_round_trip_json():
     assert net.input_units == ("lbmol/h", "1", "1", "1")
 
 
+def test_mean_net_is_the_members_mean_as_one_net(tmp_path):
+    """nn.network.mean_net (the motor's forward ensemble): the hidden layers side by side give exactly the
+    mean of the members' outputs, and so do the ONNX export and onnxruntime; members of another form are refused."""
+    from neurocosim.nn.network import mean_net
+
+    members = [InverseNet.from_dict({**random_net(seed, n_hidden=h).to_dict(), "output_activation": "linear"})
+               for seed, h in ((3, 5), (4, 5), (5, 3))]
+    mean = mean_net(members)
+    assert mean.n_hidden == 13 and mean.input_names == members[0].input_names
+    X = LO + (HI - LO) * np.random.default_rng(2).uniform(-0.5, 1.5, size=(50, 4))     # inside and outside
+    expected = np.mean([m.forward(X) for m in members], axis=0)
+    np.testing.assert_allclose(mean.forward(X), expected, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(mean.input_jacobian(X), np.mean([m.input_jacobian(X) for m in members], axis=0),
+                               rtol=1e-12, atol=1e-12)
+    path = save_onnx(mean, tmp_path / "mean.onnx")
+    np.testing.assert_allclose(OnnxPredictor(path).predict(X), expected, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="tanh output"):
+        mean_net([random_net(3), random_net(4)])
+    shifted = InverseNet.from_dict({**members[1].to_dict(), "input_ranges": (np.column_stack([LO, HI]) * 2).tolist()})
+    with pytest.raises(ValueError, match="ranges"):
+        mean_net([members[0], shifted])
+    with pytest.raises(ValueError, match="at least one"):
+        mean_net([])
+
+
 # ---------------------------------------------------------------- training
 def test_nrmse_definition():
     Y = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0]])

@@ -258,6 +258,31 @@ class InverseNet:
                                 self.unscale_outputs(np.ones(self.n_out))])
 
 
+def mean_net(nets: Sequence["InverseNet"]) -> "InverseNet":
+    """The mean of nets with a linear output layer as one net: their hidden layers side by side, the output
+    weights divided by their number — exactly the members' mean output (the output scaling is affine). The
+    members must share inputs, outputs, ranges and scaling; the mean keeps the first member's names and info."""
+    nets = list(nets)
+    if not nets:
+        raise ValueError("mean_net needs at least one net")
+    first = nets[0]
+    for n in nets:
+        if n.output_activation != "linear":
+            raise ValueError("mean_net: a tanh output layer's mean is not a net of the same form; "
+                             f"got output_activation {n.output_activation!r}")
+        if (n.n_in, n.n_out, n.output_scale) != (first.n_in, first.n_out, first.output_scale) or not (
+                np.array_equal(n.input_ranges, first.input_ranges) and np.array_equal(n.output_ranges, first.output_ranges)):
+            raise ValueError("mean_net: the members differ in inputs, outputs, ranges or output scaling")
+    parts = [n.unpack() for n in nets]
+    W1 = np.vstack([p[0] for p in parts])
+    b1 = np.concatenate([p[1] for p in parts])
+    W2 = np.hstack([p[2] for p in parts]) / len(nets)
+    b2 = np.mean([p[3] for p in parts], axis=0)
+    d = first.to_dict()
+    d.update(n_hidden=W1.shape[0], weights=InverseNet.pack(W1, b1, W2, b2))
+    return InverseNet.from_dict(d)
+
+
 def weight_labels(n_in: int, n_hidden: int, n_out: int) -> List[str]:
     """Human-readable names of the flat weights, w1 first: e.g. 'bias->h1', 'x1->h1', …"""
     labels: List[str] = []

@@ -19,7 +19,7 @@ from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from ...resources import shown
 from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
                             reference_at)
-from .identification import NOISE_RPM, U_RANGE, Y_RANGE
+from .identification import FORWARD_ENSEMBLE, NOISE_RPM, U_RANGE, Y_RANGE
 from .limits import U_MAX, U_MIN, DriveLimits
 from .metrics import LOAD_BAND, SETTLED_BAND, SETTLING_BAND
 
@@ -359,7 +359,8 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              f"the correction scheduled over the speed ({CORRECTION_NODES} nodes over the net's reference range); "
              "NARX_MPC — beyond the sources, NARX_Inverse's `predictive` mode behind the same governor (its rate "
              f"{MPC_GOVERNOR_RATE:g} rpm/s): the forward "
-             f"net ([S3] Eq. 28's regressor) predicts the speed over {MPC_HORIZON} samples "
+             f"net ([S3] Eq. 28's regressor; the mean of the {FORWARD_ENSEMBLE['members']} best of "
+             f"{FORWARD_ENSEMBLE['restarts']} LM fits, identification.md) predicts the speed over {MPC_HORIZON} samples "
              f"({MPC_HORIZON * SAMPLE:.2f} s) for {MPC_BLOCKS} held commands (move blocks of {MPC_BLOCK} samples, the "
              "last to the horizon's end), and the commands that minimise the squared error to the governed "
              f"reference plus the moves weighted by 1 / ({MPC_MOVE_SCALE:g} V/rpm)² are found by projected "

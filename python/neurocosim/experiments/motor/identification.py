@@ -15,14 +15,17 @@
    tests, then the lowest S_N; for the forward net first the fewest folds of its static map,
    `static_map`, beyond the sources); the inverse net is fitted for every horizon d and the horizon
    with the lowest validation S_N is kept. The inverse fit carries weight decay (`INVERSE_DECAY`).
+   The forward net NARX_MPC predicts with is the mean of the best of 20 single-start LM fits
+   (`FORWARD_ENSEMBLE`, `forward_ensemble`; beyond the sources): ranked by static-map folds, then by the
+   validation error of NARX_MPC's predictor over its horizon, the first 5 averaged into one 4-25-1 net.
    The forward LM net can then be refined for multi-step prediction (`FORWARD_REFINEMENT`, nn.rollout;
    beyond the sources): the same weights refitted to the errors of N-step rollouts, its predictions
    fed back; the net kept is the one (the one-step fit included) whose predictor — NARX_MPC's, the
    filtered one-step error as a bias — predicts the validation half best over the MPC horizon.
    Opt-in (`multistep=True`, `neurocosim identify --multistep-forward`): it narrows NARX_MPC's
    R2–R4 bands but costs R5 (docs/motor/forward-refinement.md); the default is the one-step fit.
-4. The chosen nets (inverse: LM, the better validation mean square; forward: as in 3., the
-   fewest static-map folds first) go to fmus/models/InductionMotorDrive/
+4. The chosen nets (inverse: LM, the better validation mean square; forward: the ensemble of 3., or
+   without it the fewest static-map folds first, then S_N) go to fmus/models/InductionMotorDrive/
    {forward,inverse}.onnx with the data (identification.csv) and training.json; the report to
    docs/motor/identification.md with figures. `identify_seeds` repeats 1–3 for several seeds
    and reports the spread (`neurocosim identify --seeds N`).
@@ -51,7 +54,7 @@ from ...nn.validation import validation_summary
 from ...resources import MODELS_DIR, shown
 from ..common.ssp_files import SCHEDULE_VARIANT
 from .excitation import dwell_statistics, excitation
-from .settings import CORRELATION_PASS, HIDDEN, N_TRAIN, N_VALIDATION, PUBLISHED, VALIDATION, failed_tests  # noqa: F401
+from .settings import CORRELATION_PASS, HIDDEN, N_TRAIN, N_VALIDATION, PUBLISHED, VALIDATION, failed_tests, net_label  # noqa: F401
 
 MODEL_DIR = MODELS_DIR / "InductionMotorDrive"      # the committed nets (read)
 REPORT_DIR = Path("docs") / "motor"                 # the committed report, in the checkout (--update-repo)
@@ -94,6 +97,15 @@ INVERSE_HORIZONS = tuple(range(1, 11))
 # development (seed 1102: simulation 40 → 34.1 rpm, both 40 → 29.0 rpm against both 20 → 28.3 rpm on the
 # validation predictor), cost twice the 20-sample ones and are left out.
 FORWARD_REFINEMENT = dict(candidates=(("simulation", 10), ("both", 10), ("both", 20)), max_iterations=50, stride=2)
+# The forward net as the mean of several LM fits (beyond the sources; NARX_MPC's predictor): `restarts` single-start
+# fits of S3's 4-5-1 net, those with a sound static map ranked by the validation rms of NARX_MPC's predictor over
+# its horizon, the best `members` averaged — one 4-(5·members)-1 net (nn.network.mean_net). The fits differ where
+# the data do not pin the net down; their mean errs less over the horizon than any rule that picks one of them.
+# Measured with NARX_MPC on the study's identification seeds 1100–1109 and on 1110–1119 (docs/motor/
+# forward-refinement.md, "The forward net as an ensemble"): the median worst excursion beyond Table 2 0.26 -> 0.19
+# and 0.32 -> 0.19 points, R1 and R5 on every seed; the best single restart by the same rank 0.23 / 0.29 (R5 9/10
+# held out), the mean of all restarts unranked 0.22, of the best 3 or 10 0.21–0.24.
+FORWARD_ENSEMBLE = dict(restarts=20, members=5)
 # The forward net's static map (beyond the sources): the drive's speed rises with its command everywhere, so a
 # forward net whose steady state at a held command folds back or flattens somewhere in the data's command range
 # is wrong there, however well it fits one step ahead — a predictive controller finds no command that moves the
@@ -278,6 +290,45 @@ def predictor_bias_gain(Ts: float) -> float:
     return float(-np.expm1(-Ts / MPC_FILTER))
 
 
+def predictor_rms(net, y: np.ndarray, u: np.ndarray, n: int, Ts: float) -> float:
+    """rpm: the rms error of NARX_MPC's predictor (the filtered one-step error as its bias, nn.rollout) over its
+    horizon (MPC_HORIZON samples), rollouts from every sample of (y, u) after the first n."""
+    from ...fmubuild.narx_fmu import MPC_HORIZON
+    from ...nn.rollout import multistep_errors
+
+    return multistep_errors(net, y, u, MPC_HORIZON, 1, predictor_bias_gain(Ts), n)["rms"]
+
+
+def forward_ensemble(sets: Dict[str, Tuple[np.ndarray, np.ndarray]], data: Dict[str, np.ndarray], n: int,
+                     seed: int, restarts: int, members: int, echo: Callable[[str], None] = print) -> dict:
+    """FORWARD_ENSEMBLE: `restarts` single-start LM fits of the forward net on the training half (start seeds
+    seed·1000 + k), ranked by (static-map violations, `predictor_rms` on the validation half), the mean of the
+    first `members` (nn.network.mean_net). {"net", "members" (restart indices, best first), "restarts" (per
+    restart: violations, predictor rms in rpm, iterations), "seconds", "iterations"}."""
+    from ...nn.network import mean_net
+
+    if restarts < 1 or not 1 <= members <= restarts:
+        raise ValueError(f"the forward ensemble needs 1 <= members <= restarts, got {members} of {restarts}")
+    y, u = data["y"], data["u"]
+    Ts = float(data["time"][1] - data["time"][0])
+    started = time.perf_counter()
+    fits, record = [], []
+    for k in range(restarts):
+        net, res = train_marquardt(_forward_template(), *sets["training"], restarts=1, seed=seed * 1000 + k,
+                                   max_iterations=LM["max_iterations"], init_range=LM["init_range"])
+        violations = static_map(net, y[:n], u[:n])["violations"]
+        rms = predictor_rms(net, y, u, n, Ts)
+        fits.append(net)
+        record.append({"violations": violations, "predictor_rms_rpm": rms, "iterations": int(res.iterations)})
+    order = sorted(range(restarts), key=lambda k: (record[k]["violations"], record[k]["predictor_rms_rpm"]))[:members]
+    net = mean_net([fits[k] for k in order])
+    member_rms = ", ".join(f"{record[k]['predictor_rms_rpm']:.1f}" for k in order)
+    echo(f"  forward ensemble: the mean of restarts {', '.join(map(str, order))} of {restarts} (validation predictor "
+         f"rms {member_rms} rpm -> {predictor_rms(net, y, u, n, Ts):.1f} rpm)")
+    return {"net": net, "members": order, "restarts": record, "seconds": time.perf_counter() - started,
+            "iterations": sum(r["iterations"] for r in record)}
+
+
 def refine_forward(net, data: Dict[str, np.ndarray], n: int, echo: Callable[[str], None] = print) -> dict:
     """FORWARD_REFINEMENT of the one-step net on the first n samples, chosen on the rest: {"net", "label"
     (of the kept net, "one-step" if no refinement beat it), "horizon", "bias_gain", "validation" (per
@@ -297,10 +348,13 @@ def refine_forward(net, data: Dict[str, np.ndarray], n: int, echo: Callable[[str
 
 
 def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_epochs: Optional[int] = None,
-                echo: Callable[[str], None] = print, backprop: bool = True, multistep: bool = False) -> dict:
+                echo: Callable[[str], None] = print, backprop: bool = True, multistep: bool = False,
+                ensemble: Optional[Dict[str, int]] = FORWARD_ENSEMBLE) -> dict:
     """The forward net by LM (restarts chosen on the validation half) and, with `backprop`, by
-    back-propagation; with `multistep`, the LM net refined for multi-step prediction (`refine_forward`),
-    kept as "multistep" when a refinement beats it; statistics (one-step, Eqs. 15–22) on both halves."""
+    back-propagation; with `ensemble` ({"restarts", "members"}, `forward_ensemble`) the mean of the best
+    LM fits as "ensemble", the chosen net (None: S3's single net, the better of the methods); with `multistep`,
+    the chosen one-step net refined for multi-step prediction (`refine_forward`), kept as "multistep" when a
+    refinement beats it; statistics (one-step, Eqs. 15–22) on both halves."""
     y, u = data["y"], data["u"]
     halves = {"training": slice(0, n), "validation": slice(n, len(y))}
     sets = {k: forward_regressors(y[s], u[s]) for k, s in halves.items()}
@@ -314,7 +368,12 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
                                    str(lm.message), [])}
     if backprop:
         fits = {"backprop": _backprop("forward", template, sets, None, seed, backprop_epochs), **fits}
-    refined = refine_forward(lm_net, data, n, echo) if multistep else None
+    mean = forward_ensemble(sets, data, n, seed, ensemble["restarts"], ensemble["members"], echo) if ensemble else None
+    if mean is not None:
+        fits["ensemble"] = FittedNet("forward", f"levenberg-marquardt, the mean of {len(mean['members'])} of "
+                                     f"{ensemble['restarts']} restarts", mean["net"], mean["seconds"],
+                                     mean["iterations"], "restarts ranked by the validation predictor rms", [])
+    refined = refine_forward(mean["net"] if mean else lm_net, data, n, echo) if multistep else None
     if refined is not None and refined["label"] != "one-step":
         f = refined["fits"][refined["label"]]
         fits["multistep"] = FittedNet("forward", f"levenberg-marquardt, {refined['label']}-step rollouts",
@@ -322,11 +381,16 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
     stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], SPEED_FULL_SCALE) for k in halves} for m, f in fits.items()}
     maps = {m: static_map(f.net, y[train], u[train]) for m, f in fits.items()}
     # between the methods as between the LM restarts: a fold of the static map first, then S_N
-    chosen = "multistep" if "multistep" in fits else min(
+    chosen = "multistep" if "multistep" in fits else "ensemble" if mean else min(
         fits, key=lambda m: (maps[m]["violations"], stats[m]["validation"]["S"]))
     out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
            "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
            "static_map": static_summary(maps[chosen])}
+    if mean is not None:
+        Ts = float(data["time"][1] - data["time"][0])
+        out["ensemble"] = {"members": mean["members"], "restarts": mean["restarts"],
+                           "predictor_rms_rpm": predictor_rms(mean["net"], y, u, n, Ts),
+                           "single_predictor_rms_rpm": predictor_rms(lm_net, y, u, n, Ts)}
     if refined is not None:
         out["multistep"] = {k: refined[k] for k in ("label", "horizon", "bias_gain", "validation")}
         out["multistep"]["iterations"] = {lab: f.iterations for lab, f in refined["fits"].items()}
@@ -343,7 +407,7 @@ def _backprop(kind: str, template, sets, goal: Optional[float], seed: int, epoch
 
 def _echo_fits(kind: str, fits: Dict[str, FittedNet], stats: dict, echo: Callable[[str], None]) -> None:
     for m, f in fits.items():
-        echo(f"  {kind} 4-{HIDDEN[kind]}-1, {f.method}: {f.epochs_or_iterations} "
+        echo(f"  {net_label(kind, f.net).removeprefix('NARX ')}, {f.method}: {f.epochs_or_iterations} "
              f"{'epochs' if m == 'backprop' else 'iterations'}, {f.seconds:.1f} s, S_N train "
              f"{stats[m]['training']['S']:.3g} / validation {stats[m]['validation']['S']:.3g}, M_N "
              f"{stats[m]['validation']['M_percent']:.2f} % ({f.stopped})")
@@ -403,7 +467,7 @@ def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool =
                                   "noise_rpm": NOISE_RPM, "n_train": N_TRAIN, "n_validation": N_VALIDATION,
                                   "backprop": BACKPROP if backprop else None, "lm": LM, "inverse_decay": INVERSE_DECAY,
                                   "validation_defaults": VALIDATION, "dwell": dwell,
-                                  "forward_refinement": forward_settings(multistep)}
+                                  "forward_refinement": forward_settings(multistep), "forward_ensemble": FORWARD_ENSEMBLE}
     return data, models, summary
 
 
@@ -429,7 +493,7 @@ def _export_net(kind: str, m: dict, summary: Dict[str, object], out_dir: Path) -
     """out_dir/<kind>.onnx of the chosen fit; its training.json entry."""
     Ts = summary["sampling_time_s"]
     f = m["fits"][m["chosen"]]
-    meta = {"model": f"NARX {kind} 4-{HIDDEN[kind]}-1 (S3 Eqs. 28, 30)", "method": f.method, "sampling_time_s": Ts,
+    meta = {"model": net_label(kind, f.net) + " (S3 Eqs. 28, 30)", "method": f.method, "sampling_time_s": Ts,
             "data": "identification.csv", "seed": summary["seed"]}
     if kind == "inverse":
         meta["horizon_samples"] = m["horizon"]
@@ -446,9 +510,12 @@ def _export_net(kind: str, m: dict, summary: Dict[str, object], out_dir: Path) -
         entry.update({"horizon_samples": m["horizon"], "horizon_scan": m["horizon_scan"]})
     if "static_map" in m:
         entry["static_map"] = m["static_map"]
+    if "ensemble" in m:
+        entry["ensemble"] = m["ensemble"]
     if "multistep" in m:
         entry["multistep"] = m["multistep"]
     return entry
+
 
 
 def forward_settings(multistep: bool) -> Optional[Dict[str, object]]:
@@ -468,6 +535,7 @@ def refit_forward(folder: Path, echo: Callable[[str], None] = print, multistep: 
     m = fit_forward(data, training_half(data), int(summary["seed"]), None, echo, backprop=False, multistep=multistep)
     summary["forward"] = _export_net("forward", m, summary, folder)
     summary["forward_refinement"] = forward_settings(multistep)
+    summary["forward_ensemble"] = FORWARD_ENSEMBLE
     (folder / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     return summary
 

@@ -7,7 +7,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from .settings import HIDDEN, N_TRAIN, PUBLISHED, VALIDATION, failed_tests
+from .settings import HIDDEN, N_TRAIN, PUBLISHED, VALIDATION, failed_tests, net_label
 
 
 def _figures(data: Dict[str, np.ndarray], models: Dict[str, dict], report_dir: Path) -> List[str]:
@@ -120,6 +120,40 @@ def refinement_lines(ms: dict) -> List[str]:
     return lines
 
 
+def ensemble_lines(ens: dict) -> List[str]:
+    """The forward ensemble (identification.forward_ensemble): every restart's static-map violations and
+    validation predictor rms, the members marked, the mean's rms beside the single LM net's."""
+    rows = [f"| {k} | {r['violations']} | {r['predictor_rms_rpm']:.2f} | {r['iterations']} | "
+            f"{'yes' if k in ens['members'] else ''} |" for k, r in enumerate(ens["restarts"])]
+    return [f"{len(ens['restarts'])} single-start LM fits of the 4-5-1 forward net (start seeds seed · 1000 + k), ranked "
+            "by their static map's violations, then by the rms error of NARX_MPC's predictor (the filtered one-step "
+            "error as a bias inside the recursion) over its horizon from every sample of the validation half (rpm, on "
+            f"the measured speed); the mean of the first {len(ens['members'])} is the forward net "
+            "(nn.network.mean_net: their hidden layers side by side, one net). Validation predictor rms: the mean "
+            f"{ens['predictor_rms_rpm']:.2f} rpm, the single LM net (the restart choice of the source's statistics) "
+            f"{ens['single_predictor_rms_rpm']:.2f} rpm.", "",
+            "| restart | static-map violations | predictor rms (rpm) | LM iterations | member |", "|---|---|---|---|---|",
+            *rows]
+
+
+def seed_ensemble_lines(summaries: Dict[int, dict]) -> List[str]:
+    """Per seed: the forward ensemble's validation predictor rms beside the single LM net's."""
+    rows = []
+    for seed, sm in summaries.items():
+        ens = sm["forward"].get("ensemble")
+        if ens:
+            best = min(r["predictor_rms_rpm"] for r in ens["restarts"])
+            rows.append(f"| {seed} | {', '.join(map(str, ens['members']))} | {ens['single_predictor_rms_rpm']:.2f} | "
+                        f"{best:.2f} | {ens['predictor_rms_rpm']:.2f} |")
+    if not rows:
+        return []
+    return ["", "## The forward net for NARX_MPC (the mean of the best LM restarts, beyond the sources)", "",
+            "Validation half, rms error (rpm) of NARX_MPC's predictor over its horizon: the single LM net (the source's "
+            "restart choice), the best restart by that rms, and the mean of the members "
+            "(experiments/motor/identification.py, `FORWARD_ENSEMBLE`).", "",
+            "| seed | members (restarts) | single LM net | best restart | ensemble |", "|---|---|---|---|---|", *rows]
+
+
 def seed_refinement_lines(summaries: Dict[int, dict]) -> List[str]:
     """Per seed: the forward net kept and its validation errors beside the one-step fit's."""
     rows = []
@@ -175,7 +209,7 @@ def write_seed_report(summaries: Dict[int, dict], report_dir: Path) -> Path:
              + _spread(cols["iS"], ".4g") + "; forward S_N " + _spread(cols["fS"], ".3g") + " ([S3] Table 1: "
              f"{PUBLISHED['S'][1]:.4g}); forward M_N " + _spread(cols["fM"], ".2f") + " % ([S3]: "
              f"{PUBLISHED['M_percent'][1]:.4f} %); smallest speed-bin share " + _spread(cols["smin"], ".3f") + ".",
-             *seed_refinement_lines(summaries)]
+             *seed_ensemble_lines(summaries), *seed_refinement_lines(summaries)]
     path = report_dir / "identification_seeds.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -195,7 +229,7 @@ def write_report(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: 
              "| residual statistic | training (ours) | training [S3] | validation (ours) | validation [S3] |",
              "|---|---|---|---|---|"]
     # Table 1 is the source's one-step statistics: of the better one-step fit (the refined net's are below)
-    one_step = [m for m in models["forward"]["stats"] if m != "multistep"]
+    one_step = [m for m in models["forward"]["stats"] if m not in ("multistep", "ensemble")]
     fwd = models["forward"]["stats"][min(one_step, key=lambda m: models["forward"]["stats"][m]["validation"]["S"])]
     lines.append(f"| mean square S_N | {fwd['training']['S']:.4g} | {PUBLISHED['S'][0]:.4g} | "
                  f"{fwd['validation']['S']:.4g} | {PUBLISHED['S'][1]:.4g} |")
@@ -213,6 +247,9 @@ def write_report(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: 
               "| d | " + " | ".join(str(d) for d in scan) + " |", "|---|" + "---|" * len(scan),
               "| S_N | " + " | ".join(f"{v:.3g}" for v in scan.values()) + " |", "",
               f"Kept: d = {models['inverse']['horizon']} ({1e3 * models['inverse']['horizon'] * summary['sampling_time_s']:.0f} ms)."]
+    if models["forward"].get("ensemble"):
+        lines += ["", "## The forward net as an ensemble (for NARX_MPC; beyond the sources)", "",
+                  *ensemble_lines(models["forward"]["ensemble"])]
     ms = models["forward"].get("multistep")
     if ms:
         lines += ["", "## The forward net's multi-step refinement (for NARX_MPC; beyond the sources)", "",
@@ -230,7 +267,8 @@ def write_report(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: 
         for meth, st in models[kind]["stats"].items():
             for k, v in st.items():
                 acc = v["accepted"]
-                label = f"{kind} 4-{HIDDEN[kind]}-1" + (f" (d = {models[kind]['horizon']})" if kind == "inverse" else "")
+                label = net_label(kind, models[kind]["fits"][meth].net).removeprefix("NARX ") + (
+                    f" (d = {models[kind]['horizon']})" if kind == "inverse" else "")
                 lines.append(f"| {label} | {meth} | {k} | {v['S']:.4g} | {v['M_percent']:.2f} % | "
                              f"{v['m']:.2e} | {v['xi']:.3g} | {'yes' if acc['max_residual'] else 'no'} | "
                              f"{'yes' if acc['xi'] else 'no'} | {100 * v['auto_inside']:.0f} % | "

@@ -39,16 +39,17 @@ def seed_run(seed: int, root: Path, reuse_nets: bool = False,
              echo: Callable[[str], None] = print, multistep_forward: bool = False) -> SeedRun:
     """The seed's pipeline in root/<seed>; `multistep_forward`: the forward net refined for multi-step
     prediction (identification.FORWARD_REFINEMENT). `reuse_nets`: the nets (and tuning) found there
-    kept — but a forward net fitted otherwise than `multistep_forward` asks is fitted again from the
-    recorded identification data (`identification.refit_forward`; the inverse net, the data and the
+    kept — but a forward net fitted otherwise than `multistep_forward` and FORWARD_ENSEMBLE ask is fitted
+    again from the recorded identification data (`identification.refit_forward`; the inverse net, the data and the
     Ziegler–Nichols tuning of the PID, which does not use it, stay)."""
-    from .identification import forward_settings, identify_seeds, refit_forward
+    from .identification import FORWARD_ENSEMBLE, forward_settings, identify_seeds, refit_forward
 
     folder = root / str(seed)
     onnx = folder / "inverse.onnx"
     if reuse_nets and onnx.exists() and (folder / "training.json").exists():
         summary = json.loads((folder / "training.json").read_text())
-        if summary.get("forward_refinement") != forward_settings(multistep_forward):
+        if (summary.get("forward_refinement") != forward_settings(multistep_forward)
+                or summary.get("forward_ensemble") != FORWARD_ENSEMBLE):
             echo(f"seed {seed}: the forward net fitted again from {folder / 'identification.csv'}")
             summary = refit_forward(folder, echo, multistep_forward)
     else:

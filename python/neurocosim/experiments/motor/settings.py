@@ -16,3 +16,11 @@ def failed_tests(st: dict) -> int:
     input cross-correlation of the residuals (each passed with at most 5 % of the lags outside)."""
     return (int(not st["accepted"]["max_residual"]) + int(not st["accepted"]["xi"])
             + int(st["auto_inside"] < CORRELATION_PASS) + int(st["cross_inside"] < CORRELATION_PASS))
+
+
+def net_label(kind: str, net) -> str:
+    """"NARX forward 4-5-1", or for a mean of nets (identification.FORWARD_ENSEMBLE) "NARX forward 4-25-1
+    (the mean of 5 4-5-1 nets)"."""
+    base = HIDDEN[kind]
+    return (f"NARX {kind} 4-{net.n_hidden}-1" +
+            (f" (the mean of {net.n_hidden // base} 4-{base}-1 nets)" if net.n_hidden != base else ""))
