@@ -155,15 +155,17 @@ def controller_values(variant: str, tuning: Optional[Dict[str, float]] = None,
 
 def motor_system(test: str, variant: str, horizon: Optional[int] = None, tuning: Optional[Dict[str, float]] = None,
                  definition: Optional[MotorTest] = None, noise: bool = True,
-                 start_values: Optional[Dict[str, float]] = None) -> SystemDescription:
+                 start_values: Optional[Dict[str, float]] = None, noise_seed: Optional[int] = None) -> SystemDescription:
     """The SSP of test `test` (of TESTS, or `definition` under that name) with one variant (its start
-    values: VARIANTS[variant], or `start_values`)."""
+    values: VARIANTS[variant], or `start_values`); the tachometer noise seeded by `noise_seed` (default:
+    SEED + the test's number)."""
     tt = definition or TESTS[test]
     d = inverse_horizon() if horizon is None else horizon
     times, values = advanced_reference(tt, (d - 1) * SAMPLE)
     ref = Channel(list(times), list(values), 1 if tt.ramp else 0).schedule_values()
     load = Channel([t for t, _ in tt.load], [v for _, v in tt.load]).schedule_values()
-    tacho = {"seed": SEED + (int(test[1:]) if test in TESTS else 0), "sigma[1]": NOISE_RPM if noise else 0.0,
+    seed = SEED + (int(test[1:]) if test in TESTS else 0) if noise_seed is None else noise_seed
+    tacho = {"seed": seed, "sigma[1]": NOISE_RPM if noise else 0.0,
              "alpha[1]": 1.0, "interval[1]": SAMPLE, "deadTime[1]": 0.0}
     ctrl = controller_values(variant, tuning, start_values)
     components, connections = narx_loop(MOTOR, ("motor", "InductionMotorDrive", {}), ("load", "tau_load", load),

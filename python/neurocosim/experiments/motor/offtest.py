@@ -1,0 +1,154 @@
+"""Scenarios off the motor tests: NARX_Inverse's variants on every identification seed's nets at operating
+points none of R1–R5 visits (beyond the sources; docs/motor/forward-refinement.md, "Off the tests").
+
+* Load steps (`LOAD_CASES`): the speed held, a load torque from LOAD_ON to LOAD_OFF, at other speeds and torques
+  than R5's 1390 rpm and rated load. Scored like R5: the time after the step and after the removal from which the
+  true speed stays inside ±LOAD_BAND % (experiments.motor.metrics.settling_after), and the mean |error| over the
+  last second under the load.
+* A setpoint staircase (`STAIRCASE`) between speeds the tests do not hold, 500 rpm among them (below R2–R4's
+  700 rpm). Scored by the largest |error| from SETTLE s after each step to the next one.
+
+Every scenario runs with several tachometer noise seeds (`NOISE_SEEDS`; a single draw moves a recovery time by
+up to half a second) and the worst of them is reported.
+
+    python3 -m neurocosim.experiments.motor.offtest --seeds-dir results/motor/seeds --out /tmp/offtest
+"""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from ...plants.motor import RATED_TORQUE
+from .control import SAMPLE, VARIANTS, MotorTest, inverse_horizon, load_tuning, motor_system, reference_at, run_motor_test
+from .metrics import LOAD_BAND, settling_after
+
+LOAD_CASES = ((1000.0, RATED_TORQUE), (800.0, RATED_TORQUE), (1200.0, 0.4), (600.0, 0.5), (1390.0, 0.5))  # rpm, N·m
+LOAD_ON, LOAD_OFF, LOAD_STOP = 4.0, 8.0, 12.0                                      # s
+STAIRCASE = ((0.0, 900.0), (3.0, 1200.0), (6.0, 500.0), (9.0, 1100.0), (12.0, 800.0), (15.0, 1350.0))  # (s, rpm)
+STAIR_STOP = 18.0                                                                   # s
+SETTLE = 1.5                         # s after a staircase step from which its error counts
+NOISE_SEEDS = (2101, 2102, 2103)     # the tachometer's; the tests' are control.SEED + 0 ... 5
+
+Scores = Dict[str, float]
+
+
+def load_test(speed: float, torque: float) -> MotorTest:
+    """The speed held from t = 0, `torque` (N·m) from LOAD_ON to LOAD_OFF."""
+    return MotorTest(f"L{speed:.0f}", f"{speed:g} rpm, load {torque:g} N·m from {LOAD_ON:g} to {LOAD_OFF:g} s",
+                     LOAD_STOP, (0.0,), (speed,), False, 0.0, ((0.0, 0.0), (LOAD_ON, torque), (LOAD_OFF, 0.0)))
+
+
+def staircase_test() -> MotorTest:
+    return MotorTest("S", "setpoint staircase " + " / ".join(f"{v:g}" for _, v in STAIRCASE) + " rpm", STAIR_STOP,
+                     tuple(t for t, _ in STAIRCASE), tuple(v for _, v in STAIRCASE), False, 0.0)
+
+
+def score_load(r: np.ndarray, speed: float) -> Scores:
+    """Recovery inside ±LOAD_BAND % after the step and after the removal (s; nan: never), and the mean |error|
+    (%) over the last second under the load, on the true speed."""
+    t, e = np.asarray(r["time"]), 100.0 * (np.asarray(r["motor.speed"]) - speed) / speed
+    under = (t >= LOAD_OFF - 1.0) & (t < LOAD_OFF)
+    return {"recovery_s": settling_after(t, e, LOAD_ON, LOAD_OFF, LOAD_BAND),
+            "recovery_off_s": settling_after(t, e, LOAD_OFF, LOAD_STOP + 1.0, LOAD_BAND),
+            "error_under_load": float(np.mean(np.abs(e[under])))}
+
+
+def score_staircase(r: np.ndarray, test: MotorTest) -> List[float]:
+    """Per step after the first: the largest |error| (%) from SETTLE s after it to the next step."""
+    t, y = np.asarray(r["time"]), np.asarray(r["motor.speed"])
+    ref = reference_at(test, t)
+    ends = list(test.times[1:]) + [test.stop]
+    out = []
+    for start, end in zip(test.times[1:], ends[1:]):
+        k = (t >= start + SETTLE) & (t < end)
+        out.append(float(np.max(np.abs(100.0 * (y[k] - ref[k]) / ref[k]))) if k.any() else float("nan"))
+    return out
+
+
+def run_seed(src: Path, out: Path, variants: Sequence[str] = ("NARX_MPC", "NARX_G"),
+             noise_seeds: Sequence[int] = NOISE_SEEDS) -> Dict[str, dict]:
+    """Every scenario with every variant and tachometer noise seed on the nets in src (inverse.onnx, forward.onnx,
+    tuning.json), NARX_Inverse built under out: {variant: {"loads": [Scores per LOAD_CASES and noise seed],
+    "staircase": [errors of every noise seed's run]}}."""
+    from ...ssp import save_ssp
+    from .control import motor_fmus
+    from .seeds import build_controller
+
+    out.mkdir(parents=True, exist_ok=True)
+    for name in ("inverse.onnx", "forward.onnx"):
+        shutil.copy(src / name, out / name)
+    fmu = build_controller(out / "inverse.onnx", out)
+    d, tuning, fmus = inverse_horizon(out / "inverse.onnx"), load_tuning(src / "tuning.json"), motor_fmus(fmu)
+
+    def run(test: MotorTest, variant: str, noise_seed: int) -> np.ndarray:
+        sd = motor_system(test.name, variant, d, tuning, definition=test, start_values=VARIANTS[variant],
+                          noise_seed=noise_seed)
+        return run_motor_test(save_ssp(sd, out / f"{test.name}_{variant}_{noise_seed}.ssp", resources=fmus))
+
+    stairs = staircase_test()
+    return {v: {"loads": [score_load(run(load_test(s, q), v, n), s) for s, q in LOAD_CASES for n in noise_seeds],
+                "staircase": [e for n in noise_seeds for e in score_staircase(run(stairs, v, n), stairs)]}
+            for v in variants}
+
+
+def _worst(values: Sequence[float]) -> float:
+    """The largest value, a nan (never recovered) counting as infinite."""
+    return max((np.inf if np.isnan(v) else v) for v in values)
+
+
+def report(results: Dict[int, Dict[str, dict]], title: str, noise_seeds: Sequence[int] = NOISE_SEEDS) -> str:
+    """Markdown: per variant and load case the recoveries and the mean error under the load over every seed and
+    noise seed (median and worst; a never-recovered run counts as infinite), the staircase's largest error; then
+    per seed whether every run recovered within 1 s."""
+    variants = list(next(iter(results.values())))
+    k = len(noise_seeds)
+    lines = [f"# {title}", "", f"Load steps from {LOAD_ON:g} to {LOAD_OFF:g} s; the staircase "
+             + ", ".join(f"{v:g} rpm at {t:g} s" for t, v in STAIRCASE) + f", its error from {SETTLE:g} s after each "
+             f"step. Every run with the tachometer noise seeds {', '.join(map(str, noise_seeds))}; median and worst "
+             f"over {len(results)} identification seeds × {k} noise seeds (experiments/motor/offtest.py).", ""]
+    for v in variants:
+        lines += [f"## {v}", "", "| scenario | recovery after the step, median / worst | after the removal, median / worst "
+                  "| mean error under the load, median / worst |", "|---|---|---|---|"]
+        for c, (speed, torque) in enumerate(LOAD_CASES):
+            runs = [x for res in results.values() for x in res[v]["loads"][c * k:(c + 1) * k]]
+            cols = []
+            for key in ("recovery_s", "recovery_off_s", "error_under_load"):
+                vals = [np.inf if np.isnan(x[key]) else x[key] for x in runs]
+                unit = " %" if key == "error_under_load" else " s"
+                cols.append(f"{np.median(vals):.2f}{unit} / {max(vals):.2f}{unit}")
+            lines.append(f"| {speed:g} rpm, {torque:g} N·m | " + " | ".join(cols) + " |")
+        stair = [np.inf if np.isnan(x) else x for res in results.values() for x in res[v]["staircase"]]
+        ok = [seed for seed, res in sorted(results.items())
+              if _worst(x["recovery_s"] for x in res[v]["loads"]) <= 1.0
+              and _worst(x["recovery_off_s"] for x in res[v]["loads"]) <= 1.0]
+        lines += ["", f"Staircase, the largest error after each step: median {np.median(stair):.2f} %, worst "
+                  f"{max(stair):.2f} %. Seeds whose every load run is back inside ±{LOAD_BAND:g} % within 1 s of the "
+                  f"step and of the removal: {len(ok)}/{len(results)}" + (f" ({', '.join(map(str, ok))})." if ok else "."),
+                  ""]
+    return "\n".join(lines)
+
+
+def main(argv: Optional[List[str]] = None) -> None:
+    import argparse
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--seeds-dir", type=Path, required=True, help="folder of <seed>/{inverse,forward}.onnx, tuning.json")
+    p.add_argument("--seeds", type=int, nargs="+", default=list(range(1100, 1110)))
+    p.add_argument("--variants", nargs="+", default=["NARX_MPC", "NARX_G"], choices=sorted(VARIANTS))
+    p.add_argument("--noise-seeds", type=int, nargs="+", default=list(NOISE_SEEDS))
+    p.add_argument("--out", type=Path, required=True, help="folder for the builds, SSPs and report.md")
+    a = p.parse_args(argv)
+    missing = [s for s in a.seeds if not (a.seeds_dir / str(s) / "tuning.json").exists()]
+    if missing:
+        p.error(f"no nets and tuning for seeds {missing} in {a.seeds_dir} (neurocosim reproduce motor --seeds N writes them)")
+    results = {s: run_seed(a.seeds_dir / str(s), a.out / str(s), a.variants, a.noise_seeds) for s in a.seeds}
+    text = report(results, f"Off the motor tests, nets of {a.seeds_dir}", a.noise_seeds)
+    print(text)
+    (a.out / "report.md").write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
