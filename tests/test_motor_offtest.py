@@ -63,7 +63,7 @@ def test_scenarios_lie_off_the_tests_and_seed_their_own_noise():
 def test_report_counts_a_never_recovered_run_as_the_worst():
     def runs(last):
         one = {"recovery_s": 0.5, "recovery_off_s": 0.4, "error_under_load": 0.2}
-        return [one] * (len(offtest.LOAD_CASES) - 1) + [last]
+        return [[one]] * (len(offtest.LOAD_CASES) - 1) + [[last]]
     fine = {"NARX_MPC": {"loads": runs({"recovery_s": 0.9, "recovery_off_s": 0.3, "error_under_load": 0.3}),
                          "staircase": [0.5, 0.7]}}
     stuck = {"NARX_MPC": {"loads": runs({"recovery_s": float("nan"), "recovery_off_s": 0.3, "error_under_load": 4.0}),

@@ -8,14 +8,13 @@ the rest an output offset), with every seed's own nets and NARX_Inverse build â€
 """
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
 from .control import PUBLISHED, VARIANTS, inverse_horizon, load_tuning, run_tests
-from .seeds import build_controller, metrics_excess
+from .seeds import build_copied_controller, metrics_excess
 
 SeedResults = Dict[int, Dict[str, Dict[str, float]]]      # seed -> test -> metrics
 
@@ -29,10 +28,7 @@ def run_split(seeds_dir: Path, seeds: Sequence[int], tau: float, out: Path) -> S
     results: SeedResults = {}
     for seed in seeds:
         src, folder = seeds_dir / str(seed), out / str(seed)
-        folder.mkdir(parents=True, exist_ok=True)
-        for name in ("inverse.onnx", "forward.onnx"):
-            shutil.copy(src / name, folder / name)
-        fmu = build_controller(folder / "inverse.onnx", folder)
+        fmu = build_copied_controller(src, folder)
         _, res = run_tests(folder / f"ssp_tau{tau:g}", inverse_horizon(folder / "inverse.onnx"), fmu,
                            load_tuning(src / "tuning.json"), variants={"NARX_MPC": variant})
         results[seed] = {test: m for (test, _), m in res.items()}

@@ -101,10 +101,11 @@ FORWARD_REFINEMENT = dict(candidates=(("simulation", 10), ("both", 10), ("both",
 # fits of S3's 4-5-1 net, those with a sound static map ranked by the validation rms of NARX_MPC's predictor over
 # its horizon, the best `members` averaged — one 4-(5·members)-1 net (nn.network.mean_net). The fits differ where
 # the data do not pin the net down; their mean errs less over the horizon than any rule that picks one of them.
-# Measured with NARX_MPC on the study's identification seeds 1100–1109 and on 1110–1119 (docs/motor/
-# forward-refinement.md, "The forward net as an ensemble"): the median worst excursion beyond Table 2 0.26 -> 0.19
-# and 0.32 -> 0.19 points, R1 and R5 on every seed; the best single restart by the same rank 0.23 / 0.29 (R5 9/10
-# held out), the mean of all restarts unranked 0.22, of the best 3 or 10 0.21–0.24.
+# Chosen with NARX_MPC alone on the study's identification seeds 1100–1109 and on 1110–1119 (docs/motor/
+# forward-refinement.md, "The forward net as an ensemble"; numpy medians): the worst excursion beyond Table 2
+# 0.26 -> 0.19 and 0.32 -> 0.19 points, R1 and R5 on every seed; the best single restart by the same rank 0.23 /
+# 0.29 (R5 9/10 held out), the mean of all restarts unranked 0.22, of the best 3 or 10 0.21–0.24. By the repo's
+# rule (`neurocosim reproduce motor --seeds 10 [--first-seed 1110]`): median seed 0.27 -> 0.18 and 0.35 -> 0.27.
 FORWARD_ENSEMBLE = dict(restarts=20, members=5)
 # The forward net's static map (beyond the sources): the drive's speed rises with its command everywhere, so a
 # forward net whose steady state at a held command folds back or flattens somewhere in the data's command range
@@ -304,7 +305,8 @@ def forward_ensemble(sets: Dict[str, Tuple[np.ndarray, np.ndarray]], data: Dict[
     """FORWARD_ENSEMBLE: `restarts` single-start LM fits of the forward net on the training half (start seeds
     seed·1000 + k), ranked by (static-map violations, `predictor_rms` on the validation half), the mean of the
     first `members` (nn.network.mean_net). {"net", "members" (restart indices, best first), "restarts" (per
-    restart: violations, predictor rms in rpm, iterations), "seconds", "iterations"}."""
+    restart: violations, predictor rms in rpm, iterations), "predictor_rms_rpm" (the mean's), "seconds",
+    "iterations"}."""
     from ...nn.network import mean_net
 
     if restarts < 1 or not 1 <= members <= restarts:
@@ -322,11 +324,12 @@ def forward_ensemble(sets: Dict[str, Tuple[np.ndarray, np.ndarray]], data: Dict[
         record.append({"violations": violations, "predictor_rms_rpm": rms, "iterations": int(res.iterations)})
     order = sorted(range(restarts), key=lambda k: (record[k]["violations"], record[k]["predictor_rms_rpm"]))[:members]
     net = mean_net([fits[k] for k in order])
+    rms = predictor_rms(net, y, u, n, Ts)
     member_rms = ", ".join(f"{record[k]['predictor_rms_rpm']:.1f}" for k in order)
     echo(f"  forward ensemble: the mean of restarts {', '.join(map(str, order))} of {restarts} (validation predictor "
-         f"rms {member_rms} rpm -> {predictor_rms(net, y, u, n, Ts):.1f} rpm)")
-    return {"net": net, "members": order, "restarts": record, "seconds": time.perf_counter() - started,
-            "iterations": sum(r["iterations"] for r in record)}
+         f"rms {member_rms} rpm -> {rms:.1f} rpm)")
+    return {"net": net, "members": order, "restarts": record, "predictor_rms_rpm": rms,
+            "seconds": time.perf_counter() - started, "iterations": sum(r["iterations"] for r in record)}
 
 
 def refine_forward(net, data: Dict[str, np.ndarray], n: int, echo: Callable[[str], None] = print) -> dict:
@@ -387,10 +390,8 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
            "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
            "static_map": static_summary(maps[chosen])}
     if mean is not None:
-        Ts = float(data["time"][1] - data["time"][0])
-        out["ensemble"] = {"members": mean["members"], "restarts": mean["restarts"],
-                           "predictor_rms_rpm": predictor_rms(mean["net"], y, u, n, Ts),
-                           "single_predictor_rms_rpm": predictor_rms(lm_net, y, u, n, Ts)}
+        out["ensemble"] = {k: mean[k] for k in ("members", "restarts", "predictor_rms_rpm")}
+        out["ensemble"]["single_predictor_rms_rpm"] = predictor_rms(lm_net, y, u, n, float(data["time"][1] - data["time"][0]))
     if refined is not None:
         out["multistep"] = {k: refined[k] for k in ("label", "horizon", "bias_gain", "validation")}
         out["multistep"]["iterations"] = {lab: f.iterations for lab, f in refined["fits"].items()}
@@ -515,7 +516,6 @@ def _export_net(kind: str, m: dict, summary: Dict[str, object], out_dir: Path) -
     if "multistep" in m:
         entry["multistep"] = m["multistep"]
     return entry
-
 
 
 def forward_settings(multistep: bool) -> Optional[Dict[str, object]]:

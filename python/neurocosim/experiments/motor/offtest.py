@@ -15,9 +15,8 @@ up to half a second) and the worst of them is reported.
 """
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, Iterable, List, Optional, Sequence
 
 import numpy as np
 
@@ -71,16 +70,13 @@ def score_staircase(r: np.ndarray, test: MotorTest) -> List[float]:
 def run_seed(src: Path, out: Path, variants: Sequence[str] = ("NARX_MPC", "NARX_G"),
              noise_seeds: Sequence[int] = NOISE_SEEDS) -> Dict[str, dict]:
     """Every scenario with every variant and tachometer noise seed on the nets in src (inverse.onnx, forward.onnx,
-    tuning.json), NARX_Inverse built under out: {variant: {"loads": [Scores per LOAD_CASES and noise seed],
+    tuning.json), NARX_Inverse built under out: {variant: {"loads": [[Scores per noise seed] per LOAD_CASES],
     "staircase": [errors of every noise seed's run]}}."""
     from ...ssp import save_ssp
     from .control import motor_fmus
-    from .seeds import build_controller
+    from .seeds import build_copied_controller
 
-    out.mkdir(parents=True, exist_ok=True)
-    for name in ("inverse.onnx", "forward.onnx"):
-        shutil.copy(src / name, out / name)
-    fmu = build_controller(out / "inverse.onnx", out)
+    fmu = build_copied_controller(src, out)
     d, tuning, fmus = inverse_horizon(out / "inverse.onnx"), load_tuning(src / "tuning.json"), motor_fmus(fmu)
 
     def run(test: MotorTest, variant: str, noise_seed: int) -> np.ndarray:
@@ -89,14 +85,14 @@ def run_seed(src: Path, out: Path, variants: Sequence[str] = ("NARX_MPC", "NARX_
         return run_motor_test(save_ssp(sd, out / f"{test.name}_{variant}_{noise_seed}.ssp", resources=fmus))
 
     stairs = staircase_test()
-    return {v: {"loads": [score_load(run(load_test(s, q), v, n), s) for s, q in LOAD_CASES for n in noise_seeds],
+    return {v: {"loads": [[score_load(run(load_test(s, q), v, n), s) for n in noise_seeds] for s, q in LOAD_CASES],
                 "staircase": [e for n in noise_seeds for e in score_staircase(run(stairs, v, n), stairs)]}
             for v in variants}
 
 
-def _worst(values: Sequence[float]) -> float:
-    """The largest value, a nan (never recovered) counting as infinite."""
-    return max((np.inf if np.isnan(v) else v) for v in values)
+def _nan_as_inf(values: Iterable[float]) -> List[float]:
+    """A nan (never recovered) counted as infinite."""
+    return [np.inf if np.isnan(v) else v for v in values]
 
 
 def report(results: Dict[int, Dict[str, dict]], title: str, noise_seeds: Sequence[int] = NOISE_SEEDS) -> str:
@@ -104,26 +100,24 @@ def report(results: Dict[int, Dict[str, dict]], title: str, noise_seeds: Sequenc
     noise seed (median and worst; a never-recovered run counts as infinite), the staircase's largest error; then
     per seed whether every run recovered within 1 s."""
     variants = list(next(iter(results.values())))
-    k = len(noise_seeds)
     lines = [f"# {title}", "", f"Load steps from {LOAD_ON:g} to {LOAD_OFF:g} s; the staircase "
              + ", ".join(f"{v:g} rpm at {t:g} s" for t, v in STAIRCASE) + f", its error from {SETTLE:g} s after each "
              f"step. Every run with the tachometer noise seeds {', '.join(map(str, noise_seeds))}; median and worst "
-             f"over {len(results)} identification seeds × {k} noise seeds (experiments/motor/offtest.py).", ""]
+             f"over {len(results)} identification seeds × {len(noise_seeds)} noise seeds (experiments/motor/offtest.py).", ""]
     for v in variants:
         lines += [f"## {v}", "", "| scenario | recovery after the step, median / worst | after the removal, median / worst "
                   "| mean error under the load, median / worst |", "|---|---|---|---|"]
         for c, (speed, torque) in enumerate(LOAD_CASES):
-            runs = [x for res in results.values() for x in res[v]["loads"][c * k:(c + 1) * k]]
+            runs = [x for res in results.values() for x in res[v]["loads"][c]]
             cols = []
             for key in ("recovery_s", "recovery_off_s", "error_under_load"):
-                vals = [np.inf if np.isnan(x[key]) else x[key] for x in runs]
+                vals = _nan_as_inf(x[key] for x in runs)
                 unit = " %" if key == "error_under_load" else " s"
                 cols.append(f"{np.median(vals):.2f}{unit} / {max(vals):.2f}{unit}")
             lines.append(f"| {speed:g} rpm, {torque:g} N·m | " + " | ".join(cols) + " |")
-        stair = [np.inf if np.isnan(x) else x for res in results.values() for x in res[v]["staircase"]]
+        stair = _nan_as_inf(x for res in results.values() for x in res[v]["staircase"])
         ok = [seed for seed, res in sorted(results.items())
-              if _worst(x["recovery_s"] for x in res[v]["loads"]) <= 1.0
-              and _worst(x["recovery_off_s"] for x in res[v]["loads"]) <= 1.0]
+              if max(_nan_as_inf(x[key] for case in res[v]["loads"] for x in case for key in ("recovery_s", "recovery_off_s"))) <= 1.0]
         lines += ["", f"Staircase, the largest error after each step: median {np.median(stair):.2f} %, worst "
                   f"{max(stair):.2f} %. Seeds whose every load run is back inside ±{LOAD_BAND:g} % within 1 s of the "
                   f"step and of the removal: {len(ok)}/{len(results)}" + (f" ({', '.join(map(str, ok))})." if ok else "."),

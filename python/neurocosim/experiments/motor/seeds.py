@@ -8,6 +8,7 @@ Layout under the root folder: <seed>/{inverse,forward}.onnx, identification.csv,
 from __future__ import annotations
 
 import json
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, List, Sequence
@@ -33,6 +34,15 @@ def build_controller(onnx: Path, folder: Path) -> Path:
 
     return build_fmu(narx_sources(folder / "build", onnx=onnx, forward=Path(onnx).parent / "forward.onnx"), 2,
                      folder / "dist", folder / "build")
+
+
+def build_copied_controller(src: Path, folder: Path) -> Path:
+    """NARX_Inverse (FMI 2) around the nets of src (inverse.onnx, forward.onnx) copied into folder and built
+    there (`build_controller`): the studies that rerun a seed's nets without touching them."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("inverse.onnx", "forward.onnx"):
+        shutil.copy(src / name, folder / name)
+    return build_controller(folder / "inverse.onnx", folder)
 
 
 def seed_run(seed: int, root: Path, reuse_nets: bool = False,
