@@ -202,6 +202,33 @@ def test_correction_not_integrated_into_a_saturated_command(path):
     assert all(u < 10.0 for u, _ in free) and free[-1][1] > 0.0
 
 
+@pytest.mark.parametrize("hold", [0.0, 4.5])
+def test_limit_hold(path, hold):
+    """mpcLimitHold (default 4.5 rpm): a last command at its limit stays there while r(t_k) - y_k (the
+    reference of d samples ago) still exceeds the hold, however low the reference ahead. The command reaches
+    uMax against a reference 100 rpm above the speed; then the reference input drops to 500 rpm, the
+    prediction asks for less command at once, and only the hold keeps it for the d samples the old reference
+    is still r(t_k)."""
+    d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
+    assert start(path, "mpcLimitHold") == 4.5
+    with FmuSession(path) as s:
+        s.initialize({**MPC, "withGovernor": False, "uMax": 7.0, "uStart": 7.0, "speedStart": 1000.0,
+                      "mpcLimitHold": hold})
+        for _ in range(d + 2):
+            s.set(speed_ref=1100.0, speed=1000.0)
+            s.step(H)
+        assert s.get("u") == [7.0]
+        dropped = []
+        for _ in range(d + 2):
+            s.set(speed_ref=500.0, speed=1000.0)
+            s.step(H)
+            dropped.append(s.get("u")[0])
+    if hold > 0.0:
+        assert dropped[:d] == [7.0] * d and dropped[d] < 7.0     # held while r(t_k) = 1100 rpm, then free
+    else:
+        assert dropped[0] < 7.0
+
+
 def test_bias_split_output_offset_is_not_amplified(path):
     """tauBiasRecursion > 0 (the bias split), at the first sample: d_s = (1 - exp(-h / tauBiasRecursion)) d_hat
     is inside the recursion, d_o = d_hat - d_s added to every predicted output and not fed back. mpcCost is

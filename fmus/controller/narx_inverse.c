@@ -23,8 +23,9 @@
  *                    K2 I to the target, [S1] Eq. 5.14), so that the net's static error cannot
  *                    remain: r_now = the reference input of d samples ago (= r(t_k), the output the
  *                    net was asked for at t_k; d = NARX_HORIZON, the net's horizon),
- *                      z += h / tauCorrection (r_now - y_k)  while |r_now - y_k| <= correctionMax,
- *                      |z| <= correctionMax,  u_nn = NN_inv(r + z, y_k, y_k-1, u_k-1).
+ *                      z += h / tauCorrection (r_now - y_k)  while |r_now - y_k| <= correctionWindow,
+ *                      |z| <= correctionMax,  u_nn = NN_inv(r + z, y_k, y_k-1, u_k-1)
+ *                    (correctionWindow 0: correctionMax).
  *                    Integrating r_now - y_k (not r - y_k) keeps the preview out of the integral:
  *                    on a ramp r(t+d) - y(t) is the ramp's advance, not an error.
  *                    scheduledCorrection (beyond the sources): z is not one value but linear between
@@ -70,6 +71,11 @@
  *                    the net's persistence (dNN_fwd/dy over both lags), noise included; as an output offset by
  *                    d. The one-step prediction (j = 0) is the same either way; in steady state d_s = d_hat.
  *                    0: the whole bias in the recursion (d_s = d_hat, d_o = 0).
+ *                    mpcLimitHold > 0 (the limit hold): a last command at a limit stays there while the error
+ *                    r(t_k) - y_k still pushes into it by more than mpcLimitHold. Under a load the forward net
+ *                    never saw, its prediction (the bias amplified by the net's persistence, the tachometer noise
+ *                    in it) can promise an overshoot that does not come and back the command off its limit while
+ *                    the speed is still short of the reference (the rated load at 1390 rpm needs exactly 10 V).
  *                    mpcGainFloor > 0 (the sensitivity check): where the mean over the horizon of d yhat_j / du,
  *                    every block raised together, at the chosen commands or at u_k-1 held, is below
  *                    mpcGainFloor G (G = NARX_FULL_SCALE_GAIN, the nets' reference range over their command
@@ -497,7 +503,8 @@ Status model_do_step(ModelInstance *inst, double h)
         const double zmax = P(correctionMax), dz = h / P(tauCorrection) * e_now;
         /* an error beyond the correction's range is a transient the inverse is still handling,
          * not a static error: the correction integrates inside that range only */
-        const int integrate = !governed && fabs(e_now) <= zmax;
+        const double window = P(correctionWindow) > 0.0 ? P(correctionWindow) : zmax;
+        const int integrate = !governed && fabs(e_now) <= window;
         if (scheduled) {
             /* the increment goes to the two nodes around r(t_k), the speed the error belongs to,
              * weighted so that the correction there moves by exactly dz */
@@ -592,6 +599,13 @@ Status model_do_step(ModelInstance *inst, double h)
                 /* conditional integration, as above: no correction into the saturated command */
                 if (with_correction && presses_limit(u, lo, hi, e_now)) z = last_correction(x, scheduled, nodes, r);
             }
+        }
+        /* the limit hold (beyond the sources): a command at its limit stays there while the error still pushes
+         * into it by more than mpcLimitHold; no correction into it then (conditional integration, as above) */
+        const double hold = P(mpcLimitHold);
+        if (hold > 0.0 && ((x[X_U_PREV] >= hi && e_now > hold) || (x[X_U_PREV] <= lo && e_now < -hold))) {
+            u = x[X_U_PREV];
+            if (with_correction) z = last_correction(x, scheduled, nodes, r);
         }
         inst->v[VR_mpcCost] = cost;
         inst->v[VR_mpcFallback] = fallback;

@@ -65,6 +65,17 @@ MPC_TAU_BIAS_RECURSION = 0.0                   # s, the bias split (0: all of th
 # study's seeds (1100-1109, noise on): d T_s leaves their median band excursion at 0.26 points, 2 d T_s
 # (tauCorrection's rule) makes it 0.30; both bring seed 1117 back within 1 s (docs/motor/forward-refinement.md).
 MPC_GAIN_FLOOR = 0.1
+# The predictive mode's limit hold (narx_inverse.c): a last command at its limit stays there while the speed is
+# more than one tachometer sigma short of the reference. Under the rated load at 1390 rpm the drive needs exactly
+# 10 V; the predictor's bias, noise included and amplified by the net's persistence at a loaded state the no-load
+# identification never saw, otherwise backs the command off and the speed hangs 0.5-1 % low until the slow
+# correction has wound up (study seeds 1102, 1105, 1108 with 5000 + 5000 identification samples: R5 back within
+# 1 s after 1.9 s; with the hold 0.78-0.80 s, bands unchanged within 0.01 points; docs/motor/forward-refinement.md,
+# sixth session). correctionWindow (opt-in, 0: correctionMax) narrows the error range the correction integrates
+# in: 15 rpm narrows NARX_MPC's bands (median seed 0.17 -> 0.15 points, held out 0.27 -> 0.23) and speeds up the
+# median low-speed load recovery off the tests, but one study seed's 600-rpm load run then stays 1 % low for the
+# whole load.
+MPC_LIMIT_HOLD = 4.5                           # rpm (the tachometer's sigma, identification.NOISE_RPM)
 MPC_FALLBACK_HORIZONS = 1.0                    # default mpcFallbackTau = d T_s
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
 FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
@@ -186,8 +197,10 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
         V("tauCorrection", "parameter", "fixed", start=tau_corr, unit="s", min=0.0,
           description="Time constant of the integral correction (default 2 d T_s)"),
         V("correctionMax", "parameter", "fixed", start=corr_max, unit=yu, min=0.0,
-          description="Bound on |correction|, and the error beyond which it is not integrated (a transient, not "
-                      "a static error; default 5 % of the net's reference range)"),
+          description="Bound on |correction|, and (correctionWindow 0) the error beyond which it is not "
+                      "integrated (a transient, not a static error; default 5 % of the net's reference range)"),
+        V("correctionWindow", "parameter", "fixed", start=0.0, unit=yu, min=0.0,
+          description="The error beyond which the correction is not integrated (0: correctionMax)"),
         V("correction", "local", "discrete", unit=yu,
           description="Integral correction z added to the net's reference input (withIntegral)"),
         V("scheduledCorrection", "parameter", "fixed", type="Boolean", start=float(c.scheduled_correction),
@@ -254,6 +267,10 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
                           "part of the bias inside the prediction's recursion, the rest an output offset added to every "
                           "predicted output and not fed back (in the recursion a bias is amplified by the forward net's "
                           "persistence over the horizon, tachometer noise included); 0: all of d_hat in the recursion"),
+            V("mpcLimitHold", "parameter", "fixed", start=MPC_LIMIT_HOLD, unit=yu, min=0.0,
+              description="The limit hold (beyond the sources): a last command at its limit stays there while the "
+                          f"error r(t) - y(t) pushes into it by more than this ({yu}; 0: off). Under a load the "
+                          "forward net never saw its prediction can back the command off the limit the drive needs"),
             V("mpcGainFloor", "parameter", "fixed", start=MPC_GAIN_FLOOR, unit="1", min=0.0,
               description="The sensitivity check (beyond the sources): where the forward net's mean answer over the "
                           "horizon to a raised command is below this share of the full-scale gain "

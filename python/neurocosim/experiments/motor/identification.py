@@ -6,8 +6,9 @@
    levels balanced over the speed range, long and short holds), seeded, drives
    InductionMotorDrive in co-simulation (our master, Gauss–Seidel): a `Schedule` variant carries
    the levels, an `Instruments` block adds the tachometer noise (σ = 0.3 % of 1500 rpm, white,
-   sampled at T_s). 6000 samples: the first half trains, the second validates; the dwell
-   statistics of both halves (`motor_excitation.dwell_statistics`) are recorded.
+   sampled at T_s). 10000 samples (settings.N_TRAIN; S3 §5.1 has 6000): the first half trains, the
+   second validates; the dwell statistics of both halves (`motor_excitation.dwell_statistics`) are
+   recorded.
 3. Forward (4-5-1) and inverse (4-6-1) NARX nets (`nn.narx`), each trained by the paper's
    back-propagation with momentum and by Levenberg–Marquardt; validation statistics Eqs. 15–22,
    residual auto- and input cross-correlations with 99 % limits, for both sets. LM runs several
