@@ -12,7 +12,7 @@ from conftest import DIST, fmu_path
 from neurocosim.experiments.motor import identification as mi
 from neurocosim.experiments.motor.excitation import dwell_statistics, excitation
 from neurocosim.nn import OnnxPredictor, load_onnx
-from neurocosim.nn.narx import forward_regressors, inverse_regressors
+from neurocosim.nn.narx import forward_lags, forward_regressors, inverse_regressors
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +73,8 @@ def test_validation_score_counts_failed_tests():
 
 class _Arx:
     """A made-up forward model y(t) = 0.5 y(t-1) + 0.3 y(t-2) + 0.2 k(u): steady state k(u) (rpm)."""
+
+    input_names = ("y_1", "y_2", "u_1", "u_2")          # S3 Eq. 28's regressor (nn.narx.forward_lags reads it)
 
     def __init__(self, k):
         self.k = k
@@ -262,7 +264,8 @@ def test_committed_nets_and_data():
     for kind, regress, hidden in (("forward", forward_regressors, 5 * members), ("inverse", inverse_regressors, 6)):
         net, meta = load_onnx(d / f"{kind}.onnx")
         assert net.n_hidden == hidden and net.output_activation == "linear" and meta["sampling_time_s"] == 0.025
-        extra = {}
+        extra = {"lags": forward_lags(net)} if kind == "forward" else {}
+        assert kind == "inverse" or list(extra["lags"]) == summary["forward_ensemble"]["lags"]
         if kind == "inverse":
             extra["horizon"] = meta["horizon_samples"]
             assert extra["horizon"] == summary["inverse"]["horizon_samples"]

@@ -42,9 +42,14 @@ def test_staircase_error_counts_from_settle_after_each_step():
     third = (t >= test.times[2]) & (t < test.times[3])
     y[third & (t < test.times[2] + offtest.SETTLE)] *= 1.10        # a transient before SETTLE: not counted
     y[third & (t >= test.times[2] + offtest.SETTLE)] *= 1.004       # 0.4 % after it: counted
-    errors = offtest.score_staircase(record(t, y), test)
+    lead = 6 * control.SAMPLE
+    early = (t >= test.times[4] - lead) & (t < test.times[4])
+    y[early] = ref[early] * 1.03                                      # moving toward the next step early: not counted
+    y[(t >= test.times[4] - lead - control.SAMPLE) & (t < test.times[4] - lead)] *= 1.002   # the sample before: counted
+    errors = offtest.score_staircase(record(t, y), test, lead)
     assert len(errors) == len(test.times) - 1
-    assert errors[1] == pytest.approx(0.4, rel=1e-6) and max(errors[:1] + errors[2:]) == pytest.approx(0.0, abs=1e-12)
+    assert errors[1] == pytest.approx(0.4, rel=1e-6) and errors[2] == pytest.approx(0.2, rel=1e-6)
+    assert max(errors[:1] + errors[3:]) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_scenarios_lie_off_the_tests_and_seed_their_own_noise():

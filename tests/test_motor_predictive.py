@@ -15,6 +15,7 @@ from conftest import DIST, assert_initialization_refused, fmu_path
 from neurocosim.experiments.motor.identification import MODEL_DIR
 from neurocosim.fmu_session import FmuSession
 from neurocosim.nn import load_onnx
+from neurocosim.nn.narx import forward_lags
 
 H = 0.025
 MPC = {"predictive": True, "withIntegral": False}
@@ -28,6 +29,24 @@ def path(built_fmus):
 
 def start(path, name):
     return float(next(v.start for v in read_model_description(str(path)).modelVariables if v.name == name))
+
+
+def one_step(fwd, yh, uh) -> float:
+    """The forward net's prediction from the past speeds yh and commands uh, newest first (as many as its lags)."""
+    ny, nu = forward_lags(fwd)
+    return float(fwd.forward([list(yh[:ny]) + list(uh[:nu])])[0, 0])
+
+
+def predicted(fwd, yh, uh, u, n, inside=0.0, offset=0.0) -> np.ndarray:
+    """The predictive mode's recursion for the command u held n samples, from the predictor's speeds yh (y_k,
+    y_k-1, ...) and the commands uh (u_k-1, ...): `inside` added in the recursion, `offset` to every output."""
+    ny, nu = forward_lags(fwd)
+    ya, ua, out = list(yh[:ny]), list(uh[:nu]), []
+    for _ in range(n):
+        ua = [u] + ua[:-1]
+        ya = [one_step(fwd, ya, ua) + inside] + ya[:-1]
+        out.append(ya[0] + offset)
+    return np.array(out)
 
 
 def test_off_by_default(path):
@@ -46,16 +65,13 @@ def test_first_sample_minimises_the_stated_cost(path):
     d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
     n, scale, tau = int(start(path, "mpcHorizon")), start(path, "mpcMoveScale"), start(path, "tauFilter")
     y_start, u_start, y, r = 1000.0, 6.6, 1003.0, 1100.0
-    f = lambda a, b, u1, u2: float(fwd.forward([[a, b, u1, u2]])[0, 0])
-    d_hat = -np.expm1(-H / tau) * (y - f(y_start, y_start, u_start, u_start))
+    ny, nu = forward_lags(fwd)
+    d_hat = -np.expm1(-H / tau) * (y - one_step(fwd, [y_start] * ny, [u_start] * nu))
     ref = [y_start] * (d - 1) + [r] * (n - d + 1)
 
     def cost(u):
-        ya, yb, up, c = y, y_start, u_start, 0.0
-        for j in range(n):
-            ya, yb, up = f(ya, yb, u, up) + d_hat, ya, u
-            c += (ya - ref[j]) ** 2
-        return c + ((u - u_start) / scale) ** 2
+        ys = predicted(fwd, [y] + [y_start] * (ny - 1), [u_start] * nu, u, n, d_hat)
+        return float(np.sum((ys - ref) ** 2)) + ((u - u_start) / scale) ** 2
 
     with FmuSession(path) as s:
         s.initialize({**MPC, "withGovernor": False, "mpcBlocks": 1, "speedStart": y_start, "uStart": u_start})
@@ -166,12 +182,13 @@ def test_prediction_errors_of_the_forward_net():
     from neurocosim.experiments.motor.prediction import prediction_errors
 
     fwd = load_onnx(MODEL_DIR / "forward.onnx")[0]
+    m = max(forward_lags(fwd))
     rng = np.random.default_rng(5)
     u = np.repeat(rng.uniform(3.0, 9.0, 20), 15)
     y = np.zeros(u.size)
-    y[0] = y[1] = 600.0
-    for k in range(2, u.size):
-        y[k] = fwd.forward([[y[k - 1], y[k - 2], u[k - 1], u[k - 2]]])[0, 0]
+    y[:m] = 600.0
+    for k in range(m, u.size):
+        y[k] = one_step(fwd, y[k - 1::-1], u[k - 1::-1])
     t = H * np.arange(u.size)
     exact = prediction_errors({"time": t, "motor.speed": y, "controller.u": u}, 10)
     assert exact["shift"] == 0.0 and exact["one_step_rms"] < 1e-9 and exact["max"] < 1e-9
@@ -239,20 +256,17 @@ def test_bias_split_output_offset_is_not_amplified(path):
     n, scale, tau, tau_s = int(start(path, "mpcHorizon")), start(path, "mpcMoveScale"), start(path, "tauFilter"), 2.0
     assert start(path, "tauBiasRecursion") == 0.0                # the default: all of d_hat in the recursion
     y_start, u_start, y, r = 1000.0, 6.6, 1020.0, 1000.0
-    f = lambda a, b, u1, u2: float(fwd.forward([[a, b, u1, u2]])[0, 0])
-    d_hat = -np.expm1(-H / tau) * (y - f(y_start, y_start, u_start, u_start))
+    ny, nu = forward_lags(fwd)
+    d_hat = -np.expm1(-H / tau) * (y - one_step(fwd, [y_start] * ny, [u_start] * nu))
     d_s = -np.expm1(-H / tau_s) * d_hat
     ref = [y_start] * (d - 1) + [r] * (n - d + 1)
+    yh, uh = [y] + [y_start] * (ny - 1), [u_start] * nu
 
-    def predicted(u, inside, offset):
-        ya, yb, up, out = y, y_start, u_start, []
-        for _ in range(n):
-            ya, yb, up = f(ya, yb, u, up) + inside, ya, u
-            out.append(ya + offset)
-        return np.array(out)
+    def prediction(u, inside, offset):
+        return predicted(fwd, yh, uh, u, n, inside, offset)
 
     def cost(u, inside, offset):
-        return float(np.sum((predicted(u, inside, offset) - ref) ** 2) + ((u - u_start) / scale) ** 2)
+        return float(np.sum((prediction(u, inside, offset) - ref) ** 2) + ((u - u_start) / scale) ** 2)
 
     with FmuSession(path) as s:
         s.initialize({**MPC, "withGovernor": False, "mpcBlocks": 1, "speedStart": y_start, "uStart": u_start,
@@ -263,8 +277,8 @@ def test_bias_split_output_offset_is_not_amplified(path):
         assert s.get("d_hat")[0] == pytest.approx(d_hat, rel=1e-9)
         assert s.get("mpcCost")[0] == pytest.approx(cost(u, d_s, d_hat - d_s), rel=1e-9)
     # the output offset shifts every prediction by exactly d_o; the same bias in the recursion by more at the end
-    shift_out = predicted(u, d_s, d_hat - d_s) - predicted(u, d_s, 0.0)
-    shift_in = predicted(u, d_hat, 0.0) - predicted(u, d_s, 0.0)
+    shift_out = prediction(u, d_s, d_hat - d_s) - prediction(u, d_s, 0.0)
+    shift_in = prediction(u, d_hat, 0.0) - prediction(u, d_s, 0.0)
     assert np.allclose(shift_out, d_hat - d_s, rtol=1e-12)
     assert shift_in[0] == pytest.approx(d_hat - d_s, rel=1e-9)   # the one-step prediction is the same either way
     assert shift_in[-1] > 2.0 * shift_out[-1] > 0.0              # the net's persistence
@@ -296,3 +310,66 @@ def test_sensitivity_check_falls_back_to_an_integral_step(path):
     assert fell_back and u == 6.61                                # the step is clamped to the limits
     u, fell_back = first({})
     assert not fell_back and u > u_start + 0.05                  # the optimum: the speed is to rise to 1100 rpm
+
+
+@pytest.fixture(scope="module")
+def lagged_path(tmp_path_factory):
+    """NARX_Inverse around the committed inverse net and a forward net of 4 speed and 3 command lags (more than
+    S3 Eq. 28's 2 + 2), fitted briefly on the committed identification data: the FMU takes the regressor's
+    lags from the net's input names."""
+    from neurocosim.experiments.motor.seeds import build_controller
+    from neurocosim.nn.narx import forward_inputs, forward_regressors, narx_net, train_marquardt
+    from neurocosim.nn.onnx_export import save_onnx
+
+    folder = tmp_path_factory.mktemp("lagged")
+    rows = np.loadtxt(MODEL_DIR / "identification.csv", delimiter=",", skiprows=1)[:2000]
+    lags = (4, 3)
+    template = narx_net(forward_inputs(lags), ("rpm",) * 4 + ("V",) * 3, [(0.0, 1500.0)] * 4 + [(0.0, 10.0)] * 3,
+                        "speed", "rpm", (0.0, 1500.0), 5)
+    net = train_marquardt(template, *forward_regressors(rows[:, 2], rows[:, 1], lags), restarts=1, seed=1,
+                          max_iterations=30)[0]
+    save_onnx(net, folder / "forward.onnx", {"model": "test forward net, lags (4, 3)"})
+    shutil.copy(MODEL_DIR / "inverse.onnx", folder / "inverse.onnx")
+    return build_controller(folder / "inverse.onnx", folder), net
+
+
+def test_forward_net_with_more_lags(lagged_path):
+    """With a (4, 3)-lag forward net the predictor's state holds 4 past outputs and 3 past commands: over 10
+    samples of a constant reference (no governor, one held command) d_hat and mpcCost are the ones computed
+    here from the net — the observer with gain 1, its bias filter, the cost of the given command over the
+    horizon from the shifted histories — and the predictive mode's state survives a get/set round trip."""
+    path, fwd = lagged_path
+    d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
+    n, scale, tau = int(start(path, "mpcHorizon")), start(path, "mpcMoveScale"), start(path, "tauFilter")
+    g = -np.expm1(-H / tau)
+    y_start, u_start, r = 900.0, 6.0, 1000.0
+    ys = 900.0 + 12.0 * np.arange(10) + 3.0 * np.sin(np.arange(10))
+    yh, uh, d_hat, refs = [y_start] * 4, [u_start] * 3, 0.0, [y_start] * d
+
+    def cost(u, yh, uh, ref):
+        return float(np.sum((predicted(fwd, yh, uh, u, n, d_hat) - ref) ** 2)) + ((u - uh[0]) / scale) ** 2
+
+    with FmuSession(path) as s:
+        s.initialize({**MPC, "withGovernor": False, "mpcBlocks": 1, "speedStart": y_start, "uStart": u_start})
+        for k, y in enumerate(ys):
+            if k == 5:
+                state, t_state = s.fmu.getFMUstate(), s.time
+            s.set(speed_ref=r, speed=y)
+            s.step(H)
+            innovation = y - (one_step(fwd, yh, uh) + d_hat)
+            d_hat += g * innovation
+            yh = [y] + yh[:-1]                                     # observer gain 1: ym_k = y_k
+            ref = [refs[j - d] for j in range(1, d)] + [r] * (n - d + 1)     # r given d - j samples ago
+            u = s.get("u")[0]
+            assert s.get("d_hat")[0] == pytest.approx(d_hat, rel=1e-9, abs=1e-9)
+            assert s.get("mpcCost")[0] == pytest.approx(cost(u, yh, uh, ref), rel=1e-9)
+            uh = [u] + uh[:-1]
+            refs = refs[1:] + [r]
+        last = s.get("u")[0]
+        s.fmu.setFMUstate(state)
+        s.fmu.freeFMUstate(state)
+        s.time = t_state
+        for y in ys[5:]:
+            s.set(speed_ref=r, speed=y)
+            s.step(H)
+        assert s.get("u")[0] == last                                    # the histories are in the FMU state

@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neurocosim.nn.narx import FORWARD_INPUTS, forward_regressors, narx_net, train_marquardt
+from neurocosim.nn.narx import (FORWARD_INPUTS, check_lags, forward_inputs, forward_lags, forward_regressors, narx_net,
+                                simulate_forward, train_marquardt)
 from neurocosim.nn.rollout import (filtered_bias, multistep_errors, refine_multistep, rollout, rollout_starts,
                                    select_refined)
 
@@ -31,11 +32,12 @@ def plant_record(n: int = 1200, seed: int = 5, noise: float = 4.5):
     return u, y + noise * rng.standard_normal(n)
 
 
-def one_step_net(u: np.ndarray, y: np.ndarray, n_train: int):
-    template = narx_net(FORWARD_INPUTS, ("rpm", "rpm", "V", "V"), [(0.0, 1500.0)] * 2 + [(0.0, 10.0)] * 2,
+def one_step_net(u: np.ndarray, y: np.ndarray, n_train: int, lags=(2, 2), iterations: int = 60):
+    ny, nu = lags
+    template = narx_net(forward_inputs(lags), ("rpm",) * ny + ("V",) * nu, [(0.0, 1500.0)] * ny + [(0.0, 10.0)] * nu,
                         "speed", "rpm", (0.0, 1500.0), 5)
-    X, T = forward_regressors(y[:n_train], u[:n_train])
-    return train_marquardt(template, X, T, restarts=2, seed=3, max_iterations=60)[0]
+    X, T = forward_regressors(y[:n_train], u[:n_train], lags)
+    return train_marquardt(template, X, T, restarts=2, seed=3, max_iterations=iterations)[0]
 
 
 @pytest.fixture(scope="module")
@@ -44,9 +46,40 @@ def record():
     return u, y, one_step_net(u, y, 600)
 
 
+@pytest.fixture(scope="module")
+def record_lags():
+    """The same record with a forward net of more lags than S3 Eq. 28's: 4 of the speed, 3 of the command."""
+    u, y = plant_record()
+    return u, y, one_step_net(u, y, 600, (4, 3), 20)
+
+
+def test_regressors_with_more_lags():
+    y, u = np.arange(10.0), 10.0 * np.arange(10.0)
+    X, T = forward_regressors(y, u, (3, 2))
+    np.testing.assert_array_equal(X[0], [2.0, 1.0, 0.0, 20.0, 10.0])        # y(t-1..t-3), u(t-1..t-2) at t = 3
+    np.testing.assert_array_equal(T, y[3:])
+    X2, T2 = forward_regressors(y, u)
+    np.testing.assert_array_equal(X2, forward_regressors(y, u, (2, 2))[0])
+    np.testing.assert_array_equal(X2[0], [1.0, 0.0, 10.0, 0.0])             # S3 Eq. 28's
+    assert forward_inputs((3, 2)) == ("y_1", "y_2", "y_3", "u_1", "u_2") and forward_inputs() == FORWARD_INPUTS
+    for bad in ((1, 2), (2, 1), (2.5, 2)):
+        with pytest.raises(ValueError, match="lags"):
+            check_lags(bad)
+
+
+def test_forward_lags_read_from_the_input_names(record, record_lags):
+    assert forward_lags(record[2]) == (2, 2) and forward_lags(record_lags[2]) == (4, 3)
+    inverse_like = narx_net(("r_next", "y", "y_1", "u_1"), ("rpm",) * 3 + ("V",), [(0.0, 1500.0)] * 3 + [(0.0, 10.0)],
+                            "u", "V", (0.0, 10.0), 3)
+    with pytest.raises(ValueError, match="forward NARX"):
+        forward_lags(inverse_like)
+
+
+@pytest.mark.parametrize("fixture", ["record", "record_lags"])
 @pytest.mark.parametrize("gain", [None, GAIN])
-def test_rollout_sensitivities_are_exact(record, gain):
-    u, y, net = record
+def test_rollout_sensitivities_are_exact(request, fixture, gain):
+    u, y, net = request.getfixturevalue(fixture)
+    m = max(forward_lags(net))
     starts = np.array([60, 200, 555])
     Y, G = rollout(net, y, u, starts, 12, sensitivities=True, bias_gain=gain)
     w, h = net.weights.copy(), 1e-6
@@ -60,18 +93,24 @@ def test_rollout_sensitivities_are_exact(record, gain):
     assert np.abs(fd - G).max() <= 1e-5 * np.abs(G).max()
     # the first step of the parallel model is the net's one-step prediction from the measured speeds
     if gain is None:
-        X, _ = forward_regressors(y, u)
-        np.testing.assert_allclose(Y[:, 0], net.forward(X[starts - 2])[:, 0], rtol=1e-12)
+        X, _ = forward_regressors(y, u, forward_lags(net))
+        np.testing.assert_allclose(Y[:, 0], net.forward(X[starts - m])[:, 0], rtol=1e-12)
+        # and the whole parallel model is simulate_forward's free run from the measured start
+        free = simulate_forward(net, y[starts[0] - m:starts[0]], u[starts[0] - m:starts[0] + 12])
+        np.testing.assert_allclose(Y[0], free[m:], rtol=1e-12)
 
 
-def test_filtered_bias_is_the_controllers_filter(record):
-    u, y, net = record
+@pytest.mark.parametrize("fixture", ["record", "record_lags"])
+def test_filtered_bias_is_the_controllers_filter(request, fixture):
+    u, y, net = request.getfixturevalue(fixture)
+    lags = forward_lags(net)
+    m = max(lags)
     d, _ = filtered_bias(net, y, u, GAIN)
-    X, T = forward_regressors(y, u)
+    X, T = forward_regressors(y, u, lags)
     e = T - net.forward(X)[:, 0]
     ref, acc = np.zeros(len(y)), 0.0
-    for t in range(2, len(y)):
-        acc += GAIN * (e[t - 2] - acc)              # d_hat += (1 - exp(-h / tau)) (innovation), narx_inverse.c
+    for t in range(m, len(y)):
+        acc += GAIN * (e[t - m] - acc)              # d_hat += (1 - exp(-h / tau)) (innovation), narx_inverse.c
         ref[t] = acc
     np.testing.assert_allclose(d, ref, rtol=1e-9, atol=1e-9)
 

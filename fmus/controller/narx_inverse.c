@@ -82,6 +82,11 @@
  *                    range), u_k = clamp(u_k-1 + h / mpcFallbackTau (r_g(t_k+1) + z - y_k) / G) instead, and
  *                    mpcFallback is set.
  *
+ * The forward net's regressor is S3 Eq. 28's (ym_k-1, ym_k-2, u_k-1, u_k-2) above, or with more lags
+ * (beyond the sources): NARX_FWD_NY past outputs and NARX_FWD_NU past commands, newest first, as the
+ * builder reads them from the net's input names (y_1 .. y_ny, u_1 .. u_nu; fmubuild/narx_fmu.py); the
+ * formulas above then hold with the longer histories.
+ *
  * u_k = clamp(u_nn + u_pid, uMin, uMax) (the nets' training range) is the output held over
  * (t_k, t_k+1]. While u_k is clamped the PID integral and the correction z are not advanced in the
  * direction that pushes it further (conditional integration: no integration into a saturated
@@ -104,9 +109,22 @@
 /* X_R_HIST .. X_R_HIST + NARX_HORIZON - 1: the reference inputs of the last d samples, newest first;
  * X_ZN ..: the scheduled correction's nodes, evenly over the net's reference range
  * [NARX_REF_LO, NARX_REF_HI] */
+/* The forward net's regressor: NARX_FWD_NY past outputs, then NARX_FWD_NU past commands, newest first
+ * (S3 Eq. 28: 2 and 2); X_YM_OLD ..: ym_k-2 .., X_U_OLD ..: u_k-3 .. beyond the two of each every net has */
+#ifndef NARX_FWD_NY
+#define NARX_FWD_NY 2
+#endif
+#ifndef NARX_FWD_NU
+#define NARX_FWD_NU 2
+#endif
+_Static_assert(NARX_FWD_NY >= 2 && NARX_FWD_NU >= 2, "the forward regressor has at least two lags of each signal");
+#if NARX_HAS_FORWARD
+_Static_assert(FWD_N_IN == NARX_FWD_NY + NARX_FWD_NU, "the forward net's inputs are NARX_FWD_NY + NARX_FWD_NU lags");
+#endif
 enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID, X_E, X_YM, X_YM_PREV, X_D_HAT,
        X_D_SLOW, X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, X_ZN = X_R_HIST + NARX_HORIZON,
-       NARX_NXS = X_ZN + NARX_CORR_NODES };
+       X_YM_OLD = X_ZN + NARX_CORR_NODES, X_U_OLD = X_YM_OLD + NARX_FWD_NY - 2,
+       NARX_NXS = X_U_OLD + NARX_FWD_NU - 2 };
 _Static_assert(NARX_NXS == MODEL_NSTATES, "state layout of narx_inverse.c and n_states of fmubuild/narx_fmu.py differ");
 
 #define P(name) (inst->v[VR_##name])
@@ -149,14 +167,45 @@ static double governor_step(const ModelInstance *inst, double rg_prev, double *v
     return rg;
 }
 
+#if NARX_HAS_FORWARD
+/* the forward model's state, newest first: ym_k-1 .. (before this sample's observer update) and u_k-1 .. */
+static void model_history(const double *x, double *yh, double *uh)
+{
+    yh[0] = x[X_YM];
+    yh[1] = x[X_YM_PREV];
+    for (int k = 2; k < NARX_FWD_NY; k++) yh[k] = x[X_YM_OLD + k - 2];
+    uh[0] = x[X_U_PREV];
+    uh[1] = x[X_U_PREV2];
+    for (int k = 2; k < NARX_FWD_NU; k++) uh[k] = x[X_U_OLD + k - 2];
+}
+
+/* the forward net's one-step prediction from the past outputs yh and commands uh, newest first */
+static double forward_net(const double *yh, const double *uh)
+{
+    double fin[FWD_N_IN], fout[FWD_N_OUT];
+    for (int k = 0; k < NARX_FWD_NY; k++) fin[k] = yh[k];
+    for (int k = 0; k < NARX_FWD_NU; k++) fin[NARX_FWD_NY + k] = uh[k];
+    fwd_forward(fin, fout);
+    return fout[0];
+}
+#endif
+
 #if NARX_HAS_PREDICTIVE
+/* a history, newest first, moved on by one sample with v the newest */
+static void push_history(double *h, int n, double v)
+{
+    for (int k = n - 1; k > 0; k--) h[k] = h[k - 1];
+    h[0] = v;
+}
+
 /* The predictive mode (beyond the sources): what the forward net predicts for `blocks` held commands
  * (u[0] over the first `block` samples, u[1] over the next `block`, ..., the last to the horizon's end),
- * from the predictor's state (y0, y1) with the bias d_hat inside the recursion;
+ * from the predictor's state yh with the bias d_hat inside the recursion;
  * eps[j] = prediction - reference at t_k+j+1. */
 typedef struct {
-    double y0, y1, u_prev, d_hat, lambda;        /* predictor's outputs at t_k, t_k-1; u_k-1; the bias in the
-                                                    recursion; move weight */
+    double yh[NARX_FWD_NY];                      /* predictor's outputs at t_k, t_k-1, .. */
+    double uh[NARX_FWD_NU];                      /* the commands u_k-1, u_k-2, .. */
+    double d_hat, lambda;                        /* the bias in the recursion; move weight */
     int n, block, blocks;
     const double *ref;                           /* r_g(t_k+1 .. t_k+n) */
     double d_out;                                /* the output offset, added to every predicted output, not fed back */
@@ -164,21 +213,18 @@ typedef struct {
 
 static double mpc_residuals(const MpcProblem *q, const double *u, double *eps)
 {
-    double ya = q->y0, yb = q->y1, up = q->u_prev, cost = 0.0;
+    double ya[NARX_FWD_NY], ua[NARX_FWD_NU], cost = 0.0;
+    for (int k = 0; k < NARX_FWD_NY; k++) ya[k] = q->yh[k];
+    for (int k = 0; k < NARX_FWD_NU; k++) ua[k] = q->uh[k];
     for (int j = 0; j < q->n; j++) {
         const int b = j / q->block;
-        const double uj = u[b < q->blocks ? b : q->blocks - 1];
-        const double fin[FWD_N_IN] = {ya, yb, uj, up};
-        double fout[FWD_N_OUT];
-        fwd_forward(fin, fout);
-        yb = ya;
-        ya = fout[0] + q->d_hat;
-        up = uj;
-        eps[j] = ya + q->d_out - q->ref[j];
+        push_history(ua, NARX_FWD_NU, u[b < q->blocks ? b : q->blocks - 1]);
+        push_history(ya, NARX_FWD_NY, forward_net(ya, ua) + q->d_hat);
+        eps[j] = ya[0] + q->d_out - q->ref[j];
         cost += eps[j] * eps[j];
     }
     for (int b = 0; b < q->blocks; b++) {
-        const double m = u[b] - (b > 0 ? u[b - 1] : q->u_prev);
+        const double m = u[b] - (b > 0 ? u[b - 1] : q->uh[0]);
         cost += q->lambda * m * m;
     }
     return cost;
@@ -218,7 +264,7 @@ static double mpc_solve(const MpcProblem *q, double lo, double hi, double u_gues
     double eps[NARX_MPC_MAX], e1[NARX_MPC_MAX], s[NARX_MPC_BLOCKS * NARX_MPC_MAX];
     double A[NARX_MPC_BLOCKS][NARX_MPC_BLOCKS], g[NARX_MPC_BLOCKS], trial[NARX_MPC_BLOCKS];
     const int m = q->blocks;
-    const double du = 1e-4 * (hi - lo), start = fmin(fmax(q->u_prev, lo), hi), guess = fmin(fmax(u_guess, lo), hi);
+    const double du = 1e-4 * (hi - lo), start = fmin(fmax(q->uh[0], lo), hi), guess = fmin(fmax(u_guess, lo), hi);
     for (int b = 0; b < m; b++) { u[b] = start; trial[b] = guess; }
     double cost = mpc_residuals(q, u, eps);
     if (isfinite(guess)) {
@@ -247,7 +293,7 @@ static double mpc_solve(const MpcProblem *q, double lo, double hi, double u_gues
                 A[b][c] = A[c][b] = v;
             }
             for (int j = 0; j < q->n; j++) g[b] += s[b * q->n + j] * eps[j];
-            const double move = u[b] - (b > 0 ? u[b - 1] : q->u_prev);
+            const double move = u[b] - (b > 0 ? u[b - 1] : q->uh[0]);
             A[b][b] += q->lambda;
             g[b] += q->lambda * move;
             if (b > 0) { A[b][b - 1] -= q->lambda; A[b - 1][b] -= q->lambda; A[b - 1][b - 1] += q->lambda;
@@ -358,6 +404,8 @@ void model_reset(ModelInstance *inst)
     x[X_GOV_AGE] = 1e9;                        /* samples since the governor last limited: none yet */
     for (int k = 0; k < NARX_CORR_NODES; k++) x[X_ZN + k] = 0.0;
     for (int k = 0; k < NARX_HORIZON; k++) x[X_R_HIST + k] = inst->v[VR_Y_START];
+    for (int k = 0; k < NARX_FWD_NY - 2; k++) x[X_YM_OLD + k] = inst->v[VR_Y_START];
+    for (int k = 0; k < NARX_FWD_NU - 2; k++) x[X_U_OLD + k] = inst->v[VR_U_START];
 #if NARX_HAS_PREDICTIVE
     inst->v[VR_mpcCost] = 0.0;
     inst->v[VR_mpcFallback] = 0.0;
@@ -429,6 +477,7 @@ Status model_exit_initialization(ModelInstance *inst)
 #endif
     model_reset(inst);
     inst->xs[X_U] = inst->xs[X_U_PREV] = inst->xs[X_U_PREV2] = fmin(fmax(inst->v[VR_U_START], lo), hi);
+    for (int k = 0; k < NARX_FWD_NU - 2; k++) inst->xs[X_U_OLD + k] = inst->xs[X_U];
     publish(inst);
     return s;
 }
@@ -465,12 +514,11 @@ Status model_do_step(ModelInstance *inst, double h)
     double ym = x[X_YM], d_hat = x[X_D_HAT], d_slow = x[X_D_SLOW];
 
 #if NARX_HAS_FORWARD
+    double yh[NARX_FWD_NY], uh[NARX_FWD_NU];
+    model_history(x, yh, uh);
     if (P(withIMC) > 0.5) {
-        const double fin[FWD_N_IN] = {x[X_YM], x[X_YM_PREV], x[X_U_PREV], x[X_U_PREV2]};
-        double fout[FWD_N_OUT];
-        fwd_forward(fin, fout);
-        if (!isfinite(fout[0])) return net_failed(inst, "forward", fout[0], r, y);
-        ym = fout[0];
+        ym = forward_net(yh, uh);
+        if (!isfinite(ym)) return net_failed(inst, "forward", ym, r, y);
         /* first-order filter of the model-plant difference, exact for a sample-and-hold input */
         d_hat += (P(tauFilter) > 0.0 ? -expm1(-h / P(tauFilter)) : 1.0) * ((y - ym) - d_hat);
         in[0] = r - d_hat;
@@ -482,12 +530,10 @@ Status model_do_step(ModelInstance *inst, double h)
     if (predictive(inst)) {
         /* the predictor's observer: the forward net plus the bias d_hat, its state corrected toward the
          * measurement by mpcObserverGain, the bias integrating what is left (time constant tauFilter) */
-        const double fin[FWD_N_IN] = {x[X_YM], x[X_YM_PREV], x[X_U_PREV], x[X_U_PREV2]};
-        double fout[FWD_N_OUT];
-        fwd_forward(fin, fout);
-        if (!isfinite(fout[0])) return net_failed(inst, "forward", fout[0], r, y);
-        const double innovation = y - (fout[0] + d_hat);
-        ym = fout[0] + d_hat + P(mpcObserverGain) * innovation;
+        const double p = forward_net(yh, uh);
+        if (!isfinite(p)) return net_failed(inst, "forward", p, r, y);
+        const double innovation = y - (p + d_hat);
+        ym = p + d_hat + P(mpcObserverGain) * innovation;
         d_hat += (P(tauFilter) > 0.0 ? -expm1(-h / P(tauFilter)) : 1.0) * innovation;
         /* the bias split: the slow part of d_hat for the recursion (tauBiasRecursion 0: all of it) */
         d_slow = P(tauBiasRecursion) > 0.0 ? d_slow - expm1(-h / P(tauBiasRecursion)) * (d_hat - d_slow) : d_hat;
@@ -565,9 +611,13 @@ Status model_do_step(ModelInstance *inst, double h)
         for (int j = 0; j < n; j++) ref[j] += z_used;
         const double scale = P(mpcMoveScale), lambda = scale > 0.0 ? 1.0 / (scale * scale) : 0.0;
         const int split = P(tauBiasRecursion) > 0.0;
-        const MpcProblem q = {ym, x[X_YM], x[X_U_PREV], split ? d_slow : d_hat, lambda, n,
-                              bounded_int(P(mpcBlock), 1, NARX_MPC_MAX), bounded_int(P(mpcBlocks), 1, NARX_MPC_BLOCKS), ref,
-                              split ? d_hat - d_slow : 0.0};
+        MpcProblem q = {.d_hat = split ? d_slow : d_hat, .lambda = lambda, .n = n,
+                        .block = bounded_int(P(mpcBlock), 1, NARX_MPC_MAX),
+                        .blocks = bounded_int(P(mpcBlocks), 1, NARX_MPC_BLOCKS), .ref = ref,
+                        .d_out = split ? d_hat - d_slow : 0.0};
+        for (int k = 0; k < NARX_FWD_NY; k++) q.yh[k] = yh[k];          /* ym_k-1 .. */
+        push_history(q.yh, NARX_FWD_NY, ym);                            /* ym_k, ym_k-1, .. */
+        for (int k = 0; k < NARX_FWD_NU; k++) q.uh[k] = uh[k];          /* u_k-1, u_k-2, .. */
         const int iterations = bounded_int(P(mpcIterations), 1, 50);
         double moves[NARX_MPC_BLOCKS];
         double cost = mpc_solve(&q, lo, hi, out[0], iterations, moves);
@@ -626,9 +676,11 @@ Status model_do_step(ModelInstance *inst, double h)
     x[X_U_NN] = out[0];
     x[X_U_PID] = upid;
     x[X_E] = x[X_E_PREV] = e;
+    for (int k = NARX_FWD_NU - 3; k >= 0; k--) x[X_U_OLD + k] = k > 0 ? x[X_U_OLD + k - 1] : x[X_U_PREV2];
     x[X_U_PREV2] = x[X_U_PREV];
     x[X_U] = x[X_U_PREV] = u;
     x[X_Y_PREV] = y;
+    for (int k = NARX_FWD_NY - 3; k >= 0; k--) x[X_YM_OLD + k] = k > 0 ? x[X_YM_OLD + k - 1] : x[X_YM_PREV];
     x[X_YM_PREV] = x[X_YM];
     x[X_YM] = ym;
     x[X_D_HAT] = d_hat;

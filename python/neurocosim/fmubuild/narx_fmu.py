@@ -28,6 +28,7 @@ from .variables import FmuModel, Variable
 TAU_CORRECTION_HORIZONS = 2.0                  # default tauCorrection = 2 d T_s (see narx_variables)
 CORRECTION_NODES = 11                          # nodes of the scheduled correction over the net's reference range
 NARX_NXS = 19 + CORRECTION_NODES               # narx_inverse.c's state slots but the d-sample reference history
+                                               # and the forward regressor's lags beyond 2 + 2
 CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of the net's reference range
 # the motor's reference governor: refRateMax half the breakdown acceleration T_b / J = 1.51 N.m / 0.01 kg.m2
 # (1442 rpm/s, experiments/motor_limits.py), the other half the margin the inverter's lag and the slip
@@ -51,8 +52,11 @@ MPC_HORIZON, MPC_BLOCK, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 
 # sensitivity check below). A smaller move scale damps the answer to the noise fed back through the predictor's
 # state; the slower trajectory (600 of the 720 rpm/s the drive's torque allows at half its breakdown
 # acceleration) leaves the forward net less dynamic error at its end. Noise-free the smaller scale is not
-# better (0.37 -> 0.46 points): it trades dynamic accuracy for noise rejection.
-MPC_MOVE_SCALE = 0.015                         # V/rpm (was 0.03)
+# better (0.37 -> 0.46 points): it trades dynamic accuracy for noise rejection. With the forward net of 4 speed and
+# 4 command lags (identification.FORWARD_ENSEMBLE, seventh session) the move weight is what lags the sine: 0.015
+# V/rpm leaves R3 at -0.7 ... +0.6 % even noise-free, 0.03 -0.4 ... +0.3 % with the noise on (median seed 0.30 ->
+# 0.16 points, held out 0.28 -> 0.16; docs/motor/forward-refinement.md, "More lags in the forward net").
+MPC_MOVE_SCALE = 0.03                          # V/rpm (0.015 with S3 Eq. 28's 2 + 2 lags)
 MPC_GOVERNOR_RATE = 600.0                      # rpm/s, NARX_MPC's refRateMax (the FMU's default stays GOVERNOR_RATE)
 MPC_TAU_BIAS_RECURSION = 0.0                   # s, the bias split (0: all of the bias in the recursion)
 # The predictive mode's sensitivity check (narx_inverse.c): where the forward net's mean answer over the horizon
@@ -78,7 +82,6 @@ MPC_GAIN_FLOOR = 0.1
 MPC_LIMIT_HOLD = 4.5                           # rpm (the tachometer's sigma, identification.NOISE_RPM)
 MPC_FALLBACK_HORIZONS = 1.0                    # default mpcFallbackTau = d T_s
 INPUTS = ("r_next", "y", "y_1", "u_1")         # the inverse NARX net's graph inputs (nn.narx.INVERSE_INPUTS)
-FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")  # the forward net's (nn.narx.FORWARD_INPUTS)
 MODEL_FILES = (CTRL_DIR / "narx_inverse.c", CTRL_DIR / "nn_resource.h")
 
 
@@ -303,17 +306,30 @@ def _role_defines(c: NarxController) -> Dict[str, str]:
     return out
 
 
+def forward_net_lags(forward: Path) -> Tuple[int, int]:
+    """(n_y, n_u) of a forward NARX net's ONNX file (inputs y_1 … y_ny, u_1 … u_nu, nn.narx.forward_inputs; one
+    output); ValueError for another net."""
+    from ..nn.narx import forward_lags
+
+    fnet, _ = load_onnx(forward)
+    try:
+        lags = forward_lags(fnet)
+    except ValueError as exc:
+        raise ValueError(f"{forward}: {exc}") from None
+    if len(fnet.output_names) != 1:
+        raise ValueError(f"{forward}: a forward NARX net has one output, got {fnet.output_names}")
+    return lags
+
+
 def narx_model(c: NarxController, inverse: Path, forward: Optional[Path] = None) -> FmuModel:
     net, meta = load_onnx(inverse)
     if tuple(net.input_names) != INPUTS or tuple(net.output_names) != ("u",):
         raise ValueError(f"{inverse}: an inverse NARX net has inputs (r_next, y, y_1, u_1) and output u, "
                          f"got {net.input_names} -> {net.output_names}")
     blobs = [Path(inverse).read_bytes()]
+    lags = (2, 2)
     if c.with_forward:
-        fnet, _ = load_onnx(forward)
-        if tuple(fnet.input_names) != FORWARD_INPUTS or len(fnet.output_names) != 1:
-            raise ValueError(f"{forward}: a forward NARX net has inputs (y_1, y_2, u_1, u_2) and one output, "
-                             f"got {fnet.input_names} -> {fnet.output_names}")
+        lags = forward_net_lags(forward)
         blobs.append(Path(forward).read_bytes())
     horizon = int(meta.get("horizon_samples", 1))
     variables = narx_variables(c, net.output_ranges[0], horizon, net.input_ranges[0])
@@ -322,8 +338,10 @@ def narx_model(c: NarxController, inverse: Path, forward: Optional[Path] = None)
                     description=f"{c.summary}, with {Path(inverse).name} ({meta.get('model', 'inverse NARX net')})"
                                 + (f" and {Path(forward).name}" if c.with_forward else ""),
                     guid=controller_guid(c.identifier, variables, blobs), variables=variables, stop_time=c.stop_time,
-                    step_size=c.sampling_time, n_states=NARX_NXS + horizon, n_work=0, sources=["narx_inverse.c"],
+                    step_size=c.sampling_time, n_states=NARX_NXS + horizon + sum(lags) - 4, n_work=0,
+                    sources=["narx_inverse.c"],
                     c_defines={**_role_defines(c), "NARX_HORIZON": str(horizon), "NARX_CORR_NODES": str(CORRECTION_NODES),
+                               "NARX_FWD_NY": str(lags[0]), "NARX_FWD_NU": str(lags[1]),
                                "NARX_REF_LO": repr(float(net.input_ranges[0][0])),
                                "NARX_REF_HI": repr(float(net.input_ranges[0][1])),
                                "NARX_FULL_SCALE_GAIN": repr(full_scale_gain(net.input_ranges[0], net.output_ranges[0]))})
@@ -341,7 +359,8 @@ def narx_sources(work_dir: Path = BUILD_DIR, onnx: Optional[Path] = None, forwar
     resources = {"inverse.onnx": inverse_path.read_bytes()}
     if forward_path is not None:
         fnet, _ = load_onnx(forward_path)
-        write_c(forward_path, gen_dir, prefix="fwd", input_names=FORWARD_INPUTS, output_names=tuple(fnet.output_names),
+        write_c(forward_path, gen_dir, prefix="fwd", input_names=tuple(fnet.input_names),
+                output_names=tuple(fnet.output_names),
                 resource_name="forward.onnx")
         resources["forward.onnx"] = forward_path.read_bytes()
     return FmuSources(model=model, model_files=list(MODEL_FILES), generated_dir=gen_dir, resources=resources)

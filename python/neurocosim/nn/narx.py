@@ -5,7 +5,7 @@ trainers the issue compares — the paper's pattern-by-pattern back-propagation 
 Nets are `InverseNet`s with a tanh hidden layer and a *linear* output neuron, a bias in every
 neuron, weights initialised uniformly in ±0.5, inputs and output scaled to ±1 on given ranges.
 
-    forward:  φ(t) = [y(t−1), y(t−2), u(t−1), u(t−2)]  →  ŷ(t)            (Eq. 28)
+    forward:  φ(t) = [y(t−1), y(t−2), u(t−1), u(t−2)]  →  ŷ(t)            (Eq. 28; more lags: `forward_inputs`)
     inverse:  φ_inv(t) = [y(t+1), y(t), y(t−1), u(t−1)]  →  û(t)            (docs/sources.md D12)
 
 In control the inverse net gets the reference r(t+1) in place of y(t+1).
@@ -21,15 +21,43 @@ import numpy as np
 from .network import InverseNet
 from .train import train_inverse_net
 
-FORWARD_INPUTS = ("y_1", "y_2", "u_1", "u_2")          # y(t-1), y(t-2), u(t-1), u(t-2)
 INVERSE_INPUTS = ("r_next", "y", "y_1", "u_1")         # y(t+1) (the reference in control), y(t), y(t-1), u(t-1)
 
 
-def forward_regressors(y: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """(Φ, target) for t = 2 … N−1: rows [y(t−1), y(t−2), u(t−1), u(t−2)], target y(t)."""
+def forward_inputs(lags: Tuple[int, int] = (2, 2)) -> Tuple[str, ...]:
+    """The forward net's input names for (n_y, n_u) lags: y_1 … y_ny, u_1 … u_nu (y(t−1) …, u(t−1) …)."""
+    ny, nu = check_lags(lags)
+    return tuple(f"y_{k}" for k in range(1, ny + 1)) + tuple(f"u_{k}" for k in range(1, nu + 1))
+
+
+def check_lags(lags: Sequence[int]) -> Tuple[int, int]:
+    """(n_y, n_u), each at least 2 (every forward net has S3 Eq. 28's two lags of each signal)."""
+    ny, nu = (int(v) for v in lags)
+    if ny < 2 or nu < 2 or (ny, nu) != tuple(lags):
+        raise ValueError(f"a forward NARX regressor has >= 2 whole lags of y and of u, got {tuple(lags)}")
+    return ny, nu
+
+
+def forward_lags(net: InverseNet) -> Tuple[int, int]:
+    """(n_y, n_u) of a forward net, from its input names (`forward_inputs`); ValueError for another net."""
+    names = tuple(net.input_names)
+    ny = sum(1 for n in names if n.startswith("y_"))
+    if ny < 2 or len(names) - ny < 2 or names != forward_inputs((ny, len(names) - ny)):
+        raise ValueError(f"a forward NARX net has inputs y_1 … y_ny, u_1 … u_nu (at least 2 of each), got {names}")
+    return ny, len(names) - ny
+
+
+FORWARD_INPUTS = forward_inputs()                      # S3 Eq. 28: y(t-1), y(t-2), u(t-1), u(t-2)
+
+
+def forward_regressors(y: np.ndarray, u: np.ndarray, lags: Tuple[int, int] = (2, 2)) -> Tuple[np.ndarray, np.ndarray]:
+    """(Φ, target) for t = m … N−1, m = max(n_y, n_u): rows [y(t−1) … y(t−n_y), u(t−1) … u(t−n_u)], target
+    y(t) (S3 Eq. 28 with the default (2, 2))."""
+    ny, nu = check_lags(lags)
     y, u = np.asarray(y, float), np.asarray(u, float)
-    X = np.column_stack([y[1:-1], y[:-2], u[1:-1], u[:-2]])
-    return X, y[2:]
+    m, N = max(ny, nu), len(y)
+    X = np.column_stack([y[m - k: N - k] for k in range(1, ny + 1)] + [u[m - k: N - k] for k in range(1, nu + 1)])
+    return X, y[m:]
 
 
 def inverse_regressors(y: np.ndarray, u: np.ndarray, horizon: int = 1) -> Tuple[np.ndarray, np.ndarray]:
@@ -146,11 +174,13 @@ def train_marquardt(template: InverseNet, X: np.ndarray, Y: np.ndarray, restarts
 
 
 def simulate_forward(net: InverseNet, y0: Sequence[float], u: np.ndarray) -> np.ndarray:
-    """Free-run (simulation) prediction of the forward model: ŷ(t) from ŷ(t−1), ŷ(t−2), u(t−1),
-    u(t−2), started from the measured y(0), y(1)."""
+    """Free-run (simulation) prediction of the forward model: ŷ(t) from ŷ(t−1) … ŷ(t−n_y), u(t−1) …
+    u(t−n_u), started from the measured y(0) … y(m−1), m = max(n_y, n_u)."""
+    ny, nu = forward_lags(net)
+    m = max(ny, nu)
     u = np.asarray(u, float)
     y = np.empty(len(u))
-    y[:2] = y0[:2]
-    for t in range(2, len(u)):
-        y[t] = net.forward([[y[t - 1], y[t - 2], u[t - 1], u[t - 2]]])[0, 0]
+    y[:m] = y0[:m]
+    for t in range(m, len(u)):
+        y[t] = net.forward([[y[t - k] for k in range(1, ny + 1)] + [u[t - k] for k in range(1, nu + 1)]])[0, 0]
     return y

@@ -1,4 +1,4 @@
-"""Multi-step (output-error) refinement of a second-order forward NARX net (S3 Eq. 28's regressor).
+"""Multi-step (output-error) refinement of a forward NARX net (S3 Eq. 28's regressor, or more lags).
 
 The series-parallel fit (`narx.train_marquardt` on `narx.forward_regressors`) minimises the
 one-step error: every regressor holds measured speeds. A predictive controller feeds the net its own
@@ -25,13 +25,15 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .marquardt import marquardt
+from .narx import forward_lags, forward_regressors
 from .network import InverseNet
 
 
-def warm_up(bias_gain: Optional[float]) -> int:
-    """The first start sample: 2, or with the bias filter 5 of its time constants later (its start at
-    0 forgotten)."""
-    return 2 if bias_gain is None else 2 + int(np.ceil(5.0 / bias_gain))
+def warm_up(bias_gain: Optional[float], lags: Tuple[int, int] = (2, 2)) -> int:
+    """The first start sample: m = max(n_y, n_u) (the regressor's longest lag), or with the bias filter 5 of
+    its time constants later (its start at 0 forgotten)."""
+    m = max(lags)
+    return m if bias_gain is None else m + int(np.ceil(5.0 / bias_gain))
 
 
 def rollout_starts(n: int, steps: int, stride: int = 1, first: int = 2) -> np.ndarray:
@@ -52,23 +54,25 @@ def filtered_bias(net: InverseNet, y: np.ndarray, u: np.ndarray, gain: float,
                   ) -> Tuple[np.ndarray, Optional[np.ndarray]]:
     """The predictive controller's bias along the data (NARX_Inverse's predictive mode with observer
     gain 1, fmus/controller/narx_inverse.c): d(t) = d(t−1) + gain (e(t) − d(t−1)), e(t) = y(t) −
-    f(y(t−1), y(t−2), u(t−1), u(t−2)) the one-step error, d = 0 before t = 2; (d (len(y),) rpm,
-    with `sensitivities` ∂d/∂w (len(y), n_weights))."""
+    f(y(t−1), …, u(t−1), …) the one-step error, d = 0 before t = m (the regressor's longest lag); (d (len(y),)
+    rpm, with `sensitivities` ∂d/∂w (len(y), n_weights))."""
     from scipy.signal import lfilter
 
     y, u = np.asarray(y, float), np.asarray(u, float)
     if not 0.0 < gain <= 1.0:
         raise ValueError(f"the bias filter's gain must lie in (0, 1], got {gain}")
     w = net.weights if weights is None else np.asarray(weights, float)
-    Xs = net.scale_inputs(np.column_stack([y[1:-1], y[:-2], u[1:-1], u[:-2]]))
+    lags = forward_lags(net)
+    m = max(lags)
+    Xs = net.scale_inputs(forward_regressors(y, u, lags)[0])
     e = np.zeros(len(y))
-    e[2:] = y[2:] - net.unscale_outputs(net.forward_scaled(Xs, w))[:, 0]
+    e[m:] = y[m:] - net.unscale_outputs(net.forward_scaled(Xs, w))[:, 0]
     d = lfilter([gain], [1.0, gain - 1.0], e)
     if not sensitivities:
         return d, None
     out_gain = 0.5 * (net.output_ranges[0, 1] - net.output_ranges[0, 0]) / net.output_scale
     de = np.zeros((len(y), net.n_weights))
-    de[2:] = -net.weight_jacobian(Xs, w) * out_gain
+    de[m:] = -net.weight_jacobian(Xs, w) * out_gain
     return d, lfilter([gain], [1.0, gain - 1.0], de, axis=0)
 
 
@@ -76,7 +80,7 @@ def rollout(net: InverseNet, y: np.ndarray, u: np.ndarray, starts: np.ndarray, s
             weights: Optional[np.ndarray] = None, sensitivities: bool = False,
             bias_gain: Optional[float] = None) -> Tuple[np.ndarray, Optional[np.ndarray]]:
     """Parallel-model predictions (len(starts), steps) of y(t0) … y(t0+steps−1) (engineering units)
-    from the measured y(t0−1), y(t0−2) and the recorded u; with `sensitivities`, also
+    from the measured y(t0−1) … y(t0−n_y) and the recorded u; with `sensitivities`, also
     ∂ŷ/∂w (len(starts), steps, n_weights) in the same units. `bias_gain`: the predictive
     controller's predictor instead, the filtered one-step error d(t0−1) (`filtered_bias`) added
     inside the recursion, ŷ(t) = f(…) + d(t0−1)."""
@@ -84,6 +88,9 @@ def rollout(net: InverseNet, y: np.ndarray, u: np.ndarray, starts: np.ndarray, s
     w = net.weights if weights is None else np.asarray(weights, float)
     t0 = np.asarray(starts, int)
     S, k = t0.size, net.n_weights
+    ny, nu = forward_lags(net)
+    if S and t0.min() < max(ny, nu):
+        raise ValueError(f"a rollout starts at sample >= {max(ny, nu)} (the regressor's longest lag), got {t0.min()}")
     bias, bias_sens = np.zeros(S), np.zeros((S, k)) if sensitivities else None
     if bias_gain is not None:
         d, dd = filtered_bias(net, y, u, bias_gain, w, sensitivities)
@@ -93,25 +100,25 @@ def rollout(net: InverseNet, y: np.ndarray, u: np.ndarray, starts: np.ndarray, s
     in_gain = 2.0 / (hi - lo)                                             # ds_in / dv_in
     out_gain = 0.5 * (net.output_ranges[0, 1] - net.output_ranges[0, 0]) / net.output_scale
     W1, _, W2, _ = net.unpack(w)
-    ya, yb = y[t0 - 1].copy(), y[t0 - 2].copy()                           # ŷ(t−1), ŷ(t−2)
-    Ga = Gb = np.zeros((S, k)) if sensitivities else None                 # their ∂/∂w
+    past = [y[t0 - i].copy() for i in range(1, ny + 1)]                  # ŷ(t−1) … ŷ(t−n_y)
+    dpast = [np.zeros((S, k)) for _ in range(ny)] if sensitivities else None   # their ∂/∂w
     Y = np.empty((S, steps))
     G = np.empty((S, steps, k)) if sensitivities else None
     for j in range(steps):
         t = t0 + j
-        Xs = net.scale_inputs(np.column_stack([ya, yb, u[t - 1], u[t - 2]]))
+        Xs = net.scale_inputs(np.column_stack(past + [u[t - i] for i in range(1, nu + 1)]))
         H, out = net._layers(Xs, w)
         yn = net.unscale_outputs(out)[:, 0] + bias
         if sensitivities:
             direct = net.weight_jacobian(Xs, w) * out_gain                # (S, k)
             slope = net._output_slope(out)[:, 0]
-            # ∂f/∂(ŷ(t−1), ŷ(t−2)) in engineering units, the tanh layer's chain rule
-            dx = ((1.0 - H * H) * W2[0]) @ W1[:, :2] * (slope * out_gain)[:, None] * in_gain[:2]
-            gn = direct + dx[:, :1] * Ga + dx[:, 1:2] * Gb + bias_sens
-            Gb, Ga = Ga, gn
+            # ∂f/∂(ŷ(t−1) … ŷ(t−n_y)) in engineering units, the tanh layer's chain rule
+            dx = ((1.0 - H * H) * W2[0]) @ W1[:, :ny] * (slope * out_gain)[:, None] * in_gain[:ny]
+            gn = direct + bias_sens + sum(dx[:, i:i + 1] * dpast[i] for i in range(ny))
+            dpast = [gn] + dpast[:-1]
             G[:, j] = gn
         Y[:, j] = yn
-        yb, ya = ya, yn
+        past = [yn] + past[:-1]
     return Y, G
 
 
@@ -121,7 +128,7 @@ def multistep_errors(net: InverseNet, y: np.ndarray, u: np.ndarray, steps: int, 
     and the largest error of the last step (`last_rms`, `last_max`), and the rms error of the first
     step (`bias_gain`: of the predictive controller's predictor, `rollout`), from the sample `first` on
     (default: `warm_up`; e.g. the validation part of a series whose training part warms the bias up)."""
-    starts = rollout_starts(len(y), steps, stride, warm_up(bias_gain) if first is None else first)
+    starts = rollout_starts(len(y), steps, stride, warm_up(bias_gain, forward_lags(net)) if first is None else first)
     Y, _ = rollout(net, y, u, starts, steps, bias_gain=bias_gain)
     e = Y - np.asarray(y, float)[starts[:, None] + np.arange(steps)]
     return {"steps": int(steps), "rms": float(np.sqrt(np.mean(e ** 2))),
@@ -170,11 +177,11 @@ def refine_multistep(net: InverseNet, y: np.ndarray, u: np.ndarray, steps: int, 
     y, u = np.asarray(y, float), np.asarray(u, float)
     if y.shape != u.shape or y.ndim != 1:
         raise ValueError(f"y and u must be 1-D of one length, got {y.shape} and {u.shape}")
-    if net.n_in != 4 or net.n_out != 1:
-        raise ValueError(f"a second-order NARX forward net (4 inputs, 1 output) is needed, got "
-                         f"{net.n_in}-{net.n_hidden}-{net.n_out}")
+    if net.n_out != 1:
+        raise ValueError(f"a NARX forward net (1 output) is needed, got {net.n_in}-{net.n_hidden}-{net.n_out}")
+    lags = forward_lags(net)
     predictors = _predictors(objective, bias_gain)
-    starts = rollout_starts(len(y), steps, stride, max(warm_up(g) for g in predictors))
+    starts = rollout_starts(len(y), steps, stride, max(warm_up(g, lags) for g in predictors))
     target = net.scale_outputs(y[starts[:, None] + np.arange(steps)].reshape(-1, 1)).reshape(-1)
     target = np.tile(target, len(predictors))
     out_gain = 0.5 * (net.output_ranges[0, 1] - net.output_ranges[0, 0]) / net.output_scale

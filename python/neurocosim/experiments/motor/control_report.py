@@ -20,6 +20,7 @@ from ...resources import shown
 from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
                             reference_at)
 from .identification import FORWARD_ENSEMBLE, NOISE_RPM, U_RANGE, Y_RANGE
+from .settings import regressor_text
 from .limits import U_MAX, U_MIN, DriveLimits
 from .metrics import LOAD_BAND, SETTLED_BAND, SETTLING_BAND
 
@@ -359,7 +360,7 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              f"the correction scheduled over the speed ({CORRECTION_NODES} nodes over the net's reference range); "
              "NARX_MPC — beyond the sources, NARX_Inverse's `predictive` mode behind the same governor (its rate "
              f"{MPC_GOVERNOR_RATE:g} rpm/s): the forward "
-             f"net ([S3] Eq. 28's regressor; the mean of the {FORWARD_ENSEMBLE['members']} best of "
+             f"net ({regressor_text(FORWARD_ENSEMBLE['lags'])}; the mean of the {FORWARD_ENSEMBLE['members']} best of "
              f"{FORWARD_ENSEMBLE['restarts']} LM fits, identification.md) predicts the speed over {MPC_HORIZON} samples "
              f"({MPC_HORIZON * SAMPLE:.2f} s) for {MPC_BLOCKS} held commands (move blocks of {MPC_BLOCK} samples, the "
              "last to the horizon's end), and the commands that minimise the squared error to the governed "

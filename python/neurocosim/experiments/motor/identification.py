@@ -18,7 +18,8 @@
    with the lowest validation S_N is kept. The inverse fit carries weight decay (`INVERSE_DECAY`).
    The forward net NARX_MPC predicts with is the mean of the best of 20 single-start LM fits
    (`FORWARD_ENSEMBLE`, `forward_ensemble`; beyond the sources): ranked by static-map folds, then by the
-   validation error of NARX_MPC's predictor over its horizon, the first 5 averaged into one 4-25-1 net.
+   validation error of NARX_MPC's predictor over its horizon, the first 5 averaged into one net; its members have
+   6 lags of the speed and 6 of the command (a 12-5-1 regressor, beyond S3 Eq. 28's 4-5-1; `FORWARD_ENSEMBLE`).
    The forward LM net can then be refined for multi-step prediction (`FORWARD_REFINEMENT`, nn.rollout;
    beyond the sources): the same weights refitted to the errors of N-step rollouts, its predictions
    fed back; the net kept is the one (the one-step fit included) whose predictor — NARX_MPC's, the
@@ -48,8 +49,8 @@ import numpy as np
 
 from ...fmubuild.fmu_builder import DIST_DIR
 from ...environment import Channel
-from ...nn.narx import (FORWARD_INPUTS, INVERSE_INPUTS, forward_regressors, inverse_regressors, narx_net,
-                       train_backprop, train_marquardt)
+from ...nn.narx import (INVERSE_INPUTS, forward_inputs, forward_lags, forward_regressors, inverse_regressors,
+                       narx_net, train_backprop, train_marquardt)
 from ...nn.onnx_export import OnnxPredictor, save_onnx
 from ...nn.validation import validation_summary
 from ...resources import MODELS_DIR, shown
@@ -107,7 +108,14 @@ FORWARD_REFINEMENT = dict(candidates=(("simulation", 10), ("both", 10), ("both",
 # 0.26 -> 0.19 and 0.32 -> 0.19 points, R1 and R5 on every seed; the best single restart by the same rank 0.23 /
 # 0.29 (R5 9/10 held out), the mean of all restarts unranked 0.22, of the best 3 or 10 0.21–0.24. By the repo's
 # rule (`neurocosim reproduce motor --seeds 10 [--first-seed 1110]`): median seed 0.27 -> 0.18 and 0.35 -> 0.27.
-FORWARD_ENSEMBLE = dict(restarts=20, members=5)
+# `lags` (beyond the sources): the members' regressor, (speed lags, command lags); S3 Eq. 28 has (2, 2). The drive
+# has six states (four fluxes, the speed, the inverter's frequency), and two lags of each signal leave its
+# multi-step prediction short: the validation predictor rms of the ensemble over the study's seeds 1100-1109,
+# median 28.8 rpm with (2, 2), 18.3 with (4, 4), 15.8 with (6, 6) (seed 1100: 25.2, 16.3, 11.7). Closed loop (NARX_MPC, its move scale
+# 0.03 V/rpm, narx_fmu.MPC_MOVE_SCALE; the repo's rule, study / held-out seeds): (2, 2) 0.17 / 0.27 points beyond
+# Table 2, (4, 4) 0.16 / 0.16, (6, 6) 0.15 / 0.08, R1 and R5 on every seed (docs/motor/forward-refinement.md, "More
+# lags in the forward net"). Table 1's nets (the single LM and back-propagation fits) keep S3's (2, 2).
+FORWARD_ENSEMBLE = dict(restarts=20, members=5, lags=(6, 6))
 # The forward net's static map (beyond the sources): the drive's speed rises with its command everywhere, so a
 # forward net whose steady state at a held command folds back or flattens somewhere in the data's command range
 # is wrong there, however well it fits one step ahead — a predictive controller finds no command that moves the
@@ -207,12 +215,13 @@ def static_map(net, y: np.ndarray, u: np.ndarray) -> Dict[str, object]:
     slope, offset = np.polyfit(u, y, 1)
     lo = max(float(np.percentile(u, 2.0)), (STATIC_SPEED_MIN - offset) / slope)
     grid = np.linspace(lo, float(np.percentile(u, 98.0)), STATIC_GRID)
-    y1 = y2 = slope * grid + offset
+    ny, nu = forward_lags(net)
+    past = [slope * grid + offset] * ny
     tail = []
     for k in range(STATIC_SAMPLES):
-        y1, y2 = net.forward(np.column_stack([y1, y2, grid, grid]))[:, 0], y1
+        past = [net.forward(np.column_stack(past + [grid] * nu))[:, 0]] + past[:-1]
         if k >= STATIC_SAMPLES - STATIC_MEAN:
-            tail.append(y1)
+            tail.append(past[0])
     speed = np.mean(tail, axis=0)
     gain = np.diff(speed) / np.diff(grid)
     floor = STATIC_GAIN_FLOOR * float(np.median(gain))
@@ -277,9 +286,19 @@ def _inverse_template():
                     "u", "V", U_RANGE, HIDDEN["inverse"])
 
 
-def _forward_template():
-    return narx_net(FORWARD_INPUTS, ("rpm", "rpm", "V", "V"), [Y_RANGE, Y_RANGE, U_RANGE, U_RANGE],
+def _forward_template(lags: Tuple[int, int] = (2, 2)):
+    """S3 Eq. 28's forward net (lags (2, 2): 4-5-1), or one with more lags of the speed and the command."""
+    ny, nu = lags
+    return narx_net(forward_inputs(lags), ("rpm",) * ny + ("V",) * nu, [Y_RANGE] * ny + [U_RANGE] * nu,
                     "speed", "rpm", Y_RANGE, HIDDEN["forward"])
+
+
+def _forward_sets(y: np.ndarray, u: np.ndarray, halves: Dict[str, slice], lags: Tuple[int, int]):
+    """({half: (Φ, target)}, {half: u(t−1)}) of the forward regressor with `lags`: the fit's data and the input
+    of its residual correlations (the model's most recent input)."""
+    m = max(lags)
+    return ({k: forward_regressors(y[s], u[s], lags) for k, s in halves.items()},
+            {k: u[s][m - 1:-1] for k, s in halves.items()})
 
 
 def predictor_bias_gain(Ts: float) -> float:
@@ -302,7 +321,8 @@ def predictor_rms(net, y: np.ndarray, u: np.ndarray, n: int, Ts: float) -> float
 
 
 def forward_ensemble(sets: Dict[str, Tuple[np.ndarray, np.ndarray]], data: Dict[str, np.ndarray], n: int,
-                     seed: int, restarts: int, members: int, echo: Callable[[str], None] = print) -> dict:
+                     seed: int, restarts: int, members: int, echo: Callable[[str], None] = print,
+                     lags: Tuple[int, int] = (2, 2)) -> dict:
     """FORWARD_ENSEMBLE: `restarts` single-start LM fits of the forward net on the training half (start seeds
     seed·1000 + k), ranked by (static-map violations, `predictor_rms` on the validation half), the mean of the
     first `members` (nn.network.mean_net). {"net", "members" (restart indices, best first), "restarts" (per
@@ -317,7 +337,7 @@ def forward_ensemble(sets: Dict[str, Tuple[np.ndarray, np.ndarray]], data: Dict[
     started = time.perf_counter()
     fits, record = [], []
     for k in range(restarts):
-        net, res = train_marquardt(_forward_template(), *sets["training"], restarts=1, seed=seed * 1000 + k,
+        net, res = train_marquardt(_forward_template(lags), *sets["training"], restarts=1, seed=seed * 1000 + k,
                                    max_iterations=LM["max_iterations"], init_range=LM["init_range"])
         violations = static_map(net, y[:n], u[:n])["violations"]
         rms = predictor_rms(net, y, u, n, Ts)
@@ -361,9 +381,8 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
     refinement beats it; statistics (one-step, Eqs. 15–22) on both halves."""
     y, u = data["y"], data["u"]
     halves = {"training": slice(0, n), "validation": slice(n, len(y))}
-    sets = {k: forward_regressors(y[s], u[s]) for k, s in halves.items()}
-    # input of the residual correlations: u(t-1), the forward model's most recent input
-    aligned = {k: u[s][1:-1] for k, s in halves.items()}
+    by_lags = {(2, 2): _forward_sets(y, u, halves, (2, 2))}
+    sets, aligned = by_lags[(2, 2)]
     template = _forward_template()
     train = halves["training"]
     lm_net, lm, lm_seconds = _lm(template, sets, aligned, SPEED_FULL_SCALE, seed, 0.0,
@@ -372,7 +391,11 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
                                    str(lm.message), [])}
     if backprop:
         fits = {"backprop": _backprop("forward", template, sets, None, seed, backprop_epochs), **fits}
-    mean = forward_ensemble(sets, data, n, seed, ensemble["restarts"], ensemble["members"], echo) if ensemble else None
+    lags = tuple(ensemble.get("lags", (2, 2))) if ensemble else (2, 2)
+    if lags not in by_lags:
+        by_lags[lags] = _forward_sets(y, u, halves, lags)
+    mean = forward_ensemble(by_lags[lags][0], data, n, seed, ensemble["restarts"], ensemble["members"], echo,
+                            lags) if ensemble else None
     if mean is not None:
         fits["ensemble"] = FittedNet("forward", f"levenberg-marquardt, the mean of {len(mean['members'])} of "
                                      f"{ensemble['restarts']} restarts", mean["net"], mean["seconds"],
@@ -382,16 +405,20 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
         f = refined["fits"][refined["label"]]
         fits["multistep"] = FittedNet("forward", f"levenberg-marquardt, {refined['label']}-step rollouts",
                                       refined["net"], lm_seconds + f.seconds, f.iterations, f.message, f.phi_history)
-    stats = {m: {k: _statistics(f.net, *sets[k], aligned[k], SPEED_FULL_SCALE) for k in halves} for m, f in fits.items()}
+    def own(net):                            # a fit's regressor sets and aligned inputs, by its lags
+        return by_lags[forward_lags(net)]
+    stats = {m: {k: _statistics(f.net, *own(f.net)[0][k], own(f.net)[1][k], SPEED_FULL_SCALE) for k in halves}
+             for m, f in fits.items()}
     maps = {m: static_map(f.net, y[train], u[train]) for m, f in fits.items()}
     # between the methods as between the LM restarts: a fold of the static map first, then S_N
     chosen = "multistep" if "multistep" in fits else "ensemble" if mean else min(
         fits, key=lambda m: (maps[m]["violations"], stats[m]["validation"]["S"]))
-    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": sets,
+    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": own(fits[chosen].net)[0],
            "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
            "static_map": static_summary(maps[chosen])}
     if mean is not None:
         out["ensemble"] = {k: mean[k] for k in ("members", "restarts", "predictor_rms_rpm")}
+        out["ensemble"]["lags"] = list(lags)
         out["ensemble"]["single_predictor_rms_rpm"] = predictor_rms(lm_net, y, u, n, float(data["time"][1] - data["time"][0]))
     if refined is not None:
         out["multistep"] = {k: refined[k] for k in ("label", "horizon", "bias_gain", "validation")}

@@ -6,7 +6,8 @@ points none of R1–R5 visits (beyond the sources; docs/motor/forward-refinement
   true speed stays inside ±LOAD_BAND % (experiments.motor.metrics.settling_after), and the mean |error| over the
   last second under the load.
 * A setpoint staircase (`STAIRCASE`) between speeds the tests do not hold, 500 rpm among them (below R2–R4's
-  700 rpm). Scored by the largest |error| from SETTLE s after each step to the next one.
+  700 rpm). Scored by the largest |error| from SETTLE s after each step to the next one, less the inverse's
+  preview of d samples before it (the controller already moves toward the next step there).
 
 Every scenario runs with several tachometer noise seeds (`NOISE_SEEDS`; a single draw moves a recovery time by
 up to half a second) and the worst of them is reported.
@@ -55,13 +56,15 @@ def score_load(r: np.ndarray, speed: float) -> Scores:
             "error_under_load": float(np.mean(np.abs(e[under])))}
 
 
-def score_staircase(r: np.ndarray, test: MotorTest) -> List[float]:
-    """Per step after the first: the largest |error| (%) from SETTLE s after it to the next step."""
+def score_staircase(r: np.ndarray, test: MotorTest, lead: float) -> List[float]:
+    """Per step after the first: the largest |error| (%) from SETTLE s after it to `lead` s before the next step.
+    lead = d T_s, the inverse's preview: the controller starts on a step d samples before it, and R2–R4's bands
+    leave that out too (control.score, metrics.band)."""
     t, y = np.asarray(r["time"]), np.asarray(r["motor.speed"])
     ref = reference_at(test, t)
-    ends = list(test.times[1:]) + [test.stop]
+    ends = [v - lead for v in test.times[2:]] + [test.stop]
     out = []
-    for start, end in zip(test.times[1:], ends[1:]):
+    for start, end in zip(test.times[1:], ends):
         k = (t >= start + SETTLE) & (t < end)
         out.append(float(np.max(np.abs(100.0 * (y[k] - ref[k]) / ref[k]))) if k.any() else float("nan"))
     return out
@@ -86,7 +89,7 @@ def run_seed(src: Path, out: Path, variants: Sequence[str] = ("NARX_MPC", "NARX_
 
     stairs = staircase_test()
     return {v: {"loads": [[score_load(run(load_test(s, q), v, n), s) for n in noise_seeds] for s, q in LOAD_CASES],
-                "staircase": [e for n in noise_seeds for e in score_staircase(run(stairs, v, n), stairs)]}
+                "staircase": [e for n in noise_seeds for e in score_staircase(run(stairs, v, n), stairs, d * SAMPLE)]}
             for v in variants}
 
 

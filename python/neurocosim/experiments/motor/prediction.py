@@ -20,20 +20,24 @@ def prediction_errors(run: np.ndarray, steps: int, start: float = 0.0,
     error at that sample added at every step of the recursion."""
     from ...nn import load_onnx
 
+    from ...nn.narx import forward_lags
+
     net = load_onnx(forward)[0]
+    ny, nu = forward_lags(net)
     t, y, u = (np.asarray(run[k], float) for k in ("time", "motor.speed", "controller.u"))
-    k = np.arange(3, len(y) - steps - 2)
+    k = np.arange(max(ny, nu) + 1, len(y) - steps - 2)
 
     def one_step(a: int) -> np.ndarray:
-        return y[k] - net.forward(np.column_stack([y[k - 1], y[k - 2], u[k - 1 + a], u[k - 2 + a]]))[:, 0]
+        return y[k] - net.forward(np.column_stack([y[k - i] for i in range(1, ny + 1)] +
+                                                  [u[k - i + a] for i in range(1, nu + 1)]))[:, 0]
 
     shift = min((0, 1), key=lambda a: float(np.mean(one_step(a) ** 2)))
     bias = one_step(shift)
-    ya, yb = y[k], y[k - 1]
+    past = [y[k - i] for i in range(ny)]                  # y(k), y(k-1), ...: the prediction starts at k
     for j in range(steps):
-        yn = net.forward(np.column_stack([ya, yb, u[k + j + shift], u[k + j - 1 + shift]]))[:, 0] + bias
-        ya, yb = yn, ya
-    err = (ya - y[k + steps])[t[k] >= start]
+        yn = net.forward(np.column_stack(past + [u[k + j - i + shift] for i in range(nu)]))[:, 0] + bias
+        past = [yn] + past[:-1]
+    err = (past[0] - y[k + steps])[t[k] >= start]
     return {"shift": float(shift), "one_step_rms": float(np.sqrt(np.mean(bias ** 2))),
             "max": float(np.abs(err).max()), "rms": float(np.sqrt(np.mean(err ** 2)))}
 

@@ -7,7 +7,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from .settings import HIDDEN, N_TRAIN, PUBLISHED, VALIDATION, failed_tests, net_label
+from .settings import HIDDEN, N_TRAIN, PUBLISHED, VALIDATION, failed_tests, net_label, regressor_text
 
 
 def _figures(data: Dict[str, np.ndarray], models: Dict[str, dict], report_dir: Path) -> List[str]:
@@ -125,7 +125,10 @@ def ensemble_lines(ens: dict) -> List[str]:
     validation predictor rms, the members marked, the mean's rms beside the single LM net's."""
     rows = [f"| {k} | {r['violations']} | {r['predictor_rms_rpm']:.2f} | {r['iterations']} | "
             f"{'yes' if k in ens['members'] else ''} |" for k, r in enumerate(ens["restarts"])]
-    return [f"{len(ens['restarts'])} single-start LM fits of the 4-5-1 forward net (start seeds seed · 1000 + k), ranked "
+    ny, nu = ens.get("lags", (2, 2))
+    return [f"{len(ens['restarts'])} single-start LM fits of the {ny + nu}-{HIDDEN['forward']}-1 forward net "
+            f"({regressor_text((ny, nu))}; "
+            "start seeds seed · 1000 + k), ranked "
             "by their static map's violations, then by the rms error of NARX_MPC's predictor (the filtered one-step "
             "error as a bias inside the recursion) over its horizon from every sample of the validation half (rpm, on "
             f"the measured speed); the mean of the first {len(ens['members'])} is the forward net "

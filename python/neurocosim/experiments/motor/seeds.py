@@ -59,7 +59,7 @@ def seed_run(seed: int, root: Path, reuse_nets: bool = False,
     if reuse_nets and onnx.exists() and (folder / "training.json").exists():
         summary = json.loads((folder / "training.json").read_text())
         if (summary.get("forward_refinement") != forward_settings(multistep_forward)
-                or summary.get("forward_ensemble") != FORWARD_ENSEMBLE):
+                or summary.get("forward_ensemble") != json.loads(json.dumps(FORWARD_ENSEMBLE))):   # as recorded
             echo(f"seed {seed}: the forward net fitted again from {folder / 'identification.csv'}")
             summary = refit_forward(folder, echo, multistep_forward)
     else:

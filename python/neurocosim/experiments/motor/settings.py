@@ -24,8 +24,16 @@ def failed_tests(st: dict) -> int:
 
 
 def net_label(kind: str, net) -> str:
-    """"NARX forward 4-5-1", or for a mean of nets (identification.FORWARD_ENSEMBLE) "NARX forward 4-25-1
-    (the mean of 5 4-5-1 nets)"."""
+    """"NARX forward 4-5-1", or for a mean of nets (identification.FORWARD_ENSEMBLE) "NARX forward 12-25-1
+    (the mean of 5 12-5-1 nets)"."""
     base = HIDDEN[kind]
-    return (f"NARX {kind} 4-{net.n_hidden}-1" +
-            (f" (the mean of {net.n_hidden // base} 4-{base}-1 nets)" if net.n_hidden != base else ""))
+    return (f"NARX {kind} {net.n_in}-{net.n_hidden}-1" +
+            (f" (the mean of {net.n_hidden // base} {net.n_in}-{base}-1 nets)" if net.n_hidden != base else ""))
+
+
+def regressor_text(lags) -> str:
+    """How the reports name a forward net's regressor of (n_y, n_u) lags."""
+    ny, nu = lags
+    if (ny, nu) == (2, 2):
+        return "[S3] Eq. 28's regressor"
+    return f"{ny} past speeds and {nu} past commands, beyond [S3] Eq. 28's 2 + 2: docs/motor/forward-refinement.md"
