@@ -287,8 +287,17 @@ def test_interrupted_run_finishes_its_files(sig, lab_v, tmp_path):
     np.testing.assert_array_equal(np.diff(result["time"]), 60.0)    # no gap, no lost block
 
 
+@pytest.fixture
+def sigint_default():
+    """Python's own SIGINT handler for the test: a shell that starts the test run in the background has
+    SIGINT ignored, and the master rightly leaves an ignored signal ignored (master/algorithm.py)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 @pytest.mark.parametrize("loop", ["native", "python"])
-def test_api_interruption_stops_at_the_next_point(loop, lab_v, tmp_path):
+def test_api_interruption_stops_at_the_next_point(loop, lab_v, tmp_path, sigint_default):
     """A SIGINT that arrives while the run goes (sent here from the progress callback) ends it after
     the current step (Python loop) or block (compiled loop), with the files finished."""
     from neurocosim.master import SimulationInterrupted
