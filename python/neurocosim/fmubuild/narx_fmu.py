@@ -52,10 +52,11 @@ MPC_HORIZON, MPC_BLOCK, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 
 # sensitivity check below). A smaller move scale damps the answer to the noise fed back through the predictor's
 # state; the slower trajectory (600 of the 720 rpm/s the drive's torque allows at half its breakdown
 # acceleration) leaves the forward net less dynamic error at its end. Noise-free the smaller scale is not
-# better (0.37 -> 0.46 points): it trades dynamic accuracy for noise rejection. With the forward net of 4 speed and
-# 4 command lags (identification.FORWARD_ENSEMBLE, seventh session) the move weight is what lags the sine: 0.015
-# V/rpm leaves R3 at -0.7 ... +0.6 % even noise-free, 0.03 -0.4 ... +0.3 % with the noise on (median seed 0.30 ->
-# 0.16 points, held out 0.28 -> 0.16; docs/motor/forward-refinement.md, "More lags in the forward net").
+# better (0.37 -> 0.46 points): it trades dynamic accuracy for noise rejection. With forward nets of more lags
+# (identification.FORWARD_ENSEMBLE, seventh session) the move weight is what lags the sine: with 4 + 4 lags 0.015
+# V/rpm leaves R3 at -0.7 ... +0.6 % even noise-free, 0.03 -0.4 ... +0.3 % with the noise on. Median seed, study /
+# held out: 4 + 4 lags 0.30 / 0.28 -> 0.16 / 0.16 points, 6 + 6 lags (the default) 0.31 / 0.33 -> 0.15 / 0.08
+# (docs/motor/forward-refinement.md, "More lags in the forward net").
 MPC_MOVE_SCALE = 0.03                          # V/rpm (0.015 with S3 Eq. 28's 2 + 2 lags)
 MPC_GOVERNOR_RATE = 600.0                      # rpm/s, NARX_MPC's refRateMax (the FMU's default stays GOVERNOR_RATE)
 MPC_TAU_BIAS_RECURSION = 0.0                   # s, the bias split (0: all of the bias in the recursion)

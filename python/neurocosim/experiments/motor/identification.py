@@ -405,15 +405,15 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
         f = refined["fits"][refined["label"]]
         fits["multistep"] = FittedNet("forward", f"levenberg-marquardt, {refined['label']}-step rollouts",
                                       refined["net"], lm_seconds + f.seconds, f.iterations, f.message, f.phi_history)
-    def own(net):                            # a fit's regressor sets and aligned inputs, by its lags
-        return by_lags[forward_lags(net)]
-    stats = {m: {k: _statistics(f.net, *own(f.net)[0][k], own(f.net)[1][k], SPEED_FULL_SCALE) for k in halves}
-             for m, f in fits.items()}
+    stats = {}
+    for m, f in fits.items():                # each fit on the regressor of its own lags
+        fit_sets, fit_aligned = by_lags[forward_lags(f.net)]
+        stats[m] = {k: _statistics(f.net, *fit_sets[k], fit_aligned[k], SPEED_FULL_SCALE) for k in halves}
     maps = {m: static_map(f.net, y[train], u[train]) for m, f in fits.items()}
     # between the methods as between the LM restarts: a fold of the static map first, then S_N
     chosen = "multistep" if "multistep" in fits else "ensemble" if mean else min(
         fits, key=lambda m: (maps[m]["violations"], stats[m]["validation"]["S"]))
-    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": own(fits[chosen].net)[0],
+    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": by_lags[forward_lags(fits[chosen].net)][0],
            "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
            "static_map": static_summary(maps[chosen])}
     if mean is not None:

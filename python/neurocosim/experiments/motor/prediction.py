@@ -19,7 +19,6 @@ def prediction_errors(run: np.ndarray, steps: int, start: float = 0.0,
     and rms error of its `steps`-step prediction from every sample after `start` (s), the one-step
     error at that sample added at every step of the recursion."""
     from ...nn import load_onnx
-
     from ...nn.narx import forward_lags
 
     net = load_onnx(forward)[0]

@@ -3,8 +3,9 @@ report (report.py), so that the report does not import the experiment."""
 from __future__ import annotations
 
 # S3 §5.1 identifies on 3000 + 3000 samples; we take 5000 + 5000 (beyond the source). The nets' error is partly
-# variance: on the study's identification seeds 1100-1109 NARX_MPC's median seed went 0.21 -> 0.16 points beyond
-# Table 2 (held out 1110-1119: 0.29 -> 0.25), the direct inverse's R1 7/10 -> 9/10, NARX_PID's 8/10 -> 10/10
+# variance: on the study's identification seeds 1100-1109 NARX_MPC's median seed went 0.21 -> 0.17 points beyond
+# Table 2 by the repo's rule (`neurocosim reproduce motor --seeds 10`; held out 1110-1119: 0.29 -> 0.27), the
+# direct inverse's R1 7/10 -> 9/10, NARX_PID's 8/10 -> 10/10
 # (docs/motor/forward-refinement.md, sixth session). 10000 samples need at most 243 PRBS levels over seeds
 # 1100-1399, inside the identification's Schedule1x256.
 N_TRAIN = N_VALIDATION = 5000
