@@ -49,6 +49,43 @@ def test_excitation_is_random_in_amplitude_and_hold_time():
             assert set(np.floor(ex.levels[half]).astype(int)) >= set(range(10))
 
 
+def test_excitation_ramps_reach_each_level_at_its_time():
+    """With ramps: seeded; about ramp_share of the level changes are ramps at a rate inside RAMP_RATE
+    (to the rounding to whole samples); the Schedule channel (ramp mode, two breakpoints a level),
+    sampled as the FMU samples it, moves linearly over each ramp, reaches the level at its time and
+    holds it for at least the longest horizon; steps stay one-sample moves. Without ramps the channel
+    is the step-mode table of the levels. Seeds 1100-1109 fit the identification's Schedule builds."""
+    from neurocosim.experiments.motor.excitation import RAMP_RATE
+
+    Ts, settle, longest = 0.025, 1.0, max(mi.INVERSE_HORIZONS)
+    for seed in range(1100, 1110):
+        ex = excitation(4000, Ts, settle, longest, seed, ramp_share=0.5)
+        np.testing.assert_array_equal(ex.ramp_samples, excitation(4000, Ts, settle, longest, seed,
+                                                                  ramp_share=0.5).ramp_samples)
+        assert 0.3 < (ex.ramp_samples > 0).mean() < 0.6
+        channel = ex.schedule(Ts)
+        assert channel.mode == 1 and len(channel.times) == 2 * len(ex.times) - 1
+        k = np.round(ex.times / Ts).astype(int)
+        u = np.array([channel(i * Ts) for i in range(k[-1] + 1)])
+        for j in range(1, len(k)):
+            n = ex.ramp_samples[j]
+            assert u[k[j]] == pytest.approx(ex.levels[j])
+            held = u[k[j]:k[j + 1] - max(1, ex.ramp_samples[j + 1]) + 1] if j + 1 < len(k) else u[k[j]:]
+            assert np.all(held == u[k[j]]) and (len(held) >= longest or j + 1 == len(k))
+            if n:
+                move = u[k[j] - n:k[j] + 1]
+                assert move[0] == pytest.approx(ex.levels[j - 1])
+                np.testing.assert_allclose(np.diff(move), (ex.levels[j] - ex.levels[j - 1]) / n, atol=1e-9)
+                rate = abs(ex.levels[j] - ex.levels[j - 1]) / (n * Ts)
+                assert RAMP_RATE[0] * n / (n + 0.5) <= rate <= RAMP_RATE[1] * n / (n - 0.5)
+            else:
+                assert u[k[j] - 1] == pytest.approx(ex.levels[j - 1])
+        full = mi.command_schedule(2 * mi.N_DYNAMIC, Ts, settle, seed, ramp_share=mi.RAMP_SHARE)
+        assert mi.schedule_variant(full)[1] >= len(full.times)
+    steps = excitation(4000, Ts, settle, longest, 1100).schedule(Ts)
+    assert steps.mode == 0 and steps.times == list(excitation(4000, Ts, settle, longest, 1100).times)
+
+
 def test_committed_data_cover_the_speed_range():
     """The dwell statistics of the committed record: every 150-rpm speed bin holds at least 3 %
     of each half's samples (an even cover: 10 %), no bin more than 20 %."""
@@ -58,10 +95,28 @@ def test_committed_data_cover_the_speed_range():
         assert 0.03 <= st["speed_share_min"] and st["speed_share_max"] <= 0.2, st["speed_share"]
         assert sum(st["speed_share"]) == pytest.approx(1.0)
         assert st["hold_min_s"] > 0 and st["holds"] > 40
+    dynamic = np.loadtxt(mi.MODEL_DIR / mi.DYNAMIC_FILE, delimiter=",", skiprows=1)
+    for half in (slice(0, mi.N_DYNAMIC), slice(mi.N_DYNAMIC, None)):
+        st = dwell_statistics(dynamic[half, 3], dynamic[half, 1], mi.SPEED_FULL_SCALE, 0.025, 1.0)
+        assert 0.03 <= st["speed_share_min"] and st["speed_share_max"] <= 0.2, st["speed_share"]
+        assert 0.15 < st["ramp_share"] < 0.5 and st["holds"] > 40
     summary = json.loads((mi.MODEL_DIR / "training.json").read_text())
+    assert summary["dynamic_record"]["dwell"]["validation"]["ramp_share"] == pytest.approx(st["ramp_share"])
     assert summary["dwell"]["training"]["speed_share_min"] == pytest.approx(
         dwell_statistics(data[:mi.N_TRAIN, 3], data[:mi.N_TRAIN, 1], mi.SPEED_FULL_SCALE, 0.025,
                          summary["settling_time_s"])["speed_share_min"])
+
+
+def test_reused_seeds_must_come_from_todays_experiments():
+    """`reproduce motor --seeds --reuse-nets` keeps a seed's nets only when its training.json records the
+    experiments the settings ask for: a record from before the dynamic record, or of another length, is not."""
+    from neurocosim.experiments.motor.seeds import same_experiment
+
+    summary = json.loads((mi.MODEL_DIR / "training.json").read_text())
+    assert same_experiment(summary)
+    assert not same_experiment({k: v for k, v in summary.items() if k != "dynamic_record"})
+    assert not same_experiment(dict(summary, n_train=3000, n_validation=3000))
+    assert not same_experiment(dict(summary, dynamic_record=dict(summary["dynamic_record"], ramp_share=0.25)))
 
 
 def test_validation_score_counts_failed_tests():
@@ -108,9 +163,9 @@ def test_the_committed_forward_net_has_a_rising_static_map():
     """fmus/models/InductionMotorDrive/forward.onnx: no fold, as training.json records."""
     for d in [mi.MODEL_DIR]:
         summary = json.loads((d / "training.json").read_text())
-        data = np.loadtxt(d / "identification.csv", delimiter=",", skiprows=1)
+        data = np.loadtxt(d / mi.DYNAMIC_FILE, delimiter=",", skiprows=1)   # the ensemble's record
         net, _ = load_onnx(d / "forward.onnx")
-        m = mi.static_map(net, data[:mi.N_TRAIN, 2], data[:mi.N_TRAIN, 1])
+        m = mi.static_map(net, data[:mi.N_DYNAMIC, 2], data[:mi.N_DYNAMIC, 1])
         assert m["violations"] == 0 and summary["forward"]["static_map"]["violations"] == 0, d
         assert summary["forward"]["static_map"]["gain_min_rpm_per_V"] == pytest.approx(float(m["gain"].min()), rel=1e-9)
 
@@ -214,8 +269,13 @@ def test_acquisition_follows_the_daq_convention(built):
 
 
 def test_fits_on_a_short_record(built):
+    """Short step and dynamic records: the inverse and Table 1's nets on the step record, the forward ensemble
+    and its refinement fitted, chosen and scored on the dynamic record (its own halves)."""
     d = mi.acquire(0.025, 1.0, n_samples=1200, seed=11, dist=built)
-    models = mi.fit_models(d, seed=11, backprop_epochs=5, echo=lambda s: None, horizons=(1, 3), multistep=True)
+    dyn = mi.acquire(0.025, 1.0, n_samples=1400, seed=11, dist=built, ramp_share=0.5)
+    assert np.count_nonzero(np.diff(dyn["u"])) > 2 * np.count_nonzero(np.diff(d["u"]))     # the ramps' samples
+    models = mi.fit_models(d, seed=11, backprop_epochs=5, echo=lambda s: None, horizons=(1, 3), multistep=True,
+                           dynamic=dyn)
     scan = models["inverse"]["horizon_scan"]
     assert set(scan) == {1, 3} and models["inverse"]["horizon"] == min(scan, key=scan.get)
     # the kept inverse is the LM net of that horizon, on that horizon's regressors
@@ -240,8 +300,12 @@ def test_fits_on_a_short_record(built):
     assert ens["members"] == ranks[:size["members"]] and len(ens["restarts"]) == size["restarts"]
     mean = models["forward"]["fits"]["ensemble"].net
     assert mean.n_hidden == size["members"] * mi.HIDDEN["forward"]
-    n = mi.training_half(d)
-    assert ens["predictor_rms_rpm"] == pytest.approx(mi.predictor_rms(mean, d["y"], d["u"], n, 0.025), rel=1e-12)
+    assert ens["predictor_rms_rpm"] == pytest.approx(mi.predictor_rms(mean, dyn["y"], dyn["u"], 700, 0.025), rel=1e-12)
+    assert models["forward"]["record"] is dyn
+    lag = max(mi.FORWARD_ENSEMBLE["lags"])
+    stats = models["forward"]["stats"]
+    assert stats["ensemble"]["validation"]["N"] == 700 - lag and stats["marquardt"]["validation"]["N"] == 600 - 2
+    assert len(models["forward"]["sets"]["validation"][1]) == 700 - lag     # the chosen net's: the dynamic record's
     for kind in ("forward", "inverse"):
         for meth, st in models[kind]["stats"].items():
             for half in ("training", "validation"):
@@ -259,9 +323,14 @@ def test_committed_nets_and_data():
     summary = json.loads((d / "training.json").read_text())
     data = np.loadtxt(d / "identification.csv", delimiter=",", skiprows=1)
     assert data.shape == (mi.N_TRAIN + mi.N_VALIDATION, 4)
-    y, u = data[:, 2], data[:, 1]
+    record = summary["dynamic_record"]
+    dynamic = np.loadtxt(d / record["file"], delimiter=",", skiprows=1)
+    assert dynamic.shape == (2 * mi.N_DYNAMIC, 4) and record["n_train"] == mi.N_DYNAMIC
+    assert {k: v for k, v in record.items() if k != "dwell"} == mi.dynamic_settings()
     members = summary["forward_ensemble"]["members"]
     for kind, regress, hidden in (("forward", forward_regressors, 5 * members), ("inverse", inverse_regressors, 6)):
+        rows, n = (dynamic, mi.N_DYNAMIC) if kind == "forward" else (data, mi.N_TRAIN)   # the ensemble's record
+        y, u = rows[:, 2], rows[:, 1]
         net, meta = load_onnx(d / f"{kind}.onnx")
         assert net.n_hidden == hidden and net.output_activation == "linear" and meta["sampling_time_s"] == 0.025
         extra = {"lags": forward_lags(net)} if kind == "forward" else {}
@@ -271,7 +340,7 @@ def test_committed_nets_and_data():
             assert extra["horizon"] == summary["inverse"]["horizon_samples"]
             scan = {int(k): v for k, v in summary["inverse"]["horizon_scan"].items()}
             assert set(scan) == set(mi.INVERSE_HORIZONS) and extra["horizon"] == min(scan, key=scan.get)
-        X, T = regress(y[mi.N_TRAIN:], u[mi.N_TRAIN:], **extra)
+        X, T = regress(y[n:], u[n:], **extra)
         np.testing.assert_allclose(OnnxPredictor(d / f"{kind}.onnx").predict(X), net.forward(X), rtol=1e-12, atol=1e-9)
         st = summary[kind]["stats"][summary[kind]["chosen"]]["validation"]
         eps = (T - net.forward(X)[:, 0]) / (mi.SPEED_FULL_SCALE if kind == "forward" else mi.U_FULL_SCALE)
@@ -285,7 +354,7 @@ def test_refit_forward_keeps_the_inverse_and_repeats_the_pipeline(tmp_path):
     6e-11 here, nn/relabel.py); the inverse net and data are left as they were."""
     import shutil
 
-    for name in ("inverse.onnx", "forward.onnx", "identification.csv", "training.json"):
+    for name in ("inverse.onnx", "forward.onnx", "identification.csv", mi.DYNAMIC_FILE, "training.json"):
         shutil.copy(mi.MODEL_DIR / name, tmp_path / name)
     inverse = (tmp_path / "inverse.onnx").read_bytes()
     summary = mi.refit_forward(tmp_path, echo=lambda s: None, multistep=False)

@@ -17,7 +17,7 @@ COMPONENTS = registry.components()
 
 def test_the_project_registers_all_its_fmus():
     names = [c.name for c in COMPONENTS]
-    assert len(names) == len(set(names)) == 17
+    assert len(names) == len(set(names)) == 18
     assert {c.kind for c in COMPONENTS} == set(registry.KINDS)
     assert {s.name for s in registry.systems()} == {"columns", "motor", "chemostat"}
     assert {c.system for c in COMPONENTS} <= {"columns", "motor", "chemostat", "shared"}
@@ -56,7 +56,7 @@ def test_readers_see_the_registry():
     from neurocosim.fmubuild import FMU_SOURCES
 
     assert list(FMU_SOURCES) == [c.name for c in COMPONENTS]
-    assert set(ALL_FMU_NAMES) == {c.name for c in COMPONENTS} - {"Schedule1x256"}   # a build variant
+    assert set(ALL_FMU_NAMES) == {c.name for c in COMPONENTS} - {"Schedule1x256", "Schedule1x512"}   # build variants
     assert FMU_NAMES == ("LabColumn", "HighPurityColumn")
     assert FAILING_STEP["Chemostat"] == registry.get("Chemostat").tests.failing_step
     assert set(modelica_sim.MODELS) == {c.name for c in registry.with_modelica()} == {

@@ -201,7 +201,7 @@ def identify(plant: str = typer.Argument("motor", help="motor (S3) or chemostat 
     """NARX identification. motor (S3 §3-5.1): a random-level, random-hold excitation through
     the drive FMU with tachometer noise, forward and inverse nets by back-propagation with momentum
     and by LM (restarts chosen on the validation half; the forward net for NARX_MPC the mean of the best 5
-    of 20 LM fits), validation statistics beside the paper's Table 1. chemostat (S2, chemostat example): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
+    of 20 LM fits, on a second record whose excitation has ramps), validation statistics beside the paper's Table 1. chemostat (S2, chemostat example): 1000 samples at 0.1 min, nets from noise-free and 7.5 %-noise
     data by LM, residual whiteness tests. Both export ONNX."""
     import importlib
 

@@ -74,6 +74,12 @@ register(Component(
     builder=_lazy(f"{_ENV}:schedule_sources", n_channels=1, max_breakpoints=256),
     c_dirs=(FMUS_DIR / "environment",), python_sources=BUILDER_PY, variables=f"{_ENV}:schedule_variables",
     tests=TestHints(suites=())))
+# one channel of up to 512 breakpoints: the motor identification's command with ramps (two breakpoints a level)
+register(Component(
+    name="Schedule1x512", kind="environment", system="shared",
+    builder=_lazy(f"{_ENV}:schedule_sources", n_channels=1, max_breakpoints=512),
+    c_dirs=(FMUS_DIR / "environment",), python_sources=BUILDER_PY, variables=f"{_ENV}:schedule_variables",
+    tests=TestHints(suites=())))
 
 # ---- controllers
 _CTRL = "neurocosim.fmubuild.controller_fmus"

@@ -8,7 +8,9 @@
    the levels, an `Instruments` block adds the tachometer noise (σ = 0.3 % of 1500 rpm, white,
    sampled at T_s). 10000 samples (settings.N_TRAIN; S3 §5.1 has 6000): the first half trains, the
    second validates; the dwell statistics of both halves (`motor_excitation.dwell_statistics`) are
-   recorded.
+   recorded. This is the step record. A second experiment of the same seed, the dynamic record (beyond the
+   sources; settings.N_DYNAMIC, RAMP_SHARE), makes half of the level changes ramps at about the rates of the
+   governed closed loop (`Schedule1x512` in ramp mode); only the forward ensemble of 3. is fitted on it.
 3. Forward (4-5-1) and inverse (4-6-1) NARX nets (`nn.narx`), each trained by the paper's
    back-propagation with momentum and by Levenberg–Marquardt; validation statistics Eqs. 15–22,
    residual auto- and input cross-correlations with 99 % limits, for both sets. LM runs several
@@ -28,7 +30,7 @@
    R2–R4 bands but costs R5 (docs/motor/forward-refinement.md); the default is the one-step fit.
 4. The chosen nets (inverse: LM, the better validation mean square; forward: the ensemble of 3., or
    without it the fewest static-map folds first, then S_N) go to fmus/models/InductionMotorDrive/
-   {forward,inverse}.onnx with the data (identification.csv) and training.json; the report to
+   {forward,inverse}.onnx with the data (identification.csv, identification_dynamic.csv) and training.json; the report to
    docs/motor/identification.md with figures. `identify_seeds` repeats 1–3 for several seeds
    and reports the spread (`neurocosim identify --seeds N`).
 
@@ -55,16 +57,20 @@ from ...nn.onnx_export import OnnxPredictor, save_onnx
 from ...nn.validation import validation_summary
 from ...resources import MODELS_DIR, shown
 from ..common.ssp_files import SCHEDULE_VARIANT
-from .excitation import dwell_statistics, excitation
-from .settings import CORRELATION_PASS, HIDDEN, N_TRAIN, N_VALIDATION, PUBLISHED, VALIDATION, failed_tests, net_label  # noqa: F401
+from .excitation import RAMP_RATE, dwell_statistics, excitation
+from .settings import CORRELATION_PASS, HIDDEN, N_DYNAMIC, N_TRAIN, N_VALIDATION, PUBLISHED, RAMP_SHARE, VALIDATION, failed_tests, net_label  # noqa: F401
 
 MODEL_DIR = MODELS_DIR / "InductionMotorDrive"      # the committed nets (read)
+DYNAMIC_FILE = "identification_dynamic.csv"          # the dynamic record's data beside identification.csv
 REPORT_DIR = Path("docs") / "motor"                 # the committed report, in the checkout (--update-repo)
 SEED = 1100
 SPEED_FULL_SCALE = 1500.0                   # rpm: the normalisation of docs/sources.md D12 (n / 1500 rpm)
 U_FULL_SCALE = 10.0                         # V
 NOISE_RPM = 0.003 * SPEED_FULL_SCALE        # tachometer noise σ, docs/sources.md D12
 Y_RANGE = (0.0, SPEED_FULL_SCALE)
+# the one-channel Schedule builds that carry the identification input, smallest first: steps only need one
+# breakpoint per level (at most 247 over seeds 1100-1399), ramps two (at most 389 with RAMP_SHARE 0.5)
+SCHEDULE_VARIANTS = ((SCHEDULE_VARIANT, 256), ("Schedule1x512", 512))
 U_RANGE = (0.0, U_FULL_SCALE)
 BACKPROP = dict(alpha=0.01, beta=0.9, max_epochs=400, init_range=0.5, patience=20)
 # S3 §5.2: the inverse net stops at SSE < 1 in [0, 1]-normalised units; the nets scale to ±1,
@@ -115,6 +121,9 @@ FORWARD_REFINEMENT = dict(candidates=(("simulation", 10), ("both", 10), ("both",
 # 0.03 V/rpm, narx_fmu.MPC_MOVE_SCALE; the repo's rule, study / held-out seeds): (2, 2) 0.17 / 0.27 points beyond
 # Table 2, (4, 4) 0.16 / 0.16, (6, 6) 0.15 / 0.08, R1 and R5 on every seed (docs/motor/forward-refinement.md, "More
 # lags in the forward net"). Table 1's nets (the single LM and back-propagation fits) keep S3's (2, 2).
+# The ensemble is fitted, ranked and scored on the dynamic record (settings.N_DYNAMIC, RAMP_SHARE: ramps at the governed
+# loop's rates), the other nets on the step record: 0.15 / 0.08 -> 0.08 / 0.08 points (docs/motor/forward-refinement.md,
+# "A dynamic record with ramps").
 FORWARD_ENSEMBLE = dict(restarts=20, members=5, lags=(6, 6))
 # The forward net's static map (beyond the sources): the drive's speed rises with its command everywhere, so a
 # forward net whose steady state at a held command folds back or flattens somewhere in the data's command range
@@ -144,35 +153,43 @@ def settling_time(fmu: Path, u0: float = 5.0, u1: float = 7.5, band: float = 0.0
     return float(t[k0 + outside[-1] + 1] - t_step) if outside.size else 0.0
 
 
-def prbs(n_samples: int, Ts: float, t_settle: float, seed: int = SEED) -> Tuple[np.ndarray, np.ndarray]:
-    """Breakpoint times (multiples of Ts) and levels of the identification input
-    (`motor_excitation.excitation`: levels balanced over the speed range, long and short holds)."""
-    ex = excitation(n_samples, Ts, t_settle, max(INVERSE_HORIZONS), seed)
-    return ex.times, ex.levels
+def command_schedule(n_samples: int, Ts: float, t_settle: float, seed: int = SEED,
+                     ramp_share: float = 0.0) -> Channel:
+    """The identification input as a Schedule channel (`motor_excitation.excitation`: levels balanced
+    over the speed range, long and short holds, `ramp_share` of the level changes as ramps)."""
+    return excitation(n_samples, Ts, t_settle, max(INVERSE_HORIZONS), seed, ramp_share=ramp_share).schedule(Ts)
 
 
-def identification_system(times: np.ndarray, levels: np.ndarray, Ts: float, seed: int, dist: Path = DIST_DIR):
+def schedule_variant(channel: Channel) -> Tuple[str, int]:
+    """The one-channel Schedule build (name, breakpoints it holds) that carries `channel`."""
+    for name, size in SCHEDULE_VARIANTS:
+        if len(channel.times) <= size:
+            return name, size
+    raise ValueError(f"{len(channel.times)} breakpoints of the identification input do not fit the largest "
+                     f"Schedule build, {SCHEDULE_VARIANTS[-1][0]}")
+
+
+def identification_system(channel: Channel, Ts: float, seed: int, dist: Path = DIST_DIR):
     from ...master import ComponentSpec, ConnectionSpec, SystemSpec
 
     fmi2 = dist / "fmi2"
-    if len(times) > 256:
-        raise ValueError(f"{len(times)} PRBS levels do not fit the {SCHEDULE_VARIANT} build (256)")
-    schedule = Channel(list(times), list(levels)).schedule_values()
+    variant, size = schedule_variant(channel)
+    schedule = channel.schedule_values(max_breakpoints=size)
     instruments = {"seed": seed, "sigma[1]": NOISE_RPM, "alpha[1]": 1.0, "interval[1]": Ts, "deadTime[1]": 0.0}
     return SystemSpec("motor_identification", [
-        ComponentSpec("prbs", str(fmi2 / f"{SCHEDULE_VARIANT}.fmu"), schedule),
+        ComponentSpec("prbs", str(fmi2 / f"{variant}.fmu"), schedule),
         ComponentSpec("motor", str(fmi2 / "InductionMotorDrive.fmu"), {}),
         ComponentSpec("tacho", str(fmi2 / "Instruments.fmu"), instruments),
     ], [ConnectionSpec("prbs", "y[1]", "motor", "u"), ConnectionSpec("motor", "speed", "tacho", "u[1]")])
 
 
 def acquire(Ts: float, t_settle: float, n_samples: int = N_TRAIN + N_VALIDATION, seed: int = SEED,
-            dist: Path = DIST_DIR) -> Dict[str, np.ndarray]:
-    """Run the experiment; returns time, u (V, DAQ convention), y (measured rpm), y_true (rpm)."""
+            dist: Path = DIST_DIR, ramp_share: float = 0.0) -> Dict[str, np.ndarray]:
+    """Run the experiment (the step record; with `ramp_share` the dynamic record's excitation); returns time,
+    u (V, DAQ convention), y (measured rpm), y_true (rpm)."""
     from ...master import simulate_system
 
-    times, levels = prbs(n_samples, Ts, t_settle, seed)
-    system = identification_system(times, levels, Ts, seed + 1, dist)
+    system = identification_system(command_schedule(n_samples, Ts, t_settle, seed, ramp_share), Ts, seed + 1, dist)
     r = simulate_system(system, stop_time=(n_samples + 1) * Ts, step_size=Ts,
                         output=["prbs.y[1]", "tacho.y[1]", "motor.speed"])
     u_rec = np.asarray(r["prbs.y[1]"])
@@ -373,14 +390,20 @@ def refine_forward(net, data: Dict[str, np.ndarray], n: int, echo: Callable[[str
 
 def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_epochs: Optional[int] = None,
                 echo: Callable[[str], None] = print, backprop: bool = True, multistep: bool = False,
-                ensemble: Optional[Dict[str, int]] = FORWARD_ENSEMBLE) -> dict:
+                ensemble: Optional[Dict[str, int]] = FORWARD_ENSEMBLE,
+                dynamic: Optional[Dict[str, np.ndarray]] = None) -> dict:
     """The forward net by LM (restarts chosen on the validation half) and, with `backprop`, by
     back-propagation; with `ensemble` ({"restarts", "members"}, `forward_ensemble`) the mean of the best
     LM fits as "ensemble", the chosen net (None: S3's single net, the better of the methods); with `multistep`,
     the chosen one-step net refined for multi-step prediction (`refine_forward`), kept as "multistep" when a
-    refinement beats it; statistics (one-step, Eqs. 15–22) on both halves."""
+    refinement beats it; statistics (one-step, Eqs. 15–22) on both halves. `dynamic`: the record the ensemble (and
+    its refinement) is fitted, chosen and scored on, its halves equal (settings.N_DYNAMIC; None: `data`)."""
     y, u = data["y"], data["u"]
     halves = {"training": slice(0, n), "validation": slice(n, len(y))}
+    ens_data = data if dynamic is None else dynamic
+    ens_n = n if dynamic is None else len(dynamic["y"]) // 2
+    ens_y, ens_u = ens_data["y"], ens_data["u"]
+    ens_halves = {"training": slice(0, ens_n), "validation": slice(ens_n, len(ens_y))}
     by_lags = {(2, 2): _forward_sets(y, u, halves, (2, 2))}
     sets, aligned = by_lags[(2, 2)]
     template = _forward_template()
@@ -392,34 +415,42 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
     if backprop:
         fits = {"backprop": _backprop("forward", template, sets, None, seed, backprop_epochs), **fits}
     lags = tuple(ensemble.get("lags", (2, 2))) if ensemble else (2, 2)
-    if lags not in by_lags:
-        by_lags[lags] = _forward_sets(y, u, halves, lags)
-    mean = forward_ensemble(by_lags[lags][0], data, n, seed, ensemble["restarts"], ensemble["members"], echo,
+    ens_sets = _forward_sets(ens_y, ens_u, ens_halves, lags)      # the ensemble's record, its lags
+    mean = forward_ensemble(ens_sets[0], ens_data, ens_n, seed, ensemble["restarts"], ensemble["members"], echo,
                             lags) if ensemble else None
     if mean is not None:
         fits["ensemble"] = FittedNet("forward", f"levenberg-marquardt, the mean of {len(mean['members'])} of "
                                      f"{ensemble['restarts']} restarts", mean["net"], mean["seconds"],
                                      mean["iterations"], "restarts ranked by the validation predictor rms", [])
-    refined = refine_forward(mean["net"] if mean else lm_net, data, n, echo) if multistep else None
+    refined = refine_forward(mean["net"] if mean else lm_net, ens_data, ens_n, echo) if multistep else None
     if refined is not None and refined["label"] != "one-step":
         f = refined["fits"][refined["label"]]
         fits["multistep"] = FittedNet("forward", f"levenberg-marquardt, {refined['label']}-step rollouts",
                                       refined["net"], lm_seconds + f.seconds, f.iterations, f.message, f.phi_history)
-    stats = {}
-    for m, f in fits.items():                # each fit on the regressor of its own lags
-        fit_sets, fit_aligned = by_lags[forward_lags(f.net)]
+    def own(m: str, f: FittedNet):           # a fit's record (the ensemble's, or the step record) on its own lags
+        if m in ("ensemble", "multistep"):
+            return ens_sets, ens_y[:ens_n], ens_u[:ens_n]
+        if forward_lags(f.net) not in by_lags:
+            by_lags[forward_lags(f.net)] = _forward_sets(y, u, halves, forward_lags(f.net))
+        return by_lags[forward_lags(f.net)], y[train], u[train]
+
+    stats, maps = {}, {}
+    for m, f in fits.items():
+        (fit_sets, fit_aligned), y_train, u_train = own(m, f)
         stats[m] = {k: _statistics(f.net, *fit_sets[k], fit_aligned[k], SPEED_FULL_SCALE) for k in halves}
-    maps = {m: static_map(f.net, y[train], u[train]) for m, f in fits.items()}
+        maps[m] = static_map(f.net, y_train, u_train)
     # between the methods as between the LM restarts: a fold of the static map first, then S_N
     chosen = "multistep" if "multistep" in fits else "ensemble" if mean else min(
         fits, key=lambda m: (maps[m]["violations"], stats[m]["validation"]["S"]))
-    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": by_lags[forward_lags(fits[chosen].net)][0],
+    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": own(chosen, fits[chosen])[0][0],
            "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
-           "static_map": static_summary(maps[chosen])}
+           "static_map": static_summary(maps[chosen]), "record": dynamic}
     if mean is not None:
         out["ensemble"] = {k: mean[k] for k in ("members", "restarts", "predictor_rms_rpm")}
         out["ensemble"]["lags"] = list(lags)
-        out["ensemble"]["single_predictor_rms_rpm"] = predictor_rms(lm_net, y, u, n, float(data["time"][1] - data["time"][0]))
+        # S3's single net on the ensemble's validation half: the two rms side by side
+        out["ensemble"]["single_predictor_rms_rpm"] = predictor_rms(lm_net, ens_y, ens_u, ens_n,
+                                                                    float(data["time"][1] - data["time"][0]))
     if refined is not None:
         out["multistep"] = {k: refined[k] for k in ("label", "horizon", "bias_gain", "validation")}
         out["multistep"]["iterations"] = {lab: f.iterations for lab, f in refined["fits"].items()}
@@ -449,15 +480,18 @@ def training_half(data: Dict[str, np.ndarray]) -> int:
 
 def fit_models(data: Dict[str, np.ndarray], seed: int = SEED, backprop_epochs: Optional[int] = None,
                echo: Callable[[str], None] = print, horizons=INVERSE_HORIZONS,
-               backprop: bool = True, multistep: bool = False) -> Dict[str, dict]:
+               backprop: bool = True, multistep: bool = False,
+               dynamic: Optional[Dict[str, np.ndarray]] = None) -> Dict[str, dict]:
     """Forward and inverse nets by LM (the inverse at the horizon the validation picks) and, with
     `backprop`, by back-propagation; with `multistep`, the forward net refined for multi-step
-    prediction (`fit_forward`); statistics on both halves."""
+    prediction (`fit_forward`); `dynamic`: the dynamic record the forward ensemble is fitted on; statistics
+    on both halves."""
     n = training_half(data)
     y, u = data["y"], data["u"]
     halves = {"training": slice(0, n), "validation": slice(n, len(y))}
     horizon, scan, lm_fits = select_horizon(y, u, n, horizons, seed, echo)
-    out: Dict[str, dict] = {"forward": fit_forward(data, n, seed, backprop_epochs, echo, backprop, multistep)}
+    out: Dict[str, dict] = {"forward": fit_forward(data, n, seed, backprop_epochs, echo, backprop, multistep,
+                                                   dynamic=dynamic)}
     sets, aligned = _inverse_sets(y, u, halves, horizon)
     template = _inverse_template()
     lm_net, lm, lm_seconds = lm_fits[horizon]
@@ -484,20 +518,41 @@ def run_identification(seed: int = SEED, dist: Path = DIST_DIR, backprop: bool =
     Ts = round(t_settle / 40, 3)
     echo(f"settling time {t_settle:.3f} s (2 % band, 5 -> 7.5 V) -> sampling time {Ts * 1e3:.0f} ms")
     data = acquire(Ts, t_settle, seed=seed, dist=dist)
-    echo(f"{len(data['y'])} samples: u {data['u'].min():.2f}-{data['u'].max():.2f} V, speed "
-         f"{data['y'].min():.0f}-{data['y'].max():.0f} rpm, noise sigma {NOISE_RPM:g} rpm")
-    n = len(data["y"]) // 2
-    dwell = {k: dwell_statistics(data["y_true"][s], data["u"][s], SPEED_FULL_SCALE, Ts, t_settle)
-             for k, s in (("training", slice(0, n)), ("validation", slice(n, None)))}
-    echo("  dwell: share of samples per 150-rpm speed bin " + "; ".join(
-        f"{k} {v['speed_share_min']:.3f}-{v['speed_share_max']:.3f}" for k, v in dwell.items()))
-    models = fit_models(data, seed, backprop_epochs, echo, backprop=backprop, multistep=multistep)
+    dwell = _record_dwell(data, Ts, t_settle, "step record", echo)
+    dynamic, record = None, dynamic_settings()
+    if record is not None:
+        dynamic = acquire(Ts, t_settle, 2 * N_DYNAMIC, seed, dist, RAMP_SHARE)
+        record["dwell"] = _record_dwell(dynamic, Ts, t_settle, "dynamic record (NARX_MPC's forward ensemble)", echo)
+    models = fit_models(data, seed, backprop_epochs, echo, backprop=backprop, multistep=multistep, dynamic=dynamic)
     summary: Dict[str, object] = {"sampling_time_s": Ts, "settling_time_s": t_settle, "seed": seed,
                                   "noise_rpm": NOISE_RPM, "n_train": N_TRAIN, "n_validation": N_VALIDATION,
                                   "backprop": BACKPROP if backprop else None, "lm": LM, "inverse_decay": INVERSE_DECAY,
                                   "validation_defaults": VALIDATION, "dwell": dwell,
+                                  "dynamic_record": record,
                                   "forward_refinement": forward_settings(multistep), "forward_ensemble": FORWARD_ENSEMBLE}
     return data, models, summary
+
+
+def dynamic_settings() -> Optional[Dict[str, object]]:
+    """training.json's record of the dynamic record's experiment (settings.N_DYNAMIC, RAMP_SHARE, excitation.RAMP_RATE
+    in V/s), or None when the forward ensemble is fitted on the step record (no ensemble, or no ramps)."""
+    if not (FORWARD_ENSEMBLE and RAMP_SHARE):
+        return None
+    return {"file": DYNAMIC_FILE, "n_train": N_DYNAMIC, "n_validation": N_DYNAMIC, "ramp_share": RAMP_SHARE,
+            "ramp_rate_V_per_s": list(RAMP_RATE)}
+
+
+def _record_dwell(data: Dict[str, np.ndarray], Ts: float, t_settle: float, name: str,
+                  echo: Callable[[str], None]) -> Dict[str, dict]:
+    """The dwell statistics of both halves of a record (`motor_excitation.dwell_statistics`), echoed."""
+    n = len(data["y"]) // 2
+    echo(f"{name}: {len(data['y'])} samples, u {data['u'].min():.2f}-{data['u'].max():.2f} V, speed "
+         f"{data['y'].min():.0f}-{data['y'].max():.0f} rpm, noise sigma {NOISE_RPM:g} rpm")
+    dwell = {k: dwell_statistics(data["y_true"][s], data["u"][s], SPEED_FULL_SCALE, Ts, t_settle)
+             for k, s in (("training", slice(0, n)), ("validation", slice(n, None)))}
+    echo("  dwell: share of samples per 150-rpm speed bin " + "; ".join(
+        f"{k} {v['speed_share_min']:.3f}-{v['speed_share_max']:.3f}" for k, v in dwell.items()))
+    return dwell
 
 
 def _refinement_settings() -> Dict[str, object]:
@@ -509,13 +564,24 @@ def export(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: Dict[s
     """Step 4: the data, the chosen nets as ONNX and training.json into out_dir; the summary."""
     Ts = summary["sampling_time_s"]
     out_dir.mkdir(parents=True, exist_ok=True)
-    np.savetxt(out_dir / "identification.csv", np.column_stack([data["time"], data["u"], data["y"], data["y_true"]]),
-               delimiter=",", header="time [s],u [V],speed_measured [rpm],speed_true [rpm]", comments="", fmt="%.17g")
+    save_record(data, out_dir / "identification.csv")
+    if models["forward"].get("record") is not None:
+        save_record(models["forward"]["record"], out_dir / DYNAMIC_FILE)
     summary = dict(summary)
     for kind, m in models.items():
         summary[kind] = _export_net(kind, m, summary, out_dir)
     (out_dir / "training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     return summary
+
+
+def save_record(data: Dict[str, np.ndarray], path: Path) -> None:
+    np.savetxt(path, np.column_stack([data["time"], data["u"], data["y"], data["y_true"]]), delimiter=",",
+               header="time [s],u [V],speed_measured [rpm],speed_true [rpm]", comments="", fmt="%.17g")
+
+
+def load_record(path: Path) -> Dict[str, np.ndarray]:
+    rows = np.loadtxt(path, delimiter=",", skiprows=1)
+    return {"time": rows[:, 0], "u": rows[:, 1], "y": rows[:, 2], "y_true": rows[:, 3]}
 
 
 def _export_net(kind: str, m: dict, summary: Dict[str, object], out_dir: Path) -> Dict[str, object]:
@@ -558,9 +624,11 @@ def refit_forward(folder: Path, echo: Callable[[str], None] = print, multistep: 
     `multistep` the refinement): folder/forward.onnx and training.json's forward entry rewritten, the
     inverse net and everything else kept; the new summary."""
     summary = json.loads((folder / "training.json").read_text())
-    rows = np.loadtxt(folder / "identification.csv", delimiter=",", skiprows=1)
-    data = {"time": rows[:, 0], "u": rows[:, 1], "y": rows[:, 2], "y_true": rows[:, 3]}
-    m = fit_forward(data, training_half(data), int(summary["seed"]), None, echo, backprop=False, multistep=multistep)
+    data = load_record(folder / "identification.csv")
+    record = summary.get("dynamic_record")
+    dynamic = load_record(folder / record["file"]) if record else None
+    m = fit_forward(data, training_half(data), int(summary["seed"]), None, echo, backprop=False, multistep=multistep,
+                    dynamic=dynamic)
     summary["forward"] = _export_net("forward", m, summary, folder)
     summary["forward_refinement"] = forward_settings(multistep)
     summary["forward_ensemble"] = FORWARD_ENSEMBLE

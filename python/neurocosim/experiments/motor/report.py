@@ -84,16 +84,30 @@ def _figures(data: Dict[str, np.ndarray], models: Dict[str, dict], report_dir: P
     return names
 
 
+def dynamic_record_lines(summary: dict) -> List[str]:
+    """The dynamic record's experiment and cover (identification.dynamic_settings), or nothing."""
+    rec = summary.get("dynamic_record")
+    if not rec:
+        return []
+    lo, hi = rec["ramp_rate_V_per_s"]
+    return [f"The forward ensemble (NARX_MPC's net) is fitted on a second experiment of the same seed, the dynamic "
+            f"record ({rec['file']}, {rec['n_train']} training + {rec['n_validation']} validation samples; beyond "
+            f"the source): the same excitation but {100 * rec['ramp_share']:.0f} % of its level changes ramps of "
+            f"{lo:.1f}–{hi:.1f} V/s, about the rates of the governed closed loop. Table 1's nets and the inverse "
+            "net stay on the step record above.", "", *dwell_lines(rec["dwell"]), ""]
+
+
 def dwell_lines(dwell: Dict[str, dict]) -> List[str]:
     """The excitation's cover of the speed range and its holds, both halves."""
     lines = ["Cover of the operating range (true speed, 10 bins of 150 rpm; an even cover is 0.10 per bin) "
              "and hold times of the command:", "",
              "| half | speed share per bin, 0 → 1500 rpm | min | max | holds | hold min / median / max (s) | "
-             "time in holds shorter than one settling time |", "|---|---|---|---|---|---|---|"]
+             "time in holds shorter than one settling time | time in ramps |", "|---|---|---|---|---|---|---|---|"]
     for half, v in dwell.items():
         lines.append(f"| {half} | {' '.join(f'{a:.2f}' for a in v['speed_share'])} | {v['speed_share_min']:.3f} | "
                      f"{v['speed_share_max']:.3f} | {v['holds']} | {v['hold_min_s']:.2f} / {v['hold_median_s']:.2f} / "
-                     f"{v['hold_max_s']:.2f} | {100 * v['time_in_holds_below_settling']:.0f} % |")
+                     f"{v['hold_max_s']:.2f} | {100 * v['time_in_holds_below_settling']:.0f} % | "
+                     f"{100 * v.get('ramp_share', 0.0):.0f} % |")
     return lines
 
 
@@ -227,7 +241,7 @@ def write_report(data: Dict[str, np.ndarray], models: Dict[str, dict], summary: 
              f"σ = {summary['noise_rpm']:g} rpm; settling time {summary['settling_time_s']:.3f} s → sampling "
              f"time {1e3 * summary['sampling_time_s']:.0f} ms (÷ 40, [S3] §6); {summary['n_train']} training + "
              f"{summary['n_validation']} validation samples. Residuals normalised by full scale "
-             "(speed ÷ 1500 rpm, u ÷ 10 V).", "", *dwell_lines(summary["dwell"]), "",
+             "(speed ÷ 1500 rpm, u ÷ 10 V).", "", *dwell_lines(summary["dwell"]), "", *dynamic_record_lines(summary),
              "## Table 1 (forward model): ours beside the paper's", "",
              "| residual statistic | training (ours) | training [S3] | validation (ours) | validation [S3] |",
              "|---|---|---|---|---|"]

@@ -45,19 +45,31 @@ def build_copied_controller(src: Path, folder: Path) -> Path:
     return build_controller(folder / "inverse.onnx", folder)
 
 
+def same_experiment(summary: Dict[str, object]) -> bool:
+    """Whether an exported identification (its training.json) ran the experiments today's settings ask for: the
+    step record's length (settings.N_TRAIN) and the dynamic record's settings (`identification.dynamic_settings`;
+    a record from before the dynamic record had none)."""
+    from .identification import dynamic_settings
+    from .settings import N_TRAIN, N_VALIDATION
+
+    record = {k: v for k, v in (summary.get("dynamic_record") or {}).items() if k != "dwell"} or None
+    return (summary.get("n_train"), summary.get("n_validation")) == (N_TRAIN, N_VALIDATION) and record == dynamic_settings()
+
+
 def seed_run(seed: int, root: Path, reuse_nets: bool = False,
              echo: Callable[[str], None] = print, multistep_forward: bool = False) -> SeedRun:
     """The seed's pipeline in root/<seed>; `multistep_forward`: the forward net refined for multi-step
     prediction (identification.FORWARD_REFINEMENT). `reuse_nets`: the nets (and tuning) found there
-    kept — but a forward net fitted otherwise than `multistep_forward` and FORWARD_ENSEMBLE ask is fitted
-    again from the recorded identification data (`identification.refit_forward`; the inverse net, the data and the
+    kept, if they come from the identification experiment of today's settings (`same_experiment`) — but a forward
+    net fitted otherwise than `multistep_forward` and FORWARD_ENSEMBLE ask is fitted again from the recorded
+    identification data (`identification.refit_forward`; the inverse net, the data and the
     Ziegler–Nichols tuning of the PID, which does not use it, stay)."""
     from .identification import FORWARD_ENSEMBLE, forward_settings, identify_seeds, refit_forward
 
     folder = root / str(seed)
     onnx = folder / "inverse.onnx"
-    if reuse_nets and onnx.exists() and (folder / "training.json").exists():
-        summary = json.loads((folder / "training.json").read_text())
+    summary = json.loads((folder / "training.json").read_text()) if (folder / "training.json").exists() else {}
+    if reuse_nets and onnx.exists() and summary and same_experiment(summary):
         if (summary.get("forward_refinement") != forward_settings(multistep_forward)
                 or summary.get("forward_ensemble") != json.loads(json.dumps(FORWARD_ENSEMBLE))):   # as recorded
             echo(f"seed {seed}: the forward net fitted again from {folder / 'identification.csv'}")

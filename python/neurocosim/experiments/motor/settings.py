@@ -9,6 +9,14 @@ from __future__ import annotations
 # (docs/motor/forward-refinement.md, sixth session). 10000 samples need at most 243 PRBS levels over seeds
 # 1100-1399, inside the identification's Schedule1x256.
 N_TRAIN = N_VALIDATION = 5000
+# The dynamic record (beyond the source): NARX_MPC's forward ensemble (identification.FORWARD_ENSEMBLE) is fitted on a
+# second experiment of the same seed whose excitation makes RAMP_SHARE of its level changes ramps at about the rates
+# of the governed closed loop (excitation.py), N_DYNAMIC samples per half; the step record above keeps S3's steps for
+# Table 1's nets and the inverse net, which assumes the command held over its horizon. With the ramps in the one
+# record the predictive controller gained and the inverse variants lost (direct inverse R1 9/10 -> 7/10 seeds);
+# with the dynamic record apart each net gets its experiment (docs/motor/forward-refinement.md, eighth session).
+N_DYNAMIC = 6500
+RAMP_SHARE = 0.5
 HIDDEN = {"forward": 5, "inverse": 6}        # S3 §5.1–5.2
 VALIDATION = dict(mu=0.05, gamma=0.1, lags=10, max_lag=20)   # docs/sources.md D12 (μ: 5 % of full scale)
 PUBLISHED = {"S": (2.869e-4, 2.936e-4), "M_percent": (2.9692, 3.0286)}   # [S3] Table 1: training, validation
