@@ -69,7 +69,8 @@ U_FULL_SCALE = 10.0                         # V
 NOISE_RPM = 0.003 * SPEED_FULL_SCALE        # tachometer noise σ, docs/sources.md D12
 Y_RANGE = (0.0, SPEED_FULL_SCALE)
 # the one-channel Schedule builds that carry the identification input, smallest first: steps only need one
-# breakpoint per level (at most 247 over seeds 1100-1399), ramps two (at most 389 with RAMP_SHARE 0.5)
+# breakpoint per level (at most 247 for 10000 samples over seeds 1100-1399), ramps two (the dynamic record, 13000
+# samples with RAMP_SHARE 0.5: at most 497)
 SCHEDULE_VARIANTS = ((SCHEDULE_VARIANT, 256), ("Schedule1x512", 512))
 U_RANGE = (0.0, U_FULL_SCALE)
 BACKPROP = dict(alpha=0.01, beta=0.9, max_epochs=400, init_range=0.5, patience=20)
@@ -404,8 +405,8 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
     ens_n = n if dynamic is None else len(dynamic["y"]) // 2
     ens_y, ens_u = ens_data["y"], ens_data["u"]
     ens_halves = {"training": slice(0, ens_n), "validation": slice(ens_n, len(ens_y))}
-    by_lags = {(2, 2): _forward_sets(y, u, halves, (2, 2))}
-    sets, aligned = by_lags[(2, 2)]
+    step_sets = _forward_sets(y, u, halves, (2, 2))        # S3 Eq. 28's regressor: Table 1's single nets
+    sets, aligned = step_sets
     template = _forward_template()
     train = halves["training"]
     lm_net, lm, lm_seconds = _lm(template, sets, aligned, SPEED_FULL_SCALE, seed, 0.0,
@@ -427,22 +428,21 @@ def fit_forward(data: Dict[str, np.ndarray], n: int, seed: int = SEED, backprop_
         f = refined["fits"][refined["label"]]
         fits["multistep"] = FittedNet("forward", f"levenberg-marquardt, {refined['label']}-step rollouts",
                                       refined["net"], lm_seconds + f.seconds, f.iterations, f.message, f.phi_history)
-    def own(m: str, f: FittedNet):           # a fit's record (the ensemble's, or the step record) on its own lags
+
+    def own(m: str):                         # a fit's regressor sets and training half: the ensemble's record, or S3's
         if m in ("ensemble", "multistep"):
             return ens_sets, ens_y[:ens_n], ens_u[:ens_n]
-        if forward_lags(f.net) not in by_lags:
-            by_lags[forward_lags(f.net)] = _forward_sets(y, u, halves, forward_lags(f.net))
-        return by_lags[forward_lags(f.net)], y[train], u[train]
+        return step_sets, y[train], u[train]
 
     stats, maps = {}, {}
     for m, f in fits.items():
-        (fit_sets, fit_aligned), y_train, u_train = own(m, f)
+        (fit_sets, fit_aligned), y_train, u_train = own(m)
         stats[m] = {k: _statistics(f.net, *fit_sets[k], fit_aligned[k], SPEED_FULL_SCALE) for k in halves}
         maps[m] = static_map(f.net, y_train, u_train)
     # between the methods as between the LM restarts: a fold of the static map first, then S_N
     chosen = "multistep" if "multistep" in fits else "ensemble" if mean else min(
         fits, key=lambda m: (maps[m]["violations"], stats[m]["validation"]["S"]))
-    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": own(chosen, fits[chosen])[0][0],
+    out = {"fits": fits, "stats": stats, "chosen": chosen, "sets": own(chosen)[0][0],
            "restart_scores": lm.extra.get("restart_scores", []), "best_restart": int(lm.best_restart),
            "static_map": static_summary(maps[chosen]), "record": dynamic}
     if mean is not None:

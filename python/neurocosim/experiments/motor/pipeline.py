@@ -129,8 +129,7 @@ def refit_pipeline(out_dir: Path, echo: Callable[[str], None] = print) -> Tuple[
     nets = out_dir / "nets"
     nets.mkdir(parents=True, exist_ok=True)
     for name in ("inverse.onnx", "forward.onnx", "identification.csv", DYNAMIC_FILE, "training.json"):
-        if (MODEL_DIR / name).exists():
-            shutil.copy(MODEL_DIR / name, nets / name)
+        shutil.copy(MODEL_DIR / name, nets / name)
     echo(f"the committed forward net fitted again from {shown(MODEL_DIR / 'identification.csv')} into {shown(nets)}")
     refit_forward(nets, echo, multistep=True)
     onnx = nets / "inverse.onnx"

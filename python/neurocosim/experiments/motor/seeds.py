@@ -68,8 +68,9 @@ def seed_run(seed: int, root: Path, reuse_nets: bool = False,
 
     folder = root / str(seed)
     onnx = folder / "inverse.onnx"
-    summary = json.loads((folder / "training.json").read_text()) if (folder / "training.json").exists() else {}
-    if reuse_nets and onnx.exists() and summary and same_experiment(summary):
+    found = reuse_nets and onnx.exists() and (folder / "training.json").exists()
+    summary = json.loads((folder / "training.json").read_text()) if found else {}
+    if found and same_experiment(summary):
         if (summary.get("forward_refinement") != forward_settings(multistep_forward)
                 or summary.get("forward_ensemble") != json.loads(json.dumps(FORWARD_ENSEMBLE))):   # as recorded
             echo(f"seed {seed}: the forward net fitted again from {folder / 'identification.csv'}")
