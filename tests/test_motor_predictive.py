@@ -101,7 +101,8 @@ def test_command_stays_inside_its_limits(path, limits):
 
 @pytest.mark.parametrize("settings", [{"withPID": True}, {"withIMC": True}, {"mpcBlocks": 7},
                                       {"mpcHorizon": 81}, {"mpcObserverGain": 1.5}, {"mpcIterations": 0},
-                                      {"tauBiasRecursion": -1.0}, {"mpcGainFloor": 0.1, "mpcFallbackTau": 0.0}])
+                                      {"tauBiasRecursion": -1.0}, {"mpcGainFloor": 0.1, "mpcFallbackTau": 0.0},
+                                      {"tauBiasSlow": -1.0}, {"tauBiasSlow": 1.0, "biasJump": -1.0}])
 def test_bad_settings_refused(path, settings):
     assert_initialization_refused(path, {**MPC, **settings})
 
@@ -154,8 +155,9 @@ def test_forward_net_resource_checked(path, tmp_path, defect, message):
 @pytest.mark.parametrize("speed, load", [(1000.0, 0.0), (800.0, 0.3)])
 def test_no_static_error_on_the_motor(path, speed, load):
     """On the motor FMU (noise-free) at a constant reference, with and without a load the nets were not
-    identified with, the speed ends within 0.05 rpm (0.005 %) of the reference; the direct inverse
-    under the load does not (the model offset the bias d_hat removes)."""
+    identified with, the speed ends within 0.05 rpm (0.005 %) of the reference after 20 s (the bias's last
+    part decays with tauBiasSlow, 2 s); the direct inverse under the load does not (the model offset the
+    bias d_hat removes)."""
     motor = fmu_path("InductionMotorDrive", 2, DIST)
 
     def last_speed(settings):
@@ -163,7 +165,7 @@ def test_no_static_error_on_the_motor(path, speed, load):
             c.initialize(settings)
             m.initialize({})
             y = m.get("speed")[0]
-            for _ in range(int(round(8.0 / H))):
+            for _ in range(int(round(20.0 / H))):
                 c.set(speed_ref=speed, speed=y)
                 c.step(H)
                 m.set(u=c.get("u")[0], tau_load=load)
@@ -199,13 +201,14 @@ def test_prediction_errors_of_the_forward_net():
 
 def test_correction_not_integrated_into_a_saturated_command(path):
     """withIntegral in the predictive mode: at the upper limit with the speed below the reference the
-    correction holds; the same error with the command inside its limits integrates."""
+    correction holds; the same error with the command inside its limits integrates (the ageing bias filter off:
+    it holds the correction for its first 0.8 s, test_correction_holds_while_the_bias_filter_is_young)."""
     d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
 
     def corrections(u_max):
         with FmuSession(path) as s:
             s.initialize({**MPC, "withIntegral": True, "withGovernor": False, "scheduledCorrection": False,
-                          "uMax": u_max, "speedStart": 1000.0, "uStart": min(u_max, 6.7)})
+                          "uMax": u_max, "speedStart": 1000.0, "uStart": min(u_max, 6.7), "tauBiasSlow": 0.0})
             out = []
             for _ in range(d + 5):
                 s.set(speed_ref=1010.0, speed=1000.0)
@@ -285,6 +288,66 @@ def test_bias_split_output_offset_is_not_amplified(path):
     assert abs(cost(u, d_hat, 0.0) - cost(u, d_s, d_hat - d_s)) > 1e-3 * cost(u, d_s, d_hat - d_s)
 
 
+def test_ageing_bias_filter_follows_its_rule(path):
+    """tauBiasSlow > tauFilter (the ageing bias filter): d_hat is the net's one-step error y_k - p_k filtered with a
+    time constant that grows by h per sample from tauFilter up to tauBiasSlow; a filter of the same error with
+    tauFilter, d_fast, runs beside it, and when the two part by more than biasJump d_hat is set to d_fast and the
+    time constant to tauFilter again. Replayed here sample by sample from the applied commands (the predictor's
+    state is the measurement, mpcObserverGain 1): noise about 1000 rpm, then a 30-rpm jump of the speed."""
+    fwd = load_onnx(MODEL_DIR / "forward.onnx")[0]
+    ny, nu = forward_lags(fwd)
+    tau, slow, jump, y_start, u_start = start(path, "tauFilter"), 1.0, 2.0, 1000.0, 6.6
+    assert tau < slow
+    gain = lambda t: -np.expm1(-H / t)
+    rng = np.random.default_rng(7)
+    speeds = np.concatenate([1000.0 + 4.5 * rng.standard_normal(40), 1030.0 + 4.5 * rng.standard_normal(10)])
+    yh, uh, d_hat, d_fast, tau_k, taus, restarts = [y_start] * ny, [u_start] * nu, 0.0, 0.0, tau, [], []
+    with FmuSession(path) as s:
+        s.initialize({**MPC, "withGovernor": False, "speedStart": y_start, "uStart": u_start,
+                      "tauBiasSlow": slow, "biasJump": jump})
+        for k, y in enumerate(speeds):
+            s.set(speed_ref=1000.0, speed=float(y))
+            s.step(H)
+            e1 = y - one_step(fwd, yh, uh)
+            d_fast += gain(tau) * (e1 - d_fast)
+            d_hat += gain(tau_k) * (e1 - d_hat)                   # tau_k = tauFilter + the time since the restart
+            taus.append(tau_k)
+            if abs(d_fast - d_hat) > jump:
+                d_hat, tau_k = d_fast, tau
+                restarts.append(k)
+            else:
+                tau_k = min(tau_k + H, slow)
+            assert s.get("d_hat")[0] == pytest.approx(d_hat, rel=1e-9, abs=1e-9), k
+            yh, uh = [float(y)] + yh[:-1], [s.get("u")[0]] + uh[:-1]
+    assert max(taus) == slow                                        # it aged to tauBiasSlow ...
+    assert any(k >= 40 for k in restarts)                           # ... and the jump made it young again
+    assert 40 <= min(k for k in restarts if k >= 40) <= 42
+
+
+def test_correction_holds_while_the_bias_filter_is_young(path):
+    """The integral correction (withIntegral) does not integrate while the ageing bias filter is young (tau_k <
+    tauBiasSlow: the first (tauBiasSlow - tauFilter) / h samples, and as long after a restart): with the filter off
+    it moves at the first sample, with the defaults it stays 0 that long, then takes up the static error."""
+    slow, tau = start(path, "tauBiasSlow"), start(path, "tauFilter")
+    assert slow > tau                                               # the predictive mode's default: on
+    young = int(round((slow - tau) / H))
+
+    def corrections(settings):
+        with FmuSession(path) as s:
+            s.initialize({"predictive": True, "withIntegral": True, "withGovernor": False, "speedStart": 1000.0,
+                          "uStart": 6.6, **settings})
+            out = []
+            for _ in range(200):
+                s.set(speed_ref=1000.0, speed=997.0)
+                s.step(H)
+                out.append(s.get("correction")[0])
+            return np.array(out)
+
+    assert corrections({"tauBiasSlow": 0.0})[0] != 0.0
+    z = corrections({})
+    assert np.all(z[:young] == 0.0) and z[-1] > 0.0
+
+
 def test_sensitivity_check_falls_back_to_an_integral_step(path):
     """The sensitivity check (beyond the sources): where the forward net's mean answer over the horizon
     to a raised command (at the chosen commands or at the last one held) is below mpcGainFloor x the
@@ -336,8 +399,8 @@ def lagged_path(tmp_path_factory):
 def test_forward_net_with_more_lags(lagged_path):
     """With a (4, 3)-lag forward net the predictor's state holds 4 past outputs and 3 past commands: over 10
     samples of a constant reference (no governor, one held command) d_hat and mpcCost are the ones computed
-    here from the net — the observer with gain 1, its bias filter, the cost of the given command over the
-    horizon from the shifted histories — and the predictive mode's state survives a get/set round trip."""
+    here from the net — the observer with gain 1, its bias filter (tauFilter alone), the cost of the given command
+    over the horizon from the shifted histories — and the predictive mode's state survives a get/set round trip."""
     path, fwd = lagged_path
     d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
     n, scale, tau = int(start(path, "mpcHorizon")), start(path, "mpcMoveScale"), start(path, "tauFilter")
@@ -350,7 +413,8 @@ def test_forward_net_with_more_lags(lagged_path):
         return float(np.sum((predicted(fwd, yh, uh, u, n, d_hat) - ref) ** 2)) + ((u - uh[0]) / scale) ** 2
 
     with FmuSession(path) as s:
-        s.initialize({**MPC, "withGovernor": False, "mpcBlocks": 1, "speedStart": y_start, "uStart": u_start})
+        s.initialize({**MPC, "withGovernor": False, "mpcBlocks": 1, "speedStart": y_start, "uStart": u_start,
+                      "tauBiasSlow": 0.0})
         for k, y in enumerate(ys):
             if k == 5:
                 state, t_state = s.fmu.getFMUstate(), s.time

@@ -71,6 +71,16 @@
  *                    the net's persistence (dNN_fwd/dy over both lags), noise included; as an output offset by
  *                    d. The one-step prediction (j = 0) is the same either way; in steady state d_s = d_hat.
  *                    0: the whole bias in the recursion (d_s = d_hat, d_o = 0).
+ *                    tauBiasSlow > tauFilter (the ageing bias filter): d_hat filters the one-step error e_k =
+ *                    y_k - NN_fwd(..) with a time constant tau_k that grows by h per sample from tauFilter up to
+ *                    tauBiasSlow (tau_k = tauFilter + the time since the last restart: the gain 1 / samples of a
+ *                    constant's estimate), while d_fast += (1 - exp(-h / tauFilter)) (e_k - d_fast) runs beside it;
+ *                    when |d_fast - d_hat| > biasJump the filter restarts: d_hat = d_fast, tau_k = tauFilter. A
+ *                    load step parts the two within a few samples and is taken up as fast as with tauFilter alone;
+ *                    in a steady state the tachometer noise is averaged over tauBiasSlow. 0: tauFilter alone.
+ *                    While the filter is young (tau_k < tauBiasSlow) the integral correction z holds, as it does
+ *                    behind the governor: the errors of a disturbance the bias is still taking up are a transient,
+ *                    and integrated they come back as an offset of the other sign for the correction's 3 s.
  *                    mpcLimitHold > 0 (the limit hold): a last command at a limit stays there while the error
  *                    r(t_k) - y_k still pushes into it by more than mpcLimitHold. Under a load the forward net
  *                    never saw, its prediction (the bias amplified by the net's persistence, the tachometer noise
@@ -122,12 +132,18 @@ _Static_assert(NARX_FWD_NY >= 2 && NARX_FWD_NU >= 2, "the forward regressor has 
 _Static_assert(FWD_N_IN == NARX_FWD_NY + NARX_FWD_NU, "the forward net's inputs are NARX_FWD_NY + NARX_FWD_NU lags");
 #endif
 enum { X_Y_PREV = 0, X_U_PREV, X_U_PREV2, X_INT, X_E_PREV, X_U, X_U_NN, X_U_PID, X_E, X_YM, X_YM_PREV, X_D_HAT,
-       X_D_SLOW, X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, X_ZN = X_R_HIST + NARX_HORIZON,
+       X_D_SLOW, X_D_FAST, X_TAU_BIAS, X_Z, X_RG, X_VG, X_R_IN, X_GOV_AGE, X_STARTED, X_R_HIST, X_ZN = X_R_HIST + NARX_HORIZON,
        X_YM_OLD = X_ZN + NARX_CORR_NODES, X_U_OLD = X_YM_OLD + NARX_FWD_NY - 2,
        NARX_NXS = X_U_OLD + NARX_FWD_NU - 2 };
 _Static_assert(NARX_NXS == MODEL_NSTATES, "state layout of narx_inverse.c and n_states of fmubuild/narx_fmu.py differ");
 
 #define P(name) (inst->v[VR_##name])
+
+/* the gain of a first-order filter over one sample h of a held input, time constant tau (0: none) */
+static inline double first_order_gain(double h, double tau)
+{
+    return tau > 0.0 ? -expm1(-h / tau) : 1.0;
+}
 
 /* position of r between the correction's nodes: the weight of node *j + 1 (that of *j is 1 - it) */
 static double node_weight(double r, int *j)
@@ -397,7 +413,8 @@ void model_reset(ModelInstance *inst)
     double *x = inst->xs;
     x[X_Y_PREV] = x[X_YM] = x[X_YM_PREV] = inst->v[VR_Y_START];
     x[X_U_PREV] = x[X_U_PREV2] = x[X_U] = inst->v[VR_U_START];
-    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_D_SLOW] = x[X_Z] = x[X_STARTED] = 0.0;
+    x[X_INT] = x[X_E_PREV] = x[X_U_NN] = x[X_U_PID] = x[X_E] = x[X_D_HAT] = x[X_D_SLOW] = x[X_D_FAST] = x[X_Z] = x[X_STARTED] = 0.0;
+    x[X_TAU_BIAS] = inst->v[VR_tauFilter];     /* the ageing bias filter starts young */
     x[X_RG] = inst->v[VR_Y_START];
     x[X_VG] = 0.0;
     x[X_R_IN] = inst->v[VR_Y_START];
@@ -452,12 +469,15 @@ Status model_exit_initialization(ModelInstance *inst)
         if (!(P(mpcHorizon) >= 1.0 && P(mpcHorizon) <= NARX_MPC_MAX && P(mpcBlock) >= 1.0 && P(mpcBlocks) >= 1.0 && P(mpcBlocks) <= NARX_MPC_BLOCKS &&
               P(mpcIterations) >= 1.0 &&
               P(mpcMoveScale) >= 0.0 && P(tauFilter) >= 0.0 && P(mpcObserverGain) >= 0.0 && P(mpcObserverGain) <= 1.0 &&
-              P(tauBiasRecursion) >= 0.0 && P(mpcGainFloor) >= 0.0 && (P(mpcGainFloor) == 0.0 || P(mpcFallbackTau) > 0.0))) {
+              P(tauBiasRecursion) >= 0.0 && P(tauBiasSlow) >= 0.0 && P(biasJump) >= 0.0 &&
+              P(mpcGainFloor) >= 0.0 && (P(mpcGainFloor) == 0.0 || P(mpcFallbackTau) > 0.0))) {
             logMessage(inst, Error, "logStatusError", "predictive needs 1 <= mpcHorizon <= %d, mpcBlock >= 1, 1 <= mpcBlocks <= %d, "
                        "mpcIterations >= 1, mpcMoveScale >= 0, tauFilter >= 0, 0 <= mpcObserverGain <= 1, tauBiasRecursion >= 0, "
-                       "mpcGainFloor >= 0 and (with mpcGainFloor > 0) mpcFallbackTau > 0, got %g, %g, %g, %g, %g, %g, %g, %g, %g, %g",
+                       "tauBiasSlow >= 0, biasJump >= 0, mpcGainFloor >= 0 and (with mpcGainFloor > 0) mpcFallbackTau > 0, "
+                       "got %g, %g, %g, %g, %g, %g, %g, %g, %g, %g, %g, %g",
                        NARX_MPC_MAX, NARX_MPC_BLOCKS, P(mpcHorizon), P(mpcBlock), P(mpcBlocks), P(mpcIterations), P(mpcMoveScale),
-                       P(tauFilter), P(mpcObserverGain), P(tauBiasRecursion), P(mpcGainFloor), P(mpcFallbackTau));
+                       P(tauFilter), P(mpcObserverGain), P(tauBiasRecursion), P(tauBiasSlow), P(biasJump), P(mpcGainFloor),
+                       P(mpcFallbackTau));
             return Error;
         }
     }
@@ -511,7 +531,8 @@ Status model_do_step(ModelInstance *inst, double h)
     const int governed = gov_age <= 2.0 * NARX_HORIZON;
     double in[NN_N_IN] = {r, y, x[X_Y_PREV], x[X_U_PREV]};
     double out[NN_N_OUT], u, e = r - y, upid = 0.0, integral = x[X_INT];
-    double ym = x[X_YM], d_hat = x[X_D_HAT], d_slow = x[X_D_SLOW];
+    double ym = x[X_YM], d_hat = x[X_D_HAT], d_slow = x[X_D_SLOW], d_fast = x[X_D_FAST], tau_bias = x[X_TAU_BIAS];
+    int bias_young = 0;            /* the ageing bias filter short of tauBiasSlow: a disturbance being taken up */
 
 #if NARX_HAS_FORWARD
     double yh[NARX_FWD_NY], uh[NARX_FWD_NU];
@@ -520,7 +541,7 @@ Status model_do_step(ModelInstance *inst, double h)
         ym = forward_net(yh, uh);
         if (!isfinite(ym)) return net_failed(inst, "forward", ym, r, y);
         /* first-order filter of the model-plant difference, exact for a sample-and-hold input */
-        d_hat += (P(tauFilter) > 0.0 ? -expm1(-h / P(tauFilter)) : 1.0) * ((y - ym) - d_hat);
+        d_hat += first_order_gain(h, P(tauFilter)) * ((y - ym) - d_hat);
         in[0] = r - d_hat;
         in[1] = ym;
         in[2] = x[X_YM];
@@ -534,9 +555,25 @@ Status model_do_step(ModelInstance *inst, double h)
         if (!isfinite(p)) return net_failed(inst, "forward", p, r, y);
         const double innovation = y - (p + d_hat);
         ym = p + d_hat + P(mpcObserverGain) * innovation;
-        d_hat += (P(tauFilter) > 0.0 ? -expm1(-h / P(tauFilter)) : 1.0) * innovation;
+        /* the bias: a low-pass of the net's one-step error y_k - p (the innovation is that less d_hat); the
+         * ageing filter (tauBiasSlow > tauFilter) restarts from d_fast, the same error's fast filter, when the
+         * two part: a load is taken up fast, the noise of a steady state averaged over tauBiasSlow */
+        d_fast += first_order_gain(h, P(tauFilter)) * ((y - p) - d_fast);
+        if (P(tauBiasSlow) > P(tauFilter)) {
+            d_hat += first_order_gain(h, tau_bias) * innovation;
+            bias_young = tau_bias < P(tauBiasSlow);
+            if (fabs(d_fast - d_hat) > P(biasJump)) {
+                d_hat = d_fast;                          /* the restart: young again from the next sample */
+                tau_bias = P(tauFilter);
+                bias_young = 1;
+            } else {
+                tau_bias = fmin(tau_bias + h, P(tauBiasSlow));
+            }
+        } else {
+            d_hat += first_order_gain(h, P(tauFilter)) * innovation;
+        }
         /* the bias split: the slow part of d_hat for the recursion (tauBiasRecursion 0: all of it) */
-        d_slow = P(tauBiasRecursion) > 0.0 ? d_slow - expm1(-h / P(tauBiasRecursion)) * (d_hat - d_slow) : d_hat;
+        d_slow = P(tauBiasRecursion) > 0.0 ? d_slow + first_order_gain(h, P(tauBiasRecursion)) * (d_hat - d_slow) : d_hat;
     }
 #endif
     const double lo = inst->v[VR_U_MIN], hi = inst->v[VR_U_MAX];
@@ -550,7 +587,8 @@ Status model_do_step(ModelInstance *inst, double h)
         /* an error beyond the correction's range is a transient the inverse is still handling,
          * not a static error: the correction integrates inside that range only */
         const double window = P(correctionWindow) > 0.0 ? P(correctionWindow) : zmax;
-        const int integrate = !governed && fabs(e_now) <= window;
+        /* nor while the ageing bias filter is young: a disturbance it is still taking up is a transient too */
+        const int integrate = !governed && !bias_young && fabs(e_now) <= window;
         if (scheduled) {
             /* the increment goes to the two nodes around r(t_k), the speed the error belongs to,
              * weighted so that the correction there moves by exactly dz */
@@ -685,6 +723,8 @@ Status model_do_step(ModelInstance *inst, double h)
     x[X_YM] = ym;
     x[X_D_HAT] = d_hat;
     x[X_D_SLOW] = d_slow;
+    x[X_D_FAST] = d_fast;
+    x[X_TAU_BIAS] = tau_bias;
     publish(inst);
     return OK;
 }

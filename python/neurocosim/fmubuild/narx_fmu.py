@@ -27,7 +27,7 @@ from .variables import FmuModel, Variable
 
 TAU_CORRECTION_HORIZONS = 2.0                  # default tauCorrection = 2 d T_s (see narx_variables)
 CORRECTION_NODES = 11                          # nodes of the scheduled correction over the net's reference range
-NARX_NXS = 19 + CORRECTION_NODES               # narx_inverse.c's state slots but the d-sample reference history
+NARX_NXS = 21 + CORRECTION_NODES               # narx_inverse.c's state slots but the d-sample reference history
                                                # and the forward regressor's lags beyond 2 + 2
 CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of the net's reference range
 # the motor's reference governor: refRateMax half the breakdown acceleration T_b / J = 1.51 N.m / 0.01 kg.m2
@@ -60,6 +60,20 @@ MPC_HORIZON, MPC_BLOCK, MPC_ITERATIONS, MPC_FILTER, MPC_OBSERVER_GAIN = 40, 10, 
 MPC_MOVE_SCALE = 0.03                          # V/rpm (0.015 with S3 Eq. 28's 2 + 2 lags)
 MPC_GOVERNOR_RATE = 600.0                      # rpm/s, NARX_MPC's refRateMax (the FMU's default stays GOVERNOR_RATE)
 MPC_TAU_BIAS_RECURSION = 0.0                   # s, the bias split (0: all of the bias in the recursion)
+# The ageing bias filter (narx_inverse.c, ninth session): the bias's time constant grows from tauFilter (0.2 s) to
+# tauBiasSlow while a filter of the same one-step error with tauFilter stays within biasJump of it, and starts again
+# from that filter when they part; the integral correction holds while the filter is young. With the forward
+# ensemble on the dynamic record what was left of the bands was the tachometer noise through d_hat (control.md,
+# noise-free inside Table 2); one slower filter narrowed them but doubled the load recovery off the tests
+# (tauFilter 0.5 s, docs/motor/forward-refinement.md). Median seed beyond Table 2, NARX_MPC alone
+# (experiments.motor.sweep; study seeds 1100-1109 / held out 1110-1119): off 0.08 / 0.08 points, tauBiasSlow 1 s
+# 0.02 / -0.01, 1.5 s -0.01 / -0.01, 2 s -0.01 / -0.01, 3 s -0.02 / -0.01; R1 and R5 10/10 throughout. 2 s, the
+# middle of the plateau. biasJump: the parting under the noise alone has a sd of 0.49 rpm (R1's steady state,
+# tauBiasSlow 1 s), 2.5 rpm is 5 of them, and the rated load's passes it in the third sample after the step; 1.5
+# rpm (too many restarts) 0.03 points beyond, 4 rpm -0.02 (tauBiasSlow 1.5 s). Off the tests (experiments.motor.
+# offtest, study seeds x 3 noise seeds) the load recovery at 600-1000 rpm is faster than with the one 0.2-s
+# filter: the correction no longer winds up on the load's dip (forward-refinement.md, "The ageing bias filter").
+MPC_TAU_BIAS_SLOW, MPC_BIAS_JUMP = 2.0, 2.5     # s, rpm
 # The predictive mode's sensitivity check (narx_inverse.c): where the forward net's mean answer over the horizon
 # to more command is below this share of the full-scale gain (the nets' reference range over their command
 # range, 150 rpm/V for the motor), its optimum is not used and the command moves by an integral step on the
@@ -271,6 +285,15 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
                           "part of the bias inside the prediction's recursion, the rest an output offset added to every "
                           "predicted output and not fed back (in the recursion a bias is amplified by the forward net's "
                           "persistence over the horizon, tachometer noise included); 0: all of d_hat in the recursion"),
+            V("tauBiasSlow", "parameter", "fixed", start=MPC_TAU_BIAS_SLOW, unit="s", min=0.0,
+              description="The ageing bias filter (beyond the sources): above tauFilter, the bias filter's time "
+                          "constant grows by one sampling time per sample from tauFilter up to this while a filter of "
+                          "the same one-step error with tauFilter stays within biasJump of the bias; when they part "
+                          "by more, the bias is set to that filter's value and the time constant to tauFilter again "
+                          "(a load step is followed fast, the noise of a steady state averaged longer); 0: tauFilter"),
+            V("biasJump", "parameter", "fixed", start=MPC_BIAS_JUMP, unit=yu, min=0.0,
+              description="The ageing bias filter's threshold: the parting of its fast filter (tauFilter) and the bias "
+                          f"({yu}) beyond which the bias starts again from the fast filter (tauBiasSlow)"),
             V("mpcLimitHold", "parameter", "fixed", start=MPC_LIMIT_HOLD, unit=yu, min=0.0,
               description="The limit hold (beyond the sources): a last command at its limit stays there while the "
                           f"error r(t) - y(t) pushes into it by more than this ({yu}; 0: off). Under a load the "

@@ -13,8 +13,8 @@ import numpy as np
 from ...fmubuild.narx_fmu import (CORRECTION_NODES, CORRECTION_SHARE, GOVERNOR_ACCEL, GOVERNOR_RATE, MPC_BLOCK,
                                   MPC_GOVERNOR_RATE,
                                   MPC_BLOCKS, MPC_FILTER, MPC_HORIZON, MPC_ITERATIONS, MPC_MOVE_SCALE,
-                                  MPC_FALLBACK_HORIZONS, MPC_GAIN_FLOOR, MPC_OBSERVER_GAIN, MPC_TAU_CORRECTION,
-                                  TAU_CORRECTION_HORIZONS, full_scale_gain)
+                                  MPC_BIAS_JUMP, MPC_FALLBACK_HORIZONS, MPC_GAIN_FLOOR, MPC_OBSERVER_GAIN,
+                                  MPC_TAU_BIAS_SLOW, MPC_TAU_CORRECTION, TAU_CORRECTION_HORIZONS, full_scale_gain)
 from ...plants.motor import PAPER_LOAD_TORQUE, RATED_TORQUE
 from ...resources import shown
 from .control import (HIGH, LOW, PUBLISHED, SAMPLE, TESTS, TUNING_FILE, VARIANTS, Results, Runs,
@@ -367,8 +367,12 @@ def write_control_report(results: Results, runs: Runs, horizon: int, tuning: Dic
              f"reference plus the moves weighted by 1 / ({MPC_MOVE_SCALE:g} V/rpm)² are found by projected "
              f"Gauss–Newton ({MPC_ITERATIONS} iterations, inside 0 … 10 V), the first applied; the prediction starts "
              f"from the measured speeds (observer gain {MPC_OBSERVER_GAIN:g}) with the one-step error of the "
-             f"forward net, filtered ({MPC_FILTER:g} s), as its bias — so the forward net's static error does not "
-             "remain — and NARX_G's scheduled integral correction, slowed to "
+             f"forward net, filtered, as its bias — so the forward net's static error does not remain; the filter "
+             f"ages (its time constant grows from {MPC_FILTER:g} s by one sampling time per sample up to "
+             f"{MPC_TAU_BIAS_SLOW:g} s, averaging the tachometer noise of a steady state) and starts again from a "
+             f"{MPC_FILTER:g}-s filter of the same error when the two part by more than {MPC_BIAS_JUMP:g} rpm (a "
+             "load step, taken up as fast as before; the correction below holds while the filter is young) — "
+             "and NARX_G's scheduled integral correction, slowed to "
              f"{MPC_TAU_CORRECTION:g} s, added to the whole trajectory: it takes out what the command limit leaves "
              "(under the rated load the command sits at 10 V, and the tachometer noise clipped there has a biased "
              "mean); the inverse net gives a starting guess only. Its sensitivity check: where the forward net's mean "

@@ -13,17 +13,20 @@ Every scenario runs with several tachometer noise seeds (`NOISE_SEEDS`; a single
 up to half a second) and the worst of them is reported.
 
     python3 -m neurocosim.experiments.motor.offtest --seeds-dir results/motor/seeds --out /tmp/offtest
+    python3 -m neurocosim.experiments.motor.offtest --seeds-dir results/motor/seeds --variants NARX_MPC \
+        --set tauBiasSlow=1 --out /tmp/offtest_slow          # a parameter over the variants' start values
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict, Iterable, List, Optional, Sequence
+from typing import Dict, Iterable, List, Mapping, Optional, Sequence
 
 import numpy as np
 
 from ...plants.motor import RATED_TORQUE
 from .control import SAMPLE, VARIANTS, MotorTest, inverse_horizon, load_tuning, motor_system, reference_at, run_motor_test
 from .metrics import LOAD_BAND, settling_after
+from .sweep import add_seed_arguments, check_settings, seed_settings
 
 LOAD_CASES = ((1000.0, RATED_TORQUE), (800.0, RATED_TORQUE), (1200.0, 0.4), (600.0, 0.5), (1390.0, 0.5))  # rpm, N·m
 LOAD_ON, LOAD_OFF, LOAD_STOP = 4.0, 8.0, 12.0                                      # s
@@ -71,19 +74,21 @@ def score_staircase(r: np.ndarray, test: MotorTest, lead: float) -> List[float]:
 
 
 def run_seed(src: Path, out: Path, variants: Sequence[str] = ("NARX_MPC", "NARX_G"),
-             noise_seeds: Sequence[int] = NOISE_SEEDS) -> Dict[str, dict]:
-    """Every scenario with every variant and tachometer noise seed on the nets in src (inverse.onnx, forward.onnx,
-    tuning.json), NARX_Inverse built under out: {variant: {"loads": [[Scores per noise seed] per LOAD_CASES],
-    "staircase": [errors of every noise seed's run]}}."""
+             noise_seeds: Sequence[int] = NOISE_SEEDS, settings: Optional[Mapping[str, float]] = None) -> Dict[str, dict]:
+    """Every scenario with every variant (its start values, `settings` over them) and tachometer noise seed on the
+    nets in src (inverse.onnx, forward.onnx, tuning.json), NARX_Inverse built under out: {variant: {"loads":
+    [[Scores per noise seed] per LOAD_CASES], "staircase": [errors of every noise seed's run]}}."""
     from ...ssp import save_ssp
     from .control import motor_fmus
     from .seeds import build_copied_controller
 
     fmu = build_copied_controller(src, out)
+    settings = dict(settings or {})
+    check_settings(fmu, settings)
     d, tuning, fmus = inverse_horizon(out / "inverse.onnx"), load_tuning(src / "tuning.json"), motor_fmus(fmu)
 
     def run(test: MotorTest, variant: str, noise_seed: int) -> np.ndarray:
-        sd = motor_system(test.name, variant, d, tuning, definition=test, start_values=VARIANTS[variant],
+        sd = motor_system(test.name, variant, d, tuning, definition=test, start_values={**VARIANTS[variant], **settings},
                           noise_seed=noise_seed)
         return run_motor_test(save_ssp(sd, out / f"{test.name}_{variant}_{noise_seed}.ssp", resources=fmus))
 
@@ -132,17 +137,17 @@ def main(argv: Optional[List[str]] = None) -> None:
     import argparse
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--seeds-dir", type=Path, required=True, help="folder of <seed>/{inverse,forward}.onnx, tuning.json")
-    p.add_argument("--seeds", type=int, nargs="+", default=list(range(1100, 1110)))
+    add_seed_arguments(p, "a parameter of NARX_Inverse over every variant's start values (repeatable)")
     p.add_argument("--variants", nargs="+", default=["NARX_MPC", "NARX_G"], choices=sorted(VARIANTS))
     p.add_argument("--noise-seeds", type=int, nargs="+", default=list(NOISE_SEEDS))
-    p.add_argument("--out", type=Path, required=True, help="folder for the builds, SSPs and report.md")
     a = p.parse_args(argv)
-    missing = [s for s in a.seeds if not (a.seeds_dir / str(s) / "tuning.json").exists()]
-    if missing:
-        p.error(f"no nets and tuning for seeds {missing} in {a.seeds_dir} (neurocosim reproduce motor --seeds N writes them)")
-    results = {s: run_seed(a.seeds_dir / str(s), a.out / str(s), a.variants, a.noise_seeds) for s in a.seeds}
-    text = report(results, f"Off the motor tests, nets of {a.seeds_dir}", a.noise_seeds)
+    settings = seed_settings(p, a)
+    try:
+        results = {s: run_seed(a.seeds_dir / str(s), a.out / str(s), a.variants, a.noise_seeds, settings) for s in a.seeds}
+    except ValueError as exc:
+        p.error(str(exc))
+    title = f"Off the motor tests, nets of {a.seeds_dir}" + "".join(f", {k} {v:g}" for k, v in settings.items())
+    text = report(results, title, a.noise_seeds)
     print(text)
     (a.out / "report.md").write_text(text + "\n")
 
