@@ -34,6 +34,19 @@ def test_load_scenario_is_scored_like_r5():
     assert math.isnan(never["recovery_s"]) and never["recovery_off_s"] == 0.0
 
 
+def test_loaded_start_scored_by_roll_back_overshoot_and_settling():
+    """From rest against the load: the speed first turns backwards to -40 rpm, then rises linearly to 1.05 x the
+    reference at 1 s and comes back linearly to it at 2 s: lowest speed, overshoot 5 %, inside ±1 % once the
+    overshoot has fallen to 1 % (1.8 s)."""
+    t = np.arange(0.0, offtest.START_STOP + 1e-9, control.SAMPLE)
+    y = np.interp(t, [0.0, 0.2, 1.0, 2.0, offtest.START_STOP], [0.0, -40.0, 630.0, 600.0, 600.0])
+    s = offtest.score_start(record(t, y), 600.0)
+    assert s["lowest_rpm"] == -40.0 and s["overshoot"] == pytest.approx(5.0, rel=1e-9)
+    assert s["settle_s"] == pytest.approx(1.8, abs=1e-9)
+    test = offtest.start_test(600.0, 0.5)
+    assert test.load == ((0.0, 0.5),) and test.values == (600.0,)
+
+
 def test_staircase_error_counts_from_settle_after_each_step():
     test = offtest.staircase_test()
     t = np.arange(0.0, test.stop + 1e-9, control.SAMPLE)
@@ -69,12 +82,16 @@ def test_report_counts_a_never_recovered_run_as_the_worst():
     def runs(last):
         one = {"recovery_s": 0.5, "recovery_off_s": 0.4, "error_under_load": 0.2}
         return [[one]] * (len(offtest.LOAD_CASES) - 1) + [[last]]
+    starts = [[{"lowest_rpm": -20.0, "overshoot": 3.0, "settle_s": 2.0}]] * len(offtest.START_CASES)
+    never = [[{"lowest_rpm": -130.0, "overshoot": 20.0, "settle_s": float("nan")}]] * len(offtest.START_CASES)
     fine = {"NARX_MPC": {"loads": runs({"recovery_s": 0.9, "recovery_off_s": 0.3, "error_under_load": 0.3}),
-                         "staircase": [0.5, 0.7]}}
+                         "starts": starts, "staircase": [0.5, 0.7]}}
     stuck = {"NARX_MPC": {"loads": runs({"recovery_s": float("nan"), "recovery_off_s": 0.3, "error_under_load": 4.0}),
-                          "staircase": [0.5, 0.6]}}
+                          "starts": never, "staircase": [0.5, 0.6]}}
     text = offtest.report({1: fine, 2: stuck}, "t", noise_seeds=[5])
     speed, torque = offtest.LOAD_CASES[-1]
     assert f"| {speed:g} rpm, {torque:g} N·m | inf s / inf s | 0.30 s / 0.30 s | 2.15 % / 4.00 % |" in text
     assert "median 0.55 %, worst 0.70 %" in text
+    speed, torque = offtest.START_CASES[0]
+    assert f"| {speed:g} rpm, {torque:g} N·m | -75 / -130 rpm | 11.5 / 20.0 % | inf / inf s |" in text
     assert "within 1 s of the step and of the removal: 1/2 (1)." in text

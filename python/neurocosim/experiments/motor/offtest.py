@@ -5,6 +5,10 @@ points none of R1–R5 visits (beyond the sources; docs/motor/forward-refinement
   than R5's 1390 rpm and rated load. Scored like R5: the time after the step and after the removal from which the
   true speed stays inside ±LOAD_BAND % (experiments.motor.metrics.settling_after), and the mean |error| over the
   last second under the load.
+* Starts against a load (`START_CASES`): from rest with the load torque on from t = 0 and the speed reference held.
+  Scored by the lowest speed (a load turns the rotor backwards until the command has torque), the overshoot and the
+  time from which the speed stays inside ±LOAD_BAND %. None of R1–R5 starts loaded, and the identification never
+  runs the drive backwards.
 * A setpoint staircase (`STAIRCASE`) between speeds the tests do not hold, 500 rpm among them (below R2–R4's
   700 rpm). Scored by the largest |error| from SETTLE s after each step to the next one, less the inverse's
   preview of d samples before it (the controller already moves toward the next step there).
@@ -30,6 +34,8 @@ from .sweep import add_seed_arguments, check_settings, seed_settings
 
 LOAD_CASES = ((1000.0, RATED_TORQUE), (800.0, RATED_TORQUE), (1200.0, 0.4), (600.0, 0.5), (1390.0, 0.5))  # rpm, N·m
 LOAD_ON, LOAD_OFF, LOAD_STOP = 4.0, 8.0, 12.0                                      # s
+START_CASES = ((600.0, 0.5), (1000.0, RATED_TORQUE))                               # rpm, N·m from t = 0
+START_STOP = 8.0                                                                    # s
 STAIRCASE = ((0.0, 900.0), (3.0, 1200.0), (6.0, 500.0), (9.0, 1100.0), (12.0, 800.0), (15.0, 1350.0))  # (s, rpm)
 STAIR_STOP = 18.0                                                                   # s
 SETTLE = 1.5                         # s after a staircase step from which its error counts
@@ -42,6 +48,12 @@ def load_test(speed: float, torque: float) -> MotorTest:
     """The speed held from t = 0, `torque` (N·m) from LOAD_ON to LOAD_OFF."""
     return MotorTest(f"L{speed:.0f}", f"{speed:g} rpm, load {torque:g} N·m from {LOAD_ON:g} to {LOAD_OFF:g} s",
                      LOAD_STOP, (0.0,), (speed,), False, 0.0, ((0.0, 0.0), (LOAD_ON, torque), (LOAD_OFF, 0.0)))
+
+
+def start_test(speed: float, torque: float) -> MotorTest:
+    """From rest to `speed` held, `torque` (N·m) on from t = 0."""
+    return MotorTest(f"T{speed:.0f}", f"{speed:g} rpm from rest against {torque:g} N·m", START_STOP, (0.0,), (speed,),
+                     False, 0.0, ((0.0, torque),))
 
 
 def staircase_test() -> MotorTest:
@@ -57,6 +69,15 @@ def score_load(r: np.ndarray, speed: float) -> Scores:
     return {"recovery_s": settling_after(t, e, LOAD_ON, LOAD_OFF, LOAD_BAND),
             "recovery_off_s": settling_after(t, e, LOAD_OFF, LOAD_STOP + 1.0, LOAD_BAND),
             "error_under_load": float(np.mean(np.abs(e[under])))}
+
+
+def score_start(r: np.ndarray, speed: float) -> Scores:
+    """The lowest true speed (rpm; below 0: turned backwards), the overshoot (%, 0 if none) and the time from which
+    the speed stays inside ±LOAD_BAND % (s; nan: never)."""
+    t, y = np.asarray(r["time"]), np.asarray(r["motor.speed"])
+    e = 100.0 * (y - speed) / speed
+    return {"lowest_rpm": float(np.min(y)), "overshoot": float(max(0.0, np.max(e))),
+            "settle_s": settling_after(t, e, 0.0, START_STOP + 1.0, LOAD_BAND)}
 
 
 def score_staircase(r: np.ndarray, test: MotorTest, lead: float) -> List[float]:
@@ -94,6 +115,7 @@ def run_seed(src: Path, out: Path, variants: Sequence[str] = ("NARX_MPC", "NARX_
 
     stairs = staircase_test()
     return {v: {"loads": [[score_load(run(load_test(s, q), v, n), s) for n in noise_seeds] for s, q in LOAD_CASES],
+                "starts": [[score_start(run(start_test(s, q), v, n), s) for n in noise_seeds] for s, q in START_CASES],
                 "staircase": [e for n in noise_seeds for e in score_staircase(run(stairs, v, n), stairs, d * SAMPLE)]}
             for v in variants}
 
@@ -123,6 +145,15 @@ def report(results: Dict[int, Dict[str, dict]], title: str, noise_seeds: Sequenc
                 unit = " %" if key == "error_under_load" else " s"
                 cols.append(f"{np.median(vals):.2f}{unit} / {max(vals):.2f}{unit}")
             lines.append(f"| {speed:g} rpm, {torque:g} N·m | " + " | ".join(cols) + " |")
+        lines += ["", "| start from rest against the load | lowest speed, median / worst | overshoot, median / worst "
+                  f"| inside ±{LOAD_BAND:g} % after, median / worst |", "|---|---|---|---|"]
+        for c, (speed, torque) in enumerate(START_CASES):
+            runs = [x for res in results.values() for x in res[v]["starts"][c]]
+            low = [x["lowest_rpm"] for x in runs]
+            over = [x["overshoot"] for x in runs]
+            settle = _nan_as_inf(x["settle_s"] for x in runs)
+            lines.append(f"| {speed:g} rpm, {torque:g} N·m | {np.median(low):.0f} / {min(low):.0f} rpm | "
+                         f"{np.median(over):.1f} / {max(over):.1f} % | {np.median(settle):.2f} / {max(settle):.2f} s |")
         stair = _nan_as_inf(x for res in results.values() for x in res[v]["staircase"])
         ok = [seed for seed, res in sorted(results.items())
               if max(_nan_as_inf(x[key] for case in res[v]["loads"] for x in case for key in ("recovery_s", "recovery_off_s"))) <= 1.0]
