@@ -202,7 +202,7 @@ def test_prediction_errors_of_the_forward_net():
 def test_correction_not_integrated_into_a_saturated_command(path):
     """withIntegral in the predictive mode: at the upper limit with the speed below the reference the
     correction holds; the same error with the command inside its limits integrates (the ageing bias filter off:
-    it holds the correction for its first 0.8 s, test_correction_holds_while_the_bias_filter_is_young)."""
+    it holds the correction for its first tauBiasSlow - tauFilter, test_correction_holds_while_the_bias_filter_is_young)."""
     d = int(load_onnx(MODEL_DIR / "inverse.onnx")[1]["horizon_samples"])
 
     def corrections(u_max):

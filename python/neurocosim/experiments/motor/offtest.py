@@ -98,7 +98,8 @@ def run_seed(src: Path, out: Path, variants: Sequence[str] = ("NARX_MPC", "NARX_
              noise_seeds: Sequence[int] = NOISE_SEEDS, settings: Optional[Mapping[str, float]] = None) -> Dict[str, dict]:
     """Every scenario with every variant (its start values, `settings` over them) and tachometer noise seed on the
     nets in src (inverse.onnx, forward.onnx, tuning.json), NARX_Inverse built under out: {variant: {"loads":
-    [[Scores per noise seed] per LOAD_CASES], "staircase": [errors of every noise seed's run]}}."""
+    [[Scores per noise seed] per LOAD_CASES], "starts": [[Scores per noise seed] per START_CASES], "staircase":
+    [errors of every noise seed's run]}}."""
     from ...ssp import save_ssp
     from .control import motor_fmus
     from .seeds import build_copied_controller

@@ -74,19 +74,23 @@ def check_settings(fmu: Path, settings: Mapping[str, float]) -> None:
             raise ValueError(f"{name} = {value:g} is outside its declared range [{lo:g}, {hi:g}]")
 
 
-def run_sweep(seeds_dir: Path, seeds: Sequence[int], settings: Mapping[str, float], out: Path,
+def build_seeds(seeds_dir: Path, seeds: Sequence[int], out: Path) -> Dict[int, Path]:
+    """{seed: NARX_Inverse (FMI 2)} around each seed's nets in seeds_dir/<seed>, built once under out/<seed> for every
+    value swept (`seeds.build_copied_controller`)."""
+    return {seed: build_copied_controller(seeds_dir / str(seed), out / str(seed)) for seed in seeds}
+
+
+def run_sweep(seeds_dir: Path, builds: Mapping[int, Path], settings: Mapping[str, float], out: Path,
               variant: str = "NARX_MPC", noise: bool = True) -> SeedResults:
-    """`variant` with `settings` over its start values on every seed's nets in seeds_dir/<seed> (inverse.onnx,
-    forward.onnx, tuning.json), built and run under out/<seed>."""
+    """`variant` with `settings` over its start values on every seed's build (`build_seeds` under out; the seed's
+    tuning from seeds_dir/<seed>/tuning.json), the SSPs under out/<seed>."""
     values = {**VARIANTS[variant], **settings}
     tag = "_".join(f"{k}{v:g}" for k, v in settings.items()) or "defaults"
     results: SeedResults = {}
-    for seed in seeds:
-        src, folder = seeds_dir / str(seed), out / str(seed)
-        fmu = build_copied_controller(src, folder)
-        check_settings(fmu, settings)
+    for seed, fmu in builds.items():
+        folder = out / str(seed)
         _, res = run_tests(folder / f"ssp_{tag}", inverse_horizon(folder / "inverse.onnx"), fmu,
-                           load_tuning(src / "tuning.json"), noise=noise, variants={variant: values})
+                           load_tuning(seeds_dir / str(seed) / "tuning.json"), noise=noise, variants={variant: values})
         results[seed] = {test: m for (test, _), m in res.items()}
     return results
 
@@ -144,12 +148,15 @@ def main(argv: Optional[List[str]] = None) -> None:
         p.error("--param and --values go together")
     fixed = seed_settings(p, a)
     runs = [{**fixed, a.param: v} for v in a.values] if a.param else [fixed]
+    builds = build_seeds(a.seeds_dir, a.seeds, a.out)
+    try:                                              # every value checked before the first run
+        for settings in runs:
+            check_settings(next(iter(builds.values())), settings)
+    except ValueError as exc:
+        p.error(str(exc))
     text = [f"# {a.variant} over the seeds, nets of {a.seeds_dir}" + (" (tachometer noise off)" if a.noise_free else ""), ""]
     for settings in runs:
-        try:
-            results = run_sweep(a.seeds_dir, a.seeds, settings, a.out, a.variant, noise=not a.noise_free)
-        except ValueError as exc:
-            p.error(str(exc))
+        results = run_sweep(a.seeds_dir, builds, settings, a.out, a.variant, noise=not a.noise_free)
         title = ", ".join(f"{k} {v:g}" for k, v in settings.items()) or "the variant's start values"
         text.append(report(results, title))
         print(text[-1], flush=True)
