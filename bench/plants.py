@@ -448,7 +448,7 @@ def step_test_inputs(fmu: Fmu) -> Dict[str, np.ndarray]:
 def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
     """Part 2: cost and accuracy of every method against RK4 at dtInternal/4."""
     exe = compile_replay(tmp)
-    rows, verdicts = [], []
+    rows, verdicts, misses = [], [], []
     for fmu in fmus:
         dt = fmu.dt_default
         reference = Method("RK4 dt/4", {"integrator": 2, "dtInternal": dt / 4})
@@ -464,7 +464,7 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
             cpu = {m.label: 0.0 for m in methods}
             err = {m.label: np.zeros(2) for m in methods}
             within = {m.label: True for m in methods}
-            for inputs in runs.values():
+            for run_name, inputs in runs.items():
                 ref = replay(exe, fmu, reference, inputs, tmp)[0]
                 best: Dict[str, float] = {}
                 best_cpu: Dict[str, float] = {}
@@ -480,6 +480,8 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
                     cpu[m.label] += best_cpu[m.label]
                     err[m.label] = np.maximum(err[m.label], errs[m.label])
                     within[m.label] &= bool(np.all(errs[m.label] <= errs["Euler"]))
+                    if not np.all(errs[m.label] <= errs["Euler"]):
+                        misses.append((fmu.name, run_name, m.label, errs[m.label], errs["Euler"]))
             for m in methods:
                 timed = cpu if opt.clock == "cpu" else wall
                 ratio = timed["Euler"] / timed[m.label]
@@ -500,6 +502,10 @@ def methods_part(fmus: List[Fmu], opt, tmp: Path) -> None:
           "(mole fraction),\n  over all runs of the group; us per sim-h = CPU / wall time of the stepping "
           "loop per simulated hour\n  (CPU: the process's own time, which a busy shared machine does not "
           "stretch; on an idle one both agree).")
+    if misses:
+        print("\nRuns in which a method is less accurate than Euler (max |dxD|, |dxB| against Euler's):")
+        for name, run_name, label, e, e_euler in misses:
+            print(f"  {name:16s} {run_name:12s} {label:18s} {e[0]:.2e} {e[1]:.2e}  (Euler {e_euler[0]:.2e} {e_euler[1]:.2e})")
     print("\nGoal of issue 16: a stiff method at Euler's accuracy (every run) >= 10x cheaper (HighPurityColumn), "
           ">= 5x (LabColumn)")
     for name, group, label, ratio, ok, goal in verdicts:
@@ -520,8 +526,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                     help="throughput: timed blocks per host, configuration and pass (default 8)")
     ap.add_argument("--passes", type=int, default=3,
                     help="throughput: passes over all configurations (default 3)")
-    ap.add_argument("--tols", type=float, nargs="+", default=[1e-4, 1e-5, 1e-6],
-                    help="methods: tolerances tolStiff of RODAS3 and ROS34PW2 (default 1e-4 1e-5 1e-6)")
+    ap.add_argument("--tols", type=float, nargs="+", default=[1e-5, 1e-6, 1e-7],
+                    help="methods: tolerances tolStiff of RODAS3 and ROS34PW2 (default 1e-5 1e-6 1e-7)")
     ap.add_argument("--rounds", type=int, default=3, help="methods: alternating timed runs (default 3)")
     ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
                     help="methods: the time the ratios to Euler use (default cpu: the process's CPU time)")

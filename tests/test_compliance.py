@@ -474,6 +474,49 @@ def test_stiff_methods_follow_inputs_that_change_every_step(fmu, method, tol, ma
     assert 0.0 < dev < 1e-3, f"integrator {method}, tolStiff {tol}: max |x - x_Euler| = {dev:g}"
 
 
+@pytest.mark.parametrize("method", (3, 4), ids=("rodas3", "ros34pw2"))
+def test_stiff_step_past_the_communication_point(fmu, method, make_plant):
+    """While the inputs stay what they were at the previous communication point, a stiff method's
+    step may end past the next one, which then interpolates in it (fmus/common/ode_solvers.h).
+    A V step held for 3 h, then an L step held for 2 h, 60-s communication steps, default
+    tolerance: against RK4 at dtInternal/4 the run is within twice Euler's error (the L step is
+    obeyed at once: a pending step that outlived it would be off by the L step's response), and a
+    roll-back into the held stretch reproduces the rest bit for bit."""
+    import numpy as np
+
+    nominal = fmu.nominal_inputs
+    v_step = {"LabColumn": 0.10, "HighPurityColumn": 0.01}[fmu.name]
+
+    def drive(p: Plant, rows: int, start: int = 0) -> list:
+        out = []
+        for k in range(start, rows):
+            if k == 0:
+                p.set_real({"V": nominal["V"] * (1 + v_step)})
+            if k == 180:
+                p.set_real({"L": nominal["L"] * (1 + v_step / 2)})
+            out += p.run(1, 60.0, OUTPUTS)
+        return out
+
+    dt = make_plant(fmu, "defaults").setup().get_real(["dtInternal"])[0]
+    ref = np.array(drive(make_plant(fmu, "rk4").setup({"integrator": 2, "dtInternal": dt / 4}), 300))[:, :2]
+    euler = np.array(drive(make_plant(fmu, "euler").setup({"integrator": 1}), 300))[:, :2]
+    p = make_plant(fmu).setup({"integrator": method})
+    first = drive(p, 120)
+    state, t = p.get_state(), p.time
+    rest = drive(p, 300, start=120)
+    assert p.set_state(state) == OK
+    p.time = t
+    assert drive(p, 300, start=120) == rest, "roll-back into a held stretch did not reproduce the run"
+    stiff = np.array(first + rest)[:, :2]
+    e_euler, e_stiff = np.abs(euler - ref).max(axis=0), np.abs(stiff - ref).max(axis=0)
+    after = np.abs(stiff[180:190] - ref[180:190]).max(axis=0)      # the first 10 min of the L step
+    response = np.abs(ref[189] - ref[179])
+    print(f"\n{fmu.id} integrator {method}: max |x - x_RK4/4| xD, xB: Euler {e_euler}, stiff {e_stiff}; "
+          f"10 min after the L step {after} (its response then {response})")
+    assert np.all(e_stiff <= 2.0 * e_euler)
+    assert np.all(after < 1e-2 * response)
+
+
 def test_fmu_state_refusals(any_fmu, make_plant):
     fmu = any_fmu
     p = make_plant(fmu).setup()

@@ -19,7 +19,10 @@
 #define N1 (COL_N + 1)                 /* compositions x[1..N+1] come first in xs */
 #define XS_HINT NX                     /* xs[NX]: RODAS3's / ROS34PW2's next step (h), part of the FMU state */
 #define XS_KEEP (NX + 1)               /* xs[XS_KEEP...]: ROS34PW2's kept Jacobian (ode_solvers.h) */
-#define NXS (XS_KEEP + ODE_KEEP(COL_JAC_NNZ))
+#define XS_AHEAD (XS_KEEP + ODE_KEEP(COL_JAC_NNZ))   /* the stiff methods' step pending past the
+                                                       communication point (ode_solvers.h) */
+#define XS_INPUTS (XS_AHEAD + ODE_AHEAD(NX))  /* 1, then the inputs of the last doStep (0: none yet) */
+#define NXS (XS_INPUTS + 1 + COL_NU)
 #define SECONDS_PER_HOUR 3600.0
 #define M_MIN 1e-9
 #define FLAG_HYDRAULIC_LIMIT 1         /* modelFlags bit: limit was active after the last step */
@@ -96,6 +99,7 @@ static OdeModel column_ode(ModelInstance *inst) {
     OdeModel m = ode_model(inst, NX, rhs, rhs_jac, clip_states, &col_band, inst->work + W_SCALE, "h",
                            inst->work + W_ODE);
     m.keep = inst->xs + XS_KEEP;
+    m.ahead = inst->xs + XS_AHEAD;
     return m;
 }
 
@@ -253,10 +257,23 @@ Status model_exit_initialization(ModelInstance *inst) {
     return OK;
 }
 
+/* Whether the inputs are the ones of the previous doStep (then a stiff step may reach past the
+ * communication point); remembers them for the next. */
+static bool inputs_unchanged(ModelInstance *inst) {
+    double u[COL_NU], *last = inst->xs + XS_INPUTS;
+    bool same;
+    gather_inputs(inst, u);
+    same = last[0] == 1.0 && memcmp(last + 1, u, sizeof u) == 0;
+    memcpy(last + 1, u, sizeof u);
+    last[0] = 1.0;
+    return same;
+}
+
 Status model_do_step(ModelInstance *inst, double h) {
-    const OdeModel m = column_ode(inst);
+    OdeModel m = column_ode(inst);
     const int method = (int)inst->v[VR_integrator];
     const double dt = ODE_IS_STIFF(method) ? inst->v[VR_dtMaxStiff] : inst->v[VR_dtInternal];
+    m.cross = inputs_unchanged(inst);
     if (ODE_IS_STIFF(method)) error_scales(inst, inst->work + W_SCALE);
     Status s = ode_integrate(&m, method, h / SECONDS_PER_HOUR, dt / SECONDS_PER_HOUR, inst->v[VR_tolStiff],
                              &inst->xs[XS_HINT]);

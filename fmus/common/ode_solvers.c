@@ -34,6 +34,8 @@ OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, con
     m.unit = unit;
     m.work = work;
     m.keep = NULL;
+    m.ahead = NULL;
+    m.cross = false;
     return m;
 }
 
@@ -246,6 +248,78 @@ static double rodas3_step(const OdeModel *m, const double *x, double h, double t
     return isfinite(err) ? err : INFINITY;
 }
 
+/* ---- a step pending past the communication point (ode_solvers.h) ---------------------------- */
+#define AHEAD_X0(m) ((m)->ahead + 3)
+#define AHEAD_F0(m) (AHEAD_X0(m) + (m)->nx)
+#define AHEAD_X1(m) (AHEAD_F0(m) + (m)->nx)
+#define AHEAD_F1(m) (AHEAD_X1(m) + (m)->nx)
+
+/* x at theta (0..1) of the pending step: the cubic Hermite interpolant of its ends and slopes */
+static void ahead_interpolate(const OdeModel *m, double theta, double *x)
+{
+    const double h = m->ahead[1], s = 1.0 - theta;
+    const double c00 = (1.0 + 2.0 * theta) * s * s, c10 = theta * s * s * h;
+    const double c01 = theta * theta * (3.0 - 2.0 * theta), c11 = -theta * theta * s * h;
+    const double *x0 = AHEAD_X0(m), *f0 = AHEAD_F0(m), *x1 = AHEAD_X1(m), *f1 = AHEAD_F1(m);
+    for (int i = 0; i < m->nx; i++) x[i] = c00 * x0[i] + c10 * f0[i] + c01 * x1[i] + c11 * f1[i];
+    if (m->project) m->project(m->inst, x);
+}
+
+/* The start of a stiff doStep with a step pending: true when the step reaches past the new
+ * communication point too (x interpolated there, nothing to integrate); otherwise the pending
+ * step is dropped - at changed inputs x stays the interpolated state of the last communication
+ * point, at the same inputs x and *t become its end, from where the doStep goes on. */
+static bool ahead_take(const OdeModel *m, double span, double *t)
+{
+    double *a = m->ahead;
+    if (!a || a[0] != 1.0) return false;
+    if (m->cross && span < a[2] * (1.0 - 1e-12)) {
+        a[2] -= span;
+        ahead_interpolate(m, (a[1] - a[2]) / a[1], m->inst->xs);
+        return true;
+    }
+    if (m->cross) {
+        memcpy(m->inst->xs, AHEAD_X1(m), sizeof(double) * (size_t)m->nx);
+        *t = a[2] < span ? a[2] : span;
+    }
+    a[0] = 0.0;
+    return false;
+}
+
+/* An accepted step from x (slope f0, NULL: evaluated here) to next over h that ends `past` beyond
+ * the communication point: kept as the pending step, and x set to its interpolant there. */
+static void ahead_keep(const OdeModel *m, double *x, const double *f0, const double *next, double h, double past)
+{
+    double *a = m->ahead;
+    const size_t bytes = sizeof(double) * (size_t)m->nx;
+    memcpy(AHEAD_X0(m), x, bytes);
+    if (f0) memcpy(AHEAD_F0(m), f0, bytes);
+    else m->rhs(m->inst, x, AHEAD_F0(m));
+    memcpy(AHEAD_X1(m), next, bytes);
+    m->rhs(m->inst, next, AHEAD_F1(m));
+    a[1] = h;
+    a[2] = past;
+    a[0] = 1.0;
+    ahead_interpolate(m, (h - past) / h, x);
+}
+
+/* An accepted stiff step of h from x (at *t of the span; slope f0, or NULL) to next: projected, and
+ * either taken (x = next, *t += h) or, when it ends past the communication point and crossing is
+ * allowed, kept as the pending step with x its interpolant at the communication point (*t = span). */
+static void accept_step(const OdeModel *m, bool cross, double *x, const double *f0, double *next, double h,
+                        double span, double *t)
+{
+    const double rest = span - *t;
+    if (m->project) m->project(m->inst, next);
+    if (cross && h > rest * (1.0 + 1e-12)) {
+        ahead_keep(m, x, f0, next, h, h - rest);
+        *t = span;
+    } else {
+        memcpy(x, next, sizeof(double) * (size_t)m->nx);
+        *t += h;
+    }
+}
+
 /* The start of an adaptive stiff span: the smallest step that still counts as progress (h_min),
  * the span refused when even steps of dt_max would exceed ODE_STEPS_MAX, and the state saved in
  * W_SAVE for a refused span to restore. */
@@ -268,14 +342,21 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
     double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span, first = 0.0, h_acc = 0.0, err_acc = 0.0, h_min;
     long steps = 0;
     int rejected = 0;
+    const bool cross = m->ahead && m->cross;
     const Status begun = stiff_begin(m, span, dt_max, &h_min);
     if (begun != OK) return begun;
+    if (ahead_take(m, span, &t)) return OK;
     while (span - t > 1e-12 * span) {
         const double rest = span - t;
         double err, fac;
         if (h > dt_max) h = dt_max;
-        if (h >= rest * (1.0 - 1e-12)) h = rest;
-        else if (h > 0.5 * rest) h = 0.5 * rest;     /* no sliver at the end */
+        if (cross) {
+            /* the step may end past the communication point */
+        } else if (h >= rest * (1.0 - 1e-12)) {
+            h = rest;
+        } else if (h > 0.5 * rest) {
+            h = 0.5 * rest;                             /* no sliver at the end */
+        }
         if (++steps > ODE_STEPS_MAX || !(h >= h_min) || rejected > RODAS3_MAX_REJECT) {
             return refuse_stiff_step(m, "RODAS3", x, save, bytes, steps > ODE_STEPS_MAX, t, span, h, tol);
         }
@@ -294,9 +375,7 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
             err_acc = err > 1e-2 ? err : 1e-2;
             if (rejected && fac < 1.0) fac = 1.0;     /* no growth right after a rejection */
             rejected = 0;
-            if (m->project) m->project(m->inst, next);
-            memcpy(x, next, bytes);
-            t += h;
+            accept_step(m, cross, x, NULL, next, h, span, &t);
             h /= fac;
             if (first == 0.0) first = h;
         } else {
@@ -305,7 +384,9 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
         }
     }
     /* the next doStep starts where this one did after its first step: the inputs change at
-     * communication points, so its first steps see the same kind of transient */
+     * communication points, so its first steps see the same kind of transient (at unchanged
+     * inputs it goes on with the last proposed step) */
+    if (cross) first = h;
     *h_hint = first < dt_max ? first : dt_max;
     return OK;
 }
@@ -403,11 +484,14 @@ static Status pw2_steps(const OdeModel *m, double span, double dt_max, double to
     double t = 0.0, h = *h_hint > 0.0 ? *h_hint : span, h_min;
     long steps = 0;
     int rejected = 0;
+    const bool cross = m->ahead && m->cross;
     const Status begun = stiff_begin(m, span, dt_max, &h_min);
     if (begun != OK) return begun;
+    if (ahead_take(m, span, &t)) return OK;
     while (span - t > 1e-12 * span) {
         const double rest = span - t;
-        const double hs = rest / ceil(rest / (h < dt_max ? h : dt_max) - 1e-9);
+        /* equal substeps to the communication point, or (inputs unchanged) the step as proposed */
+        const double hs = cross ? (h < dt_max ? h : dt_max) : rest / ceil(rest / (h < dt_max ? h : dt_max) - 1e-9);
         double err, fac;
         if (++steps > ODE_STEPS_MAX || !(hs >= h_min) || rejected > RODAS3_MAX_REJECT) {
             return refuse_stiff_step(m, "ROS34PW2", x, save, bytes, steps > ODE_STEPS_MAX, t, span, hs, tol);
@@ -429,11 +513,9 @@ static Status pw2_steps(const OdeModel *m, double span, double dt_max, double to
             if (rejected && fac < 1.0) fac = 1.0;     /* no growth right after a rejection */
             if (fac < 1.0 && fac > 1.0 / PW2_HOLD) fac = 1.0;
             rejected = 0;
-            if (m->project) m->project(m->inst, next);
-            memcpy(x, next, bytes);
+            accept_step(m, cross, x, f, next, hs, span, &t);
             if (!fresh && err > PW2_STALE) jac = NULL;   /* near the limit with an old Jacobian */
             fresh = false;
-            t += hs;
             h = hs / fac;
         } else if (!fresh) {
             jac = NULL;                               /* retry with a Jacobian at x */

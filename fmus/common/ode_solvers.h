@@ -18,6 +18,16 @@
  *    tolerance. The kept Jacobian is part of the FMU state when
  *    the model gives it room (OdeModel.keep), so roll-back reproduces the run bit for bit.
  *
+ * Steps past the communication point (3, 4; OdeModel.ahead and .cross): while the inputs stay
+ * what they were at the previous communication point, a stiff method's last step of a doStep may
+ * end beyond it. The state at the communication point is then the cubic Hermite interpolant of the
+ * step's ends and slopes, and the pending step is kept (in the FMU state) for the next doSteps,
+ * which interpolate in it without stepping, until one reaches its end and steps on from there.
+ * Inputs that change discard it: the run then steps to every communication point as without it,
+ * so a closed loop whose inputs change at every communication point is stepped exactly as before.
+ * (With constant inputs the communication step no longer bounds the step: an open-loop step test
+ * costs about one output evaluation per communication step, bench/plants.py.)
+ *
  * Every method refuses a step it cannot do (too many internal steps, non-finite states, a step
  * size that collapses) with an Error log message and leaves the state as it was at the start
  * of the communication step.
@@ -72,9 +82,19 @@ typedef struct {
      * (keep[0] = 1 when keep + 1 holds one; zeroed by a reset); NULL (ode_model's default): the
      * Jacobian is evaluated anew at the start of every communication step */
     double *keep;
+    /* RODAS3, ROS34PW2: ODE_AHEAD(nx) doubles of the FMU state for a step pending past the
+     * communication point (zeroed by a reset), or NULL (ode_model's default): every doStep ends
+     * its last step at the communication point */
+    double *ahead;
+    /* the inputs are the ones of the previous communication step, so a pending step holds and the
+     * last step may end past the communication point (the model decides; ode_model: false) */
+    bool cross;
 } OdeModel;
 
 #define ODE_KEEP(nnz) ((nnz) + 1)
+/* ahead[0] 1 while a step is pending, [1] its length, [2] how far it reaches past the current
+ * communication point, then its start x0 and slope f(x0), its end x1 and slope f(x1) */
+#define ODE_AHEAD(nx) (4 * (nx) + 3)
 
 /* The OdeModel of a model file (rhs_jac, band, scale: NULL for the explicit methods only). */
 OdeModel ode_model(ModelInstance *inst, int nx, void (*rhs)(ModelInstance *, const double *, double *),

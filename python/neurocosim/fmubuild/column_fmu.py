@@ -12,6 +12,9 @@ from .variables import FmuModel, Variable, integrator_variables
 CASADI_PREFIX = "col_"
 FLOW_LIMIT = 100.0   # inputs F, L, V are clamped to 100 x their nominal value (a guard, not physics)
 STIFF_DT_MAX = 3600.0    # s, largest RODAS3 step
+# default tolStiff: as accurate as Euler on every trajectory of bench/plants.py (with steps past the
+# communication points, 1e-6 misses it by x_D 2e-8 against Euler's 8e-9 in the -1 % z step test)
+STIFF_TOLERANCE = 1e-7
 
 
 def column_variables(col: ColumnData) -> List[Variable]:
@@ -50,7 +53,7 @@ def column_variables(col: ColumnData) -> List[Variable]:
                 description="Start from the steady state of the inputs at initialization (else from x_start, M_start)"))
     vs += integrator_variables(default=1, explicit="1 explicit Euler (as the source), 2 classical RK4",
                                dt=col.dt_internal, dt_min=1e-6, dt_max=3600.0, unit="s",
-                               stiff_dt=STIFF_DT_MAX)
+                               stiff_dt=STIFF_DT_MAX, stiff_tol=STIFF_TOLERANCE)
     vs += [V(f"x_start[{i}]", "parameter", "fixed", start=float(start[i - 1]), unit="mol/mol", min=0.0, max=1.0,
              description=f"Initial liquid composition of stage {i} (initSteady = false); also the solver's first guess")
            for i in range(1, N + 2)]
@@ -98,7 +101,9 @@ def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
     n_work = code.casadi_w + code.ode_work + 4 * nx + chain_size(col) + pos
     return FmuModel(identifier=col.name, description=col.description, guid=plant_guid(code.files, variables),
                     variables=variables, stop_time=36000.0, step_size=60.0, c_defines=defines,
-                    n_states=nx + 1 + code.band.nnz + 1, n_work=n_work,   # state, step, ROS34PW2's Jacobian
+                    # state, step, ROS34PW2's Jacobian, the step pending past the communication point
+                    # (ODE_AHEAD), the inputs of the last doStep
+                    n_states=nx + 1 + code.band.nnz + 1 + 4 * nx + 3 + 1 + len(INPUT_NAMES), n_work=n_work,
                     sources=["column.c", "column_funcs.c", "column_funcs_jac.c"])
 
 

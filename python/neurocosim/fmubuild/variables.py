@@ -150,13 +150,13 @@ def c_model_config(model: FmuModel) -> str:
     return "\n".join(lines) + "\n"
 
 
-STIFF_TOLERANCE = 1e-6      # default tolStiff: as accurate as Euler on every trajectory of bench/plants.py
+STIFF_TOLERANCE = 1e-6      # default tolStiff of the motor and the chemostat
 
 
 def integrator_variables(default: int, explicit: str, dt: float, dt_min: float, dt_max: float, unit: str,
-                         stiff_dt: float) -> List[Variable]:
+                         stiff_dt: float, stiff_tol: float = STIFF_TOLERANCE) -> List[Variable]:
     """The plants' integrator parameters (fmus/common/ode_solvers.h): the method, the explicit
-    methods' step and RODAS3's tolerance and largest step."""
+    methods' step and the stiff methods' tolerance and largest step."""
     return [
         Variable("integrator", "parameter", "fixed", type="Integer", start=float(default), min=1, max=4,
                  description=f"Internal method: {explicit}, 3 RODAS3 (linearly implicit, for stiff systems, "
@@ -165,7 +165,7 @@ def integrator_variables(default: int, explicit: str, dt: float, dt_min: float, 
         Variable("dtInternal", "parameter", "fixed", start=dt, unit=unit, min=dt_min, max=dt_max,
                  description="Internal step of the explicit methods (integrator 1, 2): each communication step "
                              "is split into equal substeps no longer than this"),
-        Variable("tolStiff", "parameter", "fixed", start=STIFF_TOLERANCE, unit="1", min=1e-12, max=1.0,
+        Variable("tolStiff", "parameter", "fixed", start=stiff_tol, unit="1", min=1e-12, max=1.0,
                  description="RODAS3, ROS34PW2 (integrator 3, 4): error allowed per internal step, in units of each state's "
                              "scale (see the FMU's documentation)"),
         Variable("dtMaxStiff", "parameter", "fixed", start=stiff_dt, unit=unit, min=dt_min, max=1e6 * stiff_dt,
