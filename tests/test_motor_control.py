@@ -294,7 +294,7 @@ def test_governor_keeps_the_rate_and_acceleration_limits(paths):
     stays; a reference slower than the limits (R3's sine) passes unchanged."""
     rate, acc = start_value(paths[2], "refRateMax"), start_value(paths[2], "refAccelMax")
     assert rate > 0.0 and acc > 0.0
-    rg = _governed(paths[2], [1390.0] * 120)[:, 0]
+    rg = _governed(paths[2], [1390.0] * 120, settings={"refLeadHorizons": 0.0})[:, 0]   # the speed held at 700
     steps = np.diff(np.concatenate([[700.0], rg]))
     assert np.all(np.abs(steps) <= rate * H * (1 + 1e-12))
     assert np.max(steps) == pytest.approx(rate * H, rel=1e-9)              # the rate limit is reached
@@ -304,10 +304,38 @@ def test_governor_keeps_the_rate_and_acceleration_limits(paths):
     assert np.all(np.delete(jerk, [arrived - 1, arrived]) <= acc * H * H * (1 + 1e-9))
     assert 0.9 < arrived * H < 1.6 and np.all(rg[arrived:] == 1390.0)
     sine = [1045.0 - 345.0 * np.cos(2 * np.pi * k * H / 8.0) for k in range(200)]
-    followed = _governed(paths[2], sine, speed=sine[0])[:, 0]
+    followed = _governed(paths[2], sine, speed=sine[0], settings={"refLeadHorizons": 0.0})[:, 0]
     np.testing.assert_allclose(followed, sine, rtol=0, atol=1e-9)
     raw = _governed(paths[2], [1390.0] * 5, settings={"withGovernor": False})[:, 0]
     assert np.all(raw == 1390.0)
+
+
+def test_governor_waits_for_a_drive_held_back(paths):
+    """refLeadHorizons (default 1.25): with the speed held at 700 rpm while the reference jumps to 1390 rpm - a
+    drive that a load holds back - the governed reference stops refLeadHorizons refRateMax d T_s ahead of the
+    speed instead of running on to 1390 rpm; with a speed that follows it 60 rpm behind it arrives as without the
+    rule; 0 switches the rule off."""
+    rate, factor = start_value(paths[2], "refRateMax"), start_value(paths[2], "refLeadHorizons")
+    lead = factor * rate * horizon() * H
+    assert factor > 0.0 and lead > 60.0
+    held = _governed(paths[2], [1390.0] * 120)[:, 0]
+    assert held.max() <= 700.0 + lead + rate * H and held[-1] > 700.0 + lead - rate * H
+    assert np.all(held[-40:] == held[-1])                       # it stands still
+    free = _governed(paths[2], [1390.0] * 120, settings={"refLeadHorizons": 0.0})[:, 0]
+    assert free[-1] == 1390.0
+
+    def followed(settings):
+        out, y = [], 700.0
+        with FmuSession(paths[2]) as s:
+            s.initialize({"speedStart": 700.0, "uStart": 4.7, **settings})
+            for _ in range(120):
+                s.set(speed_ref=1390.0, speed=y)
+                s.step(H)
+                out.append(s.get("refGoverned")[0])
+                y = max(700.0, out[-1] - 60.0)
+        return out
+    assert followed({}) == followed({"refLeadHorizons": 0.0})
+    assert followed({})[-1] == 1390.0
 
 
 @pytest.mark.parametrize("scheduled", [False, True])

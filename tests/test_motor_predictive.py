@@ -89,7 +89,8 @@ def test_first_sample_minimises_the_stated_cost(path):
 def test_command_stays_inside_its_limits(path, limits):
     lo, hi = limits.get("uMin", 0.0), limits.get("uMax", 10.0)
     with FmuSession(path) as s:
-        s.initialize({**MPC, "speedStart": 700.0, "uStart": 4.7, **limits})
+        # the speed is held whatever the command: the governed reference must not wait for it
+        s.initialize({**MPC, "speedStart": 700.0, "uStart": 4.7, "refLeadHorizons": 0.0, **limits})
         seen = []
         for r, y in [(3000.0, 700.0)] * 20 + [(-500.0, 1400.0)] * 20 + [(700.0, 700.0)] * 10:
             s.set(speed_ref=r, speed=y)

@@ -46,6 +46,9 @@
  *                    r_g starting at the first measured speed, so a jump reaches the net as a ramp the
  *                    drive can follow with its command inside the limits: the direct inverse holds no
  *                    command at a limit it does not know about, and does not overshoot when it lets go.
+ *                    refLeadHorizons > 0: while the measurement lags r_g by more than refLeadHorizons
+ *                    refRateMax d h in the direction r_g moves (a load holding the drive back at a start),
+ *                    r_g stands still (v_g = 0) instead of running away from the drive.
  *                    The integral correction (and the PID integral) is held while the governor limits
  *                    and for 2 d samples after (the trajectory's preview, then the inverse's d samples
  *                    to reach it): the errors of a transient are not integrated and returned later.
@@ -523,7 +526,16 @@ Status model_do_step(ModelInstance *inst, double h)
     const double v_ref = x[X_STARTED] > 0.5 ? (r - x[X_R_IN]) / h : 0.0;
     const double v_own = fabs(v_ref) <= P(refRateMax) ? v_ref : 0.0;
     if (P(withGovernor) > 0.5) {
-        const double rg = governor_step(inst, rg_prev, &vg, r, v_own, h);
+        /* refLeadHorizons: a drive held back (a load at the start) is waited for, not left behind by the
+         * trajectory: beyond the lead it has by construction (refRateMax d T_s), r_g stands still */
+        const double lead = P(refLeadHorizons) * P(refRateMax) * NARX_HORIZON * h, behind = rg_prev - y;
+        double rg;
+        if (lead > 0.0 && fabs(behind) > lead && behind * (r - rg_prev) > 0.0) {
+            rg = rg_prev;
+            vg = 0.0;
+        } else {
+            rg = governor_step(inst, rg_prev, &vg, r, v_own, h);
+        }
         if (rg != r) gov_age = 0.0;
         r = rg;
     }

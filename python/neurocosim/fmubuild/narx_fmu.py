@@ -36,6 +36,13 @@ CORRECTION_SHARE = 0.05                        # default correctionMax: 5 % of t
 # becomes a 1.26-s trajectory (docs/motor/control.md measures what it buys and costs)
 GOVERNOR_RATE = 720.0                          # rpm/s
 GOVERNOR_ACCEL = GOVERNOR_RATE / (1.5 * 0.2)   # rpm/s2
+# The governed reference waits while the measured speed is further behind it than 1.25 of the lead its
+# trajectory has by construction (refRateMax d T_s; NARX_MPC with d = 6: 600 rpm/s x 6 x 25 ms = 90 rpm, so
+# 112 rpm). In R1-R5 the lead reaches about 108 rpm, when the drive starts from rest; in a start from rest
+# against a load (experiments.motor.offtest START_CASES) the drive turns backwards while the trajectory runs
+# on, the lead was 300+ rpm when the drive caught up, and NARX_MPC overshot by up to 24 %
+# (docs/motor/forward-refinement.md, "Loaded starts: the governed reference waits")
+REF_LEAD_HORIZONS = 1.25
 # the predictive mode (beyond the sources; narx_inverse.c): horizon and first move block in samples, the
 # move scale (u unit per y unit: a move of 0.1 V costs as much as 1 rpm of error on one sample), the
 # Gauss-Newton budget, the filter of the model-plant difference (s)
@@ -127,6 +134,7 @@ class NarxController:
     with_governor: bool = False                # default of withGovernor (the reference's rate limit)
     ref_rate: float = 0.0                      # default refRateMax, y unit per s (0: no default rate)
     ref_accel: float = 0.0                     # default refAccelMax, y unit per s² (0: no acceleration limit)
+    ref_lead: float = 0.0                      # default refLeadHorizons (0: the governed reference never waits)
     scheduled_correction: bool = False         # default of scheduledCorrection
     with_forward: bool = False                 # IMC: forward net inside
     tau_filter: float = 0.0                    # s, IMC filter time constant default
@@ -156,6 +164,8 @@ MOTOR = NarxController(
     # ... and follow a jump of it without overshoot: the reference given to the net is rate limited
     # to what the drive can follow with its command inside the limits (GOVERNOR_RATE)
     with_governor=True, ref_rate=GOVERNOR_RATE, ref_accel=GOVERNOR_ACCEL, scheduled_correction=True,
+    # ... and wait for a drive that a load holds back (REF_LEAD_HORIZONS)
+    ref_lead=REF_LEAD_HORIZONS,
     # the forward net travels too: IMC and the predictive mode (beyond the sources) run it
     with_forward=True, tau_filter=MPC_FILTER, y_model="speed_model", with_predictive=True)
 
@@ -234,6 +244,11 @@ def narx_variables(c: NarxController, u_range, horizon: int = 1, ref_range=(0.0,
           description="Largest rate of the governed reference (withGovernor)"),
         V("refAccelMax", "parameter", "fixed", start=c.ref_accel, unit=c.accel_unit, min=0.0,
           description="Largest acceleration of the governed reference (withGovernor; 0: the rate limit alone)"),
+        V("refLeadHorizons", "parameter", "fixed", start=c.ref_lead, unit="1", min=0.0,
+          description="Largest lead of the governed reference over the measurement (withGovernor), in units of "
+                      "refRateMax d T_s (the lead its trajectory has by construction, d the net's horizon): while "
+                      "the governed reference moves away from a measurement further behind than that, it waits "
+                      "(rate 0) for the drive; 0: no limit"),
         V("refGoverned", "local", "discrete", unit=yu,
           description="The reference input as the net gets it (withGovernor: rate limited)"),
         V(c.u_limits[0], "parameter", "fixed", start=lo, unit=uu, description="Lower command limit (the net's training range)"),
