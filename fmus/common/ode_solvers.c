@@ -350,12 +350,9 @@ static Status rodas3_steps(const OdeModel *m, double span, double dt_max, double
         const double rest = span - t;
         double err, fac;
         if (h > dt_max) h = dt_max;
-        if (cross) {
-            /* the step may end past the communication point */
-        } else if (h >= rest * (1.0 - 1e-12)) {
-            h = rest;
-        } else if (h > 0.5 * rest) {
-            h = 0.5 * rest;                             /* no sliver at the end */
+        if (!cross) {                                   /* end at the communication point, no sliver before it */
+            if (h >= rest * (1.0 - 1e-12)) h = rest;
+            else if (h > 0.5 * rest) h = 0.5 * rest;
         }
         if (++steps > ODE_STEPS_MAX || !(h >= h_min) || rejected > RODAS3_MAX_REJECT) {
             return refuse_stiff_step(m, "RODAS3", x, save, bytes, steps > ODE_STEPS_MAX, t, span, h, tol);

@@ -6,7 +6,7 @@ from typing import Dict, List
 
 from ..plants.column import COLUMNS, INPUT_NAMES, PARAMETER_NAMES, ColumnData, chain_size, fmu_functions, output_layout
 from .fmu_builder import BUILD_DIR, FMUS_DIR, FmuSources
-from .plant_codegen import PlantCode, plant_guid, write_plant_c
+from .plant_codegen import PlantCode, ode_ahead_size, ode_keep_size, plant_guid, write_plant_c
 from .variables import FmuModel, Variable, integrator_variables
 
 CASADI_PREFIX = "col_"
@@ -101,9 +101,10 @@ def column_fmu_model(col: ColumnData, gen_dir: Path) -> FmuModel:
     n_work = code.casadi_w + code.ode_work + 4 * nx + chain_size(col) + pos
     return FmuModel(identifier=col.name, description=col.description, guid=plant_guid(code.files, variables),
                     variables=variables, stop_time=36000.0, step_size=60.0, c_defines=defines,
-                    # state, step, ROS34PW2's Jacobian, the step pending past the communication point
-                    # (ODE_AHEAD), the inputs of the last doStep
-                    n_states=nx + 1 + code.band.nnz + 1 + 4 * nx + 3 + 1 + len(INPUT_NAMES), n_work=n_work,
+                    # state, step, ROS34PW2's Jacobian, the step pending past the communication point,
+                    # a flag and the inputs of the last doStep (column.c's xs layout)
+                    n_states=nx + 1 + ode_keep_size(code.band) + ode_ahead_size(nx) + 1 + len(INPUT_NAMES),
+                    n_work=n_work,
                     sources=["column.c", "column_funcs.c", "column_funcs_jac.c"])
 
 

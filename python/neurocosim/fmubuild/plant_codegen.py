@@ -68,6 +68,16 @@ def ode_work_size(nx: int, band: Band) -> int:
     return 7 * nx + 4 * nx + band.nnz + (2 * band.kl + band.ku + 1) * band.ne + 2 * band.ne + band.nnz + 2
 
 
+def ode_keep_size(band: Band) -> int:
+    """Doubles of FMU state for ROS34PW2's kept Jacobian: ODE_KEEP of fmus/common/ode_solvers.h."""
+    return band.nnz + 1
+
+
+def ode_ahead_size(nx: int) -> int:
+    """Doubles of FMU state for a stiff step pending past the communication point: ODE_AHEAD."""
+    return 4 * nx + 3
+
+
 def band_layout(sparsity: ca.Sparsity, nx: int) -> Band:
     """Order the unknowns by reverse Cuthill-McKee (scipy) on the symmetrized pattern: for the
     block-tridiagonal systems of a tray column this is a band of a few unknowns."""
