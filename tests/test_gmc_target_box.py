@@ -144,3 +144,57 @@ def test_split_corridor_keeps_the_distillate_near_the_material_balance(gmc, corr
                 assert V - L == pytest.approx((1 - corridor) * d_mb, rel=1e-6)
                 assert L + V == pytest.approx(L0 + V0, rel=1e-6)
                 assert s.get("L_atBound", "V_atBound") == [True, True]
+
+
+def test_ratio_feedforward_reports_the_scaled_net_bound(gmc, net):
+    """With F_ref > 0 the net's moves are scaled by F / F_ref, so its output bound is too: at half the
+    reference feed, an x_D target far above the net's range puts L at half the net's largest L, and
+    that is reported as a bound (L_atBound; compared with the unscaled bound it was not) and the
+    integral is held there."""
+    F_ref, F = 0.35, 0.175
+    moves = net.forward([[F_ref, 0.3, 0.90, 0.04]])[0] * F / F_ref
+    with session(gmc, xD=0.90, xB=0.04, F=F, z=0.3, xD_sp=0.90, xB_sp=0.04, auto=True, F_ref=F_ref,
+                 L_manual=moves[0], V_manual=moves[1], **WIDE) as s:
+        s.step(H)
+        assert not s.get("L_atBound")[0]
+        s.set(xD=0.40)                                   # K1 e alone: x_D,SS ~ 1.9, the net at its top
+        for _ in range(5):
+            s.step(H)
+        L, at_bound, intD = s.get("L", "L_atBound", "intD")
+        assert L == pytest.approx(F / F_ref * net.output_ranges[0][1], rel=0.01)
+        assert at_bound
+        s.step(H)
+        assert s.get("intD")[0] == intD                  # held: it would push L further into the bound
+
+
+def law(x, c):
+    """the shifted log ratio of gmc_law.h (logOffsetD / logOffsetB = c)"""
+    return np.log((x + c) / (1.0 - x + c))
+
+
+def law_inverse(y, c):
+    return ((1.0 + c) * np.exp(y) - c) / (1.0 + np.exp(y))
+
+
+def test_log_ratio_law_runs_the_gmc_in_the_transformed_composition(gmc, net):
+    """logOffsetD = c: the xD loop's error, integral, bias and target are taken in ln((x + c)/(1 - x + c))
+    (Eqs. 5.12-5.15 there), the target handed back to the net as a mole fraction; the switch-on stays
+    bumpless, and however far x_D falls the target stays below 1 + c (in mole fractions K1 e alone takes
+    it past 1.4 here)."""
+    c, K1, K2, dt = 0.05, 2.0, 4.6, H / 3600.0
+    moves = net.forward([[0.35, 0.3, 0.90, 0.04]])[0]
+    with session(gmc, xD=0.90, xB=0.04, F=0.35, z=0.3, xD_sp=0.90, xB_sp=0.04, auto=True, logOffsetD=c,
+                 K1D=K1, K2D=K2, L_manual=moves[0], V_manual=moves[1], **WIDE) as s:
+        s.step(H)                                                      # switch-on
+        ss0 = s.get("xD_ss")[0]
+        np.testing.assert_allclose(s.get("L", "V"), moves, rtol=1e-9)   # bumpless
+        s.set(xD=0.85)
+        s.step(H)
+        e = law(0.90, c) - law(0.85, c)
+        assert s.get("intD")[0] == pytest.approx(e * dt, rel=1e-12)
+        expect = law_inverse(law(ss0, c) - law(0.90, c) + law(0.85, c) + K1 * e + K2 * e * dt, c)
+        assert s.get("xD_ss")[0] == pytest.approx(expect, rel=1e-12)
+        s.set(xD=0.40)
+        for _ in range(10):
+            s.step(H)
+            assert s.get("xD_ss")[0] < 1.0 + c

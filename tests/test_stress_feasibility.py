@@ -91,3 +91,24 @@ def test_the_command_refuses_a_run_not_drawn_no_runs_and_a_missing_results_file(
             main([*argv, "--out", str(tmp_path / "out")])
         assert exc.value.code == 2 and message in capsys.readouterr().err
     assert not (tmp_path / "out" / "feasibility.md").exists()
+
+
+def test_the_report_is_written_again_from_stored_verdicts(tmp_path, capsys):
+    """--verdicts: the verdicts depend on the scenarios alone, so a new results.json gets its report from
+    an earlier feasibility.json without solving again; verdicts of another draw are refused."""
+    import json
+
+    from neurocosim.experiments.columns.stress_feasibility import main
+
+    verdict = {"feasible": True, "windows": [], "unsolved": 0}
+    (tmp_path / "v.json").write_text(json.dumps({"LabColumn": {str(k): verdict for k in range(3)}}))
+    results = {"LabColumn": {"PI_FF": [{"run": k, "in_control": k != 1} for k in range(3)]}}
+    (tmp_path / "r.json").write_text(json.dumps(results))
+    main(["--column", "LabColumn", "--runs", "3", "--verdicts", str(tmp_path / "v.json"),
+          "--results", str(tmp_path / "r.json"), "--out", str(tmp_path / "out")])
+    text = (tmp_path / "out" / "feasibility.md").read_text()
+    assert "Feasible runs: **3/3**" in text and "| PI_FF | 2/3 | 2/3 | 2/3 |" in text
+    assert json.loads((tmp_path / "out" / "feasibility.json").read_text()) == {"LabColumn": {str(k): verdict for k in range(3)}}
+    with pytest.raises(SystemExit) as exc:
+        main(["--column", "LabColumn", "--runs", "4", "--verdicts", str(tmp_path / "v.json"), "--out", str(tmp_path / "o2")])
+    assert exc.value.code == 2 and "no verdicts for LabColumn run(s) 3" in capsys.readouterr().err

@@ -30,7 +30,8 @@
  *       range limit or the net's output bound; while held the integral does not push it further and
  *       its own share b + ref + K2 I is back-calculated into the box. clampFeed: the net sees F, z
  *       clamped to its training ranges. splitCorridor >= 0: the moves' distillate V - L is kept near
- *       the material balance's (split_corridor).
+ *       the material balance's (split_corridor). logOffsetD / logOffsetB > 0: that loop's error,
+ *       integral, bias and target in the shifted log ratio of its composition (to_law).
  *   setpoints: in automatic the inputs xD_sp, xB_sp rule; the reference trajectory starts at the
  *       measurements at switch-on (bumpless) and moves toward them (ctrl_common.h).
  * Measurements are not clipped (the net's outputs are bounded, tanh: S1 §2.2); meaningless ones are
@@ -79,6 +80,48 @@ static void net(const ModelInstance *inst, double F, double z, double xD, double
     }
 }
 
+/* logOffsetD, logOffsetB > 0 (beyond the source, issue 15; default 0: mole fractions, the source's
+ * S1 Eqs. 5.12-5.15): the loop's GMC law (error, integral, bias, target) runs in the shifted log
+ * ratio Y = ln((x + c) / (1 - x + c)) of its composition, c the offset, and the target goes back to a
+ * mole fraction for the net. K1 and K2 keep their meaning (the GMC's desired response dY/dt = K1 e +
+ * K2 int e, S1 Eq. 5.10), but an excursion toward the impure side counts in ratios: a high-purity x_D
+ * fallen to 0.99 against a setpoint of 0.999 no longer asks a target of 1.02, which the net answers
+ * with L and V at its corner and x_D falls further (docs/results.md), and a target can never leave
+ * (-c, 1 + c). Small c amplifies the noise of a near-pure measurement; c -> infinity is the source's
+ * law again. Measured on the stress suite, docs/results.md. */
+static double law_offset(const ModelInstance *inst, int k)
+{
+    return k == 0 ? P(logOffsetD) : P(logOffsetB);
+}
+
+static double to_law(const ModelInstance *inst, int k, double x)
+{
+    double c;
+    if (!(law_offset(inst, k) > 0.0)) return x;
+    c = law_offset(inst, k);
+    x = ctrl_clamp(x, -0.5 * c, 1.0 + 0.5 * c);
+    return log((x + c) / (1.0 - x + c));
+}
+
+/* dx/dY of the law's variable at x (1 in mole fractions): near -c or 1 + c a target no longer moves */
+static double law_slope(const ModelInstance *inst, int k, double x)
+{
+    double c;
+    if (!(law_offset(inst, k) > 0.0)) return 1.0;
+    c = law_offset(inst, k);
+    x = ctrl_clamp(x, -c, 1.0 + c);
+    return (x + c) * (1.0 - x + c) / (1.0 + 2.0 * c);
+}
+
+static double from_law(const ModelInstance *inst, int k, double y)
+{
+    double c, e;
+    if (!(law_offset(inst, k) > 0.0)) return y;
+    c = law_offset(inst, k);
+    e = exp(-fabs(y));                               /* no overflow for any y */
+    return y >= 0.0 ? ((1.0 + c) - c * e) / (1.0 + e) : ((1.0 + c) * e - c) / (e + 1.0);
+}
+
 /* The net's diagonal gain dout[k]/dtarget[k] at the targets s (k = 0: dL/dxD_ss, 1: dV/dxB_ss),
  * by a forward difference of 1e-6 training-range widths */
 static double diagonal_gain(const ModelInstance *inst, double F, double z, const double s[2], int k)
@@ -102,8 +145,8 @@ static int stalled(const ModelInstance *inst, double F, double z, const double s
     const double centre[2] = {0.5 * (GMC_XD_LO + GMC_XD_HI), 0.5 * (GMC_XB_LO + GMC_XB_HI)};
     double g0, g;
     if (dv == 0.0 || (s[k] - centre[k]) * dv <= 0.0) return 0;       /* not moving away */
-    g0 = diagonal_gain(inst, F, z, centre, k);
-    g = diagonal_gain(inst, F, z, s, k);
+    g0 = diagonal_gain(inst, F, z, centre, k) * law_slope(inst, k, centre[k]);
+    g = diagonal_gain(inst, F, z, s, k) * law_slope(inst, k, s[k]);
     return !(g / g0 >= floor);
 }
 
@@ -128,20 +171,23 @@ static void target_box(double margin, double s0D, double s0B, double lo[2], doub
     }
 }
 
-/* +1 / -1: the net's output n of move k (0: L, 1: V) at its upper / lower bound; 0: inside */
-static int net_bound_side(int k, double n)
+/* +1 / -1: the net's output n of move k (0: L, 1: V) at its upper / lower bound; 0: inside. n is the
+ * output net() gives: with F_ref > 0 scaled by F_f / F_ref, so it is compared with the bounds scaled
+ * alike (the unscaled bounds missed the ratio variant's saturation below F_ref). */
+static int net_bound_side(const ModelInstance *inst, int k, double n)
 {
-    const double span = NET_OUT_HI[k] - NET_OUT_LO[k];
-    if (n >= NET_OUT_HI[k] - NET_BOUND_MARGIN * span) return 1;
-    if (n <= NET_OUT_LO[k] + NET_BOUND_MARGIN * span) return -1;
+    const double scale = P(F_ref) > 0.0 ? inst->xs[X_FF_F] / P(F_ref) : 1.0;
+    const double span = scale * (NET_OUT_HI[k] - NET_OUT_LO[k]);
+    if (n >= scale * NET_OUT_HI[k] - NET_BOUND_MARGIN * span) return 1;
+    if (n <= scale * NET_OUT_LO[k] + NET_BOUND_MARGIN * span) return -1;
     return 0;
 }
 
 /* +1 / -1: the move m (net output n plus offset) at or beyond the MV's upper / lower range limit,
  * or the net's output n at its upper / lower bound; 0: inside (rate limits do not count here) */
-static int range_side(int k, double m, double n, double mv_lo, double mv_hi)
+static int range_side(const ModelInstance *inst, int k, double m, double n, double mv_lo, double mv_hi)
 {
-    const int net_side = net_bound_side(k, n);
+    const int net_side = net_bound_side(inst, k, n);
     if (m >= mv_hi || net_side > 0) return 1;
     if (m <= mv_lo || net_side < 0) return -1;
     return 0;
@@ -316,16 +362,16 @@ static Status gmc_do_step(ModelInstance *inst, double h)
                        x[X_OFF_L], x[X_OFF_V]);
             s = Warning;
         }
-        x[X_BIAS_D] = x[X_SS_D] - xD;
-        x[X_BIAS_B] = x[X_SS_B] - xB;
+        x[X_BIAS_D] = to_law(inst, 0, x[X_SS_D]) - to_law(inst, 0, xD);
+        x[X_BIAS_B] = to_law(inst, 1, x[X_SS_B]) - to_law(inst, 1, xB);
         x[X_SS0_D] = x[X_SS_D];                        /* the target box holds them (target_box) */
         x[X_SS0_B] = x[X_SS_B];
         x[X_INT_D] = x[X_INT_B] = 0.0;
     }
     ctrl_setpoints(inst, P(xD_sp), P(xB_sp));
     ctrl_advance_references(inst, xD, xB, P(tauRD), P(tauRB), dt);
-    eD = x[X_REF_D] - xD;
-    eB = x[X_REF_B] - xB;
+    eD = to_law(inst, 0, x[X_REF_D]) - to_law(inst, 0, xD);
+    eB = to_law(inst, 1, x[X_REF_B]) - to_law(inst, 1, xB);
     x[X_INT_D] += eD * dt;
     x[X_INT_B] += eB * dt;
     {
@@ -335,8 +381,8 @@ static Status gmc_do_step(ModelInstance *inst, double h)
         const double floor = P(gainFloor);
         double ss[2], raw[2], want[2], asked[2], mv[2], lo[2], hi[2];
         int lim, k, held[2] = {0, 0};
-        raw[0] = x[X_BIAS_D] + xD + P(K1D) * eD + K2[0] * x[X_INT_D];       /* Eqs. 5.14/5.15 */
-        raw[1] = x[X_BIAS_B] + xB + P(K1B) * eB + K2[1] * x[X_INT_B];
+        raw[0] = from_law(inst, 0, x[X_BIAS_D] + to_law(inst, 0, xD) + P(K1D) * eD + K2[0] * x[X_INT_D]);   /* Eqs. 5.14/5.15 */
+        raw[1] = from_law(inst, 1, x[X_BIAS_B] + to_law(inst, 1, xB) + P(K1B) * eB + K2[1] * x[X_INT_B]);
         target_box(P(targetBox), x[X_SS0_D], x[X_SS0_B], lo, hi);
         for (k = 0; k < 2; k++) {
             ss[k] = ctrl_clamp(raw[k], lo[k], hi[k]);
@@ -350,7 +396,7 @@ static Status gmc_do_step(ModelInstance *inst, double h)
             int again = 0;
             for (k = 0; k < 2; k++) {
                 const double m = out[k] + (k == 0 ? x[X_OFF_L] : x[X_OFF_V]);
-                const int side = range_side(k, m, out[k], k == 0 ? P(Lmin) : P(Vmin), k == 0 ? P(Lmax) : P(Vmax));
+                const int side = range_side(inst, k, m, out[k], k == 0 ? P(Lmin) : P(Vmin), k == 0 ? P(Lmax) : P(Vmax));
                 const double d = ss[k] - prev[k];
                 if (side != 0 && d != 0.0
                     && d * diagonal_gain(inst, x[X_FF_F], x[X_FF_Z], ss, k) * side > 0) {
@@ -372,15 +418,15 @@ static Status gmc_do_step(ModelInstance *inst, double h)
              * -1: at a lower one, 0: free */
             double *I = &x[k == 0 ? X_INT_D : X_INT_B];
             int side = ctrl_side(mv[k], asked[k]);
-            if (side == 0) side = net_bound_side(k, out[k]);
+            if (side == 0) side = net_bound_side(inst, k, out[k]);
             x[k == 0 ? X_SAT_L : X_SAT_V] = side;
             if (held[k]) {
                 /* the whole target held: no integration that pushes it further out, and the
                  * integral's own share b + ref + K2 I back-calculated into the box, so that K1 e +
                  * K2 I cannot hold a target outside it: it comes back as soon as the error lets it */
-                const double ref = k == 0 ? x[X_REF_D] : x[X_REF_B], b = k == 0 ? x[X_BIAS_D] : x[X_BIAS_B];
+                const double ref = to_law(inst, k, k == 0 ? x[X_REF_D] : x[X_REF_B]), b = k == 0 ? x[X_BIAS_D] : x[X_BIAS_B];
                 if ((raw[k] - ss[k]) * push[k] > 0) *I -= e[k] * dt;
-                if (K2[k] > 0.0) *I = ctrl_clamp(b + ref + K2[k] * *I, lo[k], hi[k]) / K2[k] - (b + ref) / K2[k];
+                if (K2[k] > 0.0) *I = ctrl_clamp(b + ref + K2[k] * *I, to_law(inst, k, lo[k]), to_law(inst, k, hi[k])) / K2[k] - (b + ref) / K2[k];
             } else if ((side != 0 && push[k] * diagonal_gain(inst, x[X_FF_F], x[X_FF_Z], ss, k) * side > 0)
                        || stalled(inst, x[X_FF_F], x[X_FF_Z], ss, k, push[k], floor))
                 *I -= e[k] * dt;                                                /* conditional integration */

@@ -39,13 +39,13 @@ CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communi
 CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
     "LabColumn": dict(K1D=2.0, K2D=4.6, K1B=2.0, K2B=3.4, tauRD=0.218, tauRB=0.290,
                       Lmin=0.0321, Lmax=2.243, Vmin=0.0832, Vmax=2.166, L_manual=0.26, V_manual=0.37,
-                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0,
+                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0, logOffsetD=0.0, logOffsetB=0.0,
                       KcD=0.5 * 1.0, tauID=0.167, KcB=0.5 * -1.65, tauIB=0.167,
                       F0=0.35, z0=0.3, L0=0.132, V0=0.243, kLz=0.394, kVz=0.784,
                       xD=0.92, xB=0.025, F=0.35, z=0.3),
     "HighPurityColumn": dict(K1D=2.0, K2D=0.83, K1B=2.0, K2B=2.7, tauRD=1.20, tauRB=0.369,
                              Lmin=132.82, Lmax=263.64, Vmin=180.06, Vmax=375.09, L_manual=180.0, V_manual=258.0,
-                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0,
+                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0, logOffsetD=0.0, logOffsetB=0.0,
                              KcD=0.5 * 1217.0, tauID=0.63, KcB=0.5 * -4104.0, tauIB=0.26,
                              F0=800.0, z0=0.12, L0=180.0, V0=258.0, kLz=695.0, kVz=1213.0,
                              xD=0.999, xB=0.001, F=800.0, z=0.12),
@@ -152,6 +152,12 @@ def gmc_variables(d: Dict[str, float]) -> List[Variable]:
         V("clampFeed", "parameter", "fixed", start=d["clampFeed"], unit="1", min=0.0, max=1.0,
           description="1: the net is evaluated at F, z clamped to its training ranges (with F_ref > 0 the F / F_ref "
                       "scaling outside stays), not at its extrapolation; 0: at the measured F, z (the source)"),
+        V("logOffsetD", "parameter", "fixed", start=d["logOffsetD"], unit="mol/mol", min=0.0,
+          description="> 0: the xD loop's GMC law (error, integral, bias, target) runs in the shifted log ratio "
+                      "ln((x + c) / (1 - x + c)) of xD with c this offset; 0: in mole fractions (the source, "
+                      "S1 Eqs. 5.12-5.15)"),
+        V("logOffsetB", "parameter", "fixed", start=d["logOffsetB"], unit="mol/mol", min=0.0,
+          description="The same for the xB loop"),
         V("F_ref", "parameter", "fixed", start=0.0, unit="lbmol/h", min=0.0,
           description="Ratio feedforward around the net: > 0 evaluates the net at F = F_ref and scales its L, V "
                       "by F_f/F_ref (exact at constant tray efficiency, S1 §8.4.7); 0: the net takes F (the source)"),

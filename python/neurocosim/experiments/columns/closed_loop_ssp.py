@@ -39,11 +39,15 @@ CONTROLLERS = ("GMC_NN", "PI_FF")
 #   measured one (F_ref; S1 §8.4.7's reduced-model idea with the same net), because out of its
 #   training range, where the mismatch puts the targets, the net does not scale with F
 #   (docs/training/mismatch.md, last section).
+RATIO_LOG_OFFSET_D = 0.002
 VARIANTS: Dict[str, Tuple[str, Dict[str, Dict[str, float]], str]] = {
     "GMC_NN_compensated": ("GMC_NN", {"LabColumn": {"tauFFlag": 0.283}},
                            "GMC_NN with F and z through a 0.283-h first-order lag (Fig. 6.3)"),
-    "GMC_NN_ratio": ("GMC_NN", {c: {"F_ref": CONTROLLER_DEFAULTS[c]["F0"]} for c in ("LabColumn", "HighPurityColumn")},
-                     "GMC_NN with ratio feedforward around the net (F_ref = nominal F)"),
+    "GMC_NN_ratio": ("GMC_NN", {"LabColumn": {"F_ref": CONTROLLER_DEFAULTS["LabColumn"]["F0"]},
+                                "HighPurityColumn": {"F_ref": CONTROLLER_DEFAULTS["HighPurityColumn"]["F0"],
+                                                     "logOffsetD": RATIO_LOG_OFFSET_D}},
+                     "GMC_NN with ratio feedforward around the net (F_ref = nominal F; high purity: the x_D loop's "
+                     "law in the log ratio, logOffsetD)"),
 }
 # the tests beside the two controllers: the GMC variants, and NN_MBC (S1 §8.4.2's constrained
 # model-based control, proposed there, not tested: beyond the source's tables) on every table

@@ -29,6 +29,7 @@ approximation (the high-purity column's slowest time constants are hours).
 
     python -m neurocosim.experiments.columns.stress_feasibility [--column C] [--runs 50] [--seed 1]
         [--results docs/stress/results.json] --out DIR      # -> DIR/feasibility.md, feasibility.json
+        [--verdicts DIR/feasibility.json]     # the report again from those verdicts, beside new --results
 """
 from __future__ import annotations
 
@@ -329,12 +330,42 @@ def feasibility(columns: Sequence[str], runs: int, seed: int, out: Path, results
             jobs = {s.run: (str(template), asdict(s), stress.scenario_overrides(s)) for s in scenarios}
             done = run_jobs(feasibility_job, jobs, f"feasibility {column} ({len(jobs)} runs)", scheduler, workers)
         verdicts[column] = {k: done[k] for k in sorted(done)}
+    echo(write_report(verdicts, runs, seed, out, results))
+    echo(f"wrote {out / 'feasibility.md'}")
+    return verdicts
+
+
+def write_report(verdicts: Dict[str, Dict[int, dict]], runs: int, seed: int, out: Path,
+                 results: Optional[Path]) -> str:
+    """out/feasibility.json and out/feasibility.md (returned) from the verdicts, beside the controllers' in
+    the stress results.json `results` (None: none)"""
     scores = json.loads(results.read_text()) if results else {}
+    out.mkdir(parents=True, exist_ok=True)
     (out / "feasibility.json").write_text(json.dumps({c: {str(k): v for k, v in d.items()} for c, d in verdicts.items()},
                                                      indent=1, default=float) + "\n")
     text = report(verdicts, scores, runs, seed, results)
     (out / "feasibility.md").write_text(text)
-    echo(text)
+    return text
+
+
+def rewrite_report(verdicts_json: Path, columns: Sequence[str], runs: int, seed: int, out: Path,
+                   results: Optional[Path] = None, only: Optional[Sequence[int]] = None,
+                   echo: Callable[[str], None] = print) -> Dict[str, Dict[int, dict]]:
+    """out/feasibility.md (and .json) from the verdicts of an earlier `feasibility` run on the same
+    draw, beside a new stress results.json: the verdicts depend on the scenarios alone."""
+    from . import stress
+
+    stored = json.loads(verdicts_json.read_text())
+    verdicts: Dict[str, Dict[int, dict]] = {}
+    for column in columns:
+        wanted = [s.run for s in stress.select_runs(stress.draw_scenarios(column, runs, seed), only)]
+        have = {int(k): v for k, v in stored.get(column, {}).items()}
+        missing = [k for k in wanted if k not in have]
+        if missing:
+            raise ValueError(f"{verdicts_json}: no verdicts for {column} run(s) {', '.join(map(str, missing))} "
+                             f"of --runs {runs} --seed {seed}")
+        verdicts[column] = {k: have[k] for k in wanted}
+    write_report(verdicts, runs, seed, out, results)
     echo(f"wrote {out / 'feasibility.md'}")
     return verdicts
 
@@ -425,6 +456,9 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     ap.add_argument("--only", default=None, help="comma-separated run numbers of the draw")
     ap.add_argument("--results", type=Path, default=None,
                     help="a stress results.json of the same draw (e.g. docs/stress/results.json)")
+    ap.add_argument("--verdicts", type=Path, default=None,
+                    help="a feasibility.json of the same draw: write the report from its verdicts instead of "
+                         "solving again (they depend on the scenarios, not on the controllers: for new --results)")
     ap.add_argument("--scheduler", default=None)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", type=Path, required=True)
@@ -435,6 +469,14 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         ap.error(f"--results {a.results}: no such file")
     only = [int(x) for x in a.only.split(",")] if a.only else None
     columns = a.column or ["LabColumn", "HighPurityColumn"]
+    if a.verdicts is not None:
+        if not a.verdicts.is_file():
+            ap.error(f"--verdicts {a.verdicts}: no such file")
+        try:
+            rewrite_report(a.verdicts, columns, a.runs, a.seed, a.out, a.results, only)
+        except ValueError as exc:      # verdicts of another draw
+            ap.error(str(exc))
+        return
     for column in columns:
         missing = [n for n in (column, RECORDER) if not dist_fmu(n).is_file()]
         if missing:
