@@ -98,6 +98,7 @@ def test_the_report_is_written_again_from_stored_verdicts(tmp_path, capsys):
     an earlier feasibility.json without solving again; verdicts of another draw are refused."""
     import json
 
+    from neurocosim.experiments.columns.stress import draw_scenarios
     from neurocosim.experiments.columns.stress_feasibility import main
 
     verdict = {"feasible": True, "windows": [], "unsolved": 0}
@@ -108,7 +109,13 @@ def test_the_report_is_written_again_from_stored_verdicts(tmp_path, capsys):
           "--results", str(tmp_path / "r.json"), "--out", str(tmp_path / "out")])
     text = (tmp_path / "out" / "feasibility.md").read_text()
     assert "Feasible runs: **3/3**" in text and "| PI_FF | 2/3 | 2/3 | 2/3 |" in text
-    assert json.loads((tmp_path / "out" / "feasibility.json").read_text()) == {"LabColumn": {str(k): verdict for k in range(3)}}
+    seeds = [s.seed for s in draw_scenarios("LabColumn", 3, 1)]
+    assert json.loads((tmp_path / "out" / "feasibility.json").read_text()) == \
+        {"LabColumn": {str(k): {**verdict, "scenario_seed": seeds[k]} for k in range(3)}}      # the draw recorded
+    stamped = tmp_path / "out" / "feasibility.json"
+    with pytest.raises(SystemExit) as exc:                     # stamped verdicts against another draw
+        main(["--column", "LabColumn", "--runs", "3", "--seed", "2", "--verdicts", str(stamped), "--out", str(tmp_path / "o3")])
+    assert exc.value.code == 2 and "of another draw" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
         main(["--column", "LabColumn", "--runs", "4", "--verdicts", str(tmp_path / "v.json"), "--out", str(tmp_path / "o2")])
     assert exc.value.code == 2 and "no verdicts for LabColumn run(s) 3" in capsys.readouterr().err

@@ -62,3 +62,30 @@ def test_a_run_stopped_by_an_fmu_error_is_scored_listed_and_not_plotted(fmus, tm
 def test_the_report_escapes_pipes_of_an_fmu_message():
     rows = S.failed_runs({"X": [{"run": 3, "error": "[Error|logStatusError] bad"}]}, ["X"])
     assert rows[-1] == "| X | 3 | [Error\\|logStatusError] bad |"
+
+
+def test_the_report_counts_the_runs_held_without_riding_a_bound_from_verdicts_of_the_same_draw(tmp_path):
+    """feasibility.json beside the report: a column of the runs in control among those the plant holds
+    without riding a bound; verdicts of another draw (their scenario seeds, their windows) are not used."""
+    import json
+
+    scenarios = S.draw_scenarios("LabColumn", 3, 1)
+
+    def verdict(s, feasible=True, longest=0.0):
+        return {"feasible": feasible, "scenario_seed": s.seed,
+                "windows": [{"t0": t0, "longest_outside_h": longest} for t0, _, scored in S.windows(s) if scored]}
+    stored = {"LabColumn": {"0": verdict(scenarios[0]), "1": verdict(scenarios[1], longest=2.0),
+                            "2": verdict(scenarios[2], feasible=False)}}
+    (tmp_path / "feasibility.json").write_text(json.dumps(stored))
+    assert S.holdable_runs(tmp_path / "feasibility.json", "LabColumn", scenarios) == {0}
+    scores = {"A": [{"run": k, "in_control": k != 0, "windows_in_control": 1, "windows_scored": 1, "ISE_xD": 1.0,
+                     "ISE_xB": 1.0, "VT": 1.0, "at_bound_h": 0.0} for k in range(3)]}
+    rows = S.controller_table(scores, ["A"], {0})
+    assert "of the runs held without riding a bound" in rows[0] and rows[2].startswith("| A | 2/3 (67 %) | 0/1 | 3/3 |")
+    assert "held without" not in S.controller_table(scores, ["A"])[0]
+    other = S.draw_scenarios("LabColumn", 3, 2)                 # another draw: the same windows, other seeds
+    assert S.holdable_runs(tmp_path / "feasibility.json", "LabColumn", other) is None
+    stored["LabColumn"]["1"]["windows"] = stored["LabColumn"]["1"]["windows"][1:]
+    (tmp_path / "feasibility.json").write_text(json.dumps(stored))
+    assert S.holdable_runs(tmp_path / "feasibility.json", "LabColumn", scenarios) is None
+    assert S.holdable_runs(tmp_path / "none.json", "LabColumn", scenarios) is None

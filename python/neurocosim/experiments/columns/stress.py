@@ -353,10 +353,33 @@ def _q(values: Sequence[float], q: float) -> float:
     return float(np.quantile(values, q)) if len(values) else float("nan")
 
 
-def controller_table(scores: Dict[str, List[dict]], controllers: Sequence[str]) -> List[str]:
-    rows = ["| controller | runs in control | scored windows in control | ISE(x_D) median / p90 | ISE(x_B) median / p90 "
-            "| valve travel median / p90 (lbmol/h) | longest at a bound, median / max (h) |",
-            "|---|---|---|---|---|---|---|"]
+def holdable_runs(verdicts_json: Path, column: str, scenarios: Sequence[Scenario]) -> Optional[set]:
+    """The runs whose setpoints the plant holds inside the MV limits without riding a bound for more than
+    AT_BOUND_MAX_H at a stretch in any scored window, from the verdicts of `stress_feasibility`
+    (feasibility.json); None when the file is missing or not of these scenarios (a run without a verdict,
+    or one of another draw)."""
+    try:
+        stored = json.loads(verdicts_json.read_text()).get(column, {})
+    except (OSError, ValueError):
+        return None
+    out = set()
+    for s in scenarios:
+        v = stored.get(str(s.run))
+        if (v is None or v.get("scenario_seed") != s.seed
+                or [w["t0"] for w in v["windows"]] != [t0 for t0, _, scored in windows(s) if scored]):
+            return None
+        if v["feasible"] and all(w["longest_outside_h"] <= AT_BOUND_MAX_H for w in v["windows"]):
+            out.add(s.run)
+    return out
+
+
+def controller_table(scores: Dict[str, List[dict]], controllers: Sequence[str],
+                     holdable: Optional[set] = None) -> List[str]:
+    """holdable: the runs the plant holds without riding a bound (holdable_runs), counted in a column of their own"""
+    extra = ("| of the runs held without riding a bound ([feasibility](feasibility.md)) ", "|---") if holdable is not None else ("", "")
+    rows = ["| controller | runs in control " + extra[0] + "| scored windows in control | ISE(x_D) median / p90 | "
+            "ISE(x_B) median / p90 | valve travel median / p90 (lbmol/h) | longest at a bound, median / max (h) |",
+            "|---|---" + extra[1] + "|---|---|---|---|---|"]
     for c in controllers:
         sc = scores[c]
         ok = sum(r["in_control"] for r in sc)
@@ -364,7 +387,10 @@ def controller_table(scores: Dict[str, List[dict]], controllers: Sequence[str]) 
         wn = sum(r["windows_scored"] for r in sc)
         ise_d, ise_b, vt = ([r[k] for r in sc] for k in ("ISE_xD", "ISE_xB", "VT"))
         ab = [r["at_bound_h"] for r in sc]
-        rows.append(f"| {c} | {ok}/{len(sc)} ({100 * ok / len(sc):.0f} %) | {wk}/{wn} | {_q(ise_d, .5):.3g} / {_q(ise_d, .9):.3g} | "
+        held = (f"| {sum(r['in_control'] for r in sc if r['run'] in holdable)}/{sum(r['run'] in holdable for r in sc)} "
+                if holdable is not None else "")
+        rows.append(f"| {c} | {ok}/{len(sc)} ({100 * ok / len(sc):.0f} %) {held}| {wk}/{wn} | "
+                    f"{_q(ise_d, .5):.3g} / {_q(ise_d, .9):.3g} | "
                     f"{_q(ise_b, .5):.3g} / {_q(ise_b, .9):.3g} | {_q(vt, .5):.3g} / {_q(vt, .9):.3g} | "
                     f"{_q(ab, .5):.2g} / {max(ab):.2g} |")
     return rows
@@ -422,9 +448,16 @@ def report(scores: Dict[str, Dict[str, List[dict]]], scenarios: Dict[str, List[S
              f"controllers, the net's output bound) for more than {AT_BOUND_MAX_H:g} h at a stretch; the run "
              "completed. ISE/IAE: per-sample sums over the automatic period (1-min samples, measured compositions "
              "against the setpoint in effect); valve travel Σ|ΔL| + Σ|ΔV|."]
+    holdable = {column: holdable_runs(out / "feasibility.json", column, ss) for column, ss in scenarios.items()}
+    if any(h is not None for h in holdable.values()):
+        lines += ["", "**Held without riding a bound**: the runs whose setpoints the plant's own steady state holds "
+                  f"inside the MV limits without a bound for more than {AT_BOUND_MAX_H:g} h at a stretch in any scored "
+                  "window, at the feed and efficiency the run saw (nothing the controllers know; "
+                  "[feasibility.md](feasibility.md), from feasibility.json beside this report, "
+                  "`python -m neurocosim.experiments.columns.stress_feasibility`)."]
     for column, sc in scores.items():
-        lines += ["", f"## {column}", "", *controller_table(sc, controllers), "", *head_to_head(sc, controllers),
-                  *failed_runs(sc, controllers)]
+        lines += ["", f"## {column}", "", *controller_table(sc, controllers, holdable.get(column)), "",
+                  *head_to_head(sc, controllers), *failed_runs(sc, controllers)]
         for c in controllers:
             for f in figures.get((column, c), []):
                 lines += ["", f"![{c} {f.stem}]({f.name})"]

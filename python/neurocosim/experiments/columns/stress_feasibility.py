@@ -290,7 +290,9 @@ def feasibility_job(ssp_path: str, scenario: dict, overrides: Dict[str, float]) 
         lv = reach._solve(nominal, (ol["L"], ol["V"]))
         if lv is None:
             raise RuntimeError(f"no steady state of {s.column} holds the nominal point {nominal}")
-        return run_feasibility(stress.windows(s), s.events, tuple(s.setpoint), traces, reach, (nominal, lv))
+        verdict = run_feasibility(stress.windows(s), s.events, tuple(s.setpoint), traces, reach, (nominal, lv))
+        verdict["scenario_seed"] = s.seed          # which draw it is of (stress.holdable_runs checks it)
+        return verdict
     finally:
         reach.close()
 
@@ -358,13 +360,18 @@ def rewrite_report(verdicts_json: Path, columns: Sequence[str], runs: int, seed:
     stored = json.loads(verdicts_json.read_text())
     verdicts: Dict[str, Dict[int, dict]] = {}
     for column in columns:
-        wanted = [s.run for s in stress.select_runs(stress.draw_scenarios(column, runs, seed), only)]
+        wanted = stress.select_runs(stress.draw_scenarios(column, runs, seed), only)
         have = {int(k): v for k, v in stored.get(column, {}).items()}
-        missing = [k for k in wanted if k not in have]
+        missing = [s.run for s in wanted if s.run not in have]
         if missing:
             raise ValueError(f"{verdicts_json}: no verdicts for {column} run(s) {', '.join(map(str, missing))} "
                              f"of --runs {runs} --seed {seed}")
-        verdicts[column] = {k: have[k] for k in wanted}
+        other = [s.run for s in wanted if have[s.run].get("scenario_seed", s.seed) != s.seed]
+        if other:
+            raise ValueError(f"{verdicts_json}: the verdicts of {column} run(s) {', '.join(map(str, other))} are of "
+                             f"another draw than --runs {runs} --seed {seed}")
+        # verdicts written before they recorded their draw are taken as of the draw given
+        verdicts[column] = {s.run: {**have[s.run], "scenario_seed": s.seed} for s in wanted}
     write_report(verdicts, runs, seed, out, results)
     echo(f"wrote {out / 'feasibility.md'}")
     return verdicts
