@@ -120,10 +120,14 @@ def gmc_variables(d: Dict[str, float]) -> List[Variable]:
         V("xD_ss", "output", "discrete", unit="mol/mol",
           description="Steady-state target given to the net for xD (Eq. 5.14; not clipped)"),
         V("xB_ss", "output", "discrete", unit="mol/mol", description="Steady-state target for xB (Eq. 5.15)"),
-        V("intD", "local", "discrete", unit="h", description="Integral of (xD_ref - xD) dt since switch-on (mf h)"),
-        V("intB", "local", "discrete", unit="h", description="Integral of (xB_ref - xB) dt since switch-on (mf h)"),
-        V("biasD", "local", "discrete", unit="mol/mol", description="Bias b_xD of Eq. 5.12, taken at switch-on"),
-        V("biasB", "local", "discrete", unit="mol/mol", description="Bias b_xB of Eq. 5.13, taken at switch-on"),
+        V("intD", "local", "discrete", unit="h", description="Integral of (xD_ref - xD) dt since switch-on (mf h; with "
+                                                              "logOffsetD > 0 of the log ratios' difference, h)"),
+        V("intB", "local", "discrete", unit="h", description="Integral of (xB_ref - xB) dt since switch-on (mf h; with "
+                                                              "logOffsetB > 0 of the log ratios' difference, h)"),
+        V("biasD", "local", "discrete", unit="mol/mol", description="Bias b_xD of Eq. 5.12, taken at switch-on (with "
+                                                                    "logOffsetD > 0 a difference of log ratios)"),
+        V("biasB", "local", "discrete", unit="mol/mol", description="Bias b_xB of Eq. 5.13, taken at switch-on (with "
+                                                                    "logOffsetB > 0 a difference of log ratios)"),
         V("K1D", "parameter", "fixed", start=d["K1D"], unit="1", description="GMC proportional constant, xD loop"),
         V("K2D", "parameter", "fixed", start=d["K2D"], unit="1/h", description="GMC integral constant, xD loop"),
         V("K1B", "parameter", "fixed", start=d["K1B"], unit="1", description="GMC proportional constant, xB loop"),
