@@ -119,3 +119,8 @@ def test_the_report_is_written_again_from_stored_verdicts(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--column", "LabColumn", "--runs", "4", "--verdicts", str(tmp_path / "v.json"), "--out", str(tmp_path / "o2")])
     assert exc.value.code == 2 and "no verdicts for LabColumn run(s) 3" in capsys.readouterr().err
+    for bad in ('{"LabColumn": [1, 2]}', '{"LabColumn": {"0": {"feasible": true}}}', "not json"):
+        (tmp_path / "bad.json").write_text(bad)
+        with pytest.raises(SystemExit) as exc:
+            main(["--column", "LabColumn", "--runs", "1", "--verdicts", str(tmp_path / "bad.json"), "--out", str(tmp_path / "o4")])
+        assert exc.value.code == 2 and "bad.json" in capsys.readouterr().err

@@ -89,3 +89,6 @@ def test_the_report_counts_the_runs_held_without_riding_a_bound_from_verdicts_of
     (tmp_path / "feasibility.json").write_text(json.dumps(stored))
     assert S.holdable_runs(tmp_path / "feasibility.json", "LabColumn", scenarios) is None
     assert S.holdable_runs(tmp_path / "none.json", "LabColumn", scenarios) is None
+    for bad in ('{"LabColumn": [1]}', '{"LabColumn": {"0": {"scenario_seed": %d}}}' % scenarios[0].seed, "[]"):
+        (tmp_path / "bad.json").write_text(bad)
+        assert S.holdable_runs(tmp_path / "bad.json", "LabColumn", scenarios) is None

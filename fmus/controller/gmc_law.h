@@ -96,9 +96,8 @@ static double law_offset(const ModelInstance *inst, int k)
 
 static double to_law(const ModelInstance *inst, int k, double x)
 {
-    double c;
-    if (!(law_offset(inst, k) > 0.0)) return x;
-    c = law_offset(inst, k);
+    const double c = law_offset(inst, k);
+    if (!(c > 0.0)) return x;
     x = ctrl_clamp(x, -0.5 * c, 1.0 + 0.5 * c);
     return log((x + c) / (1.0 - x + c));
 }
@@ -106,18 +105,17 @@ static double to_law(const ModelInstance *inst, int k, double x)
 /* dx/dY of the law's variable at x (1 in mole fractions): near -c or 1 + c a target no longer moves */
 static double law_slope(const ModelInstance *inst, int k, double x)
 {
-    double c;
-    if (!(law_offset(inst, k) > 0.0)) return 1.0;
-    c = law_offset(inst, k);
+    const double c = law_offset(inst, k);
+    if (!(c > 0.0)) return 1.0;
     x = ctrl_clamp(x, -c, 1.0 + c);
     return (x + c) * (1.0 - x + c) / (1.0 + 2.0 * c);
 }
 
 static double from_law(const ModelInstance *inst, int k, double y)
 {
-    double c, e;
-    if (!(law_offset(inst, k) > 0.0)) return y;
-    c = law_offset(inst, k);
+    const double c = law_offset(inst, k);
+    double e;
+    if (!(c > 0.0)) return y;
     e = exp(-fabs(y));                               /* no overflow for any y */
     return y >= 0.0 ? ((1.0 + c) - c * e) / (1.0 + e) : ((1.0 + c) * e - c) / (e + 1.0);
 }

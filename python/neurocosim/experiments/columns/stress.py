@@ -358,18 +358,24 @@ def holdable_runs(verdicts_json: Path, column: str, scenarios: Sequence[Scenario
     AT_BOUND_MAX_H at a stretch in any scored window, from the verdicts of `stress_feasibility`
     (feasibility.json); None when the file is missing or not of these scenarios (a run without a verdict,
     or one of another draw)."""
+    from .stress_feasibility import held_without_riding
+
     try:
-        stored = json.loads(verdicts_json.read_text()).get(column, {})
+        stored = json.loads(verdicts_json.read_text())
     except (OSError, ValueError):
         return None
     out = set()
-    for s in scenarios:
-        v = stored.get(str(s.run))
-        if (v is None or v.get("scenario_seed") != s.seed
-                or [w["t0"] for w in v["windows"]] != [t0 for t0, _, scored in windows(s) if scored]):
-            return None
-        if v["feasible"] and all(w["longest_outside_h"] <= AT_BOUND_MAX_H for w in v["windows"]):
-            out.add(s.run)
+    try:
+        stored = stored.get(column, {})
+        for s in scenarios:
+            v = stored.get(str(s.run))
+            if (v is None or v.get("scenario_seed") != s.seed
+                    or [w["t0"] for w in v["windows"]] != [t0 for t0, _, scored in windows(s) if scored]):
+                return None
+            if held_without_riding(v):
+                out.add(s.run)
+    except (AttributeError, KeyError, TypeError):      # not verdicts of ours: the report goes without them
+        return None
     return out
 
 

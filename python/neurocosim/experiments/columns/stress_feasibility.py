@@ -357,11 +357,19 @@ def rewrite_report(verdicts_json: Path, columns: Sequence[str], runs: int, seed:
     draw, beside a new stress results.json: the verdicts depend on the scenarios alone."""
     from . import stress
 
-    stored = json.loads(verdicts_json.read_text())
+    not_ours = f"{verdicts_json}: not the verdicts of stress_feasibility (feasibility.json)"
+    try:
+        stored = json.loads(verdicts_json.read_text())
+    except ValueError:
+        raise ValueError(not_ours) from None
     verdicts: Dict[str, Dict[int, dict]] = {}
     for column in columns:
         wanted = stress.select_runs(stress.draw_scenarios(column, runs, seed), only)
-        have = {int(k): v for k, v in stored.get(column, {}).items()}
+        try:
+            have = {int(k): v for k, v in stored.get(column, {}).items()
+                    if isinstance(v["windows"], list) and "feasible" in v}
+        except (AttributeError, KeyError, TypeError, ValueError):
+            raise ValueError(not_ours) from None
         missing = [s.run for s in wanted if s.run not in have]
         if missing:
             raise ValueError(f"{verdicts_json}: no verdicts for {column} run(s) {', '.join(map(str, missing))} "
@@ -429,7 +437,7 @@ def report(verdicts: Dict[str, Dict[int, dict]], scores: Mapping[str, Mapping[st
             for c in ctrls:
                 got = {r["run"]: r["in_control"] for r in sc[c] if r["run"] in runs_}
                 feas = [r for r, f in runs_.items() if f["feasible"] and r in got]
-                inner = [r for r in feas if _longest_outside_h(runs_[r]) <= AT_BOUND_MAX_H]
+                inner = [r for r in feas if held_without_riding(runs_[r])]
                 lines.append(f"| {c} | {sum(got.values())}/{len(got)} | {sum(got[r] for r in feas)}/{len(feas)} | "
                              f"{sum(got[r] for r in inner)}/{len(inner)} |")
             lines += ["", f"The controllers' verdicts: {results.name if results else '–'} (`neurocosim stress --runs {runs} "
@@ -443,6 +451,12 @@ def _outside_h(f: dict) -> float:
 
 def _longest_outside_h(f: dict) -> float:
     return float(max((w["longest_outside_h"] for w in f["windows"]), default=0.0))
+
+
+def held_without_riding(f: dict) -> bool:
+    """The run's setpoints are held inside the MV limits with no bound ridden for more than AT_BOUND_MAX_H at a
+    stretch in any scored window (what the in-control rule allows)"""
+    return bool(f["feasible"]) and _longest_outside_h(f) <= AT_BOUND_MAX_H
 
 
 def _span(v: Sequence[float]) -> str:
