@@ -353,13 +353,18 @@ def _q(values: Sequence[float], q: float) -> float:
     return float(np.quantile(values, q)) if len(values) else float("nan")
 
 
+def held_without_riding(verdict: dict) -> bool:
+    """A feasibility verdict (stress_feasibility) whose setpoints are held inside the MV limits with no bound
+    ridden for more than AT_BOUND_MAX_H at a stretch in any scored window: what the in-control rule allows."""
+    return bool(verdict["feasible"]) and max((w["longest_outside_h"] for w in verdict["windows"]),
+                                             default=0.0) <= AT_BOUND_MAX_H
+
+
 def holdable_runs(verdicts_json: Path, column: str, scenarios: Sequence[Scenario]) -> Optional[set]:
     """The runs whose setpoints the plant holds inside the MV limits without riding a bound for more than
     AT_BOUND_MAX_H at a stretch in any scored window, from the verdicts of `stress_feasibility`
     (feasibility.json); None when the file is missing or not of these scenarios (a run without a verdict,
     or one of another draw)."""
-    from .stress_feasibility import held_without_riding
-
     try:
         stored = json.loads(verdicts_json.read_text())
     except (OSError, ValueError):

@@ -43,7 +43,7 @@ import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
 from .steady_plant import SteadyPlant, log_impurity_residual
-from .stress import AT_BOUND_MAX_H        # the in-control rule: no MV at a bound longer than this
+from .stress import AT_BOUND_MAX_H, held_without_riding   # the in-control rule: no MV at a bound longer than this
 
 HOUR = 3600.0
 SAMPLE_H = 0.5           # h between the steady-state checks along a window
@@ -451,12 +451,6 @@ def _outside_h(f: dict) -> float:
 
 def _longest_outside_h(f: dict) -> float:
     return float(max((w["longest_outside_h"] for w in f["windows"]), default=0.0))
-
-
-def held_without_riding(f: dict) -> bool:
-    """The run's setpoints are held inside the MV limits with no bound ridden for more than AT_BOUND_MAX_H at a
-    stretch in any scored window (what the in-control rule allows)"""
-    return bool(f["feasible"]) and _longest_outside_h(f) <= AT_BOUND_MAX_H
 
 
 def _span(v: Sequence[float]) -> str:
