@@ -70,7 +70,11 @@ def test_gmc_manual_switch_on_and_first_moves(fmus, version):
         ssB = bB + 0.041 + d["K1B"] * eB + d["K2B"] * eB * DT
         assert s.get("xD_ref", "xB_ref") == pytest.approx([refD, refB], abs=1e-14)
         assert s.get("xD_ss", "xB_ss") == pytest.approx([ssD, ssB], abs=1e-12)
-        L, V = net.forward([[0.35, 0.3, ssD, ssB]])[0]
+        # the moves: each takes the other loop's target by the share crossCoupling = w (1: Eq. 5.11's
+        # NN(F, z, xD_ss, xB_ss)), around the anchors a = bias + reference
+        w, aD, aB = d["crossCoupling"], bD + refD, bB + refB
+        L = net.forward([[0.35, 0.3, ssD, aB + w * (ssB - aB)]])[0][0]
+        V = net.forward([[0.35, 0.3, aD + w * (ssD - aD), ssB]])[0][1]
         np.testing.assert_allclose(s.get("L", "V"), [L, V], rtol=1e-12)
 
 
@@ -219,7 +223,7 @@ def test_build_gmc_around_a_users_net(tmp_path):
 
 def assert_fmu_evaluates(fmu, onnx_file, column):
     """The GMC FMU's L, V equal onnxruntime's for the test set of `column` (K1 = K2 = 0, no limits:
-    xD_ss = bias + xD, so each step evaluates the net at a test point)."""
+    xD_ss = bias + xD, and crossCoupling 1, so each step evaluates the net at a test point)."""
     X, _ = converged_xy(read_csv(MODELS_DIR / column / "test.csv"))
     sess = onnxruntime.InferenceSession(str(onnx_file), providers=["CPUExecutionProvider"])
     ref = np.hstack(sess.run(["L", "V"], {n: X[:, [k]] for k, n in enumerate(("F", "z", "xD", "xB"))}))
@@ -227,7 +231,7 @@ def assert_fmu_evaluates(fmu, onnx_file, column):
     # manual moves the net reproduces exactly, so that no MV offset is taken at switch-on
     L0, V0 = np.hstack(sess.run(["L", "V"], {n: np.array([[d[n]]]) for n in ("F", "z", "xD", "xB")}))[0]
     with gmc_session(fmu, xD=d["xD"], xB=d["xB"], auto=True, L_manual=L0, V_manual=V0,
-                     K1D=0.0, K2D=0.0, K1B=0.0, K2B=0.0, **WIDE) as s:
+                     K1D=0.0, K2D=0.0, K1B=0.0, K2B=0.0, crossCoupling=1.0, **WIDE) as s:
         s.step(H)
         bD, bB = s.get("biasD", "biasB")
         got = []

@@ -198,3 +198,35 @@ def test_log_ratio_law_runs_the_gmc_in_the_transformed_composition(gmc, net):
         for _ in range(10):
             s.step(H)
             assert s.get("xD_ss")[0] < 1.0 + c
+
+
+@pytest.mark.parametrize("w", [1.0, 0.5, 0.0])
+def test_cross_coupling_scales_the_other_loops_feedback_into_each_move(gmc, net, w):
+    """crossCoupling = w: L = NN_L(F, z, xD_ss, a_B + w (xB_ss - a_B)), V = NN_V(F, z, a_D + w (xD_ss - a_D),
+    xB_ss), the anchors a the targets without feedback (here the switch-on targets: the references stay
+    at the setpoints). w = 1 is the source's NN(F, z, xD_ss, xB_ss); w = 0 a loop's error moves only its MV."""
+    F, z = 0.35, 0.3
+    moves = net.forward([[F, z, 0.90, 0.04]])[0]
+    with session(gmc, xD=0.90, xB=0.04, F=F, z=z, xD_sp=0.90, xB_sp=0.04, auto=True, crossCoupling=w,
+                 L_manual=moves[0], V_manual=moves[1], **WIDE) as s:
+        s.step(H)                                                      # switch-on: targets (0.90, 0.04)
+        np.testing.assert_allclose(s.get("L", "V"), moves, rtol=1e-9)
+        np.testing.assert_allclose(s.get("xD_ss", "xB_ss"), [0.90, 0.04], atol=1e-9)
+        a = np.array(s.get("xD_ss", "xB_ss"))
+        s.set(xD=0.89)                                                 # an xD error alone
+        s.step(H)
+        ssD, ssB = s.get("xD_ss", "xB_ss")
+        assert ssB == pytest.approx(a[1], abs=1e-12) and ssD > a[0]
+        L, V = s.get("L", "V")
+        assert L == pytest.approx(net.forward([[F, z, ssD, a[1]]])[0][0], rel=1e-9)
+        assert V == pytest.approx(net.forward([[F, z, a[0] + w * (ssD - a[0]), ssB]])[0][1], rel=1e-9)
+        if w == 0.0:
+            assert V == pytest.approx(moves[1], rel=1e-9)               # the xD loop left V alone
+        else:
+            assert abs(V - moves[1]) > 1e-4 * moves[1]
+        s.set(xB=0.045)                                                # and an xB error
+        s.step(H)
+        ssD, ssB = s.get("xD_ss", "xB_ss")
+        L, V = s.get("L", "V")
+        assert L == pytest.approx(net.forward([[F, z, ssD, a[1] + w * (ssB - a[1])]])[0][0], rel=1e-9)
+        assert V == pytest.approx(net.forward([[F, z, a[0] + w * (ssD - a[0]), ssB]])[0][1], rel=1e-9)

@@ -15,7 +15,9 @@
  *   automatic: ref += dt/(tauR + dt) (sp - ref);  I += (ref - x) dt;
  *       x_ss = b + x + K1 (ref - x) + K2 I        (Eqs. 5.14/5.15, not clipped unless targetBox >= 0)
  *       (L, V) = NN(F_f, z_f, xD_ss, xB_ss)       (F_f, z_f: F, z through the optional lead-lag;
- *                                                 with F_ref > 0: (F_f / F_ref) NN(F_ref, z_f, ...))
+ *                                                 with F_ref > 0: (F_f / F_ref) NN(F_ref, z_f, ...);
+ *                                                 with crossCoupling < 1 each move takes the other
+ *                                                 loop's target only partly, moves())
  *       (+ constant MV offsets when no targets reproduce the moves at switch-on, see there)
  *       rate and range limits on L, V. Anti-windup (conditional integration): the xD (xB)
  *       integral is not advanced while its step would push L (V) further into a bound — the MV's
@@ -120,16 +122,62 @@ static double from_law(const ModelInstance *inst, int k, double y)
     return y >= 0.0 ? ((1.0 + c) - c * e) / (1.0 + e) : ((1.0 + c) * e - c) / (e + 1.0);
 }
 
-/* The net's diagonal gain dout[k]/dtarget[k] at the targets s (k = 0: dL/dxD_ss, 1: dV/dxB_ss),
- * by a forward difference of 1e-6 training-range widths */
-static double diagonal_gain(const ModelInstance *inst, double F, double z, const double s[2], int k)
+/* The anchor of loop k: its target without feedback, from_law(bias + reference) — the switch-on
+ * target moved by the reference since (Eqs. 5.12-5.15 with e = 0 and I = 0) */
+static double anchor(const ModelInstance *inst, int k)
+{
+    const double *x = inst->xs;
+    return k == 0 ? from_law(inst, 0, x[X_BIAS_D] + to_law(inst, 0, x[X_REF_D]))
+                  : from_law(inst, 1, x[X_BIAS_B] + to_law(inst, 1, x[X_REF_B]));
+}
+
+/* The moves of the automatic law at targets s. crossCoupling w = 1 (the source, S1 Eq. 5.11): (L, V) =
+ * NN(F, z, xD_ss, xB_ss). w < 1 (beyond the source, issue 15): L = NN_L(F, z, xD_ss, a_B + w (xB_ss - a_B)),
+ * V = NN_V(F, z, a_D + w (xD_ss - a_D), xB_ss), a the anchors: at w = 0 each loop's feedback moves only
+ * its own MV, with the net's diagonal gain, while the setpoints' and the feed's feedforward stays the
+ * whole net's. Why: the column's steady-state gain is ill-conditioned (lab RGA λ11 ≈ 80 at the stress
+ * suite's low flows), so the net's inverse, right within its training error, can have the other sign of
+ * determinant than the plant's (14 % of the lab net's training box, 25 % of the high-purity one's);
+ * there the product of plant gain and full inverse has a negative eigenvalue and the targets run off
+ * along it (docs/results.md). The diagonal feedback is integrally stable whenever the plant's
+ * λ11 > 0 and the net's diagonal gains have the design model's signs (S1 §7.3), as for a PI pair. */
+static void moves(const ModelInstance *inst, double F, double z, const double s[2], double out[2])
+{
+    const double w = P(crossCoupling);
+    double aD, aB, y[2];
+    if (!(w < 1.0)) {
+        net(inst, F, z, s[0], s[1], out);
+        return;
+    }
+    aD = anchor(inst, 0);
+    aB = anchor(inst, 1);
+    net(inst, F, z, s[0], aB + w * (s[1] - aB), y);
+    out[0] = y[0];
+    net(inst, F, z, aD + w * (s[0] - aD), s[1], y);
+    out[1] = y[1];
+}
+
+/* The diagonal gain dout[k]/dtarget[k] at the targets s (k = 0: dL/dxD_ss, 1: dV/dxB_ss), by a
+ * forward difference of 1e-6 training-range widths: of the law's moves(), or with `bare` of the net
+ * itself at s (both targets its inputs) */
+static double gain_at(const ModelInstance *inst, double F, double z, const double s[2], int k, int bare)
 {
     const double width[2] = {GMC_XD_HI - GMC_XD_LO, GMC_XB_HI - GMC_XB_LO};
     double e = 1e-6 * width[k], sp[2] = {s[0], s[1]}, y0[2], y1[2];
-    net(inst, F, z, s[0], s[1], y0);
     sp[k] += e;
-    net(inst, F, z, sp[0], sp[1], y1);
+    if (bare) {
+        net(inst, F, z, s[0], s[1], y0);
+        net(inst, F, z, sp[0], sp[1], y1);
+    } else {
+        moves(inst, F, z, s, y0);
+        moves(inst, F, z, sp, y1);
+    }
     return (y1[k] - y0[k]) / e;
+}
+
+static double diagonal_gain(const ModelInstance *inst, double F, double z, const double s[2], int k)
+{
+    return gain_at(inst, F, z, s, k, 0);
 }
 
 /* Conditional integration for the net: the integral of loop k is held while its change dv moves
@@ -143,7 +191,7 @@ static int stalled(const ModelInstance *inst, double F, double z, const double s
     const double centre[2] = {0.5 * (GMC_XD_LO + GMC_XD_HI), 0.5 * (GMC_XB_LO + GMC_XB_HI)};
     double g0, g;
     if (dv == 0.0 || (s[k] - centre[k]) * dv <= 0.0) return 0;       /* not moving away */
-    g0 = diagonal_gain(inst, F, z, centre, k) * law_slope(inst, k, centre[k]);
+    g0 = gain_at(inst, F, z, centre, k, 1) * law_slope(inst, k, centre[k]);      /* the net's own, at the centre */
     g = diagonal_gain(inst, F, z, s, k) * law_slope(inst, k, s[k]);
     return !(g / g0 >= floor);
 }
@@ -386,7 +434,7 @@ static Status gmc_do_step(ModelInstance *inst, double h)
             ss[k] = ctrl_clamp(raw[k], lo[k], hi[k]);
             held[k] = ss[k] != raw[k];
         }
-        net(inst, x[X_FF_F], x[X_FF_Z], ss[0], ss[1], out);
+        moves(inst, x[X_FF_F], x[X_FF_Z], ss, out);
         /* the whole target held where the net's move sits at an MV range limit or at the net's output
          * bound and the target's change pushes it further in (the Jacobian's diagonal sign at the
          * current targets): K1 e, not only K2 I, stops there */
@@ -402,7 +450,7 @@ static Status gmc_do_step(ModelInstance *inst, double h)
                     held[k] = again = 1;
                 }
             }
-            if (again) net(inst, x[X_FF_F], x[X_FF_Z], ss[0], ss[1], out);
+            if (again) moves(inst, x[X_FF_F], x[X_FF_Z], ss, out);
         }
         x[X_SS_D] = ss[0];
         x[X_SS_B] = ss[1];

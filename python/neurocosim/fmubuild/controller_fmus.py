@@ -36,16 +36,27 @@ CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communi
 # start-up target guesses = Table 3.1 compositions), D8 (Ziegler-Nichols PI detuned by the
 # starting factor f = 0.5, static feedforward constants), Table 3.1 MV ranges, Tables 6.1/6.2
 # open-loop start (manual) moves.
+# crossCoupling (gmc_law.h moves()): lab 0.75, high purity 1 (the source's full inverse).
+# The column's steady-state gain is ill-conditioned (lab RGA lambda11 = 78 at F 0.31 lbmol/h, x_D 0.94, x_B
+# 0.04), so the determinant of the net's inverse J = d(L, V)/d(xD_ss, xB_ss) is a small difference of two large
+# products; the lab net has it of the wrong sign in 14 % of its training box, and there the plant gain times the
+# full inverse has a negative eigenvalue (-1.3 at that point): the targets run off along it (docs/results.md).
+# With w, det = J11 J22 - w^2 J12 J21 keeps the design model's sign over the whole lab box for w <= 0.97. Lab
+# stress suite, seeds 1-4: GMC_NN 35/39/37/37 of 50 runs in control at 1, 48/47/48/48 at 0.75 (0.7-0.95 alike).
+# High purity: w <= 0.57 would be needed, and 0.75 / 0.6 / 0.45 cost Table 6.4's feed-composition window
+# (ISE(x_B) 0.001 at 1 -> 0.0097 / 0.9 / 1.3) for 11 / 13 / 13 of 50 stress runs against 9: kept at 1.
 CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
     "LabColumn": dict(K1D=2.0, K2D=4.6, K1B=2.0, K2B=3.4, tauRD=0.218, tauRB=0.290,
                       Lmin=0.0321, Lmax=2.243, Vmin=0.0832, Vmax=2.166, L_manual=0.26, V_manual=0.37,
                       xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0, logOffsetD=0.0, logOffsetB=0.0,
+                      crossCoupling=0.75,
                       KcD=0.5 * 1.0, tauID=0.167, KcB=0.5 * -1.65, tauIB=0.167,
                       F0=0.35, z0=0.3, L0=0.132, V0=0.243, kLz=0.394, kVz=0.784,
                       xD=0.92, xB=0.025, F=0.35, z=0.3),
     "HighPurityColumn": dict(K1D=2.0, K2D=0.83, K1B=2.0, K2B=2.7, tauRD=1.20, tauRB=0.369,
                              Lmin=132.82, Lmax=263.64, Vmin=180.06, Vmax=375.09, L_manual=180.0, V_manual=258.0,
                              xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0, logOffsetD=0.0, logOffsetB=0.0,
+                             crossCoupling=1.0,
                              KcD=0.5 * 1217.0, tauID=0.63, KcB=0.5 * -4104.0, tauIB=0.26,
                              F0=800.0, z0=0.12, L0=180.0, V0=258.0, kLz=695.0, kVz=1213.0,
                              xD=0.999, xB=0.001, F=800.0, z=0.12),
@@ -162,6 +173,12 @@ def gmc_variables(d: Dict[str, float]) -> List[Variable]:
                       "S1 Eqs. 5.12-5.15)"),
         V("logOffsetB", "parameter", "fixed", start=d["logOffsetB"], unit="mol/mol", min=0.0,
           description="The same for the xB loop"),
+        V("crossCoupling", "parameter", "fixed", start=d["crossCoupling"], unit="1", min=0.0, max=1.0,
+          description="1: both targets enter the net together, (L, V) = NN(F, z, xD_ss, xB_ss) (the source, "
+                      "S1 Eq. 5.11); 0: each loop's target moves only its own MV, L = NN_L(F, z, xD_ss, xB_a), "
+                      "V = NN_V(F, z, xD_a, xB_ss), with the other input at its anchor x_a (the target "
+                      "without feedback, bias + reference); between: that share of the other target's "
+                      "feedback"),
         V("F_ref", "parameter", "fixed", start=0.0, unit="lbmol/h", min=0.0,
           description="Ratio feedforward around the net: > 0 evaluates the net at F = F_ref and scales its L, V "
                       "by F_f/F_ref (exact at constant tray efficiency, S1 §8.4.7); 0: the net takes F (the source)"),
@@ -450,14 +467,18 @@ ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_co
 # etaGate: half the stress suite's in-control limit (lab 0.01, high purity 0.001 mf); gainFloor 0.1 (GMC_NN:
 # 0.25): net B's diagonal gain over its 5-D range is less even than the 4-input net's — with 0.25 the lab's
 # constant-setpoint wiring stalls the xB integral 0.013 mf short of the setpoint (tests/test_gmc_eta.py)
-ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1),
-                "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1)}
+# crossCoupling 1 (the source's full inverse) on both columns, not GMC_NN's lab 0.75: on the lab stress suite
+# 0.9 would hold more runs (seeds 1/2/3: 40/45/42 of 50 against 29/33/31; 0.75: 35/41/35), but the constant-
+# setpoint wiring (tests/test_gmc_eta.py) then stalls x_B at 0.011 against 0.025 at every w in 0.75-0.95: the
+# targets it settles at lie where net B's dV/dxB_ss has the wrong sign, and the integral is held (docs/gmc-eta.md).
+ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1, crossCoupling=1.0),
+                "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1, crossCoupling=1.0)}
 
 
 def gmc_eta_variables(d: Dict[str, float], column: str = "LabColumn") -> List[Variable]:
     V = Variable
     e = ETA_DEFAULTS[column]
-    return gmc_variables({**d, "gainFloor": e["gainFloor"]}) + [
+    return gmc_variables({**d, "gainFloor": e["gainFloor"], "crossCoupling": e["crossCoupling"]}) + [
         V("etaHat", "output", "discrete", unit="1",
           description="Estimated Murphree tray efficiency given to the inverse net (net A through the tauEta filter)"),
         V("etaRaw", "local", "discrete", unit="1",
