@@ -227,6 +227,7 @@ def test_ssp_bindings_that_cannot_act(case, lab_fmu_path, hp_fmu_path, tmp_path)
     (["sweep", "--test", "9.9"], ["test"]),
     (["sweep", "--all", "--controller", "PI_FF"], ["--all", "--controller"]),
     (["build-gmc", "--onnx", "/nonexistent/net.onnx"], ["net.onnx"]),
+    (["build-gmc", "--onnx", "fmus/models/LabColumn/inverse.onnx", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
     (["mismatch", "--column", "NoSuchColumn"], ["NoSuchColumn"]),
     (["fidelity", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),
     (["tune", "--column", "NoSuchColumn"], ["unknown column", "LabColumn"]),

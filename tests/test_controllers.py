@@ -208,6 +208,25 @@ def foreign_copy(net, path):
     return path
 
 
+def test_determinant_check_finds_where_the_full_inverse_has_the_wrong_sign(tmp_path):
+    """The lab net's det d(L, V)/d(xD_ss, xB_ss) is >= 0 (a column's is < 0) in about 14 % of its training box
+    (docs/results.md); at the w it reports the partial inverse keeps det < 0 on the grid, just above it not."""
+    import itertools
+
+    from neurocosim.fmubuild.controller_fmus import DET_GRID, determinant_check
+
+    onnx_path = MODELS_DIR / "LabColumn" / "inverse.onnx"
+    wrong, w_max = determinant_check(onnx_path)
+    assert 0.10 < wrong < 0.20 and 0.9 < w_max < 1.0
+    net = lab_net()
+    grid = np.array(list(itertools.product(*(np.linspace(lo, hi, DET_GRID) for lo, hi in net.input_ranges))))
+    J = net.input_jacobian(grid)
+    det = lambda w: J[:, 0, 2] * J[:, 1, 3] - w * w * J[:, 0, 3] * J[:, 1, 2]      # noqa: E731
+    assert np.all(det(0.999 * w_max) < 0) and np.any(det(1.001 * w_max) >= 0)
+    assert np.mean(det(1.0) >= 0) > 0.05                              # the full inverse's sign is wrong in places
+    assert determinant_check(foreign_copy(net, tmp_path / "user.onnx")) is None     # no training box known
+
+
 def test_build_gmc_around_a_users_net(tmp_path):
     """`neurocosim build-gmc` takes an ONNX file from another tool (only the names F, z, xD, xB ->
     L, V in common with ours): the FMU it builds evaluates that graph as onnxruntime does."""

@@ -82,8 +82,9 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
               fmi: Optional[List[int]] = typer.Option(None, "--fmi", help="FMI version(s): 2, 3 (default: both)"),
               dist: Path = typer.Option(None, "--out", "--dist", help="Output folder (default: as `build`)")) -> None:
     """Rebuild the GMC_NN controller FMU around your own network; unsupported ONNX operators are refused."""
+    _check_columns([column])
     from .fmubuild import BUILD_DIR, DIST_DIR
-    from .fmubuild.controller_fmus import gmc_sources
+    from .fmubuild.controller_fmus import CONTROLLER_DEFAULTS, determinant_check, gmc_sources
     from .fmubuild.fmu_builder import build_fmu
     from .fmubuild.onnx_to_c import UnsupportedOnnx
 
@@ -94,6 +95,13 @@ def build_gmc(onnx: Path = typer.Option(..., help="The inverse net (.onnx): inpu
         raise typer.Exit(2)
     for version in fmi or (2, 3):
         typer.echo(f"  {build_fmu(src, version, dist or DIST_DIR, BUILD_DIR)}")
+    check = determinant_check(onnx)
+    if check is not None and check[0] > 0:
+        typer.echo(f"note: the net's det d(L, V)/d(xD_ss, xB_ss) has a column's sign (< 0) in only "
+                   f"{100 * (1 - check[0]):.1f} % of its training box; where it has not, the GMC's targets can run "
+                   f"off with the full inverse (crossCoupling = 1). crossCoupling <= {check[1]:.2f} keeps the sign; "
+                   f"this FMU's default is {CONTROLLER_DEFAULTS[column]['crossCoupling']:g} "
+                   f"(docs/results.md, \"The GMC's cross-coupling\").")
 
 
 @app.command()

@@ -16,7 +16,7 @@ import hashlib
 import math
 import uuid
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Tuple
 
 import onnx
 
@@ -246,6 +246,39 @@ def feed_ranges(onnx_path: Path) -> Tuple[Tuple[float, float], Tuple[float, floa
     """The (F, z) training ranges of the net; unbounded for a net from elsewhere (the GMC's
     clampFeed then changes nothing)."""
     return _trained_ranges(onnx_path, "input", ("F", "z"))
+
+
+DET_GRID = 9                   # points per input of the grid determinant_check evaluates (9^4)
+
+
+def determinant_check(onnx_path: Path) -> Optional[Tuple[float, float]]:
+    """The GMC's integral-stability hazard of an inverse net (docs/results.md, "The GMC's cross-coupling"):
+    the share of a grid over its training box where det d(L, V)/d(xD_ss, xB_ss) >= 0 (a column's is < 0:
+    there plant gain x inverse gets a negative eigenvalue), and the largest crossCoupling w <= 1 at which
+    the partial inverse's det = J11 J22 - w^2 J12 J21 stays < 0 wherever the diagonal gains have their
+    signs. None for a net without our training ranges."""
+    import itertools
+
+    import numpy as np
+
+    model = onnx.load_model(str(onnx_path), load_external_data=False)
+    if metadata_props(model).get("format") != FORMAT:
+        return None
+    net, _ = from_onnx(model)
+    o, i = net.output_names.index, net.input_names.index
+
+    def products(points_per_input: Callable[[float, float], np.ndarray]) -> Tuple[np.ndarray, np.ndarray]:
+        grid = np.array(list(itertools.product(*(points_per_input(lo, hi) for lo, hi in net.input_ranges))))
+        J = net.input_jacobian(grid)
+        return J[:, o("L"), i("xD")] * J[:, o("V"), i("xB")], J[:, o("L"), i("xB")] * J[:, o("V"), i("xD")]
+
+    # the share over the cells' centres (a volume share of the box), w over the grid with its edges
+    diag, cross = products(lambda lo, hi: lo + (np.arange(DET_GRID) + 0.5) / DET_GRID * (hi - lo))
+    wrong = float(np.mean(diag - cross >= 0))
+    diag, cross = products(lambda lo, hi: np.linspace(lo, hi, DET_GRID))
+    fixable = (diag < 0) & (cross < 0)           # only there does det = diag - w^2 cross turn positive with w
+    w_max = min(1.0, float(np.sqrt(np.min(diag[fixable] / cross[fixable])))) if fixable.any() else 1.0
+    return wrong, w_max
 
 
 def _c_double(v: float) -> str:
