@@ -207,15 +207,22 @@ def pi_ff_variables(d: Dict[str, float]) -> List[Variable]:
     ]
 
 
+def _own_net(onnx_path: Path):
+    """(net, metadata) of a net our exporter wrote (its format, ranges and metadata known); None for a
+    net from elsewhere."""
+    model = onnx.load_model(str(onnx_path), load_external_data=False)
+    return from_onnx(model) if metadata_props(model).get("format") == FORMAT else None
+
+
 def target_ranges(onnx_path: Path, column: str) -> Tuple[Tuple[float, float], Tuple[float, float], str]:
     """The (xD, xB) ranges the GMC's target search and gain checks are scaled by: the training
     ranges written by our exporter, or, for a net from elsewhere (any ONNX with inputs F, z, xD,
     xB), the column's Table 3.1 operating ranges; and the column the net says it models."""
     from ..steady.column import STEADY_COLUMNS
 
-    model = onnx.load_model(str(onnx_path), load_external_data=False)
-    if metadata_props(model).get("format") == FORMAT:
-        net, meta = from_onnx(model)
+    own = _own_net(onnx_path)
+    if own is not None:
+        net, meta = own
         ranges = dict(zip(net.input_names, net.input_ranges))
         xd, xb = ranges["xD"], ranges["xB"]
         named = str(meta.get("column", column))
@@ -228,10 +235,10 @@ def target_ranges(onnx_path: Path, column: str) -> Tuple[Tuple[float, float], Tu
 def _trained_ranges(onnx_path: Path, side: str, names: Tuple[str, str]) -> Tuple[Tuple[float, float], ...]:
     """The ranges our exporter records for two of the net's inputs or outputs (side "input" /
     "output"); unbounded for a net from elsewhere."""
-    model = onnx.load_model(str(onnx_path), load_external_data=False)
-    if metadata_props(model).get("format") != FORMAT:
+    own = _own_net(onnx_path)
+    if own is None:
         return (-math.inf, math.inf), (-math.inf, math.inf)
-    net, _ = from_onnx(model)
+    net = own[0]
     ranges = dict(zip(getattr(net, f"{side}_names"), getattr(net, f"{side}_ranges")))
     return tuple(tuple(map(float, ranges[n])) for n in names)
 
@@ -261,10 +268,10 @@ def determinant_check(onnx_path: Path) -> Optional[Tuple[float, float]]:
 
     import numpy as np
 
-    model = onnx.load_model(str(onnx_path), load_external_data=False)
-    if metadata_props(model).get("format") != FORMAT:
+    own = _own_net(onnx_path)
+    if own is None:
         return None
-    net, _ = from_onnx(model)
+    net = own[0]
     o, i = net.output_names.index, net.input_names.index
 
     def products(points_per_input: Callable[[float, float], np.ndarray]) -> Tuple[np.ndarray, np.ndarray]:
@@ -450,11 +457,11 @@ def nn_mbc_variables(d: Dict[str, float]) -> List[Variable]:
 
 def forward_ranges(onnx_path: Path) -> Dict[str, Tuple[float, float]]:
     """The training ranges of the forward net's inputs (F, z, LF, VF); refuses a net from elsewhere."""
-    model = onnx.load_model(str(onnx_path), load_external_data=False)
-    if metadata_props(model).get("format") != FORMAT:
+    own = _own_net(onnx_path)
+    if own is None:
         raise ValueError(f"{onnx_path}: NN_MBC needs a forward net written by neurocosim train --forward "
                          f"(its input ranges bound the solve)")
-    net, _ = from_onnx(model)
+    net = own[0]
     return {n: (float(a), float(b)) for n, (a, b) in zip(net.input_names, net.input_ranges)}
 
 
@@ -538,11 +545,11 @@ def eta_nets(column: str, estimator: Optional[Path] = None, inverse: Optional[Pa
 
 def eta_range(estimator: Path) -> Tuple[float, float]:
     """The efficiency range the nets were trained on (net A's metadata); refuses a net from elsewhere."""
-    model = onnx.load_model(str(estimator), load_external_data=False)
-    if metadata_props(model).get("format") != FORMAT:
+    own = _own_net(estimator)
+    if own is None:
         raise ValueError(f"{estimator}: GMC_ETA needs the efficiency estimator written by neurocosim train --eta "
                          f"(its efficiency range bounds the estimate)")
-    lo, hi = from_onnx(model)[1]["eta_range"]
+    lo, hi = own[1]["eta_range"]
     return float(lo), float(hi)
 
 
