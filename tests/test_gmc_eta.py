@@ -200,7 +200,7 @@ def test_committed_nets_come_from_the_committed_data(column):
     """Both nets were trained on the committed CSVs (SHA-256 in their metadata); net A estimates the
     test set's efficiencies (between the training levels) to a mean |error| below 0.03, and net B has
     the design model's diagonal gain directions (dL/dxD > 0, dV/dxB < 0) at 90 % of the test points
-    (committed: lab 96 %, high purity 91 %)."""
+    (committed: lab 100 %, high purity 91 %)."""
     from neurocosim.nn import load_onnx
     from neurocosim.steady.data import file_sha256
 
@@ -213,3 +213,50 @@ def test_committed_nets_come_from_the_committed_data(column):
     assert err.mean() < 0.03, err.mean()
     _, meta = load_onnx(MODELS_DIR / column / "inverse_eta.onnx")
     assert meta["wrong_sign_gains_test"] <= 0.10
+
+
+@pytest.mark.parametrize("column", COLUMNS)
+def test_net_b_gain_directions_are_the_design_datas(column):
+    """The directions net B's restart is chosen by (eta_nets.B_GAIN_SIGNS, D_GAIN_SIGNS) are the design
+    model's own: on the factorial training grid each holds at >= 98 % of the steps one level apart; the
+    one left out, d(V - L)/dxB < 0 on the lab column, is contradicted at 40 % and more (measured 110 of 242)."""
+    from neurocosim.experiments.columns.eta_nets import B_GAIN_SIGNS, B_INPUTS, D_GAIN_SIGNS, grid_step_signs
+
+    _, _, XB, YB = eta_xy(MODELS_DIR / column / "eta_train.csv", column)
+    steps = grid_step_signs(XB, YB)
+    chosen = [f"d{'LV'[o]}/d{B_INPUTS[i]}" for o, i, _ in B_GAIN_SIGNS]
+    chosen += [f"d(V-L)/d{B_INPUTS[i]}" for i, _ in D_GAIN_SIGNS[column]]
+    for name in chosen:
+        against, total = steps[name]
+        assert total >= 100 and against <= 0.02 * total, (name, against, total)
+    for name in set(steps) - set(chosen):
+        against, total = steps[name]
+        assert against >= 0.4 * total, (name, against, total)
+    assert set(steps) - set(chosen) == ({"d(V-L)/dxB"} if column == "LabColumn" else set())
+
+
+def test_log_scaled_net_b_is_at_its_bound_only_near_it(fmus):
+    """The lab's net B has log-scaled outputs (eta_nets.B_OUTPUT_SCALING): its tanh reaches the lower
+    bound L 0.034, V 0.084 lbmol/h only far below the linear range's bottom 1 % (0.055, 0.104), so the
+    bound check is made in ln L, ln V (gmc_law.h GMC_OUT_LOG). At F 0.164, z 0.2, x_D 0.875, x_B 0.07 the
+    net asks for L 0.042, V 0.094: free, not at the bound (the linear margin said both were)."""
+    from neurocosim.fmubuild.controller_fmus import gmc_law_defines, output_bounds
+
+    b = MODELS_DIR / "LabColumn" / "inverse_eta.onnx"
+    assert gmc_law_defines(b, "LabColumn")["GMC_OUT_LOG"] == "1"
+    assert gmc_law_defines(MODELS_DIR / "LabColumn" / "inverse.onnx", "LabColumn")["GMC_OUT_LOG"] == "0"
+    (l_lo, l_hi), (v_lo, v_hi) = output_bounds(b)
+    point = dict(F=0.164, z=0.2, xD=0.875, xB=0.07)
+    L, V = net_b("LabColumn")(*point.values(), 0.75)[0]
+    assert l_lo + 0.01 * (l_hi - l_lo) > L > np.exp(np.log(l_lo) + 0.01 * np.log(l_hi / l_lo))
+    assert v_lo + 0.01 * (v_hi - v_lo) > V > np.exp(np.log(v_lo) + 0.01 * np.log(v_hi / v_lo))
+    with session(fmus["GMC_ETA_LabColumn"], **point, xD_sp=0.875, xB_sp=0.07, auto=True, L_manual=L,
+                 V_manual=V, tauEta=1e6, **WIDE) as s:
+        for _ in range(5):
+            s.step(H)
+            assert s.get("L", "V") == pytest.approx([L, V], rel=1e-6)
+            assert s.get("L_atBound", "V_atBound") == [False, False]
+        s.set(xD=0.80, xB=0.004)                   # far too pure asked for: the targets run, the net tops out
+        for _ in range(120):
+            s.step(H)
+        assert s.get("L_atBound", "V_atBound") == [True, True]

@@ -137,6 +137,66 @@ def test_output_scale_variant():
     assert net09.unscale_outputs(net09.scale_outputs(Y)) == pytest.approx(Y)
 
 
+def log_net(seed: int = 3, scale: float = 1.0) -> InverseNet:
+    return InverseNet.from_dict({**random_net(seed, scale=scale).to_dict(), "output_scaling": "log"})
+
+
+def test_log_output_scaling_scales_the_logarithm():
+    """output_scaling "log" (GMC_ETA's lab net B): s = 2 (ln v - ln min) / (ln max - ln min) - 1, the
+    output exp of the unscaled value, inside the range for any input; the geometric mean maps to 0."""
+    net = log_net()
+    Y = np.array([[0.05, 0.15], [2.0, 3.0], [np.sqrt(0.05 * 2.0), np.sqrt(0.15 * 3.0)]])
+    assert net.scale_outputs(Y) == pytest.approx(np.array([[-1, -1], [1, 1], [0, 0]]), abs=1e-14)
+    assert net.unscale_outputs(net.scale_outputs(Y)) == pytest.approx(Y, rel=1e-14)
+    wild = LO + (HI - LO) * np.random.default_rng(7).uniform(-50, 50, size=(300, 4))
+    out = net.forward(wild)
+    assert np.all(out >= 0.05) and np.all(out <= 3.0)
+    np.testing.assert_allclose(net.output_bounds(), net.output_ranges, rtol=1e-14)
+    # the same weights scaled linearly give another output: the scaling is not a label
+    assert not np.allclose(random_net().forward(wild[:5]), out[:5])
+    with pytest.raises(ValueError, match="positive output ranges"):
+        InverseNet.from_dict({**net.to_dict(), "output_ranges": [[0.0, 2.0], [0.15, 3.0]]})
+    with pytest.raises(ValueError, match="output_scaling"):
+        InverseNet.from_dict({**net.to_dict(), "output_scaling": "sqrt"})
+
+
+def test_log_output_input_jacobian_matches_finite_differences():
+    net = log_net(scale=0.7)
+    X = LO + (HI - LO) * np.random.default_rng(6).uniform(-0.2, 1.2, size=(6, 4))
+    G = net.input_jacobian(X)
+    for i in range(4):
+        h = 1e-6 * (HI[i] - LO[i])
+        Xp, Xm = X.copy(), X.copy()
+        Xp[:, i] += h
+        Xm[:, i] -= h
+        assert G[:, :, i] == pytest.approx((net.forward(Xp) - net.forward(Xm)) / (2 * h), rel=1e-6, abs=1e-9)
+
+
+def test_log_output_net_trains_and_round_trips_through_onnx(tmp_path, design):
+    """Trained in the logarithm (train_inverse_net output_scaling), exported with an Exp node; onnxruntime
+    and load_onnx give the net back; a log-scaled net is no member of a mean_net."""
+    from neurocosim.nn.network import mean_net
+
+    X, Y, Xt, Yt = design
+    res = train_inverse_net(X, Y, validation_fraction=0.0, seed=0, output_scaling="log")
+    assert res.net.output_scaling == "log"
+    assert nrmse(res.net.forward(Xt), Yt)[1] < 0.2      # measured 0.146 (linear 0.072: this map is near-linear in F)
+    path = save_onnx(res.net, tmp_path / "log.onnx", {"column": "test"})
+    model = onnx.load_model(str(path))
+    assert "Exp" in [n.op_type for n in model.graph.node]
+    outside = LO + (HI - LO) * np.random.default_rng(11).uniform(-3.0, 4.0, size=(50, 4))
+    for pts in (Xt, outside):
+        np.testing.assert_allclose(OnnxPredictor(path).predict(pts), res.net.forward(pts), rtol=1e-12)
+    back, meta = load_onnx(path)
+    assert back.output_scaling == "log" and meta == {"column": "test"}
+    np.testing.assert_array_equal(back.forward(outside), res.net.forward(outside))
+    with pytest.raises(ValueError, match="reserved"):
+        to_onnx(res.net, {"output_scaling": "linear"})
+    linear = InverseNet.from_dict({**res.net.to_dict(), "output_activation": "linear"})
+    with pytest.raises(ValueError, match="log-scaled"):
+        mean_net([linear, linear])
+
+
 def test_dict_round_trip_json():
     net = random_net()
     back = InverseNet.from_dict(json.loads(json.dumps(net.to_dict())))

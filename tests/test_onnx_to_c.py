@@ -347,6 +347,26 @@ def test_matmul_add_sigmoid_slice_net(tmp_path):
     assert "exp(" in source and "tanh(" not in source
 
 
+def test_log_scaled_net_exports_an_exp_the_c_evaluates(tmp_path):
+    """A net with log-scaled outputs (GMC_ETA's lab net B: nn.network output_scaling "log") ends in an
+    Exp node; the generated C gives onnxruntime's and InverseNet's outputs inside and far outside the
+    training box, where exp of the saturated tanh stays at the range's ends."""
+    from neurocosim.nn import InverseNet, save_onnx
+
+    rng = np.random.default_rng(5)
+    lo, hi = np.array([0.164, 0.2, 0.85, 0.02]), np.array([0.588, 0.4, 0.95, 0.07])
+    net = InverseNet.create(4, 5, 2, np.column_stack([lo, hi]), [[0.03, 2.1], [0.08, 2.0]],
+                            weights=rng.normal(0, 1.5, 37), output_scaling="log")
+    path = save_onnx(net, tmp_path / "log.onnx")
+    lib = build_net_lib(path, tmp_path)
+    X = lo + (hi - lo) * rng.uniform(-20.0, 20.0, size=(200, 4))
+    y_c = c_forward(lib, X)
+    assert max_rel(y_c, ort_forward(path, X)) <= 1e-12
+    assert max_rel(y_c, net.forward(X)) <= 1e-12
+    assert np.all(y_c >= [0.03 * (1 - 1e-12), 0.08 * (1 - 1e-12)]) and np.all(y_c <= [2.1 * (1 + 1e-12), 2.0 * (1 + 1e-12)])
+    assert "exp(" in (tmp_path / "nn_net.c").read_text()
+
+
 def test_reshape_family_and_gemm_options_net(tmp_path):
     """[N] inputs → Unsqueeze → Concat → Sub/Div (folded Constant) → Gemm(alpha, beta, transB=0) →
     Relu → Reshape → Flatten → Identity → Gemm(transB=1) → Tanh → Split (equal) → Squeeze → [N]."""

@@ -55,9 +55,14 @@ enum { X_INT_D = CTRL_NXS, X_INT_B, X_BIAS_D, X_BIAS_B, X_SS_D, X_SS_B, X_OFF_L,
        GMC_LAW_NXS };
 
 /* the net's output bounds (lbmol/h; the training outputs' range of a tanh output layer; +-inf for
- * a net without our metadata), and how close to one counts as at it (fraction of the range) */
+ * a net without our metadata), and how close to one counts as at it (fraction of the range: of the
+ * outputs, or of their logarithms for a net with log-scaled outputs, GMC_OUT_LOG 1, GMC_ETA's net B,
+ * whose tanh reaches its lower bound only far below the linear range's bottom 1 %) */
 static const double NET_OUT_LO[2] = {GMC_L_LO, GMC_V_LO}, NET_OUT_HI[2] = {GMC_L_HI, GMC_V_HI};
 #define NET_BOUND_MARGIN 0.01
+#ifndef GMC_OUT_LOG
+#define GMC_OUT_LOG 0
+#endif
 
 #define P(name) (inst->v[VR_##name])
 
@@ -223,9 +228,16 @@ static void target_box(double margin, double s0D, double s0B, double lo[2], doub
 static int net_bound_side(const ModelInstance *inst, int k, double n)
 {
     const double scale = P(F_ref) > 0.0 ? inst->xs[X_FF_F] / P(F_ref) : 1.0;
+#if GMC_OUT_LOG
+    const double lo = log(NET_OUT_LO[k]), hi = log(NET_OUT_HI[k]), span = hi - lo;
+    if (!(n > 0.0 && scale > 0.0)) return -1;                  /* exp() is positive: only at the bottom */
+    if (log(n / scale) >= hi - NET_BOUND_MARGIN * span) return 1;
+    if (log(n / scale) <= lo + NET_BOUND_MARGIN * span) return -1;
+#else
     const double span = scale * (NET_OUT_HI[k] - NET_OUT_LO[k]);
     if (n >= scale * NET_OUT_HI[k] - NET_BOUND_MARGIN * span) return 1;
     if (n <= scale * NET_OUT_LO[k] + NET_BOUND_MARGIN * span) return -1;
+#endif
     return 0;
 }
 

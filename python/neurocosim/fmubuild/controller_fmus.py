@@ -297,7 +297,9 @@ GMC_FILES = (CTRL_DIR / "gmc_nn.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_com
 
 def gmc_law_defines(inverse: Path, column: str) -> Dict[str, str]:
     """The C constants gmc_law.h needs from an inverse net (F, z, xD, xB) -> (L, V): its target box,
-    output bounds and feed ranges (GMC_NN, GMC_ETA)."""
+    output bounds (and whether its outputs are log-scaled) and feed ranges (GMC_NN, GMC_ETA)."""
+    own = _own_net(inverse)
+    log_out = own is not None and own[0].output_scaling == "log"
     (xd_lo, xd_hi), (xb_lo, xb_hi), _ = target_ranges(inverse, column)
     (l_lo, l_hi), (v_lo, v_hi) = output_bounds(inverse)
     (f_lo, f_hi), (z_lo, z_hi) = feed_ranges(inverse)
@@ -306,7 +308,7 @@ def gmc_law_defines(inverse: Path, column: str) -> Dict[str, str]:
             "GMC_L_LO": _c_double(l_lo), "GMC_L_HI": _c_double(l_hi),
             "GMC_V_LO": _c_double(v_lo), "GMC_V_HI": _c_double(v_hi),
             "GMC_F_LO": _c_double(f_lo), "GMC_F_HI": _c_double(f_hi),
-            "GMC_Z_LO": _c_double(z_lo), "GMC_Z_HI": _c_double(z_hi)}
+            "GMC_Z_LO": _c_double(z_lo), "GMC_Z_HI": _c_double(z_hi), "GMC_OUT_LOG": "1" if log_out else "0"}
 
 
 def gmc_model(column: str, onnx_path: Path, identifier: Optional[str] = None) -> FmuModel:
@@ -507,11 +509,13 @@ ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_co
 # etaGate: half the stress suite's in-control limit (lab 0.01, high purity 0.001 mf); gainFloor 0.1 (GMC_NN:
 # 0.25): net B's diagonal gain over its 5-D range is less even than the 4-input net's — with 0.25 the lab's
 # constant-setpoint wiring stalls the xB integral 0.013 mf short of the setpoint (tests/test_gmc_eta.py)
-# crossCoupling 1 (the source's full inverse) on both columns, not GMC_NN's lab 0.75: on the lab stress suite
-# 0.9 would hold more runs (seeds 1/2/3: 40/45/42 of 50 against 29/33/31; 0.75: 35/41/35), but the constant-
-# setpoint wiring (tests/test_gmc_eta.py) then stalls x_B at 0.011 against 0.025 at every w in 0.75-0.95: the
-# targets it settles at lie where net B's dV/dxB_ss has the wrong sign, and the integral is held (docs/gmc-eta.md).
-ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1, crossCoupling=1.0),
+# crossCoupling: lab 0.9. Net B's determinant d(L, V)/d(xD_ss, xB_ss) has the wrong sign in 6-13 % of its
+# box at eta 0.6-0.9 (build-gmc's determinant_check), where the full inverse's integral action diverges (as
+# GMC_NN's, docs/results.md): on the lab stress suite, seeds 1/2/3, w = 1 / 0.9 / 0.75 / 0.6 hold 11/13/16,
+# 41/44/46, 42/42/44 and 34/36/39 of 50 runs (held-out seeds 4/5 at 0.9: 46/45). High purity 1: the source's
+# full inverse (the GMC_NN measurement there, docs/results.md). The lab's net B before its log-scaled outputs
+# stalled the constant-setpoint wiring at every w < 1 (docs/gmc-eta.md).
+ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1, crossCoupling=0.9),
                 "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1, crossCoupling=1.0)}
 
 

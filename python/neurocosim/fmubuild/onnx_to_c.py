@@ -35,7 +35,7 @@ import onnx
 from onnx import TensorProto, helper, numpy_helper
 
 SUPPORTED_OPS: Tuple[str, ...] = (
-    "Concat", "Mul", "Add", "Sub", "Div", "Gemm", "MatMul", "Tanh", "Sigmoid", "Relu", "Identity",
+    "Concat", "Mul", "Add", "Sub", "Div", "Gemm", "MatMul", "Tanh", "Sigmoid", "Relu", "Exp", "Identity",
     "Split", "Slice", "Reshape", "Flatten", "Squeeze", "Unsqueeze", "Constant",
 )
 DEFAULT_INPUTS: Tuple[str, ...] = ("F", "z", "xD", "xB")
@@ -88,7 +88,7 @@ class Operand:
 @dataclass
 class MapOp:
     """out[i] = fn(args[0][i], args[1][i]) for i < size (fn: copy, add, sub, mul, div, tanh,
-    sigmoid, relu)."""
+    sigmoid, relu, exp)."""
     out: str
     size: int
     fn: str
@@ -123,7 +123,7 @@ class LinearOp:
 Op = Union[MapOp, LinearOp]
 
 _BINARY = {"Add": "add", "Sub": "sub", "Mul": "mul", "Div": "div"}
-_UNARY = {"Tanh": "tanh", "Sigmoid": "sigmoid", "Relu": "relu"}
+_UNARY = {"Tanh": "tanh", "Sigmoid": "sigmoid", "Relu": "relu", "Exp": "exp"}
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
@@ -135,7 +135,7 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
 
 _NUMPY_FN: Dict[str, Callable[..., np.ndarray]] = {
     "copy": lambda a: a, "add": np.add, "sub": np.subtract, "mul": np.multiply, "div": np.divide,
-    "tanh": np.tanh, "sigmoid": _sigmoid, "relu": lambda a: np.where(a > 0.0, a, 0.0),
+    "tanh": np.tanh, "sigmoid": _sigmoid, "relu": lambda a: np.where(a > 0.0, a, 0.0), "exp": np.exp,
 }
 
 
@@ -663,7 +663,7 @@ def _uniform(values: np.ndarray) -> bool:
 
 _C_EXPR = {
     "copy": "{0}", "add": "{0} + {1}", "sub": "{0} - {1}", "mul": "{0} * {1}", "div": "{0} / {1}",
-    "tanh": "tanh({0})", "relu": "({0} > 0.0 ? {0} : 0.0)",
+    "tanh": "tanh({0})", "relu": "({0} > 0.0 ? {0} : 0.0)", "exp": "exp({0})",
     # accurate on both sides and free of overflow in exp()
     "sigmoid": "({0} >= 0.0 ? 1.0 / (1.0 + exp(-{0})) : exp({0}) / (1.0 + exp({0})))",
 }

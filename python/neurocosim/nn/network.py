@@ -10,7 +10,10 @@ neurons and one bias neuron (+1) feeding every hidden and output node ([S1 Eqs.
 so k = (n_in+1)·n_hid + (n_hid+1)·n_out (37 for 4-5-2). Inputs and outputs are scaled linearly
 to ±1 on their training ranges, s = 2(v−min)/(max−min) − 1 (S1 §2.2; docs/sources.md D6); the outputs
 may optionally be scaled to ±`output_scale` (the ±0.9 variant). Inputs are never clipped, so
-the tanh output layer bounds L and V for any input (tanh on both layers, S1 §2.2).
+the tanh output layer bounds L and V for any input (tanh on both layers, S1 §2.2). Not in the
+source: `output_scaling = "log"` scales ln(v) on ln(min)..ln(max) instead of v, for positive
+outputs whose training values span orders of magnitude (GMC_ETA's net B: L, V near minimum reflux
+at a low efficiency); the output is then exp of the linearly unscaled value, still inside the range.
 """
 from __future__ import annotations
 
@@ -66,6 +69,7 @@ class InverseNet:
     output_units: Tuple[str, ...] = DEFAULT_OUTPUT_UNITS
     output_scale: float = 1.0
     output_activation: str = "tanh"      # "tanh" (the column nets, S1 §2.2) or "linear" (NARX, S3 §3.1)
+    output_scaling: str = "linear"       # "linear" (S1 §2.2) or "log" (ln v scaled on ln min..ln max)
     info: Dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -89,6 +93,10 @@ class InverseNet:
             raise ValueError("output_scale must lie in (0, 1]")
         if self.output_activation not in ("tanh", "linear"):
             raise ValueError(f"output_activation must be 'tanh' or 'linear', got {self.output_activation!r}")
+        if self.output_scaling not in ("linear", "log"):
+            raise ValueError(f"output_scaling must be 'linear' or 'log', got {self.output_scaling!r}")
+        if self.output_scaling == "log" and not np.all(self.output_ranges > 0.0):
+            raise ValueError(f"output_scaling 'log' needs positive output ranges, got {self.output_ranges.tolist()}")
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -132,14 +140,23 @@ class InverseNet:
         lo, hi = self.input_ranges[:, 0], self.input_ranges[:, 1]
         return 2.0 * (X - lo) / (hi - lo) - 1.0
 
+    def _scaled_output_ranges(self) -> Tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) of the quantity the outputs are linearly scaled on: v, or ln v for log scaling."""
+        r = np.log(self.output_ranges) if self.output_scaling == "log" else self.output_ranges
+        return r[:, 0], r[:, 1]
+
     def scale_outputs(self, Y: Any) -> np.ndarray:
         Y = self._as_matrix(Y, self.n_out)
-        lo, hi = self.output_ranges[:, 0], self.output_ranges[:, 1]
+        lo, hi = self._scaled_output_ranges()
+        if self.output_scaling == "log":
+            with np.errstate(divide="ignore", invalid="ignore"):
+                Y = np.log(Y)
         return self.output_scale * (2.0 * (Y - lo) / (hi - lo) - 1.0)
 
     def unscale_outputs(self, S: np.ndarray) -> np.ndarray:
-        lo, hi = self.output_ranges[:, 0], self.output_ranges[:, 1]
-        return lo + (np.asarray(S, float) / self.output_scale + 1.0) * 0.5 * (hi - lo)
+        lo, hi = self._scaled_output_ranges()
+        u = lo + (np.asarray(S, float) / self.output_scale + 1.0) * 0.5 * (hi - lo)
+        return np.exp(u) if self.output_scaling == "log" else u
 
     @staticmethod
     def _as_matrix(X: Any, n_cols: int) -> np.ndarray:
@@ -204,8 +221,11 @@ class InverseNet:
         # chain rule: scaled-output sensitivity, times the two linear scalings
         ds = (self._output_slope(Y)[:, :, None] * W2[None]) @ ((1.0 - H * H)[:, :, None] * W1[None])
         in_gain = 2.0 / (self.input_ranges[:, 1] - self.input_ranges[:, 0])            # ds_in/dv_in
-        out_gain = 0.5 * (self.output_ranges[:, 1] - self.output_ranges[:, 0]) / self.output_scale
-        return ds * out_gain[None, :, None] * in_gain[None, None, :]
+        lo, hi = self._scaled_output_ranges()
+        out_gain = 0.5 * (hi - lo) / self.output_scale                                   # du/ds_out
+        if self.output_scaling == "log":                                                  # v = exp(u)
+            out_gain = out_gain[None, :] * self.unscale_outputs(Y)
+        return ds * np.broadcast_to(out_gain, (X.shape[0], self.n_out))[:, :, None] * in_gain[None, None, :]
 
     # ----------------------------------------------------------------- serialisation
     def to_dict(self) -> Dict[str, Any]:
@@ -215,6 +235,7 @@ class InverseNet:
             "n_in": self.n_in, "n_hidden": self.n_hidden, "n_out": self.n_out,
             "activation": f"tanh (hidden), {self.output_activation} (output)",
             "output_activation": self.output_activation,
+            "output_scaling": self.output_scaling,
             "weight_layout": WEIGHT_LAYOUT,
             "weights": [float(v) for v in self.weights],
             "input_names": list(self.input_names), "input_units": list(self.input_units),
@@ -237,6 +258,7 @@ class InverseNet:
             output_units=tuple(d.get("output_units", DEFAULT_OUTPUT_UNITS)),
             output_scale=float(d.get("output_scale", 1.0)),
             output_activation=str(d.get("output_activation", "tanh")),
+            output_scaling=str(d.get("output_scaling", "linear")),
             info=dict(d.get("info", {})),
         )
 
@@ -267,9 +289,10 @@ def mean_net(nets: Sequence["InverseNet"]) -> "InverseNet":
         raise ValueError("mean_net needs at least one net")
     first = nets[0]
     for n in nets:
-        if n.output_activation != "linear":
-            raise ValueError("mean_net: a tanh output layer's mean is not a net of the same form; "
-                             f"got output_activation {n.output_activation!r}")
+        if n.output_activation != "linear" or n.output_scaling != "linear":
+            raise ValueError("mean_net: the mean of a tanh output layer or of log-scaled outputs is not a net of "
+                             f"the same form; got output_activation {n.output_activation!r}, output_scaling "
+                             f"{n.output_scaling!r}")
         if (n.n_in, n.n_out, n.output_scale) != (first.n_in, first.n_out, first.output_scale) or not (
                 np.array_equal(n.input_ranges, first.input_ranges) and np.array_equal(n.output_ranges, first.output_ranges)):
             raise ValueError("mean_net: the members differ in inputs, outputs, ranges or output scaling")

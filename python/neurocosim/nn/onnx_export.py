@@ -3,7 +3,7 @@
 Graph (opset 17, tensor(double) throughout, batch dimension "batch"):
 
     F, z, xD, xB [N,1] → Concat → Mul/Add (±1 input scaling) → Gemm → Tanh → Gemm → Tanh
-      → Mul/Add (output unscaling) → Split → L, V [N,1]
+      → Mul/Add (output unscaling) [→ Exp, for log-scaled outputs] → Split → L, V [N,1]
 
 The weights are initializers W1 (n_hid, n_in), b1, W2 (n_out, n_hid), b2, so `load_onnx` rebuilds
 the flat S1 Fig. 2.3 weight vector bit for bit; the scaling ranges are read back from the JSON
@@ -27,7 +27,7 @@ FORMAT = "neurocosim.InverseNet.onnx/1"
 RESERVED_KEYS = frozenset({
     "format", "n_in", "n_hidden", "n_out", "activation", "weight_layout", "output_scale",
     "input_names", "input_units", "output_names", "output_units", "input_ranges", "output_ranges",
-    "scaling", "user_metadata_keys",
+    "scaling", "user_metadata_keys", "output_activation", "output_scaling",
 })
 
 
@@ -51,7 +51,8 @@ def to_onnx(net: InverseNet, metadata: Dict[str, Any] | None = None) -> onnx.Mod
         raise ValueError(f"metadata keys reserved for the network description: {sorted(clash)}")
     W1, b1, W2, b2 = net.unpack()
     lo_in, hi_in = net.input_ranges[:, 0], net.input_ranges[:, 1]
-    lo_out, hi_out = net.output_ranges[:, 0], net.output_ranges[:, 1]
+    lo_out, hi_out = net._scaled_output_ranges()          # of v, or of ln v for log-scaled outputs
+    log_out = net.output_scaling == "log"
     # s = 2(v−min)/(max−min) − 1 = v·a + b ;  v = s·c + d  (the inverse, with the output scale)
     in_a = 2.0 / (hi_in - lo_in)
     in_b = -2.0 * lo_in / (hi_in - lo_in) - 1.0
@@ -90,7 +91,9 @@ def to_onnx(net: InverseNet, metadata: Dict[str, Any] | None = None) -> onnx.Mod
                          name="output_gemm"),
         *([helper.make_node("Tanh", [t("z_o")], [t("y_s")], name="output_tanh")] if tanh_out else []),
         helper.make_node("Mul", [t("y_s"), "out_scale"], [t("y_mul")], name="unscale_outputs_mul"),
-        helper.make_node("Add", [t("y_mul"), "out_offset"], [t("y")], name="unscale_outputs_add"),
+        helper.make_node("Add", [t("y_mul"), "out_offset"], [t("y_log") if log_out else t("y")],
+                         name="unscale_outputs_add"),
+        *([helper.make_node("Exp", [t("y_log")], [t("y")], name="output_exp")] if log_out else []),
         helper.make_node("Split", [t("y"), "split_sizes"], list(net.output_names), axis=1, name="split_outputs"),
     ]
     inputs = [helper.make_tensor_value_info(n, D, ["batch", 1]) for n in net.input_names]
@@ -104,7 +107,8 @@ def to_onnx(net: InverseNet, metadata: Dict[str, Any] | None = None) -> onnx.Mod
                                           f"({', '.join(net.input_names)}) -> ({', '.join(net.output_names)}), "
                                           f"{arch} feedforward, tanh hidden neurons, {out_text} output neurons, "
                                           f"linear +-1 min-max scaling on the training ranges included in the "
-                                          f"graph; inputs are not clipped."))
+                                          f"graph{' (of ln L, ln V: the outputs are exp of it)' if log_out else ''}; "
+                                          f"inputs are not clipped."))
     model.ir_version = IR_VERSION
 
     ranges = lambda names, r: {n: [float(a), float(b)] for n, (a, b) in zip(names, r)}
@@ -113,10 +117,12 @@ def to_onnx(net: InverseNet, metadata: Dict[str, Any] | None = None) -> onnx.Mod
         "n_in": str(net.n_in), "n_hidden": str(net.n_hidden), "n_out": str(net.n_out),
         "activation": f"tanh (hidden neurons), {out_text} (output neurons)",
         "output_activation": net.output_activation,
+        "output_scaling": net.output_scaling,
         "weight_layout": WEIGHT_LAYOUT + "; stored as initializers W1[n_hidden,n_in], b1[n_hidden], "
                                          "W2[n_out,n_hidden], b2[n_out]",
         "output_scale": repr(float(net.output_scale)),
-        "scaling": "s = output_scale_or_1 * (2*(v-min)/(max-min) - 1); inputs scaled with 1, outputs with output_scale",
+        "scaling": ("s = output_scale_or_1 * (2*(v-min)/(max-min) - 1); inputs scaled with 1, outputs with output_scale"
+                    + ("; outputs with output_scaling 'log' scale ln v on ln min .. ln max" if log_out else "")),
         "input_names": json.dumps(list(net.input_names)), "input_units": json.dumps(dict(zip(net.input_names, net.input_units))),
         "output_names": json.dumps(list(net.output_names)), "output_units": json.dumps(dict(zip(net.output_names, net.output_units))),
         "input_ranges": json.dumps(ranges(net.input_names, net.input_ranges)),
@@ -170,6 +176,7 @@ def from_onnx(model: onnx.ModelProto) -> Tuple[InverseNet, Dict[str, Any]]:
         output_names=tuple(out_names), output_units=tuple(out_units[n] for n in out_names),
         output_scale=float(props["output_scale"]),
         output_activation=props.get("output_activation", "tanh"),
+        output_scaling=props.get("output_scaling", "linear"),
     )
     kinds = json.loads(props.get("user_metadata_keys", "{}"))
     user = {k: (props[k] if kind == "str" else json.loads(props[k])) for k, kind in kinds.items()}

@@ -29,6 +29,14 @@ from .narx import forward_lags, forward_regressors
 from .network import InverseNet
 
 
+def _out_gain(net: InverseNet) -> float:
+    """d(output)/d(scaled output) of a NARX net's one output: constant for the linear output scaling the
+    rollout's derivatives assume (a log-scaled output's slope depends on the output)."""
+    if net.output_scaling != "linear":
+        raise ValueError(f"the NARX rollout needs a linearly scaled output, got output_scaling {net.output_scaling!r}")
+    return 0.5 * (net.output_ranges[0, 1] - net.output_ranges[0, 0]) / net.output_scale
+
+
 def warm_up(bias_gain: Optional[float], lags: Tuple[int, int] = (2, 2)) -> int:
     """The first start sample: m = max(n_y, n_u) (the regressor's longest lag), or with the bias filter 5 of
     its time constants later (its start at 0 forgotten)."""
@@ -70,7 +78,7 @@ def filtered_bias(net: InverseNet, y: np.ndarray, u: np.ndarray, gain: float,
     d = lfilter([gain], [1.0, gain - 1.0], e)
     if not sensitivities:
         return d, None
-    out_gain = 0.5 * (net.output_ranges[0, 1] - net.output_ranges[0, 0]) / net.output_scale
+    out_gain = _out_gain(net)
     de = np.zeros((len(y), net.n_weights))
     de[m:] = -net.weight_jacobian(Xs, w) * out_gain
     return d, lfilter([gain], [1.0, gain - 1.0], de, axis=0)
@@ -98,7 +106,7 @@ def rollout(net: InverseNet, y: np.ndarray, u: np.ndarray, starts: np.ndarray, s
         bias_sens = dd[t0 - 1] if sensitivities else None
     lo, hi = net.input_ranges[:, 0], net.input_ranges[:, 1]
     in_gain = 2.0 / (hi - lo)                                             # ds_in / dv_in
-    out_gain = 0.5 * (net.output_ranges[0, 1] - net.output_ranges[0, 0]) / net.output_scale
+    out_gain = _out_gain(net)
     W1, _, W2, _ = net.unpack(w)
     past = [y[t0 - i].copy() for i in range(1, ny + 1)]                  # ŷ(t−1) … ŷ(t−n_y)
     dpast = [np.zeros((S, k)) for _ in range(ny)] if sensitivities else None   # their ∂/∂w
@@ -184,7 +192,7 @@ def refine_multistep(net: InverseNet, y: np.ndarray, u: np.ndarray, steps: int, 
     starts = rollout_starts(len(y), steps, stride, max(warm_up(g, lags) for g in predictors))
     target = net.scale_outputs(y[starts[:, None] + np.arange(steps)].reshape(-1, 1)).reshape(-1)
     target = np.tile(target, len(predictors))
-    out_gain = 0.5 * (net.output_ranges[0, 1] - net.output_ranges[0, 0]) / net.output_scale
+    out_gain = _out_gain(net)
 
     def fun(w: np.ndarray) -> np.ndarray:
         Y = np.concatenate([rollout(net, y, u, starts, steps, w, bias_gain=g)[0].reshape(-1) for g in predictors])

@@ -163,7 +163,7 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
                       restarts: int = 5, seed: int = 0, method: str = "marquardt", max_iterations: int = 100,
                       validation_fraction: float = 0.1, early_stopping: bool = False, patience: int = 5,
                       init_range: float = 0.1, output_scale: float = 1.0, weight_bound: float | None = None,
-                      output_activation: str = "tanh",
+                      output_activation: str = "tanh", output_scaling: str = "linear",
                       input_names: Sequence[str] | None = None, input_units: Sequence[str] | None = None,
                       output_names: Sequence[str] | None = None, output_units: Sequence[str] | None = None,
                       selection: Tuple[Any, Any] | None = None,
@@ -187,6 +187,7 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
     with D = 2Nδ I); 0 is the plain least-squares fit.
     `weight_bound` (marquardt only) optionally boxes every weight in ±weight_bound (not in the
     source; the faithful default is unbounded). `output_scale` 0.9 is a variant of the S1 §2.2 ±1 scaling.
+    `output_scaling` "log" scales ln Y instead of Y (positive outputs over orders of magnitude; InverseNet).
     """
     t0 = time.perf_counter()
     X = np.asarray(X, float)
@@ -204,7 +205,8 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
     if early_stopping and validation_fraction <= 0:
         raise ValueError("early stopping needs validation_fraction > 0")
     n_in, n_out = X.shape[1], Y.shape[1]
-    kwargs: Dict[str, Any] = {"output_scale": output_scale, "output_activation": output_activation}
+    kwargs: Dict[str, Any] = {"output_scale": output_scale, "output_activation": output_activation,
+                              "output_scaling": output_scaling}
     for key, val in (("input_names", input_names), ("input_units", input_units),
                      ("output_names", output_names), ("output_units", output_units)):
         if val is not None:

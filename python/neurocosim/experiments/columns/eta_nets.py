@@ -53,12 +53,24 @@ TRAINING = dict(restarts=8, seed=0, max_iterations=200, validation_fraction=0.0,
 # net B's gain directions (output, input, sign) in (F, z, xD, xB, eta) -> (L, V): a purer distillate
 # needs more reflux, a purer bottoms more boilup (as the inverse nets), and better trays need less of both
 B_GAIN_SIGNS = ((0, 2, +1), (1, 3, -1), (0, 4, -1), (1, 4, -1))
-# and of the distillate rate D = V - L (S1: the L-V scheme's moves must keep V - L right, else a
-# lower xB target lowers D and xB rises further: the lab net chosen without these had the wrong dD/dxB
-# at half the training points, and GMC_ETA ran L and V to their bounds after a plant efficiency step)
-D_GAIN_SIGNS = ((2, -1), (3, -1))          # (input, sign): d(V - L)/dxD < 0, d(V - L)/dxB < 0
+# and of V - L, where the design data show it (input, sign): a purer distillate needs a smaller V - L
+# on both columns, a purer bottoms a larger one on the high-purity column only. V - L is the
+# distillate rate only without the energy balance's subcooling and latent-heat effects: on the lab's
+# training grid d(V - L)/dxB has the opposite sign in 110 of 242 steps (high purity 25 of 1489;
+# d(V - L)/dxD and the four B_GAIN_SIGNS in none), and a criterion the data contradict chooses the
+# restart that fits them worst (tests/test_gmc_eta.py checks these tables against the data)
+D_GAIN_SIGNS = {"LabColumn": ((2, -1),), "HighPurityColumn": ((2, -1), (3, -1))}
 RESTART_SELECTION = ("net A: lowest NRMSE on eta_selection.csv; net B: fewest wrong gain directions (B_GAIN_SIGNS, "
-                     "D_GAIN_SIGNS) on train + selection, then lowest NRMSE on eta_selection.csv; sizes by the same")
+                     "D_GAIN_SIGNS of the column) on train + selection, then lowest NRMSE on eta_selection.csv "
+                     "in the net's output scaling (of ln L, ln V for log-scaled outputs); sizes by the same")
+# net B's outputs are scaled in ln L, ln V (network.py output_scaling): near minimum reflux at a low
+# efficiency the design model's L, V rise steeply (lab: L 0.02-1.9 lbmol/h, median 0.15), and a net
+# scaled linearly on that range fits the tail and gets the gains of the bulk wrong (lab: det
+# d(L, V)/d(xD, xB) of the wrong sign in 9-15 % of the box at eta 0.6-0.8, where the GMC's integral
+# action diverges, docs/gmc-eta.md; with log scaling 0 %). The high-purity L, V span a factor of 2
+# (132-264 lbmol/h), where the logarithm changes little: measured, the wrong gain directions of the
+# restart chosen are about the same (9.5 against 11 % of the training and selection points)
+B_OUTPUT_SCALING = {"LabColumn": "log", "HighPurityColumn": "linear"}
 A_OUT_WIDEN = 0.1          # net A's output scaling range: ETA_RANGE widened by this fraction of its width
                            # on each side, so that its ends are not the tanh's asymptotes
 
@@ -102,12 +114,43 @@ def eta_xy(path: Path, column: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray,
     return col(A_INPUTS), col(A_OUTPUTS), col(B_INPUTS), col(B_OUTPUTS)
 
 
-def wrong_directions(net, X: np.ndarray) -> float:
-    """Fraction of (point, gain) pairs of net B with the other sign than B_GAIN_SIGNS and D_GAIN_SIGNS."""
+def wrong_directions(net, X: np.ndarray, column: str) -> float:
+    """Fraction of (point, gain) pairs of net B with the other sign than B_GAIN_SIGNS and the column's
+    D_GAIN_SIGNS."""
     J = net.input_jacobian(X)
     wrong = [np.sign(J[:, o, i]) != sign for o, i, sign in B_GAIN_SIGNS]
-    wrong += [np.sign(J[:, 1, i] - J[:, 0, i]) != sign for i, sign in D_GAIN_SIGNS]
+    wrong += [np.sign(J[:, 1, i] - J[:, 0, i]) != sign for i, sign in D_GAIN_SIGNS[column]]
     return float(np.mean(wrong))
+
+
+def grid_step_signs(X: np.ndarray, Y: np.ndarray) -> Dict[str, Tuple[int, int]]:
+    """On a factorial design (net B's training rows X: F, z, xD, xB, eta; Y: L, V): per gain of
+    B_GAIN_SIGNS and of V - L along xD and xB, (steps with the other sign, steps) over every pair of
+    rows one level apart in that input — what the design model itself says about the directions."""
+    X = np.round(np.asarray(X, float), 12)
+    rows = {tuple(x): y for x, y in zip(X, np.asarray(Y, float))}
+    levels = [np.unique(X[:, i]) for i in range(X.shape[1])]
+    gains = {f"d{'LV'[o]}/d{B_INPUTS[i]}": (i, lambda d, o=o: d[o], sign) for o, i, sign in B_GAIN_SIGNS}
+    gains.update({f"d(V-L)/d{B_INPUTS[i]}": (i, lambda d: d[1] - d[0], sign) for i, sign in ((2, -1), (3, -1))})
+    out = {}
+    for name, (i, of, sign) in gains.items():
+        against = total = 0
+        for x, y in rows.items():
+            k = int(np.searchsorted(levels[i], x[i]))
+            if k + 1 < len(levels[i]):
+                up = rows.get(x[:i] + (float(levels[i][k + 1]),) + x[i + 1:])
+                if up is not None:
+                    total += 1
+                    against += bool(np.sign(of(up - y)) != sign)
+        out[name] = (against, total)
+    return out
+
+
+def _selection_nrmse(net, X: np.ndarray, Y: np.ndarray) -> float:
+    """Mean NRMSE on a selection set in the quantity the net's outputs are scaled on (ln L, ln V for
+    log-scaled outputs: in L, V the few points near minimum reflux would decide)."""
+    P = net.forward(X)
+    return nrmse(np.log(P), np.log(Y))[1] if net.output_scaling == "log" else nrmse(P, Y)[1]
 
 
 def _ranges(A: np.ndarray) -> np.ndarray:
@@ -154,10 +197,10 @@ def train_eta(column: str, data_dir: Path, out_dir: Path, echo: Callable[[str], 
                     input_names=A_INPUTS, input_units=A_UNITS, output_names=A_OUTPUTS, output_units=("1",))
     b_kwargs = dict(TRAINING, input_ranges=spec_ranges + [list(ETA_RANGE)], output_ranges=_ranges(YB),
                     input_names=B_INPUTS, input_units=B_UNITS, output_names=B_OUTPUTS,
-                    output_units=("lbmol/h", "lbmol/h"))
+                    output_units=("lbmol/h", "lbmol/h"), output_scaling=B_OUTPUT_SCALING[column])
     a_score = lambda net: (nrmse(net.forward(XAs), YAs)[1],)                                   # noqa: E731
     b_all = np.vstack([XB, XBs])
-    b_score = lambda net: (round(wrong_directions(net, b_all), 6), nrmse(net.forward(XBs), YBs)[1])   # noqa: E731
+    b_score = lambda net: (round(wrong_directions(net, b_all, column), 6), _selection_nrmse(net, XBs, YBs))  # noqa: E731
     net_a, ha, study_a = _study(XA, YA, XAs, YAs, A_HIDDEN[column], a_kwargs, a_score, f"{column} net A", echo)
     net_b, hb, study_b = _study(XB, YB, XBs, YBs, B_HIDDEN[column], b_kwargs, b_score, f"{column} net B", echo)
     eta_err = np.abs(np.clip(net_a.net.forward(XAt), *ETA_RANGE) - YAt)[:, 0]
@@ -177,7 +220,7 @@ def train_eta(column: str, data_dir: Path, out_dir: Path, echo: Callable[[str], 
               "nrmse_test": {"L": float(per_b[0]), "V": float(per_b[1]), "mean": float(mean_b)},
               "max_rel_error_test": {"L": float(rel_b[0]), "V": float(rel_b[1])},
               "wrong_sign_gains_test": wrong_sign_fraction(net_b.net, XBt, B_GAIN_SIGNS),
-              "wrong_directions_test": wrong_directions(net_b.net, XBt),
+              "wrong_directions_test": wrong_directions(net_b.net, XBt, column),
               "best_restart": int(net_b.best_restart)}
     out_dir.mkdir(parents=True, exist_ok=True)
     pa = save_onnx(net_a.net, out_dir / "eta_estimator.onnx", meta_a)
@@ -186,7 +229,7 @@ def train_eta(column: str, data_dir: Path, out_dir: Path, echo: Callable[[str], 
     for k, n in (("eta_train", len(XA)), ("eta_selection", len(XAs)), ("eta_test", len(XAt))):
         stats[k]["in_mv_ranges"] = int(n)
     summary = {"column": column, "data": stats, "net_A": {"onnx": pa.name, "hidden": ha, **meta_a},
-               "net_B": {"onnx": pb.name, "hidden": hb, **meta_b}}
+               "net_B": {"onnx": pb.name, "hidden": hb, "output_scaling": net_b.net.output_scaling, **meta_b}}
     (out_dir / "eta_training.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     echo(f"  {column}: net A 6-{ha}-1, |eta error| on test max {eta_err.max():.3f}, mean {eta_err.mean():.4f}; "
          f"net B 5-{hb}-2, NRMSE test {mean_b:.4f}, max rel. error L {rel_b[0]:.3f}, V {rel_b[1]:.3f} -> {out_dir}")
