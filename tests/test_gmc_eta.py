@@ -1,6 +1,6 @@
 """GMC_ETA (the efficiency-adaptive GMC, S1 §8.4.8) against onnxruntime and hand-computed steps: the
 embedded nets A (efficiency estimator) and B (efficiency-aware inverse), the declared filter of the
-estimate, the constant-setpoint wiring of both columns, the estimate following a plant efficiency
+estimate, the manual estimate from net B and the switch-on it gives, the constant-setpoint wiring of both columns, the estimate following a plant efficiency
 step, bad input, the resource check of both nets, the committed nets and their data."""
 from __future__ import annotations
 
@@ -54,8 +54,8 @@ def net_b(column):
 
 @pytest.mark.parametrize("column", COLUMNS)
 def test_embedded_nets_equal_onnxruntime(fmus, column):
-    """Manual, filter off (tauEta 0): at each test point (F, z, xD, xB, L, V) the raw estimate is
-    net A's, clipped to the trained range, to 1e-9. Net B: with the estimate frozen at eta0 = 0.8
+    """Manual, filter off (tauEta 0), net A in manual (etaStartFromInverse false): at each test point
+    (F, z, xD, xB, L, V) the raw estimate is net A's, clipped to the trained range, to 1e-9. Net B: with the estimate frozen at eta0 = 0.8
     (tauEta 1e12 h) and the manual moves B(F, z, xD, xB, 0.8) of onnxruntime, the start-up targets
     the FMU solves on its embedded B make onnxruntime's B give those moves to 1e-6 (at 90 % of the
     points at least: a few lie where the solve stops at its margin)."""
@@ -64,7 +64,7 @@ def test_embedded_nets_equal_onnxruntime(fmus, column):
     a, b = net_a(column), net_b(column)
     ref = np.clip(a(*XA.T)[:, 0], *ETA_RANGE)
     got = []
-    with session(fmus[f"GMC_ETA_{column}"], tauEta=0.0, **WIDE) as s:
+    with session(fmus[f"GMC_ETA_{column}"], tauEta=0.0, etaStartFromInverse=False, **WIDE) as s:
         for F, z, xD, xB, L, V in XA:
             s.set(F=F, z=z, xD=xD, xB=xB, L_manual=L, V_manual=V)
             s.step(H)                          # applies the moves
@@ -90,7 +90,7 @@ def test_estimate_filter_is_the_declared_first_order_lag(fmus):
     col = "LabColumn"
     tau, eta0 = 0.5, 0.95
     with session(fmus[f"GMC_ETA_{col}"], tauEta=tau, eta0=eta0, F=0.35, z=0.3, xD=0.9, xB=0.03,
-                 L_manual=0.3, V_manual=0.42) as s:
+                 L_manual=0.3, V_manual=0.42, etaStartFromInverse=False) as s:
         s.step(H)                               # the first step estimates from the moves at initialization
         raw = s.get("etaRaw")[0]
         assert raw == pytest.approx(np.clip(net_a(col)(0.35, 0.3, 0.9, 0.03, 0.3, 0.42)[0, 0], *ETA_RANGE), abs=1e-12)
@@ -98,6 +98,70 @@ def test_estimate_filter_is_the_declared_first_order_lag(fmus):
             s.step(H)
             expected = raw + (eta0 - raw) * (tau / (tau + DT)) ** k
             assert s.get("etaHat")[0] == pytest.approx(expected, abs=1e-12)
+
+
+def _moves_misfit(column, point, L, V, eta):
+    eta = np.asarray(eta, dtype=float)
+    out = net_b(column)(*(np.full(eta.shape, v) for v in point), eta)
+    return (out[:, 0] / L - 1) ** 2 + (out[:, 1] / V - 1) ** 2
+
+
+@pytest.mark.parametrize("column", COLUMNS)
+def test_manual_estimate_from_the_inverse_is_the_efficiency_net_b_gives_the_moves_at(fmus, column):
+    """etaStartFromInverse, manual, filter off: with moves B(x, eta*) of onnxruntime the raw estimate
+    is eta* (where B reproduces them exactly; 90 % of the points at least, a few have a second exact
+    efficiency); with moves off net B by 30 % in L the estimate's misfit is the least of a 2001-point
+    grid over the nets' range, to 1e-9."""
+    XA, _, _, _ = eta_xy(MODELS_DIR / column / "eta_test.csv", column)
+    XA = XA[:: max(1, len(XA) // 25)]
+    b = net_b(column)
+    grid = np.linspace(*ETA_RANGE, 2001)
+    exact = 0
+    with session(fmus[f"GMC_ETA_{column}"], tauEta=0.0, etaStartFromInverse=True, **WIDE) as s:
+        for k, (F, z, xD, xB, _, _) in enumerate(XA):
+            eta_star = 0.55 + 0.4 * (k % 5) / 4
+            L, V = b(F, z, xD, xB, eta_star)[0]
+            s.set(F=F, z=z, xD=xD, xB=xB, L_manual=L, V_manual=V)
+            s.step(H)
+            s.step(H)
+            exact += abs(s.get("etaRaw")[0] - eta_star) < 1e-5
+            s.set(L_manual=1.3 * L)
+            s.step(H)
+            s.step(H)
+            raw = s.get("etaRaw")[0]
+            point = (F, z, xD, xB)
+            assert _moves_misfit(column, point, 1.3 * L, V, [raw])[0] <= np.min(
+                _moves_misfit(column, point, 1.3 * L, V, grid)) + 1e-9
+    assert exact >= 0.9 * len(XA), (exact, len(XA))
+
+
+def test_switch_on_bias_holds_only_what_the_efficiency_does_not_explain(fmus):
+    """Lab, a test point where net A's efficiency is more than 0.05 from the one net B gives the moves
+    at: with etaStartFromInverse (the lab's default) the switch-on targets are the measurements, bias
+    below 1e-5; with net A in manual the same switch-on carries a bias (docs/gmc-eta.md)."""
+    column = "LabColumn"
+    assert ETA_DEFAULTS[column]["etaStartFromInverse"] == 1.0
+    XA, _, _, _ = eta_xy(MODELS_DIR / column / "eta_test.csv", column)
+    a, b = net_a(column), net_b(column)
+    eta_star = 0.7
+    LV = b(*XA[:, :4].T, np.full(len(XA), eta_star))
+    gap = np.abs(np.clip(a(*XA[:, :4].T, LV[:, 0], LV[:, 1])[:, 0], *ETA_RANGE) - eta_star)
+    k = int(np.argmax(gap))
+    assert gap[k] > 0.05, gap[k]
+    F, z, xD, xB = XA[k, :4]
+    L, V = LV[k]
+    biases = {}
+    for from_inverse in (True, False):
+        with session(fmus[f"GMC_ETA_{column}"], tauEta=0.0, etaStartFromInverse=from_inverse, F=F, z=z, xD=xD,
+                     xB=xB, xD_sp=xD, xB_sp=xB, L_manual=L, V_manual=V, **WIDE) as s:
+            for _ in range(3):
+                s.step(H)
+            s.set(auto=True)
+            s.step(H)
+            biases[from_inverse] = np.abs(s.get("biasD", "biasB"))
+            assert s.get("L", "V") == pytest.approx([L, V], rel=1e-6)      # bumpless either way
+    assert np.all(biases[True] < 1e-5), biases
+    assert np.max(biases[False]) > 1e-3, biases
 
 
 @pytest.mark.parametrize("column, sp, tol", [("LabColumn", (0.92, 0.025), 2e-3),

@@ -9,8 +9,10 @@
  * (trained on design-model data over ETA_LO..ETA_HI; experiments/columns/eta_nets.py).
  *
  * Every controller interval dt (h), before the GMC law, from the measured F, z, xD, xB and the
- * moves L, V applied over the last interval (manual or automatic alike):
- *   etaRaw = clip(A(F, z, xD, xB, L, V), ETA_LO, ETA_HI)
+ * moves L, V applied over the last interval:
+ *   etaRaw = clip(A(F, z, xD, xB, L, V), ETA_LO, ETA_HI)        (automatic; manual unless etaStartFromInverse)
+ *   etaRaw = argmin over [ETA_LO, ETA_HI] of |B(F, z, xD, xB, eta) / (L, V) - 1|^2
+ *                                                             (manual with etaStartFromInverse, eta_of_moves)
  *   etaHat += dt / (tauEta + dt) (etaRaw - etaHat)      (declared first-order filter; starts at eta0)
  * held (etaHeld) while the measurements are physically meaningless (ctrl_common.h) and, in
  * automatic, while the compositions are more than etaGate from their setpoints in effect or an MV
@@ -64,6 +66,49 @@ static double eta_raw(const ModelInstance *inst)
     return ctrl_clamp(out[0], ETA_LO, ETA_HI);
 }
 
+/* How far net B at the measurements and efficiency eta is from the moves (relative, squared) */
+static double moves_misfit(const ModelInstance *inst, double eta)
+{
+    const double in[5] = {P(F), P(z), P(xD), P(xB), eta};
+    double out[2], rL, rV;
+    nn_forward(in, out);
+    rL = out[0] / inst->xs[X_L] - 1.0;
+    rV = out[1] / inst->xs[X_V] - 1.0;
+    return rL * rL + rV * rV;
+}
+
+/* The efficiency at which net B gives the moves being applied: the best of a grid over the nets'
+ * range, refined by golden section in the grid cells beside it; a fixed budget of net evaluations
+ * (a grid, not a local search: the misfit need not have one minimum). Moves that are not positive
+ * (no relative misfit) fall back on net A. At the lab's open-loop states net A's efficiency and this
+ * one are 0.24 apart at the median; starting from this one the switch-on bias holds only what the
+ * efficiency does not explain (measured: controller_fmus.ETA_DEFAULTS). */
+static double eta_of_moves(const ModelInstance *inst)
+{
+    enum { CELLS = 50, GOLDEN_STEPS = 30 };
+    const double phi = 0.6180339887498949, cell = (ETA_HI - ETA_LO) / CELLS;
+    double best = ETA_LO, f_best, a, b, c, d, fc, fd;
+    int i;
+    if (!(inst->xs[X_L] > 0.0 && inst->xs[X_V] > 0.0)) return eta_raw(inst);
+    f_best = moves_misfit(inst, ETA_LO);
+    for (i = 1; i <= CELLS; i++) {
+        const double e = ETA_LO + cell * i, f = moves_misfit(inst, e);
+        if (f < f_best) { f_best = f; best = e; }
+    }
+    a = fmax(ETA_LO, best - cell);
+    b = fmin(ETA_HI, best + cell);
+    c = b - phi * (b - a);
+    d = a + phi * (b - a);
+    fc = moves_misfit(inst, c);
+    fd = moves_misfit(inst, d);
+    for (i = 0; i < GOLDEN_STEPS; i++) {
+        if (fc < fd) { b = d; d = c; fd = fc; c = b - phi * (b - a); fc = moves_misfit(inst, c); }
+        else         { a = c; c = d; fc = fd; d = a + phi * (b - a); fd = moves_misfit(inst, d); }
+    }
+    c = 0.5 * (a + b);
+    return moves_misfit(inst, c) <= f_best ? c : best;
+}
+
 /* the estimate is held: meaningless measurements (logged by the law), or in automatic away from
  * the setpoints or at a bound */
 static int eta_held(const ModelInstance *inst)
@@ -80,7 +125,7 @@ static void eta_update(ModelInstance *inst, double dt)
     double *x = inst->xs, raw;
     x[X_ETA_HELD] = eta_held(inst);
     if (x[X_ETA_HELD] != 0.0) return;
-    raw = eta_raw(inst);
+    raw = x[X_AUTO] < 0.5 && P(etaStartFromInverse) > 0.5 ? eta_of_moves(inst) : eta_raw(inst);
     if (!isfinite(raw)) { x[X_ETA_HELD] = 1.0; return; }
     x[X_ETA_RAW] = raw;
     x[X_ETA] += dt / (P(tauEta) + dt) * (raw - x[X_ETA]);

@@ -515,8 +515,21 @@ ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_co
 # 41/44/46, 42/42/44 and 34/36/39 of 50 runs (held-out seeds 4/5 at 0.9: 46/45). High purity 1: the source's
 # full inverse (the GMC_NN measurement there, docs/results.md). The lab's net B before its log-scaled outputs
 # stalled the constant-setpoint wiring at every w < 1 (docs/gmc-eta.md).
-ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1, crossCoupling=0.9),
-                "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1, crossCoupling=1.0)}
+# etaStartFromInverse: lab true. At the lab's open-loop states before switch-on (stress seed 1, 50 runs) net A
+# says 0.69-0.83, while the efficiency at which net B gives the moves applied is 0.70-1.0, median 0.99 (the
+# plant is purer at its moves than the design model at 0.75): 0.24 apart at the median, more than 0.1 in 46
+# runs. The switch-on bias (S1 Eqs. 5.12/5.13) carries the disagreement as a composition offset, |b_xD|
+# median 0.063 mf from net A's estimate, 0.040 from net B's (run 42: A's 0.81 left b_xD at +0.055, the
+# targets went to 1.05 and L, V to the net's bound within the hour). Lab stress, seeds 1-5: 46/46/46/46/47
+# of 50 runs in control with it, 41/44/46/46/45 without; a search within 0.1 of net A's value instead of the
+# whole range: 40/43/47 (seeds 1/2/4); with it, crossCoupling 1 / 0.75: 30/35/35 and 45/43/45 (seeds 1-3).
+# High purity false: 2/2 with it against 3/5 without (seeds 1/2), fewer windows in control too. The price on
+# the lab: S1 Table 6.1 over 20 seeds keeps 200/200 windows, with mean ISE(x_B), ISE(x_D) in the 30-60 h
+# windows 3-8 times those with net A in manual (net B's gains at its targets differ, docs/gmc-eta.md).
+ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1, crossCoupling=0.9,
+                                  etaStartFromInverse=1.0),
+                "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1, crossCoupling=1.0,
+                                         etaStartFromInverse=0.0)}
 
 
 def gmc_eta_variables(d: Dict[str, float], column: str = "LabColumn") -> List[Variable]:
@@ -535,6 +548,11 @@ def gmc_eta_variables(d: Dict[str, float], column: str = "LabColumn") -> List[Va
         V("etaGate", "parameter", "fixed", start=e["etaGate"], unit="mol/mol", min=0.0,
           description="In automatic the estimate is updated only while both compositions are within this of "
                       "their setpoints in effect and no MV sat at a bound (near steady state, S1 §8.4.8)"),
+        V("etaStartFromInverse", "parameter", "fixed", type="Boolean", start=e["etaStartFromInverse"],
+          description="In manual the raw estimate is the efficiency at which net B gives the moves being applied "
+                      "at the measurements (least squares in L, V over the nets' range), so that the switch-on "
+                      "bias (S1 Eqs. 5.12/5.13) holds only what the efficiency does not explain; false: net A in "
+                      "manual too. In automatic net A always (S1 §8.4.8)"),
         V("etaHeld", "output", "discrete", type="Boolean",
           description="True while the efficiency estimate is held (away from the setpoints, at a bound, or "
                       "meaningless measurements)"),
