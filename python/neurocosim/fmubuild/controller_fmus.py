@@ -521,8 +521,9 @@ ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_co
 # runs. The switch-on bias (S1 Eqs. 5.12/5.13) carries the disagreement as a composition offset, |b_xD|
 # median 0.063 mf from net A's estimate, 0.040 from net B's (run 42: A's 0.81 left b_xD at +0.055, the
 # targets went to 1.05 and L, V to the net's bound within the hour). Lab stress, seeds 1-5: 46/46/46/46/47
-# of 50 runs in control with it, 41/44/46/46/45 without; a search within 0.1 of net A's value instead of the
-# whole range: 40/43/47 (seeds 1/2/4); with it, crossCoupling 1 / 0.75: 30/35/35 and 45/43/45 (seeds 1-3).
+# of 50 runs in control with it, 41/44/46/46/45 without (seeds 6/7, drawn after the choice: 43/43, 42/42);
+# a search within 0.1 of net A's value instead of the whole range: 40/43/47 (seeds 1/2/4); with it,
+# crossCoupling 1 / 0.75: 30/35/35 and 45/43/45 (seeds 1-3).
 # High purity false: 2/2 with it against 3/5 without (seeds 1/2), fewer windows in control too. The price on
 # the lab: S1 Table 6.1 over 20 seeds keeps 200/200 windows, with mean ISE(x_B), ISE(x_D) in the 30-60 h
 # windows 3-8 times those with net A in manual (net B's gains at its targets differ, docs/gmc-eta.md).
