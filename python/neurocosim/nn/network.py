@@ -140,21 +140,21 @@ class InverseNet:
         lo, hi = self.input_ranges[:, 0], self.input_ranges[:, 1]
         return 2.0 * (X - lo) / (hi - lo) - 1.0
 
-    def _scaled_output_ranges(self) -> Tuple[np.ndarray, np.ndarray]:
+    def scaled_output_ranges(self) -> Tuple[np.ndarray, np.ndarray]:
         """(lo, hi) of the quantity the outputs are linearly scaled on: v, or ln v for log scaling."""
         r = np.log(self.output_ranges) if self.output_scaling == "log" else self.output_ranges
         return r[:, 0], r[:, 1]
 
     def scale_outputs(self, Y: Any) -> np.ndarray:
         Y = self._as_matrix(Y, self.n_out)
-        lo, hi = self._scaled_output_ranges()
+        lo, hi = self.scaled_output_ranges()
         if self.output_scaling == "log":
             with np.errstate(divide="ignore", invalid="ignore"):
                 Y = np.log(Y)
         return self.output_scale * (2.0 * (Y - lo) / (hi - lo) - 1.0)
 
     def unscale_outputs(self, S: np.ndarray) -> np.ndarray:
-        lo, hi = self._scaled_output_ranges()
+        lo, hi = self.scaled_output_ranges()
         u = lo + (np.asarray(S, float) / self.output_scale + 1.0) * 0.5 * (hi - lo)
         return np.exp(u) if self.output_scaling == "log" else u
 
@@ -221,7 +221,7 @@ class InverseNet:
         # chain rule: scaled-output sensitivity, times the two linear scalings
         ds = (self._output_slope(Y)[:, :, None] * W2[None]) @ ((1.0 - H * H)[:, :, None] * W1[None])
         in_gain = 2.0 / (self.input_ranges[:, 1] - self.input_ranges[:, 0])            # ds_in/dv_in
-        lo, hi = self._scaled_output_ranges()
+        lo, hi = self.scaled_output_ranges()
         out_gain = 0.5 * (hi - lo) / self.output_scale                                   # du/ds_out
         if self.output_scaling == "log":                                                  # v = exp(u)
             out_gain = out_gain[None, :] * self.unscale_outputs(Y)

@@ -51,7 +51,7 @@ def to_onnx(net: InverseNet, metadata: Dict[str, Any] | None = None) -> onnx.Mod
         raise ValueError(f"metadata keys reserved for the network description: {sorted(clash)}")
     W1, b1, W2, b2 = net.unpack()
     lo_in, hi_in = net.input_ranges[:, 0], net.input_ranges[:, 1]
-    lo_out, hi_out = net._scaled_output_ranges()          # of v, or of ln v for log-scaled outputs
+    lo_out, hi_out = net.scaled_output_ranges()          # of v, or of ln v for log-scaled outputs
     log_out = net.output_scaling == "log"
     # s = 2(v−min)/(max−min) − 1 = v·a + b ;  v = s·c + d  (the inverse, with the output scale)
     in_a = 2.0 / (hi_in - lo_in)
