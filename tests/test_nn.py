@@ -197,6 +197,18 @@ def test_log_output_net_trains_and_round_trips_through_onnx(tmp_path, design):
         mean_net([linear, linear])
 
 
+def test_log_output_scaling_refuses_outputs_that_are_not_positive(design):
+    """A log-scaled net trained on an output <= 0 (inside positive explicit ranges) is a clear error,
+    not a fit to NaN targets."""
+    X, Y, _, _ = design
+    Y = Y.copy()
+    Y[3, 1] = 0.0
+    ranges = [[0.01, 10.0], [0.01, 10.0]]
+    with pytest.raises(ValueError, match="positive training outputs: 1 of"):
+        train_inverse_net(X, Y, output_ranges=ranges, validation_fraction=0.0, output_scaling="log", restarts=1)
+    train_inverse_net(X, Y, output_ranges=ranges, validation_fraction=0.0, restarts=1, max_iterations=2)
+
+
 def test_dict_round_trip_json():
     net = random_net()
     back = InverseNet.from_dict(json.loads(json.dumps(net.to_dict())))

@@ -204,6 +204,9 @@ def train_inverse_net(X: Any, Y: Any, n_hidden: int = 5, input_ranges: Any = Non
         raise ValueError("weight_decay must be >= 0 and needs method='marquardt'")
     if early_stopping and validation_fraction <= 0:
         raise ValueError("early stopping needs validation_fraction > 0")
+    if output_scaling == "log" and not np.all(Y > 0.0):
+        raise ValueError(f"output_scaling 'log' needs positive training outputs: {int(np.sum(~(Y > 0.0)))} of "
+                         f"{Y.size} values are not (their logarithm is undefined)")
     n_in, n_out = X.shape[1], Y.shape[1]
     kwargs: Dict[str, Any] = {"output_scale": output_scale, "output_activation": output_activation,
                               "output_scaling": output_scaling}
