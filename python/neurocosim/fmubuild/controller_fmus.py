@@ -36,15 +36,19 @@ CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communi
 # start-up target guesses = Table 3.1 compositions), D8 (Ziegler-Nichols PI detuned by the
 # starting factor f = 0.5, static feedforward constants), Table 3.1 MV ranges, Tables 6.1/6.2
 # open-loop start (manual) moves.
-# crossCoupling (gmc_law.h moves()): lab 0.75, high purity 1 (the source's full inverse).
+# crossCoupling (gmc_law.h moves()): lab 0.75, high purity 0.75 together with logOffsetD 0.002 (below).
 # The column's steady-state gain is ill-conditioned (lab RGA lambda11 = 78 at F 0.31 lbmol/h, x_D 0.94, x_B
 # 0.04), so the determinant of the net's inverse J = d(L, V)/d(xD_ss, xB_ss) is a small difference of two large
 # products; the lab net has it of the wrong sign in 14 % of its training box, and there the plant gain times the
 # full inverse has a negative eigenvalue (-1.3 at that point): the targets run off along it (docs/results.md).
 # With w, det = J11 J22 - w^2 J12 J21 keeps the design model's sign over the whole lab box for w <= 0.97. Lab
 # stress suite, seeds 1-4: GMC_NN 35/39/37/37 of 50 runs in control at 1, 48/47/48/48 at 0.75 (0.7-0.95 alike).
-# High purity: w <= 0.57 would be needed, and 0.75 / 0.6 / 0.45 cost Table 6.4's feed-composition window
-# (ISE(x_B) 0.001 at 1 -> 0.0097 / 0.9 / 1.3) for 11 / 13 / 13 of 50 stress runs against 9: kept at 1.
+# High purity: w <= 0.57 would be needed. w alone (0.75: 11/12/15 of 50 stress runs on seeds 1-3 against
+# 9/7/12 at 1) or logOffsetD 0.002 alone (the x_D loop's law in the shifted log ratio, gmc_law.h to_law: 16/9/11)
+# gain little; together, w 0.75 and logOffsetD 0.002 hold 16/13/17 and, on seed 4 drawn after the choice,
+# 21 against 9. The single seeded S1 Table 6.4 run then loses its 35-h and 45-h windows, but over 20 seeds
+# (`neurocosim sweep --test 6.4`) the feed-composition window is held in 13/20 against 11/20 at w 1 in mole
+# fractions, and all Table 6.4 windows in 88 against 86 of 100 (docs/results.md).
 CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
     "LabColumn": dict(K1D=2.0, K2D=4.6, K1B=2.0, K2B=3.4, tauRD=0.218, tauRB=0.290,
                       Lmin=0.0321, Lmax=2.243, Vmin=0.0832, Vmax=2.166, L_manual=0.26, V_manual=0.37,
@@ -55,8 +59,8 @@ CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
                       xD=0.92, xB=0.025, F=0.35, z=0.3),
     "HighPurityColumn": dict(K1D=2.0, K2D=0.83, K1B=2.0, K2B=2.7, tauRD=1.20, tauRB=0.369,
                              Lmin=132.82, Lmax=263.64, Vmin=180.06, Vmax=375.09, L_manual=180.0, V_manual=258.0,
-                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0, logOffsetD=0.0, logOffsetB=0.0,
-                             crossCoupling=1.0,
+                             xD_ss_guess=0.999, xB_ss_guess=0.001, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0, logOffsetD=0.002, logOffsetB=0.0,
+                             crossCoupling=0.75,
                              KcD=0.5 * 1217.0, tauID=0.63, KcB=0.5 * -4104.0, tauIB=0.26,
                              F0=800.0, z0=0.12, L0=180.0, V0=258.0, kLz=695.0, kVz=1213.0,
                              xD=0.999, xB=0.001, F=800.0, z=0.12),
@@ -524,12 +528,15 @@ ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_co
 # of 50 runs in control with it, 41/44/46/46/45 without (seeds 6/7, drawn after the choice: 43/43, 42/42);
 # a search within 0.1 of net A's value instead of the whole range: 40/43/47 (seeds 1/2/4); with it,
 # crossCoupling 1 / 0.75: 30/35/35 and 45/43/45 (seeds 1-3).
-# High purity false: 2/2 with it against 3/5 without (seeds 1/2), fewer windows in control too. The price on
+# High purity false: 2/2 with it against 3/5 without (seeds 1/2), fewer windows in control too.
+# crossCoupling: high purity 0.25, with GMC_NN's logOffsetD 0.002 there: stress runs in control, seeds 1/2/3 and
+# the held-out 4, 10/14/14/16 of 50 against 3/5/3/7 with the full inverse in mole fractions (0.5: 8/12/12/12;
+# 0: 9/10 on seeds 1/2); chosen on seeds 1-3 by runs in control, nothing else (docs/gmc-eta.md). The price on
 # the lab: S1 Table 6.1 over 20 seeds keeps 200/200 windows, with mean ISE(x_B), ISE(x_D) in the 30-60 h
 # windows 3-8 times those with net A in manual (net B's gains at its targets differ, docs/gmc-eta.md).
 ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1, crossCoupling=0.9,
                                   etaStartFromInverse=1.0),
-                "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1, crossCoupling=1.0,
+                "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1, crossCoupling=0.25,
                                          etaStartFromInverse=0.0)}
 
 

@@ -45,7 +45,7 @@ VARIANTS: Dict[str, Tuple[str, Dict[str, Dict[str, float]], str]] = {
                            "GMC_NN with F and z through a 0.283-h first-order lag (Fig. 6.3)"),
     "GMC_NN_ratio": ("GMC_NN", {"LabColumn": {"F_ref": CONTROLLER_DEFAULTS["LabColumn"]["F0"]},
                                 "HighPurityColumn": {"F_ref": CONTROLLER_DEFAULTS["HighPurityColumn"]["F0"],
-                                                     "logOffsetD": RATIO_LOG_OFFSET_D}},
+                                                     "logOffsetD": RATIO_LOG_OFFSET_D, "crossCoupling": 1.0}},
                      "GMC_NN with ratio feedforward around the net (F_ref = nominal F; high purity: the x_D loop's "
                      "law in the log ratio, logOffsetD)"),
 }
