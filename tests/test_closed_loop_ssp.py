@@ -60,14 +60,17 @@ def test_both_controllers_see_the_same_disturbances(lab_runs):
 @pytest.mark.parametrize("table, variant", [(t, v) for t, v in VARIANT_TESTS if v in VARIANTS])
 def test_variants_differ_from_the_gmc_only_in_their_parameter(table, variant):
     """Fig. 6.3 (tauFFlag 0.283 h) and the ratio variant (F_ref = the nominal feed; high purity also
-    logOffsetD): the same system as the table's GMC_NN test but for those start values of the controller."""
+    logOffsetD, pinned though GMC_NN's default there is the same, and the full inverse, crossCoupling 1,
+    where GMC_NN takes 0.75): the same system as the table's GMC_NN test but for those start values of the
+    controller."""
     def controller_values(controller):
         c = next(e for e in closed_loop_system(table, controller).system.elements if e.name == "controller")
         return {q.name: q.value for q in c.parameter_bindings[0].parameter_set.parameters}
 
     plain, other = controller_values("GMC_NN"), controller_values(variant)
     expected = {"GMC_NN_compensated": {"tauFFlag": 0.283},
-                "GMC_NN_ratio": {"F_ref": 0.35} if table == "6.1" else {"F_ref": 800.0, "logOffsetD": 0.002}}[variant]
+                "GMC_NN_ratio": {"F_ref": 0.35} if table == "6.1" else {"F_ref": 800.0, "logOffsetD": 0.002,
+                                                                                      "crossCoupling": 1.0}}[variant]
     assert {k: other.pop(k) for k in expected if k in other} == expected
     assert not set(expected) & set(plain) and other == plain
 

@@ -409,7 +409,8 @@ int main(int argc, char **argv)
 
         /* one long step, and an absurd one (refused by the sampled blocks) */
         s = step(a, 2 * NSTEPS * H_SHORT, H_DAY);
-        CHECK(s == ST_OK, "one-day step: %d", s);
+        /* a warning is a step taken: a controller whose moves sat at a bound over the day says so */
+        CHECK(s == ST_OK || s == ST_WARNING, "one-day step: %d", s);
         s = step(a, 2 * NSTEPS * H_SHORT + H_DAY, 1e300);
         printf("  step of 1e300 s: status %d\n", s);
         get_reals(a, g_out, g_nout, rows);

@@ -47,7 +47,7 @@ VARIANTS: Dict[str, Tuple[str, Dict[str, Dict[str, float]], str]] = {
                                 "HighPurityColumn": {"F_ref": CONTROLLER_DEFAULTS["HighPurityColumn"]["F0"],
                                                      "logOffsetD": RATIO_LOG_OFFSET_D, "crossCoupling": 1.0}},
                      "GMC_NN with ratio feedforward around the net (F_ref = nominal F; high purity: the x_D loop's "
-                     "law in the log ratio, logOffsetD)"),
+                     "law in the log ratio, logOffsetD, with the full inverse, crossCoupling 1)"),
 }
 # the tests beside the two controllers: the GMC variants, and NN_MBC (S1 §8.4.2's constrained
 # model-based control, proposed there, not tested: beyond the source's tables) on every table
