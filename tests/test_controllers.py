@@ -29,7 +29,7 @@ WIDE = {"Lmin": -1e30, "Lmax": 1e30, "Vmin": -1e30, "Vmax": 1e30, "dLmax": 1e30,
 def fmus(built_fmus):
     assert not built_fmus, built_fmus
     return {v: {n: fmu_path(n, v, DIST) for n in ("GMC_NN_LabColumn", "GMC_NN_HighPurityColumn", "PI_FF",
-                                                  "NN_MBC_LabColumn", "NN_MBC_HighPurityColumn",
+                                                  "GMC_ETA_HighPurityColumn", "NN_MBC_LabColumn", "NN_MBC_HighPurityColumn",
                                                   "LabColumn", "HighPurityColumn", "Schedule")} for v in (2, 3)}
 
 
@@ -378,15 +378,16 @@ def test_setpoint_inputs_rule_in_automatic(fmus, controller):
         assert s.get("xD_op")[0] == 0.91
 
 
-def _constant_setpoint_wiring(fmus, controller, column, params, sp, t_on_h, hours):
+def _constant_setpoint_wiring(fmus, controller, column, params, sp, t_on_h, hours, plant=None):
     """The wiring a user starts with: plant and controller, constant setpoint inputs from t = 0,
-    the controller switched to automatic at t_on_h by a Schedule (Boolean channel)."""
+    the controller switched to automatic at t_on_h by a Schedule (Boolean channel); plant: more start
+    values of the column."""
     d = CONTROLLER_DEFAULTS[column]
     switch = {"n[1]": 2, "mode[1]": 0, "t[1,1]": 0.0, "v[1,1]": 0.0, "t[1,2]": t_on_h * 3600.0, "v[1,2]": 1.0}
     system = SystemSpec("wired", [
         ComponentSpec("switch", fmus[2]["Schedule"], switch),
         ComponentSpec("ctrl", fmus[2][controller], {**params, "xD_sp": sp[0], "xB_sp": sp[1]}),
-        ComponentSpec("column", fmus[2][column], {"L": d["L_manual"], "V": d["V_manual"]}),
+        ComponentSpec("column", fmus[2][column], {"L": d["L_manual"], "V": d["V_manual"], **(plant or {})}),
     ], [ConnectionSpec("switch", "b[1]", "ctrl", "auto"),
         ConnectionSpec("ctrl", "L", "column", "L"), ConnectionSpec("ctrl", "V", "column", "V"),
         ConnectionSpec("column", "xD", "ctrl", "xD"), ConnectionSpec("column", "xB", "ctrl", "xB")])
@@ -411,6 +412,25 @@ def test_a_constant_setpoint_is_reached_with_default_parameters(fmus, controller
     last = r["time"] > (hours - 3) * 3600.0
     assert np.max(np.abs(r["column.xD"][last] - sp[0])) < tol, controller
     assert np.max(np.abs(r["column.xB"][last] - sp[1])) < tol, controller
+
+
+@pytest.mark.parametrize("controller", ["GMC_NN_HighPurityColumn", "GMC_ETA_HighPurityColumn"])
+def test_high_purity_gmc_recovers_a_switch_on_far_below_the_setpoint(fmus, controller):
+    """High purity, feed composition 0.11 (inside the nets' 0.10-0.14, below the nominal 0.12) under the
+    open-loop moves: x_D is at 0.954 when the GMC is switched on toward 0.999 / 0.001. With the defaults
+    (the x_D law in the shifted log ratio, logOffsetD 0.002, and crossCoupling 0.75 / 0.25) the setpoints
+    are reached. In the source's form (mole fractions, the full inverse) the x_D target passes 1.0, the
+    net answers with L, V at its corner and x_D stays near 0.72 (docs/results.md, high-purity GMC defaults)."""
+    sp, plant = (0.999, 0.001), {"z": 0.11}
+    r = _constant_setpoint_wiring(fmus, controller, "HighPurityColumn", {}, sp, 10.0, 30.0, plant)
+    at_on = r["column.xD"][r["time"] <= 10 * 3600.0][-1]
+    assert at_on < 0.96
+    last = r["time"] > 27 * 3600.0
+    assert np.max(np.abs(r["column.xD"][last] - sp[0])) < 2e-4
+    assert np.max(np.abs(r["column.xB"][last] - sp[1])) < 2e-4
+    source = _constant_setpoint_wiring(fmus, controller, "HighPurityColumn", {"logOffsetD": 0.0, "crossCoupling": 1.0},
+                                       sp, 10.0, 30.0, plant)
+    assert np.mean(source["column.xD"][last]) < 0.8
 
 
 def test_gmc_switch_on_is_bumpless_even_outside_the_nets_range(fmus):
