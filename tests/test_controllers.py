@@ -48,7 +48,8 @@ def test_gmc_manual_switch_on_and_first_moves(fmus, version):
     d = CONTROLLER_DEFAULTS["LabColumn"]
     net = lab_net()
     m = {"xD": 0.90, "xB": 0.04, "F": 0.35, "z": 0.3}
-    with gmc_session(fmus[version]["GMC_NN_LabColumn"], **m, xD_sp=0.90, xB_sp=0.04) as s:
+    # in mole fractions, the source's law (the lab default runs the x_D loop in the log ratio, logOffsetD)
+    with gmc_session(fmus[version]["GMC_NN_LabColumn"], **m, xD_sp=0.90, xB_sp=0.04, logOffsetD=0.0) as s:
         # manual: the manual moves, and targets the net maps onto them
         assert s.get("L", "V") == [d["L_manual"], d["V_manual"]]
         s.step(H)

@@ -13,6 +13,7 @@ from neurocosim.nn import load_onnx
 
 H = 60.0                 # controller interval, s
 WIDE = {"Lmin": -1e30, "Lmax": 1e30, "Vmin": -1e30, "Vmax": 1e30, "dLmax": 1e30, "dVmax": 1e30}
+MOLE_FRACTIONS = {"logOffsetD": 0.0}    # the source's law (S1 Eqs. 5.12-5.15); the lab default is the log ratio
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +42,7 @@ def upset_and_back(path, box, manual, hours=2.0):
     give it: the targets are driven up) for `hours`, then give xD back: the xD_ss history (nominal,
     during: xD_ss and intD, after one step)."""
     with session(path, xD=0.90, xB=0.04, F=0.35, z=0.3, xD_sp=0.90, xB_sp=0.04, auto=True, targetBox=box,
-                 L_manual=manual[0], V_manual=manual[1], **WIDE) as s:
+                 L_manual=manual[0], V_manual=manual[1], **WIDE, **MOLE_FRACTIONS) as s:
         s.step(H)                                              # switch-on
         nominal = s.get("xD_ss")[0]
         s.set(xD=0.70)
@@ -154,7 +155,7 @@ def test_ratio_feedforward_reports_the_scaled_net_bound(gmc, net):
     F_ref, F = 0.35, 0.175
     moves = net.forward([[F_ref, 0.3, 0.90, 0.04]])[0] * F / F_ref
     with session(gmc, xD=0.90, xB=0.04, F=F, z=0.3, xD_sp=0.90, xB_sp=0.04, auto=True, F_ref=F_ref,
-                 L_manual=moves[0], V_manual=moves[1], **WIDE) as s:
+                 L_manual=moves[0], V_manual=moves[1], **WIDE, **MOLE_FRACTIONS) as s:
         s.step(H)
         assert not s.get("L_atBound")[0]
         s.set(xD=0.40)                                   # K1 e alone: x_D,SS ~ 1.9, the net at its top

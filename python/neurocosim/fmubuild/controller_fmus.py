@@ -36,7 +36,13 @@ CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communi
 # start-up target guesses = Table 3.1 compositions), D8 (Ziegler-Nichols PI detuned by the
 # starting factor f = 0.5, static feedforward constants), Table 3.1 MV ranges, Tables 6.1/6.2
 # open-loop start (manual) moves.
-# crossCoupling (gmc_law.h moves()): lab 0.75, high purity 0.75 together with logOffsetD 0.002 (below).
+# crossCoupling (gmc_law.h moves()): lab 0.75, high purity 0.75, on both together with logOffsetD 0.002 (below).
+# logOffsetD 0.002 (the x_D loop's GMC law in the shifted log ratio, gmc_law.h to_law; the source's mole
+# fractions at 0) on the lab column too: with w 0.75, lab stress runs in control of 50 on seeds 1/2/3 48/47/48 ->
+# 49/49/48 (0.01: 49/48/49), GMC_NN_ratio 47/47/49 -> 49/48/49; on seeds 4/5, drawn after the choice, 48/47 -> 49/50
+# and 47/47 -> 50/50. In mole fractions a fallen x_D asked for targets beyond 1 (1.25 in seed 1's run 29), which
+# held the moves at the net's corner for hours; in the log ratio the target stays below 1 + c (docs/results.md).
+# Before crossCoupling (w = 1) the log ratio did not help the lab (c 0.05 / 0.02: 34/50 against 35).
 # The column's steady-state gain is ill-conditioned (lab RGA lambda11 = 78 at F 0.31 lbmol/h, x_D 0.94, x_B
 # 0.04), so the determinant of the net's inverse J = d(L, V)/d(xD_ss, xB_ss) is a small difference of two large
 # products; the lab net has it of the wrong sign in 14 % of its training box, and there the plant gain times the
@@ -52,7 +58,7 @@ CONTROL_INTERVAL = 60.0        # s, docs/sources.md D7 (the controllers' communi
 CONTROLLER_DEFAULTS: Dict[str, Dict[str, float]] = {
     "LabColumn": dict(K1D=2.0, K2D=4.6, K1B=2.0, K2B=3.4, tauRD=0.218, tauRB=0.290,
                       Lmin=0.0321, Lmax=2.243, Vmin=0.0832, Vmax=2.166, L_manual=0.26, V_manual=0.37,
-                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0, logOffsetD=0.0, logOffsetB=0.0,
+                      xD_ss_guess=0.92, xB_ss_guess=0.025, targetMargin=1.0, gainFloor=0.25, targetBox=-1.0, clampFeed=0.0, splitCorridor=-1.0, logOffsetD=0.002, logOffsetB=0.0,
                       crossCoupling=0.75,
                       KcD=0.5 * 1.0, tauID=0.167, KcB=0.5 * -1.65, tauIB=0.167,
                       F0=0.35, z0=0.3, L0=0.132, V0=0.243, kLz=0.394, kVz=0.784,
@@ -519,6 +525,7 @@ ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_co
 # 41/44/46, 42/42/44 and 34/36/39 of 50 runs (held-out seeds 4/5 at 0.9: 46/45). High purity 1: the source's
 # full inverse (the GMC_NN measurement there, docs/results.md). The lab's net B before its log-scaled outputs
 # stalled the constant-setpoint wiring at every w < 1 (docs/gmc-eta.md).
+# logOffsetD: lab 0 (0.002 held 45/46/44 of 50 on seeds 1-3 against 46/46/46), high purity 0.002 (below).
 # etaStartFromInverse: lab true. At the lab's open-loop states before switch-on (stress seed 1, 50 runs) net A
 # says 0.69-0.83, while the efficiency at which net B gives the moves applied is 0.70-1.0, median 0.99 (the
 # plant is purer at its moves than the design model at 0.75): 0.24 apart at the median, more than 0.1 in 46
@@ -535,15 +542,16 @@ ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_co
 # the lab: S1 Table 6.1 over 20 seeds keeps 200/200 windows, with mean ISE(x_B), ISE(x_D) in the 30-60 h
 # windows 3-8 times those with net A in manual (net B's gains at its targets differ, docs/gmc-eta.md).
 ETA_DEFAULTS = {"LabColumn": dict(tauEta=1.0, eta0=0.75, etaGate=0.005, gainFloor=0.1, crossCoupling=0.9,
-                                  etaStartFromInverse=1.0),
+                                  etaStartFromInverse=1.0, logOffsetD=0.0),
                 "HighPurityColumn": dict(tauEta=2.0, eta0=0.75, etaGate=5e-4, gainFloor=0.1, crossCoupling=0.25,
-                                         etaStartFromInverse=0.0)}
+                                         etaStartFromInverse=0.0, logOffsetD=0.002)}
 
 
 def gmc_eta_variables(d: Dict[str, float], column: str = "LabColumn") -> List[Variable]:
     V = Variable
     e = ETA_DEFAULTS[column]
-    return gmc_variables({**d, "gainFloor": e["gainFloor"], "crossCoupling": e["crossCoupling"]}) + [
+    return gmc_variables({**d, "gainFloor": e["gainFloor"], "crossCoupling": e["crossCoupling"],
+                          "logOffsetD": e["logOffsetD"]}) + [
         V("etaHat", "output", "discrete", unit="1",
           description="Estimated Murphree tray efficiency given to the inverse net (net A through the tauEta filter)"),
         V("etaRaw", "local", "discrete", unit="1",
