@@ -522,8 +522,8 @@ ETA_FILES = (CTRL_DIR / "gmc_eta.c", CTRL_DIR / "gmc_law.h", CTRL_DIR / "ctrl_co
 # crossCoupling: lab 0.9. Net B's determinant d(L, V)/d(xD_ss, xB_ss) has the wrong sign in 6-13 % of its
 # box at eta 0.6-0.9 (build-gmc's determinant_check), where the full inverse's integral action diverges (as
 # GMC_NN's, docs/results.md): on the lab stress suite, seeds 1/2/3, w = 1 / 0.9 / 0.75 / 0.6 hold 11/13/16,
-# 41/44/46, 42/42/44 and 34/36/39 of 50 runs (held-out seeds 4/5 at 0.9: 46/45). High purity 1: the source's
-# full inverse (the GMC_NN measurement there, docs/results.md). The lab's net B before its log-scaled outputs
+# 41/44/46, 42/42/44 and 34/36/39 of 50 runs (held-out seeds 4/5 at 0.9: 46/45). High purity 0.25, with the
+# log-ratio x_D law (below). The lab's net B before its log-scaled outputs
 # stalled the constant-setpoint wiring at every w < 1 (docs/gmc-eta.md).
 # logOffsetD: lab 0 (0.002 held 45/46/44 of 50 on seeds 1-3 against 46/46/46), high purity 0.002 (below).
 # etaStartFromInverse: lab true. At the lab's open-loop states before switch-on (stress seed 1, 50 runs) net A
